@@ -1,0 +1,18 @@
+//! The size limits of the wire (SPEC §2). Every other module takes its bounds from here.
+
+/// The largest whole message, request or response.
+pub const MAX_MESSAGE: usize = 256;
+/// Request header: `msg_id u8, tid u8, blen u8`.
+pub const REQUEST_HEADER: usize = 3;
+/// Response header: `msg_id u8, tid u8, pf char, blen u8`.
+pub const RESPONSE_HEADER: usize = 4;
+/// The largest request body.
+pub const MAX_REQUEST_BODY: usize = MAX_MESSAGE - REQUEST_HEADER;
+/// The largest response body.
+pub const MAX_RESPONSE_BODY: usize = MAX_MESSAGE - RESPONSE_HEADER;
+/// The largest `rlen` of a read or transaction: what a response body can carry.
+pub const MAX_READ_LEN: usize = MAX_RESPONSE_BODY;
+/// The longest text of a fail response, leaving room for its NUL terminator.
+pub const MAX_FAIL_TEXT: usize = MAX_RESPONSE_BODY - 1;
+/// The default TCP port of the proxy.
+pub const DEFAULT_PORT: u16 = 9195;

@@ -1,0 +1,306 @@
+//! The RCB-3 serial protocol (SPEC §7.5), for both ends of the line: the host builds command
+//! frames and checks replies; the device side (the simulator's firmware) takes frames off the
+//! line, resynchronising after garbage, and builds replies.
+//!
+//! A frame is `cmd, option, params…, sum` with `sum` the byte sum mod 256 of all before it; the
+//! version and positions queries carry no option byte. Before every command the host writes
+//! [`HANDSHAKE`] and the board echoes it.
+
+use crate::command::{CommandReply, Rcb3CmdId, Rcb3Command, RCB3_SERVOS};
+use crate::text::AsciiZ;
+use crate::values::{PlayIndex, ServoId, ServoPos, ServoSpeed};
+
+/// The byte the host sends before every command; the board echoes it.
+pub const HANDSHAKE: u8 = 0x0D;
+/// Acknowledge.
+pub const ACK: u8 = 0x06;
+/// Negative acknowledge: the board refused the frame (bad checksum or value).
+pub const NACK: u8 = 0x15;
+/// Option bit asking for an ACK byte.
+pub const OPT_ACK: u8 = 0x01;
+/// ASCII bytes of the version text.
+pub const VERSION_TEXT_LEN: usize = 64;
+/// Bytes of a version reply: text then checksum.
+pub const VERSION_REPLY_LEN: usize = VERSION_TEXT_LEN + 1;
+/// Bytes of a positions reply: 24 × (high, low) then checksum.
+pub const POSITIONS_REPLY_LEN: usize = RCB3_SERVOS * 2 + 1;
+/// The longest command frame (move servo).
+pub const MAX_FRAME_LEN: usize = 7;
+/// How long the board waits on a partial frame before dropping it [decided], in milliseconds.
+pub const INTERFRAME_TIMEOUT_MS: u64 = 50;
+/// How long a host allows for an ACK, in milliseconds.
+pub const ACK_TIMEOUT_MS: u64 = 100;
+/// How long a host allows for the 49- and 65-byte replies, in milliseconds.
+pub const LONG_REPLY_TIMEOUT_MS: u64 = 400;
+
+/// The sum of `bytes` mod 256.
+pub fn checksum(bytes: &[u8]) -> u8 {
+    bytes.iter().fold(0u8, |sum, &b| sum.wrapping_add(b))
+}
+
+/// Why an RCB-3 exchange failed: each is a distinct fail text (SPEC §7.5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Rcb3Error {
+    /// The reply's checksum does not match its bytes.
+    #[error("RCB-3 reply checksum mismatch: computed 0x{computed:02x}, received 0x{received:02x}")]
+    Checksum {
+        /// Sum of the received bytes.
+        computed: u8,
+        /// Checksum byte received.
+        received: u8,
+    },
+    /// The board answered NACK.
+    #[error("RCB-3 answered NACK (it rejected the frame)")]
+    Nack,
+    /// The board answered something other than ACK/NACK, or a bad handshake echo.
+    #[error("RCB-3 answered 0x{got:02x} where 0x{expected:02x} was expected")]
+    Unexpected {
+        /// What was expected.
+        expected: u8,
+        /// What arrived.
+        got: u8,
+    },
+    /// The reply was too short.
+    #[error("RCB-3 reply is {got} bytes, expected {expected}")]
+    Short {
+        /// Bytes expected.
+        expected: usize,
+        /// Bytes received.
+        got: usize,
+    },
+    /// The version text has a byte that is not ASCII.
+    #[error("RCB-3 version text has non-ASCII byte 0x{0:02x}")]
+    VersionText(u8),
+}
+
+/// A command frame ready to write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CommandFrame {
+    bytes: [u8; MAX_FRAME_LEN],
+    len: usize,
+}
+
+impl CommandFrame {
+    fn new(body: &[u8]) -> CommandFrame {
+        let mut bytes = [0u8; MAX_FRAME_LEN];
+        let len = body.len() + 1;
+        for (slot, &b) in bytes.iter_mut().zip(body) {
+            *slot = b;
+        }
+        if let Some(slot) = bytes.get_mut(body.len()) {
+            *slot = checksum(body);
+        }
+        CommandFrame { bytes, len }
+    }
+
+    /// The bytes on the line.
+    pub fn as_bytes(&self) -> &[u8] {
+        self.bytes.get(..self.len).unwrap_or_default()
+    }
+}
+
+/// The frame for a command; commands without a data reply ask for an ACK.
+pub fn command_frame(cmd: Rcb3Command) -> CommandFrame {
+    let id = cmd.id() as u8;
+    match cmd {
+        Rcb3Command::Version | Rcb3Command::Positions => CommandFrame::new(&[id]),
+        Rcb3Command::MoveServo { servo, pos, speed } => {
+            let [hi, lo] = pos.get().to_be_bytes();
+            // The line order is speed before position, unlike the TCP order.
+            CommandFrame::new(&[id, OPT_ACK, servo.get(), speed.get(), hi, lo])
+        }
+        Rcb3Command::Play(index) => CommandFrame::new(&[id, OPT_ACK, index.get()]),
+        Rcb3Command::Stop => CommandFrame::new(&[id, OPT_ACK]),
+    }
+}
+
+/// How many bytes the board sends back for a command.
+pub fn reply_len(cmd: Rcb3Command) -> usize {
+    match cmd {
+        Rcb3Command::Version => VERSION_REPLY_LEN,
+        Rcb3Command::Positions => POSITIONS_REPLY_LEN,
+        Rcb3Command::MoveServo { .. } | Rcb3Command::Play(_) | Rcb3Command::Stop => 1,
+    }
+}
+
+/// How long a host allows for the reply to a command, in milliseconds.
+pub fn reply_timeout_ms(cmd: Rcb3Command) -> u64 {
+    match reply_len(cmd) {
+        1 => ACK_TIMEOUT_MS,
+        _ => LONG_REPLY_TIMEOUT_MS,
+    }
+}
+
+/// Checks the echo of the handshake byte.
+pub fn check_handshake(echo: u8) -> Result<(), Rcb3Error> {
+    if echo == HANDSHAKE {
+        Ok(())
+    } else {
+        Err(Rcb3Error::Unexpected {
+            expected: HANDSHAKE,
+            got: echo,
+        })
+    }
+}
+
+/// Parses the board's reply to `cmd`.
+pub fn parse_reply(cmd: Rcb3Command, bytes: &[u8]) -> Result<CommandReply, Rcb3Error> {
+    let expected = reply_len(cmd);
+    if bytes.len() < expected {
+        return Err(Rcb3Error::Short {
+            expected,
+            got: bytes.len(),
+        });
+    }
+    match cmd {
+        Rcb3Command::Version => {
+            let (text, _) = checked(bytes, VERSION_TEXT_LEN)?;
+            if let Some(&bad) = text.iter().find(|b| !b.is_ascii()) {
+                return Err(Rcb3Error::VersionText(bad));
+            }
+            let trimmed: &[u8] = trim_padding(text);
+            let version = AsciiZ::lossy(
+                &trimmed.iter().map(|&b| char::from(b)).collect::<String>(),
+                VERSION_TEXT_LEN,
+            );
+            Ok(CommandReply::Rcb3Version(version))
+        }
+        Rcb3Command::Positions => {
+            let (data, _) = checked(bytes, RCB3_SERVOS * 2)?;
+            let mut positions = [0u16; RCB3_SERVOS];
+            for (pos, pair) in positions.iter_mut().zip(data.chunks_exact(2)) {
+                if let [hi, lo] = *pair {
+                    *pos = u16::from_be_bytes([hi, lo]);
+                }
+            }
+            Ok(CommandReply::Rcb3Positions(positions))
+        }
+        Rcb3Command::MoveServo { .. } | Rcb3Command::Play(_) | Rcb3Command::Stop => {
+            match bytes.first().copied() {
+                Some(ACK) => Ok(CommandReply::Done),
+                Some(NACK) => Err(Rcb3Error::Nack),
+                Some(got) => Err(Rcb3Error::Unexpected { expected: ACK, got }),
+                None => Err(Rcb3Error::Short { expected, got: 0 }),
+            }
+        }
+    }
+}
+
+/// Splits `data_len` data bytes from their checksum byte and verifies it.
+fn checked(bytes: &[u8], data_len: usize) -> Result<(&[u8], u8), Rcb3Error> {
+    let short = Rcb3Error::Short {
+        expected: data_len + 1,
+        got: bytes.len(),
+    };
+    let data = bytes.get(..data_len).ok_or(short)?;
+    let received = *bytes.get(data_len).ok_or(short)?;
+    let computed = checksum(data);
+    if computed == received {
+        Ok((data, received))
+    } else {
+        Err(Rcb3Error::Checksum { computed, received })
+    }
+}
+
+fn trim_padding(text: &[u8]) -> &[u8] {
+    let end = text
+        .iter()
+        .rposition(|&b| b != 0 && b != b' ')
+        .map_or(0, |i| i + 1);
+    text.get(..end).unwrap_or_default()
+}
+
+/// Device side: the version reply for a text, padded with spaces to 64 bytes.
+pub fn encode_version_reply(text: &str) -> [u8; VERSION_REPLY_LEN] {
+    let mut out = [b' '; VERSION_REPLY_LEN];
+    for (slot, b) in out.iter_mut().zip(text.bytes().take(VERSION_TEXT_LEN)) {
+        *slot = if b.is_ascii() { b } else { b'?' };
+    }
+    let sum = checksum(out.get(..VERSION_TEXT_LEN).unwrap_or_default());
+    if let Some(slot) = out.get_mut(VERSION_TEXT_LEN) {
+        *slot = sum;
+    }
+    out
+}
+
+/// Device side: the positions reply.
+pub fn encode_positions_reply(positions: &[u16; RCB3_SERVOS]) -> [u8; POSITIONS_REPLY_LEN] {
+    let mut out = [0u8; POSITIONS_REPLY_LEN];
+    for (pair, pos) in out.chunks_exact_mut(2).zip(positions) {
+        pair.copy_from_slice(&pos.to_be_bytes());
+    }
+    let sum = checksum(out.get(..RCB3_SERVOS * 2).unwrap_or_default());
+    if let Some(slot) = out.last_mut() {
+        *slot = sum;
+    }
+    out
+}
+
+/// Device side: what the board took off the line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineItem {
+    /// The handshake byte, to be echoed.
+    Handshake,
+    /// A whole, valid command; `ack` says whether the host asked for an ACK.
+    Command {
+        /// The command.
+        cmd: Rcb3Command,
+        /// Whether to answer ACK.
+        ack: bool,
+    },
+    /// A whole frame with a bad checksum or a value out of range: answer NACK if it asked.
+    Rejected {
+        /// Whether to answer NACK (the option byte asked for an ACK).
+        ack: bool,
+    },
+    /// A byte that starts no frame: dropped.
+    Garbage,
+}
+
+/// Device side: takes one item from the start of `buf`. `Some((item, used))` when an item is
+/// whole; `None` when a frame has begun and more bytes are needed.
+pub fn take_line_item(buf: &[u8]) -> Option<(LineItem, usize)> {
+    let &first = buf.first()?;
+    if first == HANDSHAKE {
+        return Some((LineItem::Handshake, 1));
+    }
+    let Some(id) = Rcb3CmdId::from_byte(first) else {
+        return Some((LineItem::Garbage, 1));
+    };
+    let len = match id {
+        Rcb3CmdId::Version | Rcb3CmdId::Positions => 2,
+        Rcb3CmdId::MoveServo => 7,
+        Rcb3CmdId::Play => 4,
+        Rcb3CmdId::Stop => 3,
+    };
+    let frame = buf.get(..len)?;
+    let (&sum, body) = frame.split_last()?;
+    let ack = body.get(1).is_some_and(|opt| opt & OPT_ACK != 0)
+        && !matches!(id, Rcb3CmdId::Version | Rcb3CmdId::Positions);
+    if checksum(body) != sum {
+        return Some((LineItem::Rejected { ack }, len));
+    }
+    let cmd = match (id, body) {
+        (Rcb3CmdId::Version, _) => Some(Rcb3Command::Version),
+        (Rcb3CmdId::Positions, _) => Some(Rcb3Command::Positions),
+        (Rcb3CmdId::MoveServo, &[_, _, servo, speed, hi, lo]) => {
+            match (
+                ServoId::new(servo),
+                ServoPos::new(u16::from_be_bytes([hi, lo])),
+                ServoSpeed::new(speed),
+            ) {
+                (Ok(servo), Ok(pos), Ok(speed)) => {
+                    Some(Rcb3Command::MoveServo { servo, pos, speed })
+                }
+                _ => None,
+            }
+        }
+        (Rcb3CmdId::Play, &[_, _, index]) => PlayIndex::new(index).ok().map(Rcb3Command::Play),
+        (Rcb3CmdId::Stop, _) => Some(Rcb3Command::Stop),
+        _ => None,
+    };
+    Some(match cmd {
+        Some(cmd) => (LineItem::Command { cmd, ack }, len),
+        None => (LineItem::Rejected { ack }, len),
+    })
+}

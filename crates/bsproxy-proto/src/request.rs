@@ -1,0 +1,374 @@
+//! Typed requests (SPEC §4, §6, §7): decoding from a frame, encoding to the wire, and the shape
+//! of the reply each one expects.
+
+use crate::command::DeviceCommand;
+use crate::cursor::Cursor;
+use crate::error::{DecodeError, EncodeError};
+use crate::frame::RequestFrame;
+use crate::ids::{DevClass, DevType, MsgId};
+use crate::limits::{MAX_REQUEST_BODY, MAX_RESPONSE_BODY};
+use crate::line::LineSettings;
+use crate::response::ReplyKind;
+use crate::text::AsciiZ;
+use crate::values::{Handle, I2cAddr, LogLevel, ReadLen, Tid};
+
+/// The device-name field's name in error texts.
+const DEV_NAME: &str = "device name";
+
+/// A request, as the server acts on it.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Request {
+    /// Set the diagnostics level (values above 6 arrive clamped).
+    Log {
+        /// The level asked for.
+        level: LogLevel,
+    },
+    /// The server's version string.
+    Version,
+    /// Echo these bytes; at most a response body's worth.
+    Loopback {
+        /// The bytes to echo.
+        data: Vec<u8>,
+    },
+    /// The supported device types.
+    ProxyInfo,
+    /// Open a device.
+    DevOpen {
+        /// The type to open.
+        dev_type: DevType,
+        /// The address: always present for BrainPack types, absent for all others (a generic
+        /// I2C open's optional address byte is ignored, SPEC §6).
+        addr: Option<I2cAddr>,
+        /// The bus or tty.
+        name: AsciiZ,
+    },
+    /// Close a handle.
+    DevClose {
+        /// The handle.
+        handle: Handle,
+    },
+    /// Raw read.
+    DevRead {
+        /// The handle.
+        handle: Handle,
+        /// The address, for generic I2C handles only.
+        addr: Option<I2cAddr>,
+        /// How many bytes.
+        rlen: ReadLen,
+    },
+    /// Raw write.
+    DevWrite {
+        /// The handle.
+        handle: Handle,
+        /// The address, for generic I2C handles only.
+        addr: Option<I2cAddr>,
+        /// The bytes.
+        data: Vec<u8>,
+    },
+    /// Raw write-then-read.
+    DevTrans {
+        /// The handle.
+        handle: Handle,
+        /// The address, for generic I2C handles only.
+        addr: Option<I2cAddr>,
+        /// How many bytes to read.
+        rlen: ReadLen,
+        /// The bytes to write.
+        data: Vec<u8>,
+    },
+    /// Set the line of a serial handle.
+    DevIoctl {
+        /// The handle.
+        handle: Handle,
+        /// The settings.
+        settings: LineSettings,
+    },
+    /// Scan an I2C bus.
+    DevScan {
+        /// The handle.
+        handle: Handle,
+    },
+    /// A device-specific command.
+    DevCmd {
+        /// The handle.
+        handle: Handle,
+        /// The command.
+        command: DeviceCommand,
+    },
+}
+
+impl Request {
+    /// Decodes a frame's body. `handle_type` says what device type a handle of this connection
+    /// has, or `None` if it is not open: the body layout of raw I/O depends on it (SPEC §6).
+    pub fn decode(
+        frame: &RequestFrame<'_>,
+        handle_type: impl FnOnce(Handle) -> Option<DevType>,
+    ) -> Result<Request, DecodeError> {
+        let body = frame.body;
+        let mut cur = Cursor::new(body);
+        let request = match frame.msg {
+            MsgId::Log => Request::Log {
+                level: LogLevel::clamped(cur.u8("log level")?),
+            },
+            MsgId::Version => Request::Version,
+            MsgId::ProxyInfo => Request::ProxyInfo,
+            MsgId::Loopback => {
+                let data = cur.rest();
+                if data.len() > MAX_RESPONSE_BODY {
+                    return Err(DecodeError::TooLong {
+                        field: "loopback body",
+                        len: data.len(),
+                        max: MAX_RESPONSE_BODY,
+                    });
+                }
+                Request::Loopback {
+                    data: data.to_vec(),
+                }
+            }
+            MsgId::Error => return Err(DecodeError::NotARequest { msg: frame.msg }),
+            MsgId::DevOpen => decode_open(&mut cur)?,
+            MsgId::DevClose => Request::DevClose {
+                handle: Handle(cur.u8("handle")?),
+            },
+            MsgId::DevRead
+            | MsgId::DevWrite
+            | MsgId::DevTrans
+            | MsgId::DevIoctl
+            | MsgId::DevScan
+            | MsgId::DevCmd => {
+                let handle = Handle(cur.u8("handle")?);
+                let dev = handle_type(handle).ok_or(DecodeError::HandleNotOpen(handle))?;
+                decode_device_core(frame.msg, &mut cur, handle, dev, body.len())?
+            }
+        };
+        cur.finish()?;
+        Ok(request)
+    }
+
+    /// The message id.
+    pub fn msg_id(&self) -> MsgId {
+        match self {
+            Request::Log { .. } => MsgId::Log,
+            Request::Version => MsgId::Version,
+            Request::Loopback { .. } => MsgId::Loopback,
+            Request::ProxyInfo => MsgId::ProxyInfo,
+            Request::DevOpen { .. } => MsgId::DevOpen,
+            Request::DevClose { .. } => MsgId::DevClose,
+            Request::DevRead { .. } => MsgId::DevRead,
+            Request::DevWrite { .. } => MsgId::DevWrite,
+            Request::DevTrans { .. } => MsgId::DevTrans,
+            Request::DevIoctl { .. } => MsgId::DevIoctl,
+            Request::DevScan { .. } => MsgId::DevScan,
+            Request::DevCmd { .. } => MsgId::DevCmd,
+        }
+    }
+
+    /// The handle a device-core request is for.
+    pub fn handle(&self) -> Option<Handle> {
+        match *self {
+            Request::DevClose { handle }
+            | Request::DevRead { handle, .. }
+            | Request::DevWrite { handle, .. }
+            | Request::DevTrans { handle, .. }
+            | Request::DevIoctl { handle, .. }
+            | Request::DevScan { handle }
+            | Request::DevCmd { handle, .. } => Some(handle),
+            Request::Log { .. }
+            | Request::Version
+            | Request::Loopback { .. }
+            | Request::ProxyInfo
+            | Request::DevOpen { .. } => None,
+        }
+    }
+
+    /// What a pass response to this request carries.
+    pub fn reply_kind(&self) -> ReplyKind {
+        match self {
+            Request::Log { .. } => ReplyKind::Log,
+            Request::Version => ReplyKind::Version,
+            Request::Loopback { .. } => ReplyKind::Loopback,
+            Request::ProxyInfo => ReplyKind::ProxyInfo,
+            Request::DevOpen { .. } => ReplyKind::Opened,
+            Request::DevClose { .. } => ReplyKind::Closed,
+            Request::DevRead { .. } => ReplyKind::Read,
+            Request::DevWrite { .. } => ReplyKind::Written,
+            Request::DevTrans { .. } => ReplyKind::Trans,
+            Request::DevIoctl { .. } => ReplyKind::Ioctl,
+            Request::DevScan { .. } => ReplyKind::Scan,
+            Request::DevCmd { command, .. } => ReplyKind::Command(command.reply_kind()),
+        }
+    }
+
+    /// Appends the whole frame to `out`. Fails only when the body would not fit in a message
+    /// (or, for a loopback, when its echo would not fit in a response, SPEC §4).
+    pub fn encode(&self, tid: Tid, out: &mut Vec<u8>) -> Result<(), EncodeError> {
+        let start = out.len();
+        let msg = self.msg_id();
+        out.extend_from_slice(&[msg.byte(), tid.0, 0]);
+        self.encode_body(out);
+        let len = out.len() - start - crate::limits::REQUEST_HEADER;
+        let max = match self {
+            Request::Loopback { .. } => MAX_RESPONSE_BODY,
+            _ => MAX_REQUEST_BODY,
+        };
+        match u8::try_from(len) {
+            Ok(blen) if len <= max => {
+                if let Some(slot) = out.get_mut(start + 2) {
+                    *slot = blen;
+                }
+                Ok(())
+            }
+            _ => {
+                out.truncate(start);
+                Err(EncodeError::BodyTooLong { msg, len, max })
+            }
+        }
+    }
+
+    fn encode_body(&self, out: &mut Vec<u8>) {
+        match self {
+            Request::Log { level } => out.push(level.get()),
+            Request::Version | Request::ProxyInfo => {}
+            Request::Loopback { data } => out.extend_from_slice(data),
+            Request::DevOpen {
+                dev_type,
+                addr,
+                name,
+            } => {
+                out.push(dev_type.byte());
+                if dev_type.has_open_address() {
+                    out.extend(addr.map(I2cAddr::get));
+                }
+                name.write_to(out);
+            }
+            Request::DevClose { handle } | Request::DevScan { handle } => out.push(handle.0),
+            Request::DevRead { handle, addr, rlen } => {
+                out.push(handle.0);
+                out.extend(addr.map(I2cAddr::get));
+                out.push(rlen.get());
+            }
+            Request::DevWrite { handle, addr, data } => {
+                out.push(handle.0);
+                out.extend(addr.map(I2cAddr::get));
+                out.extend_from_slice(data);
+            }
+            Request::DevTrans {
+                handle,
+                addr,
+                rlen,
+                data,
+            } => {
+                out.push(handle.0);
+                out.extend(addr.map(I2cAddr::get));
+                out.push(rlen.get());
+                out.extend_from_slice(data);
+            }
+            Request::DevIoctl { handle, settings } => {
+                out.push(handle.0);
+                settings.encode(out);
+            }
+            Request::DevCmd { handle, command } => {
+                out.push(handle.0);
+                command.encode(out);
+            }
+        }
+    }
+}
+
+fn decode_open(cur: &mut Cursor<'_>) -> Result<Request, DecodeError> {
+    let byte = cur.u8("device type")?;
+    let dev_type = DevType::from_byte(byte).ok_or(DecodeError::UnknownDeviceType { byte })?;
+    let addr = if dev_type.has_open_address() {
+        Some(I2cAddr::new(cur.u8("i2c address")?)?)
+    } else {
+        // Two layouts exist for a generic I2C open [compat]: `type, name` and the older test
+        // client's `type, addr, name`. A name starts with '/', so an address byte shows as a
+        // non-'/' byte followed by '/'. The address is meaningless for a whole bus: ignored.
+        if dev_type == DevType::GenericI2c && cur.peek(0) != Some(b'/') && cur.peek(1) == Some(b'/')
+        {
+            cur.u8("i2c address")?;
+        }
+        None
+    };
+    let name = AsciiZ::from_bytes(DEV_NAME, cur.zstr(DEV_NAME)?)?;
+    if name.as_str().is_empty() {
+        return Err(DecodeError::Empty { field: DEV_NAME });
+    }
+    Ok(Request::DevOpen {
+        dev_type,
+        addr,
+        name,
+    })
+}
+
+fn decode_device_core(
+    msg: MsgId,
+    cur: &mut Cursor<'_>,
+    handle: Handle,
+    dev: DevType,
+    body_len: usize,
+) -> Result<Request, DecodeError> {
+    // Only generic I2C handles name an address per request; BrainPack handles use their own.
+    let addr_field = |cur: &mut Cursor<'_>| -> Result<Option<I2cAddr>, DecodeError> {
+        if dev == DevType::GenericI2c {
+            Ok(Some(I2cAddr::new(cur.u8("i2c address")?)?))
+        } else {
+            Ok(None)
+        }
+    };
+    let rlen_field =
+        |cur: &mut Cursor<'_>| -> Result<ReadLen, DecodeError> { read_len(cur.u8("rlen")?) };
+    Ok(match msg {
+        MsgId::DevRead => Request::DevRead {
+            handle,
+            addr: addr_field(cur)?,
+            rlen: rlen_field(cur)?,
+        },
+        MsgId::DevWrite => Request::DevWrite {
+            handle,
+            addr: addr_field(cur)?,
+            data: cur.rest().to_vec(),
+        },
+        MsgId::DevTrans => Request::DevTrans {
+            handle,
+            addr: addr_field(cur)?,
+            rlen: rlen_field(cur)?,
+            data: cur.rest().to_vec(),
+        },
+        MsgId::DevIoctl => {
+            if dev.class() != DevClass::Serial {
+                return Err(DecodeError::NotSupported { msg, dev });
+            }
+            Request::DevIoctl {
+                handle,
+                settings: LineSettings::decode(cur, body_len)?,
+            }
+        }
+        MsgId::DevScan => {
+            if dev.class() != DevClass::I2c {
+                return Err(DecodeError::NotSupported { msg, dev });
+            }
+            Request::DevScan { handle }
+        }
+        MsgId::DevCmd => Request::DevCmd {
+            handle,
+            command: DeviceCommand::decode(cur, dev)?,
+        },
+        MsgId::Log
+        | MsgId::Version
+        | MsgId::Error
+        | MsgId::Loopback
+        | MsgId::ProxyInfo
+        | MsgId::DevOpen
+        | MsgId::DevClose => return Err(DecodeError::NotARequest { msg }),
+    })
+}
+
+/// An `rlen` byte; over 252 is refused with the text the spec gives as its example.
+fn read_len(byte: u8) -> Result<ReadLen, DecodeError> {
+    ReadLen::new(byte).map_err(|_| DecodeError::TooLong {
+        field: "read length",
+        len: usize::from(byte),
+        max: usize::from(ReadLen::MAX),
+    })
+}

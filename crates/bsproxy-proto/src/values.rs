@@ -1,0 +1,208 @@
+//! Newtypes for the numbers a message carries, so that a handle is never taken for an address or
+//! a servo for a speed. Each constructor that can fail checks the range the spec allows.
+
+use std::fmt;
+
+use crate::error::DecodeError;
+use crate::limits::MAX_READ_LEN;
+
+/// A transaction id: chosen by the client, echoed by the server.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
+pub struct Tid(pub u8);
+
+impl Tid {
+    /// The tid after this one, wrapping at 256 as the 2007 client does.
+    pub fn next(self) -> Tid {
+        Tid(self.0.wrapping_add(1))
+    }
+}
+
+impl fmt::Display for Tid {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+/// A device handle, per connection; 0 is valid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Handle(pub u8);
+
+impl fmt::Display for Handle {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+/// Generates a validated `u8`/`u16` newtype over an inclusive range.
+macro_rules! ranged {
+    ($(#[$doc:meta])* $name:ident($int:ty), $field:literal, $min:expr, $max:expr) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub struct $name($int);
+
+        impl $name {
+            /// The smallest allowed value.
+            pub const MIN: $int = $min;
+            /// The largest allowed value.
+            pub const MAX: $int = $max;
+
+            /// The value, if it is in range.
+            pub fn new(value: $int) -> Result<Self, DecodeError> {
+                if (Self::MIN..=Self::MAX).contains(&value) {
+                    Ok(Self(value))
+                } else {
+                    Err(DecodeError::OutOfRange {
+                        field: $field,
+                        value: u32::from(value),
+                        min: u32::from(Self::MIN),
+                        max: u32::from(Self::MAX),
+                    })
+                }
+            }
+
+            /// The number.
+            pub fn get(self) -> $int {
+                self.0
+            }
+        }
+
+        impl fmt::Display for $name {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                self.0.fmt(f)
+            }
+        }
+    };
+}
+
+ranged!(
+    /// A 7-bit I2C address in the usable range 0x03..0x77 (SPEC §6).
+    I2cAddr(u8), "i2c address", 0x03, 0x77
+);
+
+impl I2cAddr {
+    /// The first address a scan probes.
+    pub const SCAN_FIRST: u8 = 0x08;
+    /// The last address a scan probes.
+    pub const SCAN_LAST: u8 = 0x77;
+
+    /// The addresses a scan probes, ascending (SPEC §6).
+    pub fn scan_range() -> impl Iterator<Item = I2cAddr> {
+        (Self::SCAN_FIRST..=Self::SCAN_LAST).map(I2cAddr)
+    }
+}
+
+ranged!(
+    /// The length of a read or transaction reply: at most what a response body carries.
+    ReadLen(u8), "read length", 0, MAX_READ_LEN as u8
+);
+
+impl ReadLen {
+    /// The length as a `usize`.
+    pub fn len(self) -> usize {
+        usize::from(self.0)
+    }
+
+    /// Whether nothing is to be read.
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+}
+
+ranged!(
+    /// An IMU mounting orientation: which axis points down [decided]: 0 = +z (flat, the
+    /// default), 1 = -z, 2 = +x, 3 = -x, 4 = +y, 5 = -y.
+    Orientation(u8), "orientation", 0, 5
+);
+
+ranged!(
+    /// An RCB-3 servo port, 0..23.
+    ServoId(u8), "servo", 0, 23
+);
+
+ranged!(
+    /// A raw RCB-3 servo position, 1..32767 (centre 16384, 300 per 90 degrees).
+    ServoPos(u16), "servo position", 1, 32767
+);
+
+impl ServoPos {
+    /// The centre position.
+    pub const CENTER: u16 = 16384;
+    /// Raw units per 90 degrees.
+    pub const PER_90_DEGREES: u16 = 300;
+}
+
+ranged!(
+    /// An RCB-3 move speed: 1 is the slowest, 127 the fastest.
+    ServoSpeed(u8), "speed", 1, 127
+);
+
+ranged!(
+    /// An RCB-3 motion or scenario in EEPROM, 0..84.
+    PlayIndex(u8), "play index", 0, 84
+);
+
+/// The server's diagnostics level (SPEC §4): 0 off, 1 error, 2..6 diag1..diag5.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct LogLevel(u8);
+
+impl LogLevel {
+    /// Logging off.
+    pub const OFF: LogLevel = LogLevel(0);
+    /// Errors only.
+    pub const ERROR: LogLevel = LogLevel(1);
+    /// The most detailed level.
+    pub const MAX: LogLevel = LogLevel(6);
+
+    /// The level, with values above 6 clamped to 6 as the spec requires.
+    pub fn clamped(value: u8) -> LogLevel {
+        LogLevel(value.min(Self::MAX.0))
+    }
+
+    /// The level, if it is 0..6.
+    pub fn new(value: u8) -> Result<LogLevel, DecodeError> {
+        if value <= Self::MAX.0 {
+            Ok(LogLevel(value))
+        } else {
+            Err(DecodeError::OutOfRange {
+                field: "log level",
+                value: u32::from(value),
+                min: 0,
+                max: u32::from(Self::MAX.0),
+            })
+        }
+    }
+
+    /// The number.
+    pub fn get(self) -> u8 {
+        self.0
+    }
+
+    /// The name of the level: `off`, `error`, `diag1` … `diag5`.
+    pub fn name(self) -> &'static str {
+        match self.0 {
+            0 => "off",
+            1 => "error",
+            2 => "diag1",
+            3 => "diag2",
+            4 => "diag3",
+            5 => "diag4",
+            _ => "diag5",
+        }
+    }
+
+    /// The level for a name (`off`, `error`, `diag1`..`diag5`) or a number 0..6.
+    pub fn parse(text: &str) -> Option<LogLevel> {
+        if let Ok(n) = text.parse::<u8>() {
+            return LogLevel::new(n).ok();
+        }
+        (0..=Self::MAX.0)
+            .map(LogLevel)
+            .find(|l| l.name().eq_ignore_ascii_case(text))
+    }
+}
+
+impl fmt::Display for LogLevel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} ({})", self.0, self.name())
+    }
+}
