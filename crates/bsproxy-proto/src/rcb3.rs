@@ -248,10 +248,11 @@ pub enum LineItem {
         /// Whether to answer ACK.
         ack: bool,
     },
-    /// A whole frame with a bad checksum or a value out of range: answer NACK if it asked.
+    /// A whole frame with a bad checksum or a value out of range.
     Rejected {
-        /// Whether to answer NACK (the option byte asked for an ACK).
-        ack: bool,
+        /// Whether to answer NACK: the host waits for a reply (a query, or the option byte
+        /// asked for an ACK), so a NACK tells it at once instead of letting it time out.
+        nack: bool,
     },
     /// A byte that starts no frame: dropped.
     Garbage,
@@ -277,8 +278,9 @@ pub fn take_line_item(buf: &[u8]) -> Option<(LineItem, usize)> {
     let (&sum, body) = frame.split_last()?;
     let ack = body.get(1).is_some_and(|opt| opt & OPT_ACK != 0)
         && !matches!(id, Rcb3CmdId::Version | Rcb3CmdId::Positions);
+    let nack = ack || matches!(id, Rcb3CmdId::Version | Rcb3CmdId::Positions);
     if checksum(body) != sum {
-        return Some((LineItem::Rejected { ack }, len));
+        return Some((LineItem::Rejected { nack }, len));
     }
     let cmd = match (id, body) {
         (Rcb3CmdId::Version, _) => Some(Rcb3Command::Version),
@@ -301,6 +303,6 @@ pub fn take_line_item(buf: &[u8]) -> Option<(LineItem, usize)> {
     };
     Some(match cmd {
         Some(cmd) => (LineItem::Command { cmd, ack }, len),
-        None => (LineItem::Rejected { ack }, len),
+        None => (LineItem::Rejected { nack }, len),
     })
 }

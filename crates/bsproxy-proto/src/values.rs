@@ -114,6 +114,11 @@ ranged!(
     Orientation(u8), "orientation", 0, 5
 );
 
+impl Orientation {
+    /// Mounted flat, +z down: the power-on orientation.
+    pub const FLAT: Orientation = Orientation(0);
+}
+
 ranged!(
     /// An RCB-3 servo port, 0..23.
     ServoId(u8), "servo", 0, 23

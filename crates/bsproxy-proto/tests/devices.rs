@@ -186,7 +186,7 @@ fn rcb3_line_parser_takes_frames_and_resyncs() {
                 cmd: servo_move(),
                 ack: true
             },
-            LineItem::Rejected { ack: true },
+            LineItem::Rejected { nack: true },
             LineItem::Command {
                 cmd: Rcb3Command::Positions,
                 ack: false
@@ -207,6 +207,6 @@ fn rcb3_move_with_out_of_range_servo_is_rejected() {
     frame.push(rcb3::checksum(&body));
     assert_eq!(
         rcb3::take_line_item(&frame),
-        Some((LineItem::Rejected { ack: true }, 7))
+        Some((LineItem::Rejected { nack: true }, 7))
     );
 }

@@ -1,1 +1,19 @@
-//! placeholder
+//! The simulated robot of SPEC §9: a KHR-2 humanoid with a BrainPack, reached through the same
+//! interfaces as the hardware.
+//!
+//! - [`i2c`]: a bus implementing embedded-hal 1.0's `I2c`, with two feet, an IMU, two hands, a
+//!   compass and an EEPROM attached, speaking the firmware interface of SPEC §7.4, and fault
+//!   injection for tests.
+//! - [`serial`]: an RCB-3 firmware and a loopback plug, each on the master side of a real
+//!   pseudo-terminal whose slave any program opens as a serial port.
+//! - [`model`]: what makes the values alive: the stance, the noise, the servo motion.
+//! - [`robot`]: the whole robot, with its device names.
+
+pub mod i2c;
+pub mod model;
+pub mod robot;
+pub mod serial;
+
+pub use i2c::{Fault, FaultTarget, SimBus, SimI2cError};
+pub use robot::SimRobot;
+pub use serial::{PtyDevice, SerialFirmware};

@@ -1,0 +1,220 @@
+//! The simulated bus: devices at addresses, transactions that are atomic (one lock held for the
+//! whole transaction), zero-length writes that probe, and injected faults.
+
+use std::collections::{BTreeMap, HashMap};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use embedded_hal::i2c::{ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operation};
+
+use super::device::SimDevice;
+use super::fault::{Fault, FaultTarget, Faults};
+
+/// An error of the simulated bus, as embedded-hal classifies I2C errors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum SimI2cError {
+    /// Nothing acknowledged the address.
+    #[error("no device acknowledged address 0x{0:02x}")]
+    AddressNack(u8),
+    /// The device refused a data byte.
+    #[error("device at 0x{0:02x} refused the data (NACK)")]
+    DataNack(u8),
+    /// The address is not 7-bit.
+    #[error("address 0x{0:02x} is not a 7-bit address")]
+    BadAddress(u8),
+}
+
+impl embedded_hal::i2c::Error for SimI2cError {
+    fn kind(&self) -> ErrorKind {
+        match self {
+            SimI2cError::AddressNack(_) => ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address),
+            SimI2cError::DataNack(_) => ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data),
+            SimI2cError::BadAddress(_) => ErrorKind::Other,
+        }
+    }
+}
+
+type Devices = BTreeMap<u8, Box<dyn SimDevice>>;
+
+struct Shared {
+    /// Held for a whole transaction: that is what makes it atomic.
+    devices: Mutex<Devices>,
+    faults: Mutex<HashMap<FaultTarget, Faults>>,
+    /// Woken when faults are cleared, so a stall can end early.
+    faults_changed: Condvar,
+}
+
+/// A handle to the simulated bus; clones share the bus.
+#[derive(Clone)]
+pub struct SimBus {
+    shared: Arc<Shared>,
+}
+
+impl std::fmt::Debug for SimBus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let addrs: Vec<u8> = lock(&self.shared.devices).keys().copied().collect();
+        f.debug_struct("SimBus").field("devices", &addrs).finish()
+    }
+}
+
+/// A lock that survives a panic elsewhere: the simulated state stays usable.
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+const ADDRESS_MASK: u8 = 0x7f;
+
+impl Default for SimBus {
+    fn default() -> Self {
+        SimBus::new()
+    }
+}
+
+impl SimBus {
+    /// An empty bus.
+    pub fn new() -> SimBus {
+        SimBus {
+            shared: Arc::new(Shared {
+                devices: Mutex::new(BTreeMap::new()),
+                faults: Mutex::new(HashMap::new()),
+                faults_changed: Condvar::new(),
+            }),
+        }
+    }
+
+    /// Attaches a device at a 7-bit address, replacing any already there.
+    pub fn attach(&self, addr: u8, device: impl SimDevice + 'static) {
+        lock(&self.shared.devices).insert(addr & ADDRESS_MASK, Box::new(device));
+    }
+
+    /// The addresses that have a device attached.
+    pub fn addresses(&self) -> Vec<u8> {
+        lock(&self.shared.devices).keys().copied().collect()
+    }
+
+    /// Injects a fault; it adds to those already in force on the target.
+    pub fn inject(&self, target: FaultTarget, fault: Fault) {
+        lock(&self.shared.faults)
+            .entry(target)
+            .or_default()
+            .add(fault);
+        self.shared.faults_changed.notify_all();
+    }
+
+    /// Clears every fault on a target (a vanished device comes back, a stall ends).
+    pub fn clear(&self, target: FaultTarget) {
+        lock(&self.shared.faults).remove(&target);
+        self.shared.faults_changed.notify_all();
+    }
+
+    /// Clears every fault on the bus.
+    pub fn clear_all(&self) {
+        lock(&self.shared.faults).clear();
+        self.shared.faults_changed.notify_all();
+    }
+
+    fn faults_for(&self, addr: u8) -> Faults {
+        let faults = lock(&self.shared.faults);
+        let mut merged = Faults::default();
+        for target in [FaultTarget::Bus, FaultTarget::Device(addr)] {
+            if let Some(f) = faults.get(&target) {
+                merged.nack |= f.nack;
+                merged.vanished |= f.vanished;
+                merged.corrupt_next |= f.corrupt_next;
+                merged.stall = merged.stall.max(f.stall);
+            }
+        }
+        merged
+    }
+
+    /// Takes the one-shot corruption, if set for the address, so it hits one reply only.
+    fn take_corruption(&self, addr: u8) -> bool {
+        let mut faults = lock(&self.shared.faults);
+        let mut hit = false;
+        for target in [FaultTarget::Device(addr), FaultTarget::Bus] {
+            if let Some(f) = faults.get_mut(&target) {
+                hit |= std::mem::take(&mut f.corrupt_next);
+            }
+        }
+        hit
+    }
+
+    /// Waits out a stall, ending early if the stall is cleared.
+    fn stall(&self, addr: u8, duration: Duration) {
+        let deadline = Instant::now().checked_add(duration);
+        let mut faults = lock(&self.shared.faults);
+        loop {
+            let still_stalled = [FaultTarget::Bus, FaultTarget::Device(addr)]
+                .iter()
+                .any(|t| faults.get(t).is_some_and(|f| f.stall.is_some()));
+            if !still_stalled {
+                return;
+            }
+            let wait = match deadline {
+                Some(deadline) => match deadline.checked_duration_since(Instant::now()) {
+                    Some(left) if !left.is_zero() => left,
+                    _ => return,
+                },
+                // A stall longer than the clock can count: wait until cleared.
+                None => Duration::from_secs(3600),
+            };
+            faults = self
+                .shared
+                .faults_changed
+                .wait_timeout(faults, wait)
+                .unwrap_or_else(|poisoned| poisoned.into_inner())
+                .0;
+        }
+    }
+}
+
+impl ErrorType for SimBus {
+    type Error = SimI2cError;
+}
+
+impl I2c for SimBus {
+    fn transaction(
+        &mut self,
+        address: u8,
+        operations: &mut [Operation<'_>],
+    ) -> Result<(), Self::Error> {
+        if address > ADDRESS_MASK {
+            return Err(SimI2cError::BadAddress(address));
+        }
+        let mut devices = lock(&self.shared.devices);
+        let faults = self.faults_for(address);
+        if let Some(duration) = faults.stall {
+            self.stall(address, duration);
+        }
+        let faults = self.faults_for(address);
+        let device = match devices.get_mut(&address) {
+            Some(device) if !faults.vanished && !faults.nack => device,
+            _ => return Err(SimI2cError::AddressNack(address)),
+        };
+        let now = Instant::now();
+        let mut pending_write: Vec<u8> = Vec::new();
+        let mut ops = operations.iter_mut().peekable();
+        while let Some(op) = ops.next() {
+            match op {
+                Operation::Write(bytes) => {
+                    pending_write.extend_from_slice(bytes);
+                    // Adjacent writes are one write on the wire: flush at the last of a run.
+                    if !matches!(ops.peek(), Some(Operation::Write(_))) && !pending_write.is_empty()
+                    {
+                        device
+                            .write(&pending_write, now)
+                            .map_err(|_| SimI2cError::DataNack(address))?;
+                        pending_write.clear();
+                    }
+                }
+                Operation::Read(buf) => {
+                    device.read(buf, now);
+                    if self.take_corruption(address) {
+                        buf.iter_mut().for_each(|b| *b = !*b);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

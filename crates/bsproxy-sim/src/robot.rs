@@ -1,0 +1,157 @@
+//! The whole simulated robot of SPEC §9 and its device names: one I2C bus under two names, an
+//! RCB-3 on `/dev/ttyUSB0` and a loopback plug on `/dev/ttyS0`, each tty a real pty. A tty can
+//! be unplugged and plugged back in (on a new pty, with the board's state kept), as tests of a
+//! vanished device need.
+
+use std::collections::BTreeMap;
+use std::io;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Instant;
+
+use bsproxy_proto::command::BrainpackKind;
+
+use crate::i2c::{BrainpackDevice, Eeprom, SimBus};
+use crate::model::stance::Side;
+use crate::serial::{LoopbackPlug, PtyDevice, Rcb3Firmware, SerialFirmware};
+
+/// The names of the robot's one I2C bus.
+pub const I2C_BUS_NAMES: [&str; 2] = ["/dev/i2c/0", "/dev/i2c-0"];
+/// The RCB-3's tty.
+pub const RCB3_TTY: &str = "/dev/ttyUSB0";
+/// The loopback plug's tty.
+pub const LOOPBACK_TTY: &str = "/dev/ttyS0";
+
+/// Where the BrainPack sits on the bus.
+pub mod addr {
+    /// Left foot.
+    pub const LEFT_FOOT: u8 = 0x10;
+    /// Right foot.
+    pub const RIGHT_FOOT: u8 = 0x11;
+    /// IMU.
+    pub const IMU: u8 = 0x71;
+    /// Left hand.
+    pub const LEFT_HAND: u8 = 0x20;
+    /// Right hand.
+    pub const RIGHT_HAND: u8 = 0x21;
+    /// Compass.
+    pub const COMPASS: u8 = 0x1E;
+    /// The 256-byte EEPROM.
+    pub const EEPROM: u8 = 0x50;
+}
+
+struct Tty {
+    firmware: Arc<Mutex<dyn SerialFirmware>>,
+    device: Option<PtyDevice>,
+}
+
+/// The simulated robot.
+pub struct SimRobot {
+    bus: SimBus,
+    ttys: Mutex<BTreeMap<&'static str, Tty>>,
+    trace: bool,
+}
+
+impl std::fmt::Debug for SimRobot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimRobot")
+            .field("bus", &self.bus)
+            .field("ttys", &self.tty_paths())
+            .finish()
+    }
+}
+
+fn lock<T: ?Sized>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// The bus with the BrainPack of SPEC §9 attached.
+pub fn brainpack_bus(epoch: Instant) -> SimBus {
+    let bus = SimBus::new();
+    bus.attach(addr::LEFT_FOOT, BrainpackDevice::foot(Side::Left, epoch));
+    bus.attach(addr::RIGHT_FOOT, BrainpackDevice::foot(Side::Right, epoch));
+    bus.attach(addr::IMU, BrainpackDevice::imu(epoch));
+    bus.attach(
+        addr::LEFT_HAND,
+        BrainpackDevice::ids_only(BrainpackKind::Hand, epoch),
+    );
+    bus.attach(
+        addr::RIGHT_HAND,
+        BrainpackDevice::ids_only(BrainpackKind::Hand, epoch),
+    );
+    bus.attach(
+        addr::COMPASS,
+        BrainpackDevice::ids_only(BrainpackKind::Compass, epoch),
+    );
+    bus.attach(addr::EEPROM, Eeprom::default());
+    bus
+}
+
+impl SimRobot {
+    /// Powers the robot on: the bus, and both ttys on fresh ptys.
+    pub fn start(trace: bool) -> io::Result<SimRobot> {
+        let now = Instant::now();
+        let mut ttys: BTreeMap<&'static str, Tty> = BTreeMap::new();
+        let rcb3: Arc<Mutex<dyn SerialFirmware>> = Arc::new(Mutex::new(Rcb3Firmware::new(now)));
+        let plug: Arc<Mutex<dyn SerialFirmware>> = Arc::new(Mutex::new(LoopbackPlug));
+        for (name, firmware) in [(RCB3_TTY, rcb3), (LOOPBACK_TTY, plug)] {
+            let device = Some(PtyDevice::spawn(Arc::clone(&firmware), trace)?);
+            ttys.insert(name, Tty { firmware, device });
+        }
+        Ok(SimRobot {
+            bus: brainpack_bus(now),
+            ttys: Mutex::new(ttys),
+            trace,
+        })
+    }
+
+    /// The I2C bus (clones share it).
+    pub fn bus(&self) -> SimBus {
+        self.bus.clone()
+    }
+
+    /// Whether a name is the robot's I2C bus.
+    pub fn is_bus_name(name: &str) -> bool {
+        I2C_BUS_NAMES.contains(&name)
+    }
+
+    /// The tty names the robot has.
+    pub fn tty_names() -> [&'static str; 2] {
+        [RCB3_TTY, LOOPBACK_TTY]
+    }
+
+    /// The pty slave path behind a tty name, while it is plugged in.
+    pub fn tty_path(&self, name: &str) -> Option<PathBuf> {
+        lock(&self.ttys)
+            .get(name)
+            .and_then(|t| t.device.as_ref())
+            .map(|d| d.path().to_path_buf())
+    }
+
+    /// Every tty name with its current pty path (`None` while unplugged).
+    pub fn tty_paths(&self) -> Vec<(&'static str, Option<PathBuf>)> {
+        lock(&self.ttys)
+            .iter()
+            .map(|(name, t)| (*name, t.device.as_ref().map(|d| d.path().to_path_buf())))
+            .collect()
+    }
+
+    /// Unplugs a tty: its pty closes and whoever has it open sees a hangup. Returns whether it
+    /// was plugged in.
+    pub fn unplug(&self, name: &str) -> bool {
+        let device = lock(&self.ttys).get_mut(name).and_then(|t| t.device.take());
+        device.map(PtyDevice::unplug).is_some()
+    }
+
+    /// Plugs a tty back in, on a new pty, with its firmware's state kept. Returns the new path.
+    pub fn replug(&self, name: &str) -> io::Result<Option<PathBuf>> {
+        let mut ttys = lock(&self.ttys);
+        let Some(tty) = ttys.get_mut(name) else {
+            return Ok(None);
+        };
+        if tty.device.is_none() {
+            tty.device = Some(PtyDevice::spawn(Arc::clone(&tty.firmware), self.trace)?);
+        }
+        Ok(tty.device.as_ref().map(|d| d.path().to_path_buf()))
+    }
+}

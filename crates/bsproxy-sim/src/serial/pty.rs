@@ -1,0 +1,165 @@
+//! A firmware served on the master side of a pseudo-terminal, on its own thread. The slave path
+//! (`/dev/pts/N`) is what a host program opens; closing the device (unplugging it) hangs the
+//! slave up, as pulling a USB serial adapter does.
+
+use std::io;
+use std::os::fd::{AsFd, OwnedFd};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use nix::fcntl::{fcntl, FcntlArg, OFlag};
+use nix::poll::{poll, PollFd, PollFlags, PollTimeout};
+use nix::pty::openpty;
+use nix::sys::termios::{cfmakeraw, tcgetattr, tcsetattr, SetArg};
+
+use super::firmware::SerialFirmware;
+
+/// How often the serving thread looks at its stop flag.
+const POLL_MS: u16 = 20;
+/// Bytes read from the master at a time.
+const READ_CHUNK: usize = 512;
+
+/// A firmware served behind a pty; dropping it unplugs the device.
+#[derive(Debug)]
+pub struct PtyDevice {
+    path: PathBuf,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+fn to_io(e: nix::Error) -> io::Error {
+    io::Error::from_raw_os_error(e as i32)
+}
+
+impl PtyDevice {
+    /// Creates a pty and serves `firmware` on it. With `trace`, every chunk in and out is
+    /// hex-dumped on stderr.
+    pub fn spawn<F>(firmware: Arc<Mutex<F>>, trace: bool) -> io::Result<PtyDevice>
+    where
+        F: SerialFirmware + ?Sized + 'static,
+    {
+        let pty = openpty(None, None).map_err(to_io)?;
+        // Raw from the start: no echo, no line editing, whatever opens it next.
+        let mut termios = tcgetattr(&pty.slave).map_err(to_io)?;
+        cfmakeraw(&mut termios);
+        tcsetattr(&pty.slave, SetArg::TCSANOW, &termios).map_err(to_io)?;
+        // A full slave input queue (nobody reading) must drop bytes, not block the thread.
+        let flags = fcntl(&pty.master, FcntlArg::F_GETFL).map_err(to_io)?;
+        fcntl(
+            &pty.master,
+            FcntlArg::F_SETFL(OFlag::from_bits_truncate(flags) | OFlag::O_NONBLOCK),
+        )
+        .map_err(to_io)?;
+        let path = nix::unistd::ttyname(&pty.slave).map_err(to_io)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let stop = Arc::clone(&stop);
+            let name = lock(&firmware).name();
+            std::thread::Builder::new()
+                .name(format!("sim-{name}"))
+                .spawn(move || serve(pty.master, pty.slave, firmware, stop, trace))?
+        };
+        Ok(PtyDevice {
+            path,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// The slave path a host opens.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Unplugs the device: the pty is closed and the slave hangs up.
+    pub fn unplug(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(thread) = self.thread.take() {
+            // A panic in the firmware thread has already been reported on stderr.
+            let _ = thread.join();
+        }
+    }
+}
+
+impl Drop for PtyDevice {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+fn lock<F: ?Sized>(m: &Mutex<F>) -> std::sync::MutexGuard<'_, F> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// The serving loop. The slave end is held open here so the master never reads EIO while no
+/// host has the tty open.
+fn serve<F>(
+    master: OwnedFd,
+    _slave: OwnedFd,
+    firmware: Arc<Mutex<F>>,
+    stop: Arc<AtomicBool>,
+    trace: bool,
+) where
+    F: SerialFirmware + ?Sized,
+{
+    let name = lock(&firmware).name();
+    let mut buf = [0u8; READ_CHUNK];
+    let mut out = Vec::new();
+    while !stop.load(Ordering::Relaxed) {
+        let mut fds = [PollFd::new(master.as_fd(), PollFlags::POLLIN)];
+        match poll(&mut fds, PollTimeout::from(POLL_MS)) {
+            Ok(0) => continue,
+            Ok(_) => {}
+            Err(nix::Error::EINTR) => continue,
+            Err(_) => return,
+        }
+        let n = match nix::unistd::read(&master, &mut buf) {
+            Ok(n) => n,
+            Err(nix::Error::EAGAIN | nix::Error::EINTR) => continue,
+            Err(_) => return,
+        };
+        let Some(bytes) = buf.get(..n) else { continue };
+        if trace {
+            eprintln!("{name} rx {}", hex(bytes));
+        }
+        out.clear();
+        lock(&firmware).receive(bytes, Instant::now(), &mut out);
+        if !out.is_empty() {
+            if trace {
+                eprintln!("{name} tx {}", hex(&out));
+            }
+            write_all(&master, &out);
+        }
+    }
+}
+
+/// Writes what fits; a line with nobody reading loses the rest, as a real line does.
+fn write_all(master: &OwnedFd, mut data: &[u8]) {
+    let mut spins = 0;
+    while !data.is_empty() && spins < 50 {
+        match nix::unistd::write(master, data) {
+            Ok(n) => data = data.get(n..).unwrap_or_default(),
+            Err(nix::Error::EAGAIN) => {
+                spins += 1;
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            Err(nix::Error::EINTR) => {}
+            Err(_) => return,
+        }
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}

@@ -1,0 +1,95 @@
+//! The RCB-3 firmware (SPEC §7.5): handshake echo, version, positions, move, play, stop, ACK
+//! and NACK, using the frame codec of bsproxy-proto. A partial frame is dropped after 50 ms of
+//! silence, so the line resynchronises after garbage; no input can make it panic.
+
+use std::time::{Duration, Instant};
+
+use bsproxy_proto::rcb3::{self, LineItem};
+use bsproxy_proto::Rcb3Command;
+
+use super::firmware::SerialFirmware;
+use crate::model::servo::Servos;
+
+/// The version text the simulated board reports.
+pub const RCB3_VERSION_TEXT: &str = "RCB-3 Ver 1.0 KHR-2HV (bsproxy-sim)";
+
+/// The simulated RCB-3 board with its servos.
+#[derive(Debug, Clone)]
+pub struct Rcb3Firmware {
+    line: Vec<u8>,
+    last_byte: Option<Instant>,
+    servos: Servos,
+}
+
+impl Rcb3Firmware {
+    /// A board powered on at `now`, servos at home.
+    pub fn new(now: Instant) -> Self {
+        Rcb3Firmware {
+            line: Vec::new(),
+            last_byte: None,
+            servos: Servos::new(now),
+        }
+    }
+
+    /// The servo positions at `now` (for tests and views).
+    pub fn positions(&mut self, now: Instant) -> [u16; 24] {
+        self.servos.positions(now)
+    }
+
+    fn execute(&mut self, cmd: Rcb3Command, now: Instant, out: &mut Vec<u8>) {
+        match cmd {
+            Rcb3Command::Version => {
+                out.extend_from_slice(&rcb3::encode_version_reply(RCB3_VERSION_TEXT))
+            }
+            Rcb3Command::Positions => {
+                let positions = self.servos.positions(now);
+                out.extend_from_slice(&rcb3::encode_positions_reply(&positions));
+            }
+            Rcb3Command::MoveServo { servo, pos, speed } => {
+                self.servos.move_servo(now, servo, pos, speed)
+            }
+            Rcb3Command::Play(index) => self.servos.play(now, index),
+            Rcb3Command::Stop => self.servos.stop(now),
+        }
+    }
+}
+
+impl SerialFirmware for Rcb3Firmware {
+    fn name(&self) -> &'static str {
+        "rcb3"
+    }
+
+    fn receive(&mut self, bytes: &[u8], now: Instant, out: &mut Vec<u8>) {
+        let silence = Duration::from_millis(rcb3::INTERFRAME_TIMEOUT_MS);
+        if self
+            .last_byte
+            .is_some_and(|t| now.saturating_duration_since(t) > silence)
+        {
+            self.line.clear();
+        }
+        self.last_byte = Some(now);
+        self.line.extend_from_slice(bytes);
+        let mut used_total = 0;
+        while let Some((item, used)) =
+            rcb3::take_line_item(self.line.get(used_total..).unwrap_or_default())
+        {
+            used_total += used;
+            match item {
+                LineItem::Handshake => out.push(rcb3::HANDSHAKE),
+                LineItem::Command { cmd, ack } => {
+                    self.execute(cmd, now, out);
+                    if ack {
+                        out.push(rcb3::ACK);
+                    }
+                }
+                LineItem::Rejected { nack } => {
+                    if nack {
+                        out.push(rcb3::NACK);
+                    }
+                }
+                LineItem::Garbage => {}
+            }
+        }
+        self.line.drain(..used_total.min(self.line.len()));
+    }
+}

@@ -1,0 +1,31 @@
+//! The `bsproxy-sim` binary: prints the pty path as the last word of its first line and serves.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+#[test]
+fn rcb3_binary_serves_on_the_printed_path() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bsproxy-sim"))
+        .arg("rcb3")
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let path = line.split_whitespace().last().unwrap().to_string();
+    let mut port = serialport::new(&path, 115_200)
+        .timeout(Duration::from_millis(500))
+        .open_native()
+        .unwrap();
+    port.write_all(&[0x0d]).unwrap();
+    let mut echo = [0u8; 1];
+    port.read_exact(&mut echo).unwrap();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(echo, [0x0d]);
+}

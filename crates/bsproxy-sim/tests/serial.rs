@@ -1,0 +1,220 @@
+//! The RCB-3 firmware and the loopback plug over real ptys, driven from the host side through
+//! the `serialport` crate exactly as a host program opens `/dev/ttyUSB0`.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+use std::io::{Read, Write};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use bsproxy_proto::command::CommandReply;
+use bsproxy_proto::rcb3;
+use bsproxy_proto::{PlayIndex, Rcb3Command, ServoId, ServoPos, ServoSpeed};
+use bsproxy_sim::serial::{LoopbackPlug, Rcb3Firmware, RCB3_VERSION_TEXT};
+use bsproxy_sim::{PtyDevice, SimRobot};
+use serialport::{SerialPort, TTYPort};
+
+fn open(dev: &PtyDevice) -> TTYPort {
+    serialport::new(dev.path().to_string_lossy(), 115_200)
+        .timeout(Duration::from_millis(500))
+        .open_native()
+        .unwrap()
+}
+
+fn rcb3_device() -> PtyDevice {
+    PtyDevice::spawn(
+        Arc::new(Mutex::new(Rcb3Firmware::new(Instant::now()))),
+        false,
+    )
+    .unwrap()
+}
+
+fn read_exact(port: &mut TTYPort, n: usize) -> Vec<u8> {
+    let mut buf = vec![0u8; n];
+    port.read_exact(&mut buf).unwrap();
+    buf
+}
+
+fn handshake(port: &mut TTYPort) {
+    port.write_all(&[rcb3::HANDSHAKE]).unwrap();
+    assert_eq!(read_exact(port, 1), vec![rcb3::HANDSHAKE]);
+}
+
+fn send(port: &mut TTYPort, cmd: Rcb3Command) -> Result<CommandReply, rcb3::Rcb3Error> {
+    handshake(port);
+    port.write_all(rcb3::command_frame(cmd).as_bytes()).unwrap();
+    let reply = read_exact(port, rcb3::reply_len(cmd));
+    rcb3::parse_reply(cmd, &reply)
+}
+
+fn positions(port: &mut TTYPort) -> [u16; 24] {
+    match send(port, Rcb3Command::Positions).unwrap() {
+        CommandReply::Rcb3Positions(p) => p,
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn version_is_64_ascii_bytes_with_checksum() {
+    let dev = rcb3_device();
+    let mut port = open(&dev);
+    handshake(&mut port);
+    port.write_all(&[0xff, 0xff]).unwrap();
+    let reply = read_exact(&mut port, 65);
+    assert!(reply[..64].iter().all(u8::is_ascii));
+    assert_eq!(reply[64], rcb3::checksum(&reply[..64]));
+    match rcb3::parse_reply(Rcb3Command::Version, &reply).unwrap() {
+        CommandReply::Rcb3Version(v) => assert_eq!(v.as_str(), RCB3_VERSION_TEXT),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn positions_start_at_home_and_move_toward_a_target() {
+    let dev = rcb3_device();
+    let mut port = open(&dev);
+    let home = positions(&mut port);
+    assert!(home.iter().all(|&p| (1..=32767).contains(&p)));
+    // Byte-exact move frame: FE opt port speed posH posL sum.
+    handshake(&mut port);
+    let frame = [0xfe, 0x01, 0x00, 20, 0x44, 0x00];
+    port.write_all(&frame).unwrap();
+    port.write_all(&[rcb3::checksum(&frame)]).unwrap();
+    assert_eq!(read_exact(&mut port, 1), vec![rcb3::ACK]);
+    std::thread::sleep(Duration::from_millis(150));
+    let moving = positions(&mut port)[0];
+    assert!(
+        moving > home[0] && moving < 0x4400,
+        "part way at speed 20: {moving}"
+    );
+    let fast = Rcb3Command::MoveServo {
+        servo: ServoId::new(0).unwrap(),
+        pos: ServoPos::new(0x4400).unwrap(),
+        speed: ServoSpeed::new(127).unwrap(),
+    };
+    assert_eq!(send(&mut port, fast), Ok(CommandReply::Done));
+    // 1024 raw at 2000 raw/s (90 degrees in 0.15 s) takes about half a second.
+    std::thread::sleep(Duration::from_millis(800));
+    assert_eq!(positions(&mut port)[0], 0x4400);
+}
+
+#[test]
+fn play_changes_positions_and_stop_freezes_them() {
+    let dev = rcb3_device();
+    let mut port = open(&dev);
+    let home = positions(&mut port);
+    let wave = Rcb3Command::Play(PlayIndex::new(2).unwrap());
+    assert_eq!(send(&mut port, wave), Ok(CommandReply::Done));
+    std::thread::sleep(Duration::from_millis(200));
+    let during = positions(&mut port);
+    assert_ne!(during, home, "a playing motion moves servos");
+    assert_eq!(send(&mut port, Rcb3Command::Stop), Ok(CommandReply::Done));
+    let stopped = positions(&mut port);
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(
+        positions(&mut port),
+        stopped,
+        "stop holds every servo where it is"
+    );
+}
+
+#[test]
+fn every_motion_index_is_accepted() {
+    let dev = rcb3_device();
+    let mut port = open(&dev);
+    for i in 0..=84 {
+        let play = Rcb3Command::Play(PlayIndex::new(i).unwrap());
+        assert_eq!(send(&mut port, play), Ok(CommandReply::Done), "motion {i}");
+    }
+}
+
+#[test]
+fn bad_checksum_gets_nack() {
+    let dev = rcb3_device();
+    let mut port = open(&dev);
+    handshake(&mut port);
+    port.write_all(&[0xf3, 0x01, 0x00]).unwrap();
+    assert_eq!(read_exact(&mut port, 1), vec![rcb3::NACK]);
+    handshake(&mut port);
+    port.write_all(&[0xf0, 0x00]).unwrap();
+    assert_eq!(
+        read_exact(&mut port, 1),
+        vec![rcb3::NACK],
+        "a bad query is refused too"
+    );
+}
+
+#[test]
+fn recovers_after_garbage_and_a_partial_frame() {
+    let dev = rcb3_device();
+    let mut port = open(&dev);
+    // Garbage, then the start of a move that never finishes.
+    port.write_all(&[0x00, 0x42, 0x99, 0xfe, 0x01, 0x03])
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(120));
+    port.clear(serialport::ClearBuffer::Input).unwrap();
+    let p = positions(&mut port);
+    assert!(p.iter().all(|&v| v > 0));
+    assert_eq!(send(&mut port, Rcb3Command::Stop), Ok(CommandReply::Done));
+}
+
+#[test]
+fn survives_random_bytes() {
+    let dev = rcb3_device();
+    let mut port = open(&dev);
+    let mut x: u32 = 12345;
+    let noise: Vec<u8> = (0..4096)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            x as u8
+        })
+        .collect();
+    port.write_all(&noise).unwrap();
+    std::thread::sleep(Duration::from_millis(150));
+    port.clear(serialport::ClearBuffer::Input).unwrap();
+    positions(&mut port);
+}
+
+#[test]
+fn loopback_plug_echoes_every_byte() {
+    let dev = PtyDevice::spawn(Arc::new(Mutex::new(LoopbackPlug)), false).unwrap();
+    let mut port = open(&dev);
+    let data: Vec<u8> = (0..=255u8).collect();
+    port.write_all(&data).unwrap();
+    assert_eq!(read_exact(&mut port, 256), data);
+}
+
+#[test]
+fn unplugged_tty_hangs_up_and_replug_keeps_the_board_state() {
+    let robot = SimRobot::start(false).unwrap();
+    let path = robot.tty_path("/dev/ttyUSB0").unwrap();
+    let mut port = serialport::new(path.to_string_lossy(), 115_200)
+        .timeout(Duration::from_millis(300))
+        .open_native()
+        .unwrap();
+    let target = Rcb3Command::MoveServo {
+        servo: ServoId::new(5).unwrap(),
+        pos: ServoPos::new(17000).unwrap(),
+        speed: ServoSpeed::new(127).unwrap(),
+    };
+    assert_eq!(send(&mut port, target), Ok(CommandReply::Done));
+    assert!(robot.unplug("/dev/ttyUSB0"));
+    assert!(robot.tty_path("/dev/ttyUSB0").is_none());
+    let mut buf = [0u8; 1];
+    let gone = port
+        .write_all(&[rcb3::HANDSHAKE])
+        .and_then(|_| port.read(&mut buf));
+    assert!(
+        gone.is_err() || gone.is_ok_and(|n| n == 0),
+        "a hung-up tty does not answer"
+    );
+    let new_path = robot.replug("/dev/ttyUSB0").unwrap().unwrap();
+    let mut port = serialport::new(new_path.to_string_lossy(), 115_200)
+        .timeout(Duration::from_millis(500))
+        .open_native()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(positions(&mut port)[5], 17000);
+}
