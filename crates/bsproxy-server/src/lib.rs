@@ -1,1 +1,29 @@
-//! placeholder
+//! The bsproxy daemon: serves a robot's I2C buses and serial ports to controllers on the network
+//! over the BotSense IP Proxy protocol (see SPEC.md).
+//!
+//! Layout:
+//! - [`server`]: [`run`], the accept loop (client limit, `--allow-from`), one task per
+//!   connection, graceful shutdown.
+//! - [`connection`]: one client's stream: framing, in-order service, timeouts.
+//! - [`dispatch`]: what each request does, against the connection's [`handles`].
+//! - [`device`]: the registry of shared, reference-counted system resources, each owned by an
+//!   actor on its own thread, and the I2C and serial backends.
+//! - [`policy`], [`access`]: which device names may be opened and who may connect.
+//! - [`config`], [`logging`], [`version`], [`notify`]: the daemon's settings, runtime log level,
+//!   version reply and systemd readiness.
+
+pub mod access;
+pub mod cli;
+pub mod config;
+pub mod connection;
+pub mod device;
+pub mod dispatch;
+pub mod handles;
+pub mod logging;
+pub mod notify;
+pub mod policy;
+pub mod server;
+pub mod version;
+
+pub use config::{Config, DeviceSource};
+pub use server::{run, ServerError};

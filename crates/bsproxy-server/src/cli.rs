@@ -1,0 +1,285 @@
+//! The command line and the optional TOML file (`--config PATH`); flags override the file,
+//! which overrides the defaults.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use bsproxy_proto::LogLevel;
+use clap::Parser;
+use ipnet::IpNet;
+use serde::Deserialize;
+
+use crate::access::AllowFrom;
+use crate::config::{self, Config, DeviceSource, HANDLE_SPACE};
+use crate::logging::DEFAULT_LEVEL;
+use crate::policy::{DevicePolicy, DEFAULT_ALLOW};
+
+/// The default listen address: local only.
+pub const DEFAULT_LISTEN: &str = "127.0.0.1:9195";
+
+/// bsproxy: serves a robot's I2C buses and serial ports over the BotSense IP Proxy protocol.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+pub struct Args {
+    /// A TOML file with any of the settings below (flags override it).
+    #[arg(long, value_name = "PATH")]
+    pub config: Option<PathBuf>,
+    /// Address to listen on; repeat for several (IPv4 and IPv6). Default 127.0.0.1:9195; use
+    /// 0.0.0.0:9195 or [::]:9195 to accept remote clients.
+    #[arg(long, value_name = "ADDR")]
+    pub listen: Vec<SocketAddr>,
+    /// Serve the simulated KHR-2 robot with its BrainPack instead of real devices.
+    #[arg(long)]
+    pub sim: bool,
+    /// Clients served at once.
+    #[arg(long, value_name = "N")]
+    pub max_clients: Option<usize>,
+    /// Open handles per client (at most 256).
+    #[arg(long, value_name = "N")]
+    pub max_handles: Option<usize>,
+    /// A device name pattern clients may open; repeat for several (replaces the default list).
+    #[arg(long, value_name = "GLOB")]
+    pub allow_device: Vec<String>,
+    /// A network allowed to connect, e.g. 192.168.1.0/24; repeat for several (default: anyone
+    /// who can reach the listen address).
+    #[arg(long, value_name = "CIDR")]
+    pub allow_from: Vec<IpNet>,
+    /// Diagnostics level: 0..6 or off, error, diag1..diag5 (default 3, diag2). 6 hex-dumps every frame.
+    #[arg(long, value_name = "LEVEL", value_parser = parse_level)]
+    pub log_level: Option<LogLevel>,
+    /// Log to this file (appended) instead of stderr.
+    #[arg(long, value_name = "PATH")]
+    pub log_file: Option<PathBuf>,
+    /// Seconds a partial request may stall before the client is cut off.
+    #[arg(long, value_name = "SECS")]
+    pub frame_timeout: Option<f64>,
+    /// Seconds a client may stay idle between requests before it is disconnected (default: no limit).
+    #[arg(long, value_name = "SECS")]
+    pub idle_timeout: Option<f64>,
+    /// Milliseconds a device operation may take before it fails with a timeout.
+    #[arg(long, value_name = "MS")]
+    pub device_timeout_ms: Option<u64>,
+    /// Milliseconds a raw serial read waits for its bytes.
+    #[arg(long, value_name = "MS")]
+    pub serial_read_timeout_ms: Option<u64>,
+}
+
+fn parse_level(text: &str) -> Result<LogLevel, String> {
+    LogLevel::parse(text).ok_or_else(|| {
+        format!("'{text}' is not a log level: use 0..6 or off, error, diag1..diag5")
+    })
+}
+
+/// A log level in the file: a number or a name.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+enum FileLevel {
+    Number(u8),
+    Name(String),
+}
+
+/// The TOML file: the same settings as the flags, in kebab-case.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+struct FileConfig {
+    listen: Option<Vec<SocketAddr>>,
+    sim: Option<bool>,
+    max_clients: Option<usize>,
+    max_handles: Option<usize>,
+    allow_device: Option<Vec<String>>,
+    allow_from: Option<Vec<String>>,
+    log_level: Option<FileLevel>,
+    log_file: Option<PathBuf>,
+    frame_timeout: Option<f64>,
+    idle_timeout: Option<f64>,
+    device_timeout_ms: Option<u64>,
+    serial_read_timeout_ms: Option<u64>,
+}
+
+/// A setting that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum SettingsError {
+    /// The file cannot be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not valid.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value is out of its range.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// The daemon's settings, resolved.
+#[derive(Debug)]
+pub struct Settings {
+    /// Addresses to listen on.
+    pub listen: Vec<SocketAddr>,
+    /// Serve the simulated robot.
+    pub sim: bool,
+    /// The log level at start.
+    pub log_level: LogLevel,
+    /// The log file, if any.
+    pub log_file: Option<PathBuf>,
+    /// The server configuration, devices left to the caller ([`DeviceSource::Linux`] here).
+    pub config: Config,
+}
+
+fn read_file(path: &Path) -> Result<FileConfig, SettingsError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SettingsError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    toml::from_str(&text).map_err(|e| SettingsError::Parse {
+        path: path.to_path_buf(),
+        message: e.message().to_string(),
+    })
+}
+
+fn seconds(what: &str, secs: f64) -> Result<Duration, SettingsError> {
+    Duration::try_from_secs_f64(secs)
+        .ok()
+        .filter(|d| !d.is_zero())
+        .ok_or_else(|| SettingsError::Invalid(format!("{what} must be a positive number of seconds, not {secs}")))
+}
+
+impl Settings {
+    /// Resolves the flags over the file over the defaults.
+    pub fn resolve(args: Args) -> Result<Settings, SettingsError> {
+        let file = match &args.config {
+            Some(path) => read_file(path)?,
+            None => FileConfig::default(),
+        };
+        let listen = if !args.listen.is_empty() {
+            args.listen
+        } else if let Some(listen) = file.listen.filter(|l| !l.is_empty()) {
+            listen
+        } else {
+            vec![DEFAULT_LISTEN
+                .parse()
+                .map_err(|_| SettingsError::Invalid("bad default listen address".into()))?]
+        };
+        let log_level = match (args.log_level, file.log_level) {
+            (Some(level), _) => level,
+            (None, Some(FileLevel::Number(n))) => LogLevel::new(n)
+                .map_err(|e| SettingsError::Invalid(format!("log-level: {e}")))?,
+            (None, Some(FileLevel::Name(name))) => parse_level(&name).map_err(SettingsError::Invalid)?,
+            (None, None) => LogLevel::clamped(DEFAULT_LEVEL),
+        };
+        let mut config = Config::new(DeviceSource::Linux);
+        config.max_clients = args.max_clients.or(file.max_clients).unwrap_or(config::DEFAULT_MAX_CLIENTS);
+        if config.max_clients == 0 {
+            return Err(SettingsError::Invalid("--max-clients must be at least 1".into()));
+        }
+        config.max_handles = args.max_handles.or(file.max_handles).unwrap_or(config::DEFAULT_MAX_HANDLES);
+        if !(1..=HANDLE_SPACE).contains(&config.max_handles) {
+            return Err(SettingsError::Invalid(format!(
+                "--max-handles must be 1..{HANDLE_SPACE} (a handle is one byte), not {}",
+                config.max_handles
+            )));
+        }
+        let patterns = if !args.allow_device.is_empty() {
+            args.allow_device
+        } else {
+            file.allow_device
+                .unwrap_or_else(|| DEFAULT_ALLOW.iter().map(|s| s.to_string()).collect())
+        };
+        config.policy =
+            DevicePolicy::new(&patterns).map_err(|e| SettingsError::Invalid(e.to_string()))?;
+        let nets = if !args.allow_from.is_empty() {
+            args.allow_from
+        } else {
+            file.allow_from
+                .unwrap_or_default()
+                .iter()
+                .map(|s| {
+                    s.parse::<IpNet>().map_err(|_| {
+                        SettingsError::Invalid(format!("allow-from '{s}' is not a CIDR network like 192.168.1.0/24"))
+                    })
+                })
+                .collect::<Result<_, _>>()?
+        };
+        config.allow_from = AllowFrom::new(nets);
+        if let Some(secs) = args.frame_timeout.or(file.frame_timeout) {
+            config.frame_timeout = seconds("--frame-timeout", secs)?;
+        }
+        if let Some(secs) = args.idle_timeout.or(file.idle_timeout) {
+            config.idle_timeout = Some(seconds("--idle-timeout", secs)?);
+        }
+        if let Some(ms) = args.device_timeout_ms.or(file.device_timeout_ms) {
+            config.device_timeout = Duration::from_millis(ms.max(1));
+        }
+        if let Some(ms) = args.serial_read_timeout_ms.or(file.serial_read_timeout_ms) {
+            config.serial_read_timeout = Duration::from_millis(ms);
+        }
+        Ok(Settings {
+            listen,
+            sim: args.sim || file.sim.unwrap_or(false),
+            log_level,
+            log_file: args.log_file.or(file.log_file),
+            config,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn resolve(argv: &[&str]) -> Result<Settings, SettingsError> {
+        Settings::resolve(Args::try_parse_from(std::iter::once("bsproxy").chain(argv.iter().copied())).unwrap())
+    }
+
+    #[test]
+    fn defaults() {
+        let s = resolve(&[]).unwrap();
+        assert_eq!(s.listen, vec!["127.0.0.1:9195".parse().unwrap()]);
+        assert_eq!(s.config.max_clients, 16);
+        assert_eq!(s.config.max_handles, 32);
+        assert_eq!(s.log_level.get(), 3);
+        assert!(!s.sim);
+    }
+
+    #[test]
+    fn flags_override_the_file() {
+        let path = std::env::temp_dir().join(format!("bsproxy-cli-{}.toml", std::process::id()));
+        std::fs::write(
+            &path,
+            "listen = [\"127.0.0.1:7000\", \"[::1]:7000\"]\nmax-clients = 4\nlog-level = \"diag4\"\nsim = true\nallow-from = [\"10.0.0.0/8\"]\n",
+        )
+        .unwrap();
+        let p = path.to_str().unwrap();
+        let s = resolve(&["--config", p]).unwrap();
+        assert_eq!(s.listen.len(), 2);
+        assert_eq!(s.config.max_clients, 4);
+        assert_eq!(s.log_level.get(), 5);
+        assert!(s.sim);
+        let s = resolve(&["--config", p, "--max-clients", "9", "--log-level", "error"]).unwrap();
+        assert_eq!(s.config.max_clients, 9);
+        assert_eq!(s.log_level.get(), 1);
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn bad_values_are_clear_errors() {
+        assert!(resolve(&["--max-handles", "300"]).unwrap_err().to_string().contains("1..256"));
+        assert!(resolve(&["--max-clients", "0"]).is_err());
+        assert!(Args::try_parse_from(["bsproxy", "--log-level", "loud"]).is_err());
+        let path = std::env::temp_dir().join(format!("bsproxy-cli-bad-{}.toml", std::process::id()));
+        std::fs::write(&path, "max-clientz = 3\n").unwrap();
+        let err = resolve(&["--config", path.to_str().unwrap()]).unwrap_err().to_string();
+        assert!(err.contains("max-clientz"), "{err}");
+        std::fs::remove_file(&path).unwrap();
+    }
+}

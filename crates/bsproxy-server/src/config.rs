@@ -1,0 +1,86 @@
+//! The daemon's runtime settings, as [`run`](crate::run) takes them, with the defaults of the
+//! daemon issue. The command line and the TOML file are turned into this by [`cli`](crate::cli).
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use bsproxy_sim::SimRobot;
+
+use crate::access::AllowFrom;
+use crate::policy::DevicePolicy;
+
+/// Default `--max-clients`.
+pub const DEFAULT_MAX_CLIENTS: usize = 16;
+/// Default `--max-handles` per client.
+pub const DEFAULT_MAX_HANDLES: usize = 32;
+/// The most handles a connection can have: a handle is a `u8`.
+pub const HANDLE_SPACE: usize = 256;
+/// Default time a partial frame may stall before the peer is cut off.
+pub const DEFAULT_FRAME_TIMEOUT: Duration = Duration::from_secs(10);
+/// Default time a response may take to be written (a peer that never reads is cut off).
+pub const DEFAULT_WRITE_TIMEOUT: Duration = Duration::from_secs(10);
+/// Default deadline of a device operation.
+pub const DEFAULT_DEVICE_TIMEOUT: Duration = Duration::from_secs(2);
+/// Default time a raw serial read waits for its bytes.
+pub const DEFAULT_SERIAL_READ_TIMEOUT: Duration = Duration::from_millis(100);
+
+/// Where devices come from.
+#[derive(Clone)]
+pub enum DeviceSource {
+    /// Real Linux devices: `/dev/i2c-N` and ttys.
+    Linux,
+    /// The simulated robot of SPEC §9.
+    Sim(Arc<SimRobot>),
+}
+
+impl std::fmt::Debug for DeviceSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DeviceSource::Linux => f.write_str("Linux"),
+            DeviceSource::Sim(_) => f.write_str("Sim"),
+        }
+    }
+}
+
+/// Everything the server needs besides its listeners.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// Connections served at once; the next one gets the `'e'` frame and is closed.
+    pub max_clients: usize,
+    /// Open handles per connection (at most 256).
+    pub max_handles: usize,
+    /// Which device names may be opened.
+    pub policy: DevicePolicy,
+    /// Who may connect.
+    pub allow_from: AllowFrom,
+    /// How long a partial frame may stall.
+    pub frame_timeout: Duration,
+    /// How long a connection may sit idle between requests (`None`: forever).
+    pub idle_timeout: Option<Duration>,
+    /// How long writing one response may take.
+    pub write_timeout: Duration,
+    /// The deadline of every device operation.
+    pub device_timeout: Duration,
+    /// How long a raw serial read waits for `rlen` bytes.
+    pub serial_read_timeout: Duration,
+    /// Where devices come from.
+    pub devices: DeviceSource,
+}
+
+impl Config {
+    /// The defaults, with devices from `devices`.
+    pub fn new(devices: DeviceSource) -> Config {
+        Config {
+            max_clients: DEFAULT_MAX_CLIENTS,
+            max_handles: DEFAULT_MAX_HANDLES,
+            policy: DevicePolicy::default_policy(),
+            allow_from: AllowFrom::default(),
+            frame_timeout: DEFAULT_FRAME_TIMEOUT,
+            idle_timeout: None,
+            write_timeout: DEFAULT_WRITE_TIMEOUT,
+            device_timeout: DEFAULT_DEVICE_TIMEOUT,
+            serial_read_timeout: DEFAULT_SERIAL_READ_TIMEOUT,
+            devices,
+        }
+    }
+}

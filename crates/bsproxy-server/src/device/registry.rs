@@ -1,0 +1,120 @@
+//! The registry of open system resources, keyed by the canonical resource: two clients opening
+//! feet on `/dev/i2c-0` (or on `/dev/i2c/0`, its other name) share one bus and one actor. The
+//! registry holds only weak references; the handles in the connections' tables hold the
+//! resource open.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::{Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use bsproxy_proto::LineSettings;
+
+use super::actor::{ActorConfig, DeviceHandle, Opener, WeakHandle};
+
+/// The identity of a system resource.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum ResourceKey {
+    /// A real I2C bus by its canonical path.
+    I2cPath(PathBuf),
+    /// A real tty by its canonical path.
+    TtyPath(PathBuf),
+    /// The simulated robot's I2C bus.
+    SimBus,
+    /// A simulated robot's tty, by name.
+    SimTty(&'static str),
+}
+
+struct Entry {
+    handle: WeakHandle,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// The registry.
+pub struct Registry {
+    entries: Mutex<HashMap<ResourceKey, Entry>>,
+    config: ActorConfig,
+}
+
+impl std::fmt::Debug for Registry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Registry")
+            .field("open", &self.open_count())
+            .finish()
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+impl Registry {
+    /// An empty registry whose actors run with `config`.
+    pub fn new(config: ActorConfig) -> Registry {
+        Registry {
+            entries: Mutex::new(HashMap::new()),
+            config,
+        }
+    }
+
+    /// The actor for a resource, started if none is running. `settings` are the line settings
+    /// a new serial actor opens with.
+    pub fn handle(
+        &self,
+        key: ResourceKey,
+        name: &str,
+        opener: impl FnOnce() -> Opener,
+        settings: LineSettings,
+    ) -> std::io::Result<DeviceHandle> {
+        let mut entries = lock(&self.entries);
+        if let Some(handle) = entries.get(&key).and_then(|e| e.handle.upgrade()) {
+            return Ok(handle);
+        }
+        // Forget actors that have finished; a stopping one is handed to its successor.
+        entries.retain(|_, e| {
+            e.handle.upgrade().is_some() || e.thread.as_ref().is_some_and(|t| !t.is_finished())
+        });
+        let previous = entries.get_mut(&key).and_then(|e| e.thread.take());
+        let (handle, thread) =
+            DeviceHandle::spawn(name, opener(), settings, self.config, previous)?;
+        entries.insert(
+            key,
+            Entry {
+                handle: handle.downgrade(),
+                thread: Some(thread),
+            },
+        );
+        Ok(handle)
+    }
+
+    /// How many resources are open (have a live handle).
+    pub fn open_count(&self) -> usize {
+        lock(&self.entries)
+            .values()
+            .filter(|e| e.handle.upgrade().is_some())
+            .count()
+    }
+
+    /// Waits up to `limit` for every actor thread to end (each closes its resource). Returns
+    /// whether all ended; a thread stuck in a stalled device is left behind.
+    pub fn join_all(&self, limit: Duration) -> bool {
+        let threads: Vec<JoinHandle<()>> = lock(&self.entries)
+            .values_mut()
+            .filter_map(|e| e.thread.take())
+            .collect();
+        let deadline = Instant::now() + limit;
+        let mut all = true;
+        for thread in threads {
+            while !thread.is_finished() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            if thread.is_finished() {
+                let _ = thread.join();
+            } else {
+                all = false;
+            }
+        }
+        all
+    }
+}

@@ -1,0 +1,94 @@
+//! A connection's handle table (SPEC §5): handles are per connection, a `u8` from 0, the lowest
+//! free number first, reused once closed. Dropping the table (the connection ending, however it
+//! ends) releases every device it held.
+
+use bsproxy_proto::{DevType, Handle, I2cAddr};
+
+use crate::device::DeviceHandle;
+
+/// One open handle.
+#[derive(Debug, Clone)]
+pub struct OpenHandle {
+    /// What it was opened as.
+    pub dev_type: DevType,
+    /// Its address (BrainPack types).
+    pub addr: Option<I2cAddr>,
+    /// The name it was opened with.
+    pub name: String,
+    /// The resource's actor.
+    pub device: DeviceHandle,
+}
+
+/// The table.
+#[derive(Debug)]
+pub struct HandleTable {
+    slots: Vec<Option<OpenHandle>>,
+    max: usize,
+}
+
+impl HandleTable {
+    /// An empty table holding at most `max` handles.
+    pub fn new(max: usize) -> HandleTable {
+        HandleTable {
+            slots: Vec::new(),
+            max: max.min(usize::from(u8::MAX) + 1),
+        }
+    }
+
+    /// The limit.
+    pub fn max(&self) -> usize {
+        self.max
+    }
+
+    /// Open handles.
+    pub fn len(&self) -> usize {
+        self.slots.iter().filter(|s| s.is_some()).count()
+    }
+
+    /// Whether none is open.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Stores a handle under the lowest free number, or gives it back if the table is full.
+    pub fn insert(&mut self, open: OpenHandle) -> Result<Handle, OpenHandle> {
+        let free = self.slots.iter().position(Option::is_none);
+        let index = match free {
+            Some(i) => i,
+            None if self.slots.len() < self.max => {
+                self.slots.push(None);
+                self.slots.len() - 1
+            }
+            None => return Err(open),
+        };
+        let Ok(number) = u8::try_from(index) else {
+            return Err(open);
+        };
+        match self.slots.get_mut(index) {
+            Some(slot) => {
+                *slot = Some(open);
+                Ok(Handle(number))
+            }
+            None => Err(open),
+        }
+    }
+
+    /// The handle, if open.
+    pub fn get(&self, handle: Handle) -> Option<&OpenHandle> {
+        self.slots.get(usize::from(handle.0)).and_then(Option::as_ref)
+    }
+
+    /// The type of an open handle.
+    pub fn dev_type(&self, handle: Handle) -> Option<DevType> {
+        self.get(handle).map(|h| h.dev_type)
+    }
+
+    /// Closes a handle, returning what it held.
+    pub fn remove(&mut self, handle: Handle) -> Option<OpenHandle> {
+        let removed = self.slots.get_mut(usize::from(handle.0)).and_then(Option::take);
+        while matches!(self.slots.last(), Some(None)) {
+            self.slots.pop();
+        }
+        removed
+    }
+}

@@ -1,0 +1,86 @@
+//! The runtime diagnostics level of SPEC §4, driving tracing: 0 off, 1 error, 2 warn (diag1),
+//! 3 info (diag2, the default: connects, opens, closes), 4 debug, 5 trace, 6 trace plus a hex
+//! dump of every frame. A Log request changes it while the daemon runs.
+
+use std::fs::OpenOptions;
+use std::io::{self, IsTerminal};
+use std::path::Path;
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::Mutex;
+
+use bsproxy_proto::LogLevel;
+use tracing::{Level, Metadata};
+use tracing_subscriber::filter::filter_fn;
+use tracing_subscriber::prelude::*;
+
+/// The tracing target of the per-frame hex dumps, shown only at level 6.
+pub const FRAMES_TARGET: &str = "bsproxy::frames";
+/// The level a daemon starts at unless told otherwise.
+pub const DEFAULT_LEVEL: u8 = 3;
+
+static LEVEL: AtomicU8 = AtomicU8::new(DEFAULT_LEVEL);
+
+/// Sets the level in force.
+pub fn set_level(level: LogLevel) {
+    LEVEL.store(level.get(), Ordering::Relaxed);
+}
+
+/// The level in force.
+pub fn level() -> LogLevel {
+    LogLevel::clamped(LEVEL.load(Ordering::Relaxed))
+}
+
+/// Whether frames are hex-dumped: checked before formatting a dump.
+pub fn frames_enabled() -> bool {
+    LEVEL.load(Ordering::Relaxed) >= LogLevel::MAX.get()
+}
+
+fn enabled(meta: &Metadata<'_>) -> bool {
+    let level = LEVEL.load(Ordering::Relaxed);
+    if meta.target() == FRAMES_TARGET {
+        return level >= LogLevel::MAX.get();
+    }
+    let needed = match *meta.level() {
+        Level::ERROR => 1,
+        Level::WARN => 2,
+        Level::INFO => 3,
+        Level::DEBUG => 4,
+        Level::TRACE => 5,
+    };
+    level >= needed
+}
+
+/// Installs the global subscriber: stderr, or `file` (appended) if given.
+pub fn init(file: Option<&Path>) -> io::Result<()> {
+    let filter = filter_fn(enabled);
+    let result = match file {
+        Some(path) => {
+            let file = OpenOptions::new().create(true).append(true).open(path)?;
+            let layer = tracing_subscriber::fmt::layer()
+                .with_ansi(false)
+                .with_writer(Mutex::new(file))
+                .with_filter(filter);
+            tracing_subscriber::registry().with(layer).try_init()
+        }
+        None => {
+            let layer = tracing_subscriber::fmt::layer()
+                .with_ansi(io::stderr().is_terminal())
+                .with_writer(io::stderr)
+                .with_filter(filter);
+            tracing_subscriber::registry().with(layer).try_init()
+        }
+    };
+    result.map_err(io::Error::other)
+}
+
+/// A frame as hex, for the level-6 dumps.
+pub fn hex(bytes: &[u8]) -> String {
+    let mut out = String::with_capacity(bytes.len() * 3);
+    for (i, b) in bytes.iter().enumerate() {
+        if i > 0 {
+            out.push(' ');
+        }
+        out.push_str(&format!("{b:02x}"));
+    }
+    out
+}

@@ -1,0 +1,157 @@
+//! The server: [`run`] takes bound listeners, a configuration and a shutdown token, accepts on
+//! every listener, keeps the client limit, and runs one task per connection. On shutdown it
+//! stops accepting, lets each connection finish the request it is serving, then closes every
+//! device.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use bsproxy_proto::Response;
+use tokio::io::AsyncWriteExt;
+use tokio::net::{TcpListener, TcpStream};
+use tokio::sync::Semaphore;
+use tokio_util::sync::CancellationToken;
+use tokio_util::task::TaskTracker;
+
+use crate::config::Config;
+use crate::connection;
+use crate::dispatch::Shared;
+
+/// How long a turned-away client gets to take its error frame.
+const REFUSAL_WRITE: Duration = Duration::from_secs(1);
+/// Turned-away clients being answered at once; past this they are just closed.
+const REFUSALS_IN_FLIGHT: usize = 64;
+/// How long shutdown waits for device threads to close their devices.
+const DEVICE_CLOSE_WAIT: Duration = Duration::from_secs(3);
+/// Accept-error backoff bounds.
+const BACKOFF_START: Duration = Duration::from_millis(10);
+const BACKOFF_MAX: Duration = Duration::from_secs(1);
+
+/// Why the server could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ServerError {
+    /// No listener was given.
+    #[error("no listener to serve on")]
+    NoListener,
+}
+
+/// Serves on `listeners` until `shutdown` is cancelled.
+pub async fn run(
+    listeners: Vec<TcpListener>,
+    config: Config,
+    shutdown: CancellationToken,
+) -> Result<(), ServerError> {
+    if listeners.is_empty() {
+        return Err(ServerError::NoListener);
+    }
+    let max_clients = config.max_clients;
+    let shared = Arc::new(Shared::new(config));
+    let clients = Arc::new(Semaphore::new(max_clients));
+    let refusals = Arc::new(Semaphore::new(REFUSALS_IN_FLIGHT));
+    let tracker = TaskTracker::new();
+    for listener in listeners {
+        let accept = Accept {
+            listener,
+            shared: Arc::clone(&shared),
+            clients: Arc::clone(&clients),
+            refusals: Arc::clone(&refusals),
+            tracker: tracker.clone(),
+            shutdown: shutdown.clone(),
+            max_clients,
+        };
+        tracker.spawn(accept.run());
+    }
+    shutdown.cancelled().await;
+    tracker.close();
+    tracker.wait().await;
+    tracing::info!("all connections closed; closing devices");
+    let registry_owner = Arc::clone(&shared);
+    drop(shared);
+    let closed = tokio::task::spawn_blocking(move || {
+        registry_owner.registry.join_all(DEVICE_CLOSE_WAIT)
+    })
+    .await
+    .unwrap_or(false);
+    if !closed {
+        tracing::warn!("a device did not close in time (stalled); exiting anyway");
+    }
+    Ok(())
+}
+
+struct Accept {
+    listener: TcpListener,
+    shared: Arc<Shared>,
+    clients: Arc<Semaphore>,
+    refusals: Arc<Semaphore>,
+    tracker: TaskTracker,
+    shutdown: CancellationToken,
+    max_clients: usize,
+}
+
+impl Accept {
+    async fn run(self) {
+        let mut backoff = BACKOFF_START;
+        loop {
+            let accepted = tokio::select! {
+                _ = self.shutdown.cancelled() => return,
+                accepted = self.listener.accept() => accepted,
+            };
+            match accepted {
+                Ok((stream, peer)) => {
+                    backoff = BACKOFF_START;
+                    self.admit(stream, peer);
+                }
+                Err(e) => {
+                    // Out of file descriptors and the like: wait, then try again.
+                    tracing::warn!(error = %e, "accept failed; retrying in {} ms", backoff.as_millis());
+                    tokio::select! {
+                        _ = self.shutdown.cancelled() => return,
+                        _ = tokio::time::sleep(backoff) => {}
+                    }
+                    backoff = (backoff * 2).min(BACKOFF_MAX);
+                }
+            }
+        }
+    }
+
+    fn admit(&self, stream: TcpStream, peer: SocketAddr) {
+        if !self.shared.config.allow_from.permits(peer.ip()) {
+            tracing::info!(%peer, "refused: not in --allow-from");
+            return;
+        }
+        match Arc::clone(&self.clients).try_acquire_owned() {
+            Ok(permit) => {
+                let shared = Arc::clone(&self.shared);
+                let shutdown = self.shutdown.clone();
+                self.tracker.spawn(async move {
+                    tracing::info!(%peer, "connected");
+                    let ending = connection::serve(stream, peer, shared, shutdown).await;
+                    tracing::info!(%peer, ?ending, "disconnected");
+                    drop(permit);
+                });
+            }
+            Err(_) => {
+                let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {
+                    return;
+                };
+                let max = self.max_clients;
+                tracing::info!(%peer, "refused: client limit {max} reached");
+                self.tracker.spawn(async move {
+                    refuse(stream, max).await;
+                    drop(permit);
+                });
+            }
+        }
+    }
+}
+
+/// Tells a client there is no room (SPEC §1) and closes.
+async fn refuse(mut stream: TcpStream, max: usize) {
+    let text = format!("server is full: {max} clients connected (--max-clients {max})");
+    let mut buf = Vec::new();
+    if Response::error_frame(&text).encode(&mut buf).is_ok() {
+        let _ = tokio::time::timeout(REFUSAL_WRITE, stream.write_all(&buf)).await;
+    }
+    let _ = stream.shutdown().await;
+}
