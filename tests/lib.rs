@@ -1,1 +1,251 @@
-//! placeholder
+//! The end-to-end harness: the daemon in process through `run()` (when a test needs the
+//! simulated robot's fault injection) or as the real `bsproxy` binary, always over real TCP on
+//! port 0, and a byte-level protocol client.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+#![allow(missing_debug_implementations)]
+
+use std::io::{BufRead, BufReader};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::time::Duration;
+
+use bsproxy_proto::{
+    decode_response_frame, AsciiZ, DevType, Handle, I2cAddr, Request, Response, Tid,
+};
+use bsproxy_server::{run, Config, DeviceSource};
+use bsproxy_sim::SimRobot;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpListener, TcpStream};
+use tokio::task::JoinHandle;
+use tokio_util::sync::CancellationToken;
+
+/// How long a test waits for any one answer before it fails.
+pub const ANSWER_WAIT: Duration = Duration::from_secs(10);
+
+/// A daemon running in this process on the simulated robot.
+pub struct Server {
+    /// Where it listens.
+    pub addr: SocketAddr,
+    /// The robot, for fault injection.
+    pub robot: Arc<SimRobot>,
+    shutdown: CancellationToken,
+    task: JoinHandle<()>,
+}
+
+impl Server {
+    /// A server with the default configuration.
+    pub async fn start() -> Server {
+        Server::start_with(|_| {}).await
+    }
+
+    /// A server with an adjusted configuration.
+    pub async fn start_with(adjust: impl FnOnce(&mut Config)) -> Server {
+        let robot = Arc::new(SimRobot::start(false).unwrap());
+        let mut config = Config::new(DeviceSource::Sim(Arc::clone(&robot)));
+        adjust(&mut config);
+        let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let shutdown = CancellationToken::new();
+        let task = tokio::spawn({
+            let shutdown = shutdown.clone();
+            async move { run(vec![listener], config, shutdown).await.unwrap() }
+        });
+        Server {
+            addr,
+            robot,
+            shutdown,
+            task,
+        }
+    }
+
+    /// A new connection.
+    pub async fn connect(&self) -> Conn {
+        Conn::connect(self.addr).await
+    }
+
+    /// Stops the server and waits until it has.
+    pub async fn stop(self) {
+        self.shutdown.cancel();
+        tokio::time::timeout(ANSWER_WAIT, self.task)
+            .await
+            .unwrap()
+            .unwrap();
+    }
+}
+
+/// The real `bsproxy` binary, with `--sim`.
+pub struct Daemon {
+    /// Where it listens.
+    pub addr: SocketAddr,
+    /// The process.
+    pub child: Child,
+}
+
+/// Where the `bsproxy` binary is: `$BSPROXY_BIN`, or next to this test binary's directory
+/// (cargo builds it for bsproxy-server's own integration tests in the same run).
+pub fn daemon_path() -> PathBuf {
+    if let Some(path) = std::env::var_os("BSPROXY_BIN") {
+        return PathBuf::from(path);
+    }
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().and_then(|d| d.parent()).unwrap();
+    let path = dir.join("bsproxy");
+    assert!(
+        path.exists(),
+        "{} is missing: run the whole suite (cargo test --workspace) or `cargo build -p bsproxy-server` first",
+        path.display()
+    );
+    path
+}
+
+impl Daemon {
+    /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` and reads its listen address.
+    pub fn start(args: &[&str]) -> Daemon {
+        let mut child = Command::new(daemon_path())
+            .args(["--sim", "--listen", "127.0.0.1:0"])
+            .args(args)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut reader = BufReader::new(child.stderr.take().unwrap());
+        let mut line = String::new();
+        reader.read_line(&mut line).unwrap();
+        let addr = line
+            .split_whitespace()
+            .skip_while(|w| *w != "on")
+            .nth(1)
+            .and_then(|a| a.trim_end_matches([',', ';']).parse().ok())
+            .unwrap_or_else(|| panic!("no listen address in {line:?}"));
+        // Keep draining stderr so the daemon never blocks on a full pipe.
+        std::thread::spawn(move || {
+            let mut sink = String::new();
+            while reader.read_line(&mut sink).is_ok_and(|n| n > 0) {
+                sink.clear();
+            }
+        });
+        Daemon { addr, child }
+    }
+
+    /// Sends SIGTERM.
+    pub fn terminate(&self) {
+        let pid = i32::try_from(self.child.id()).unwrap();
+        // SAFETY: kill(2) with a pid we own and a valid signal number has no memory effects.
+        let rc = unsafe { libc::kill(pid, libc::SIGTERM) };
+        assert_eq!(rc, 0);
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A byte-level protocol client.
+pub struct Conn {
+    /// The socket.
+    pub stream: TcpStream,
+    tid: u8,
+}
+
+/// Hex to bytes: "6c 01 01 02".
+pub fn hex(s: &str) -> Vec<u8> {
+    s.split_whitespace()
+        .map(|b| u8::from_str_radix(b, 16).unwrap())
+        .collect()
+}
+
+/// A name as a zstr field.
+pub fn name(s: &str) -> AsciiZ {
+    AsciiZ::new("name", s).unwrap()
+}
+
+impl Conn {
+    /// Connects.
+    pub async fn connect(addr: SocketAddr) -> Conn {
+        let stream = TcpStream::connect(addr).await.unwrap();
+        stream.set_nodelay(true).unwrap();
+        Conn { stream, tid: 0 }
+    }
+
+    /// Sends bytes as they are.
+    pub async fn send_raw(&mut self, bytes: &[u8]) {
+        self.stream.write_all(bytes).await.unwrap();
+    }
+
+    /// Reads exactly one response frame.
+    pub async fn recv_frame(&mut self) -> Vec<u8> {
+        tokio::time::timeout(ANSWER_WAIT, async {
+            let mut frame = vec![0u8; 4];
+            self.stream.read_exact(&mut frame).await.unwrap();
+            let blen = usize::from(frame[3]);
+            frame.resize(4 + blen, 0);
+            self.stream.read_exact(&mut frame[4..]).await.unwrap();
+            frame
+        })
+        .await
+        .expect("no response in time")
+    }
+
+    /// Whether the server has closed the connection (reads EOF within the wait).
+    pub async fn closed(&mut self) -> bool {
+        let mut byte = [0u8; 1];
+        matches!(
+            tokio::time::timeout(ANSWER_WAIT, self.stream.read(&mut byte)).await,
+            Ok(Ok(0)) | Ok(Err(_))
+        )
+    }
+
+    /// A raw request and its raw response.
+    pub async fn exchange(&mut self, bytes: &[u8]) -> Vec<u8> {
+        self.send_raw(bytes).await;
+        self.recv_frame().await
+    }
+
+    /// A typed request and its typed response.
+    pub async fn request(&mut self, request: &Request) -> Response {
+        let tid = Tid(self.tid);
+        self.tid = self.tid.wrapping_add(1);
+        let mut bytes = Vec::new();
+        request.encode(tid, &mut bytes).unwrap();
+        let frame = self.exchange(&bytes).await;
+        let parsed = decode_response_frame(&frame).unwrap().unwrap();
+        let response = Response::decode(&parsed, request.reply_kind()).unwrap();
+        assert_eq!(response.tid, tid, "tid echoed");
+        assert_eq!(response.msg, request.msg_id(), "msg id echoed");
+        response
+    }
+
+    /// A request that must pass; its reply.
+    pub async fn pass(&mut self, request: &Request) -> bsproxy_proto::Reply {
+        match self.request(request).await.outcome {
+            bsproxy_proto::Outcome::Pass(reply) => reply,
+            bsproxy_proto::Outcome::Fail(text) => panic!("{request:?} failed: {text}"),
+        }
+    }
+
+    /// A request that must fail; its text.
+    pub async fn fail(&mut self, request: &Request) -> String {
+        match self.request(request).await.outcome {
+            bsproxy_proto::Outcome::Fail(text) => text.as_str().to_string(),
+            bsproxy_proto::Outcome::Pass(reply) => panic!("{request:?} passed: {reply:?}"),
+        }
+    }
+
+    /// Opens a device and returns its handle.
+    pub async fn open(&mut self, dev_type: DevType, addr: Option<u8>, dev: &str) -> Handle {
+        let request = Request::DevOpen {
+            dev_type,
+            addr: addr.map(|a| I2cAddr::new(a).unwrap()),
+            name: name(dev),
+        };
+        match self.pass(&request).await {
+            bsproxy_proto::Reply::Opened(handle) => handle,
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -1,1 +1,12 @@
+//! End-to-end tests: the daemon over real TCP on the simulated robot, byte by byte where the
+//! spec gives frames. One binary, one module per concern.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+mod bad_input;
+mod binary;
+mod devices;
+mod faults;
+mod limits;
+mod messages;
+mod sharing;

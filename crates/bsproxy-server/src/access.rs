@@ -42,7 +42,10 @@ mod tests {
 
     #[test]
     fn cidr_list_filters_and_maps_v4_in_v6() {
-        let allow = AllowFrom::new(vec!["127.0.0.0/8".parse().unwrap(), "fd00::/8".parse().unwrap()]);
+        let allow = AllowFrom::new(vec![
+            "127.0.0.0/8".parse().unwrap(),
+            "fd00::/8".parse().unwrap(),
+        ]);
         assert!(allow.permits("127.0.0.1".parse().unwrap()));
         assert!(allow.permits("::ffff:127.0.0.1".parse().unwrap()));
         assert!(allow.permits("fd12::1".parse().unwrap()));

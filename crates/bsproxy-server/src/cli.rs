@@ -66,9 +66,8 @@ pub struct Args {
 }
 
 fn parse_level(text: &str) -> Result<LogLevel, String> {
-    LogLevel::parse(text).ok_or_else(|| {
-        format!("'{text}' is not a log level: use 0..6 or off, error, diag1..diag5")
-    })
+    LogLevel::parse(text)
+        .ok_or_else(|| format!("'{text}' is not a log level: use 0..6 or off, error, diag1..diag5"))
 }
 
 /// A log level in the file: a number or a name.
@@ -151,7 +150,11 @@ fn seconds(what: &str, secs: f64) -> Result<Duration, SettingsError> {
     Duration::try_from_secs_f64(secs)
         .ok()
         .filter(|d| !d.is_zero())
-        .ok_or_else(|| SettingsError::Invalid(format!("{what} must be a positive number of seconds, not {secs}")))
+        .ok_or_else(|| {
+            SettingsError::Invalid(format!(
+                "{what} must be a positive number of seconds, not {secs}"
+            ))
+        })
 }
 
 impl Settings {
@@ -172,17 +175,28 @@ impl Settings {
         };
         let log_level = match (args.log_level, file.log_level) {
             (Some(level), _) => level,
-            (None, Some(FileLevel::Number(n))) => LogLevel::new(n)
-                .map_err(|e| SettingsError::Invalid(format!("log-level: {e}")))?,
-            (None, Some(FileLevel::Name(name))) => parse_level(&name).map_err(SettingsError::Invalid)?,
+            (None, Some(FileLevel::Number(n))) => {
+                LogLevel::new(n).map_err(|e| SettingsError::Invalid(format!("log-level: {e}")))?
+            }
+            (None, Some(FileLevel::Name(name))) => {
+                parse_level(&name).map_err(SettingsError::Invalid)?
+            }
             (None, None) => LogLevel::clamped(DEFAULT_LEVEL),
         };
         let mut config = Config::new(DeviceSource::Linux);
-        config.max_clients = args.max_clients.or(file.max_clients).unwrap_or(config::DEFAULT_MAX_CLIENTS);
+        config.max_clients = args
+            .max_clients
+            .or(file.max_clients)
+            .unwrap_or(config::DEFAULT_MAX_CLIENTS);
         if config.max_clients == 0 {
-            return Err(SettingsError::Invalid("--max-clients must be at least 1".into()));
+            return Err(SettingsError::Invalid(
+                "--max-clients must be at least 1".into(),
+            ));
         }
-        config.max_handles = args.max_handles.or(file.max_handles).unwrap_or(config::DEFAULT_MAX_HANDLES);
+        config.max_handles = args
+            .max_handles
+            .or(file.max_handles)
+            .unwrap_or(config::DEFAULT_MAX_HANDLES);
         if !(1..=HANDLE_SPACE).contains(&config.max_handles) {
             return Err(SettingsError::Invalid(format!(
                 "--max-handles must be 1..{HANDLE_SPACE} (a handle is one byte), not {}",
@@ -205,7 +219,9 @@ impl Settings {
                 .iter()
                 .map(|s| {
                     s.parse::<IpNet>().map_err(|_| {
-                        SettingsError::Invalid(format!("allow-from '{s}' is not a CIDR network like 192.168.1.0/24"))
+                        SettingsError::Invalid(format!(
+                            "allow-from '{s}' is not a CIDR network like 192.168.1.0/24"
+                        ))
                     })
                 })
                 .collect::<Result<_, _>>()?
@@ -238,7 +254,9 @@ mod tests {
     use super::*;
 
     fn resolve(argv: &[&str]) -> Result<Settings, SettingsError> {
-        Settings::resolve(Args::try_parse_from(std::iter::once("bsproxy").chain(argv.iter().copied())).unwrap())
+        Settings::resolve(
+            Args::try_parse_from(std::iter::once("bsproxy").chain(argv.iter().copied())).unwrap(),
+        )
     }
 
     #[test]
@@ -273,12 +291,18 @@ mod tests {
 
     #[test]
     fn bad_values_are_clear_errors() {
-        assert!(resolve(&["--max-handles", "300"]).unwrap_err().to_string().contains("1..256"));
+        assert!(resolve(&["--max-handles", "300"])
+            .unwrap_err()
+            .to_string()
+            .contains("1..256"));
         assert!(resolve(&["--max-clients", "0"]).is_err());
         assert!(Args::try_parse_from(["bsproxy", "--log-level", "loud"]).is_err());
-        let path = std::env::temp_dir().join(format!("bsproxy-cli-bad-{}.toml", std::process::id()));
+        let path =
+            std::env::temp_dir().join(format!("bsproxy-cli-bad-{}.toml", std::process::id()));
         std::fs::write(&path, "max-clientz = 3\n").unwrap();
-        let err = resolve(&["--config", path.to_str().unwrap()]).unwrap_err().to_string();
+        let err = resolve(&["--config", path.to_str().unwrap()])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("max-clientz"), "{err}");
         std::fs::remove_file(&path).unwrap();
     }

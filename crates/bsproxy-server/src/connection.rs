@@ -150,7 +150,11 @@ pub async fn serve(
             break Ending::Shutdown;
         }
         let partial = len > 0 || skip > 0;
-        let limit = if partial { Some(frame_timeout) } else { idle_timeout };
+        let limit = if partial {
+            Some(frame_timeout)
+        } else {
+            idle_timeout
+        };
         let Some(space) = buf.get_mut(len..) else {
             break Ending::Error;
         };

@@ -7,8 +7,8 @@ use std::sync::Arc;
 use bsproxy_proto::command::BrainpackKind;
 use bsproxy_proto::line::{DataBits, Parity, StopBits};
 use bsproxy_proto::{
-    AsciiZ, DevClass, DevType, DeviceCommand, Handle, I2cAddr, LineSettings, MsgId, Reply,
-    Request, Response, Tid,
+    AsciiZ, DevClass, DevType, DeviceCommand, Handle, I2cAddr, LineSettings, MsgId, Reply, Request,
+    Response, Tid,
 };
 use bsproxy_sim::SimRobot;
 
@@ -53,7 +53,10 @@ impl Shared {
         };
         Shared {
             registry: Registry::new(actors),
-            version: AsciiZ::lossy(&version::version_text(), bsproxy_proto::limits::MAX_FAIL_TEXT),
+            version: AsciiZ::lossy(
+                &version::version_text(),
+                bsproxy_proto::limits::MAX_FAIL_TEXT,
+            ),
             config,
         }
     }
@@ -139,7 +142,9 @@ impl Session {
                     DevClass::Serial => DeviceOp::SerialWrite { data },
                 };
                 match self.call(handle, op).await? {
-                    DeviceReply::Written(n) => Ok(Reply::Written(u8::try_from(n).unwrap_or(u8::MAX))),
+                    DeviceReply::Written(n) => {
+                        Ok(Reply::Written(u8::try_from(n).unwrap_or(u8::MAX)))
+                    }
                     other => Err(unexpected(&other)),
                 }
             }
@@ -164,7 +169,10 @@ impl Session {
                 }
             }
             Request::DevIoctl { handle, settings } => {
-                match self.call(handle, DeviceOp::SerialConfigure(settings)).await? {
+                match self
+                    .call(handle, DeviceOp::SerialConfigure(settings))
+                    .await?
+                {
                     DeviceReply::Done => Ok(Reply::Ioctl),
                     other => Err(unexpected(&other)),
                 }
@@ -253,7 +261,10 @@ impl Session {
                 tracing::info!(peer = %self.peer, %handle, device = name, dev_type = %dev_type, "opened");
                 Ok(Reply::Opened(handle))
             }
-            Err(_) => Err(format!("no handle left (--max-handles {})", self.handles.max())),
+            Err(_) => Err(format!(
+                "no handle left (--max-handles {})",
+                self.handles.max()
+            )),
         }
     }
 
@@ -285,9 +296,10 @@ fn resolve_sim(
     let tty = SimRobot::tty_names().into_iter().find(|t| *t == name);
     match (class, is_bus, tty) {
         (DevClass::I2c, true, _) => Ok((ResourceKey::SimBus, Opener::SimBus(robot.bus()))),
-        (DevClass::Serial, _, Some(tty)) => {
-            Ok((ResourceKey::SimTty(tty), Opener::SimTty(Arc::clone(robot), tty)))
-        }
+        (DevClass::Serial, _, Some(tty)) => Ok((
+            ResourceKey::SimTty(tty),
+            Opener::SimTty(Arc::clone(robot), tty),
+        )),
         (DevClass::Serial, true, _) => Err(format!(
             "device '{name}' is an I2C bus; a {dev_type} needs a serial port"
         )),

@@ -75,7 +75,9 @@ impl HandleTable {
 
     /// The handle, if open.
     pub fn get(&self, handle: Handle) -> Option<&OpenHandle> {
-        self.slots.get(usize::from(handle.0)).and_then(Option::as_ref)
+        self.slots
+            .get(usize::from(handle.0))
+            .and_then(Option::as_ref)
     }
 
     /// The type of an open handle.
@@ -85,7 +87,10 @@ impl HandleTable {
 
     /// Closes a handle, returning what it held.
     pub fn remove(&mut self, handle: Handle) -> Option<OpenHandle> {
-        let removed = self.slots.get_mut(usize::from(handle.0)).and_then(Option::take);
+        let removed = self
+            .slots
+            .get_mut(usize::from(handle.0))
+            .and_then(Option::take);
         while matches!(self.slots.last(), Some(None)) {
             self.slots.pop();
         }

@@ -25,7 +25,10 @@ fn main() -> ExitCode {
         eprintln!("bsproxy: cannot log to the file: {e}");
         return ExitCode::FAILURE;
     }
-    let runtime = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("bsproxy: cannot start the runtime: {e}");
@@ -45,8 +48,8 @@ fn main() -> ExitCode {
 async fn serve(mut settings: Settings) -> Result<(), String> {
     if settings.sim {
         let trace = logging::frames_enabled();
-        let robot = SimRobot::start(trace)
-            .map_err(|e| format!("cannot start the simulated robot: {e}"))?;
+        let robot =
+            SimRobot::start(trace).map_err(|e| format!("cannot start the simulated robot: {e}"))?;
         for (name, path) in robot.tty_paths() {
             if let Some(path) = path {
                 tracing::debug!("simulated {name} is {}", path.display());
@@ -70,7 +73,11 @@ async fn serve(mut settings: Settings) -> Result<(), String> {
     } else {
         ""
     };
-    let what = if settings.sim { " (simulated robot)" } else { "" };
+    let what = if settings.sim {
+        " (simulated robot)"
+    } else {
+        ""
+    };
     tracing::info!(
         "{} listening on {}{what}{hint}",
         bsproxy_server::version::version_text(),

@@ -32,7 +32,9 @@ pub enum PolicyError {
         allowed: String,
     },
     /// The name resolves to a target outside the allowlist.
-    #[error("device '{name}' resolves to '{target}', which the server's device policy does not allow")]
+    #[error(
+        "device '{name}' resolves to '{target}', which the server's device policy does not allow"
+    )]
     TargetNotAllowed {
         /// The name asked for.
         name: String,
@@ -177,7 +179,13 @@ mod tests {
     #[test]
     fn default_policy_allows_the_usual_devices() {
         let p = DevicePolicy::default_policy();
-        for name in ["/dev/i2c-0", "/dev/i2c/0", "/dev/ttyUSB0", "/dev/ttyS0", "/dev/robot-rcb3"] {
+        for name in [
+            "/dev/i2c-0",
+            "/dev/i2c/0",
+            "/dev/ttyUSB0",
+            "/dev/ttyS0",
+            "/dev/robot-rcb3",
+        ] {
             assert!(p.check_name(name).is_ok(), "{name}");
         }
     }
@@ -197,7 +205,9 @@ mod tests {
             assert!(p.check_name(name).is_err(), "{name}");
         }
         let text = p.check_name("/etc/passwd").unwrap_err().to_string();
-        assert!(text.starts_with("device '/etc/passwd' is not allowed by the server's device policy"));
+        assert!(
+            text.starts_with("device '/etc/passwd' is not allowed by the server's device policy")
+        );
     }
 
     #[test]
@@ -214,7 +224,10 @@ mod tests {
         let link = dir.join("robot-null");
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink("/dev/null", &link).unwrap();
-        assert_eq!(p.resolve(link.to_str().unwrap()).unwrap(), PathBuf::from("/dev/null"));
+        assert_eq!(
+            p.resolve(link.to_str().unwrap()).unwrap(),
+            PathBuf::from("/dev/null")
+        );
         // A symlink out of the allowlist is refused even though its name matches.
         let escape = dir.join("robot-escape");
         let _ = std::fs::remove_file(&escape);

@@ -130,12 +130,21 @@ pub fn execute(
                     bus,
                     name,
                     *addr,
-                    &mut [Operation::Write(exchange.write()), Operation::Read(&mut reply)],
+                    &mut [
+                        Operation::Write(exchange.write()),
+                        Operation::Read(&mut reply),
+                    ],
                 )?;
             }
             brainpack::parse_reply(*kind, *cmd, &reply)
                 .map(DeviceReply::Command)
-                .map_err(|e| DeviceError::Refused(format!("{} at 0x{:02x}: {e}", kind.dev_type(), addr.get())))
+                .map_err(|e| {
+                    DeviceError::Refused(format!(
+                        "{} at 0x{:02x}: {e}",
+                        kind.dev_type(),
+                        addr.get()
+                    ))
+                })
         }
         DeviceOp::SerialRead { .. }
         | DeviceOp::SerialWrite { .. }

@@ -102,7 +102,9 @@ impl SerialLine for TtyLine {
                 break;
             }
             self.0.set_timeout(left).map_err(to_io)?;
-            let Some(rest) = buf.get_mut(got..) else { break };
+            let Some(rest) = buf.get_mut(got..) else {
+                break;
+            };
             match self.0.read(rest) {
                 // End of file on a tty is a hangup.
                 Ok(0) => return Err(io::Error::new(io::ErrorKind::BrokenPipe, "tty hung up")),
@@ -117,10 +119,16 @@ impl SerialLine for TtyLine {
 
     fn configure(&mut self, settings: &LineSettings) -> io::Result<()> {
         self.0.set_baud_rate(settings.baud).map_err(to_io)?;
-        self.0.set_data_bits(data_bits(settings.data_bits)).map_err(to_io)?;
+        self.0
+            .set_data_bits(data_bits(settings.data_bits))
+            .map_err(to_io)?;
         self.0.set_parity(parity(settings.parity)).map_err(to_io)?;
-        self.0.set_stop_bits(stop_bits(settings.stop_bits)).map_err(to_io)?;
-        self.0.set_flow_control(flow_control(settings)?).map_err(to_io)
+        self.0
+            .set_stop_bits(stop_bits(settings.stop_bits))
+            .map_err(to_io)?;
+        self.0
+            .set_flow_control(flow_control(settings)?)
+            .map_err(to_io)
     }
 
     fn clear_input(&mut self) -> io::Result<()> {
@@ -202,19 +210,26 @@ fn rcb3_exchange(
     line.write_all(&[rcb3::HANDSHAKE]).map_err(link)?;
     let mut echo = [0u8; 1];
     let ack_wait = Duration::from_millis(rcb3::ACK_TIMEOUT_MS);
-    if line.read_until(&mut echo, Instant::now() + ack_wait).map_err(link)? == 0 {
+    if line
+        .read_until(&mut echo, Instant::now() + ack_wait)
+        .map_err(link)?
+        == 0
+    {
         return Err(DeviceError::Timeout(format!(
             "RCB-3 on {name} did not echo the handshake within {} ms",
             rcb3::ACK_TIMEOUT_MS
         )));
     }
-    rcb3::check_handshake(echo.first().copied().unwrap_or_default()).map_err(|e| DeviceError::Refused(format!("{e} (handshake)")))?;
+    rcb3::check_handshake(echo.first().copied().unwrap_or_default())
+        .map_err(|e| DeviceError::Refused(format!("{e} (handshake)")))?;
     line.write_all(rcb3::command_frame(cmd).as_bytes())
         .map_err(link)?;
     let expected = rcb3::reply_len(cmd);
     let mut reply = vec![0u8; expected];
     let wait = Duration::from_millis(rcb3::reply_timeout_ms(cmd));
-    let got = line.read_until(&mut reply, Instant::now() + wait).map_err(link)?;
+    let got = line
+        .read_until(&mut reply, Instant::now() + wait)
+        .map_err(link)?;
     // A lone NACK answers a query whose frame the board rejected.
     if got == 1 && reply.first() == Some(&rcb3::NACK) {
         return Err(DeviceError::Refused(rcb3::Rcb3Error::Nack.to_string()));

@@ -1,0 +1,103 @@
+//! The real `bsproxy --sim` binary: every frame of SPEC §8 byte-exact, and SIGTERM with
+//! requests in flight.
+
+use std::time::Duration;
+
+use bsproxy_e2e::{hex, Conn, Daemon};
+
+#[tokio::test]
+async fn spec_section_8_frames_byte_exact() {
+    let daemon = Daemon::start(&[]);
+    let mut c = Conn::connect(daemon.addr).await;
+
+    let version = c.exchange(&hex("76 00 00")).await;
+    assert_eq!(&version[..3], &hex("76 00 50")[..]);
+    assert_eq!(usize::from(version[3]), version.len() - 4);
+    let text = std::str::from_utf8(&version[4..version.len() - 1]).unwrap();
+    let fields: Vec<&str> = text.split_whitespace().collect();
+    assert_eq!(fields.len(), 4, "{text}");
+    assert_eq!(fields[0], "bsproxy");
+    assert_eq!(fields[1].split('.').count(), 3);
+    assert_eq!(fields[2].len(), "yyyy.mm.dd".len());
+    assert_eq!(fields[3].len(), "hh.mm.ss".len());
+    assert_eq!(version.last(), Some(&0));
+
+    assert_eq!(c.exchange(&hex("6c 01 01 02")).await, hex("6c 01 50 01 02"));
+    assert_eq!(
+        c.exchange(&hex("62 02 06 68 65 6c 6c 6f 00")).await,
+        hex("62 02 50 06 68 65 6c 6c 6f 00")
+    );
+    let foot = c
+        .exchange(&hex("6f 04 0d 02 10 2f 64 65 76 2f 69 32 63 2f 30 00"))
+        .await;
+    assert_eq!(&foot[..4], &hex("6f 04 50 01")[..]);
+    assert_eq!(foot[4], 0, "first handle is 0");
+    let rcb3 = c
+        .exchange(&hex("6f 06 0e 07 2f 64 65 76 2f 74 74 79 55 53 42 30 00"))
+        .await;
+    assert_eq!(&rcb3[..4], &hex("6f 06 50 01")[..]);
+    assert_eq!(rcb3[4], 1);
+
+    // Scan through the foot's handle 0 (an I2C-class handle): both feet are among the answers.
+    let scan = c.exchange(&hex("73 07 01 00")).await;
+    assert_eq!(&scan[..3], &hex("73 07 50")[..]);
+    let count = usize::from(scan[4]);
+    assert_eq!(usize::from(scan[3]), count + 1);
+    let addrs = &scan[5..];
+    assert!(addrs.windows(2).all(|w| w[0] < w[1]), "ascending");
+    assert!(addrs.contains(&0x10) && addrs.contains(&0x11));
+
+    let raw = c.exchange(&hex("21 09 02 00 72")).await;
+    assert_eq!(&raw[..4], &hex("21 09 50 10")[..]);
+    assert_eq!(raw.len(), 4 + 16);
+    assert!(
+        raw[4..].chunks(2).all(|p| p[0] == 0),
+        "values 0..255 in u16"
+    );
+
+    // An IMU open whose body stops after the type: a fail response, and the stream in sync.
+    let short = c.exchange(&hex("6f 0a 01 03")).await;
+    assert_eq!(&short[..3], &hex("6f 0a 46")[..]);
+    assert_eq!(&short[4..], b"body ends before the i2c address field\0");
+    let imu = c
+        .exchange(&hex("6f 0b 0d 03 71 2f 64 65 76 2f 69 32 63 2d 30 00"))
+        .await;
+    assert_eq!(&imu[..4], &hex("6f 0b 50 01")[..]);
+    assert_eq!(imu[4], 2);
+    // SPEC §8's IMU example uses handle 1; here the IMU is handle 2.
+    assert_eq!(
+        c.exchange(&hex("21 0e 03 02 63 01")).await,
+        hex("21 0e 50 00")
+    );
+    // SPEC §8's RCB-3 example uses handle 2; here the RCB-3 is handle 1.
+    assert_eq!(
+        c.exchange(&hex("21 11 06 01 fe 03 40 21 32")).await,
+        hex("21 11 50 00")
+    );
+}
+
+#[tokio::test]
+async fn sigterm_finishes_the_request_in_flight_and_exits_0() {
+    let mut daemon = Daemon::start(&[]);
+    let mut c = Conn::connect(daemon.addr).await;
+    let open = c
+        .exchange(&hex("6f 00 0c 06 2f 64 65 76 2f 74 74 79 53 30 00"))
+        .await;
+    assert_eq!(&open[..4], &hex("6f 00 50 01")[..]);
+    // A serial read of 10 bytes from a silent loopback plug waits out the read timeout.
+    c.send_raw(&hex("72 01 02 00 0a")).await;
+    tokio::time::sleep(Duration::from_millis(20)).await;
+    daemon.terminate();
+    let answer = c.recv_frame().await;
+    assert_eq!(
+        &answer[..3],
+        &hex("72 01 50")[..],
+        "the request in flight is answered"
+    );
+    assert!(c.closed().await, "then the connection closes");
+    let status = tokio::task::spawn_blocking(move || daemon.child.wait())
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(status.success(), "exit status {status:?}");
+}

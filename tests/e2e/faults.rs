@@ -1,0 +1,119 @@
+//! Device faults: a stalled device, a NACKing one, a corrupt reply, a vanished tty and its
+//! recovery. Each gets its fail response; nothing else is held up.
+
+use std::time::{Duration, Instant};
+
+use bsproxy_e2e::Server;
+use bsproxy_proto::command::{BrainpackKind, CommandReply};
+use bsproxy_proto::*;
+use bsproxy_sim::{Fault, FaultTarget};
+
+fn foot_raw(handle: Handle) -> Request {
+    Request::DevCmd {
+        handle,
+        command: DeviceCommand::Brainpack {
+            kind: BrainpackKind::Foot,
+            cmd: BrainpackCommand::Raw,
+        },
+    }
+}
+
+fn positions(handle: Handle) -> Request {
+    Request::DevCmd {
+        handle,
+        command: DeviceCommand::Rcb3(Rcb3Command::Positions),
+    }
+}
+
+#[tokio::test]
+async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
+    let server = Server::start_with(|c| c.device_timeout = Duration::from_millis(400)).await;
+    let mut a = server.connect().await;
+    let mut b = server.connect().await;
+    let foot = a.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
+    let rcb3 = b.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    server
+        .robot
+        .bus()
+        .inject(FaultTarget::Bus, Fault::Stall(Duration::MAX));
+    let stalled = tokio::spawn(async move {
+        let text = a.fail(&foot_raw(foot)).await;
+        (a, text)
+    });
+    // While the bus hangs, the RCB-3 and plain messages go on.
+    for _ in 0..3 {
+        assert!(matches!(
+            b.pass(&positions(rcb3)).await,
+            Reply::Command(CommandReply::Rcb3Positions(_))
+        ));
+        b.pass(&Request::Version).await;
+    }
+    let (mut a, text) = stalled.await.unwrap();
+    assert!(text.starts_with("timeout: "), "{text}");
+    a.pass(&Request::Version).await;
+    server.robot.bus().clear_all();
+    // The bus comes back; the next request works (the stale job was skipped, not replayed).
+    let mut ok = false;
+    for _ in 0..20 {
+        if matches!(a.request(&foot_raw(foot)).await.outcome, Outcome::Pass(_)) {
+            ok = true;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert!(ok);
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn nack_and_corrupt_reply_are_refusals_not_broken_links() {
+    let server = Server::start().await;
+    let mut c = server.connect().await;
+    let foot = c.open(DevType::Foot, Some(0x11), "/dev/i2c-0").await;
+    server
+        .robot
+        .bus()
+        .inject(FaultTarget::Device(0x11), Fault::Nack);
+    assert_eq!(
+        c.fail(&foot_raw(foot)).await,
+        "no acknowledge from i2c address 0x11"
+    );
+    server.robot.bus().clear_all();
+    server
+        .robot
+        .bus()
+        .inject(FaultTarget::Device(0x11), Fault::CorruptNextReply);
+    let text = c.fail(&foot_raw(foot)).await;
+    assert!(text.contains("corrupt reply"), "{text}");
+    assert!(matches!(c.pass(&foot_raw(foot)).await, Reply::Command(_)));
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn vanished_tty_fails_with_the_os_error_and_recovers_without_reopening() {
+    let server = Server::start().await;
+    let mut c = server.connect().await;
+    let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    c.pass(&positions(h)).await;
+    assert!(server.robot.unplug("/dev/ttyUSB0"));
+    let text = c.fail(&positions(h)).await;
+    assert!(
+        text.starts_with("/dev/ttyUSB0: "),
+        "names the device: {text}"
+    );
+    // While it is gone, requests keep failing with a clear reason.
+    let text = c.fail(&positions(h)).await;
+    assert!(text.contains("/dev/ttyUSB0"), "{text}");
+    server.robot.replug("/dev/ttyUSB0").unwrap();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        match c.request(&positions(h)).await.outcome {
+            Outcome::Pass(_) => break,
+            Outcome::Fail(text) => {
+                assert!(Instant::now() < deadline, "not recovered: {text}");
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+        }
+    }
+    server.stop().await;
+}
