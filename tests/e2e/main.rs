@@ -8,5 +8,6 @@ mod binary;
 mod devices;
 mod faults;
 mod limits;
+mod linux;
 mod messages;
 mod sharing;

@@ -9,6 +9,16 @@ fn bsproxy() -> Command {
     Command::new(env!("CARGO_BIN_EXE_bsproxy"))
 }
 
+/// Kills the daemon however the test ends, so a failing test never leaves one running.
+struct Running(std::process::Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
 #[test]
 fn help_lists_the_flags() {
     let out = bsproxy().arg("--help").output().unwrap();
@@ -68,4 +78,52 @@ fn cannot_listen_is_an_error() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot listen on"));
+}
+
+#[test]
+fn listens_on_ipv4_and_ipv6_and_logs_to_a_file() {
+    let log = std::env::temp_dir().join(format!("bsproxy-log-{}.log", std::process::id()));
+    let _ = std::fs::remove_file(&log);
+    let mut child = bsproxy()
+        .args([
+            "--sim",
+            "--listen",
+            "127.0.0.1:0",
+            "--listen",
+            "[::1]:0",
+            "--log-file",
+        ])
+        .arg(&log)
+        .spawn()
+        .unwrap();
+    let mut text = String::new();
+    for _ in 0..100 {
+        text = std::fs::read_to_string(&log).unwrap_or_default();
+        if text.contains("listening on") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let line = text
+        .lines()
+        .find(|l| l.contains("listening on"))
+        .unwrap_or_default()
+        .to_string();
+    let addrs: Vec<std::net::SocketAddr> = line
+        .split("listening on ")
+        .nth(1)
+        .and_then(|rest| rest.split(" (").next())
+        .unwrap()
+        .split([',', ' '])
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    assert_eq!(addrs.len(), 2, "{line}");
+    for addr in addrs {
+        let mut s = std::net::TcpStream::connect(addr).unwrap();
+        std::io::Write::write_all(&mut s, &[0x76, 0, 0]).unwrap();
+        let mut head = [0u8; 3];
+        std::io::Read::read_exact(&mut s, &mut head).unwrap();
+        assert_eq!(head, [0x76, 0, b'P'], "{addr}");
+    }
+    std::fs::remove_file(&log).unwrap();
 }
