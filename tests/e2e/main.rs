@@ -5,6 +5,7 @@
 
 mod bad_input;
 mod binary;
+mod client;
 mod devices;
 mod faults;
 mod limits;

@@ -1,1 +1,39 @@
-//! placeholder
+//! The client library of bsproxy: what a robot controller links to talk to the robot's
+//! BrainPack sensors, RCB-3 servo controller and raw I2C and serial ports over the network.
+//!
+//! One [`Client`] is one connection. It is cheap to clone and safe to share between tasks:
+//! requests from many tasks are pipelined on the one connection and each answer reaches its
+//! caller. Device handles ([`Foot`], [`Imu`], [`Rcb3`], [`I2cBus`], [`SerialPort`]) close when
+//! dropped or explicitly with `close`.
+//!
+//! ```no_run
+//! # async fn demo() -> Result<(), bsproxy_client::Error> {
+//! let robot = bsproxy_client::Client::connect("127.0.0.1:9195").await?;
+//! let left = robot.open_foot("/dev/i2c-0", 0x10).await?;
+//! let pressures: [u16; 8] = left.calibrated().await?;
+//! let rcb3 = robot.open_rcb3("/dev/ttyUSB0").await?;
+//! rcb3.move_servo_degrees(3, 10.0, 60).await?;
+//! # let _ = pressures; Ok(()) }
+//! ```
+//!
+//! Errors keep apart the three things that go wrong: the server refused ([`Error::Refused`],
+//! with its reason), the link broke or the peer broke the protocol ([`Error::Link`],
+//! [`Error::Protocol`]), and nothing came in time ([`Error::Timeout`]).
+//!
+//! For synchronous control loops, [`blocking`] runs the same API without async; [`RemoteI2c`]
+//! is an embedded-hal 1.0 `I2c` over the network, so an embedded-hal driver crate runs on a
+//! laptop against the robot's bus.
+
+pub mod blocking;
+mod client;
+mod connection;
+pub mod device;
+mod error;
+mod remote_i2c;
+
+pub use client::{Client, ClientConfig, ServerVersion};
+pub use device::{Foot, I2cBus, IdsDevice, Imu, Rcb3, SerialPort};
+pub use error::Error;
+pub use remote_i2c::{RemoteI2c, RemoteI2cError};
+
+pub use bsproxy_proto as proto;

@@ -50,17 +50,17 @@ fn bad_settings_exit_2_with_one_clear_line() {
 
 #[test]
 fn sim_daemon_prints_one_line_saying_where_it_listens() {
-    let mut child = bsproxy()
-        .args(["--sim", "--listen", "127.0.0.1:0"])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = Running(
+        bsproxy()
+            .args(["--sim", "--listen", "127.0.0.1:0"])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let mut line = String::new();
-    BufReader::new(child.stderr.take().unwrap())
+    BufReader::new(child.0.stderr.take().unwrap())
         .read_line(&mut line)
         .unwrap();
-    child.kill().unwrap();
-    child.wait().unwrap();
     assert!(line.contains("listening on 127.0.0.1:"), "{line}");
     assert!(
         line.contains("--listen 0.0.0.0:9195"),
@@ -84,18 +84,21 @@ fn cannot_listen_is_an_error() {
 fn listens_on_ipv4_and_ipv6_and_logs_to_a_file() {
     let log = std::env::temp_dir().join(format!("bsproxy-log-{}.log", std::process::id()));
     let _ = std::fs::remove_file(&log);
-    let mut child = bsproxy()
-        .args([
-            "--sim",
-            "--listen",
-            "127.0.0.1:0",
-            "--listen",
-            "[::1]:0",
-            "--log-file",
-        ])
-        .arg(&log)
-        .spawn()
-        .unwrap();
+    let _child = Running(
+        bsproxy()
+            .args([
+                "--sim",
+                "--listen",
+                "127.0.0.1:0",
+                "--listen",
+                "[::1]:0",
+                "--log-file",
+            ])
+            .arg(&log)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let mut text = String::new();
     for _ in 0..100 {
         text = std::fs::read_to_string(&log).unwrap_or_default();

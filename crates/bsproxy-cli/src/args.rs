@@ -1,0 +1,269 @@
+//! The command line.
+
+use clap::{Args as ClapArgs, Parser, Subcommand};
+
+use crate::parse::{parse_addr, parse_byte, parse_level};
+use bsproxy_proto::LogLevel;
+
+/// Diagnostics for a robot served by bsproxy.
+#[derive(Debug, Parser)]
+#[command(name = "bsproxy-cli", version, about)]
+pub struct Args {
+    /// The bsproxy server.
+    #[arg(
+        long,
+        global = true,
+        env = "BSPROXY_SERVER",
+        default_value = "127.0.0.1:9195"
+    )]
+    pub server: String,
+    /// Machine-readable JSON output.
+    #[arg(long, global = true)]
+    pub json: bool,
+    /// Milliseconds to wait for the server (connect and each request).
+    #[arg(long, global = true, default_value_t = 5000, value_name = "MS")]
+    pub timeout_ms: u64,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The server's version.
+    Version,
+    /// The device types the server supports.
+    Info,
+    /// Set the server's diagnostics level (0..6 or off, error, diag1..diag5).
+    LogLevel {
+        #[arg(value_parser = parse_level)]
+        level: LogLevel,
+    },
+    /// Loopback round trips, with min / avg / p99 times.
+    Ping {
+        /// Round trips.
+        #[arg(long, default_value_t = 10)]
+        count: usize,
+        /// Payload bytes (0..252).
+        #[arg(long, default_value_t = 16)]
+        size: usize,
+    },
+    /// List the I2C addresses that acknowledge on a bus.
+    Scan {
+        /// The bus, e.g. /dev/i2c-0.
+        bus: String,
+    },
+    /// Raw I2C transfers.
+    #[command(subcommand)]
+    I2c(I2cAction),
+    /// A BrainPack foot.
+    Foot(FootArgs),
+    /// The BrainPack IMU.
+    Imu(ImuArgs),
+    /// The RCB-3 servo controller.
+    Rcb3(Rcb3Args),
+    /// A raw serial port.
+    Serial(SerialArgs),
+    /// A live view of both feet, the IMU and the servos (q or Ctrl-C quits).
+    Watch(WatchArgs),
+}
+
+#[derive(Debug, Clone, ClapArgs)]
+pub struct I2cTarget {
+    /// The bus.
+    #[arg(long, default_value = "/dev/i2c-0")]
+    pub bus: String,
+    /// The 7-bit address (0x03..0x77, hex with 0x or decimal).
+    #[arg(long, value_parser = parse_addr)]
+    pub addr: u8,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum I2cAction {
+    /// Read LEN bytes.
+    Read {
+        #[command(flatten)]
+        target: I2cTarget,
+        /// Bytes to read.
+        #[arg(long)]
+        len: usize,
+    },
+    /// Write bytes (each 0x-hex or decimal).
+    Write {
+        #[command(flatten)]
+        target: I2cTarget,
+        #[arg(value_parser = parse_byte, required = true)]
+        bytes: Vec<u8>,
+    },
+    /// Write bytes then read LEN, in one transaction.
+    Trans {
+        #[command(flatten)]
+        target: I2cTarget,
+        /// Bytes to read.
+        #[arg(long)]
+        len: usize,
+        #[arg(value_parser = parse_byte)]
+        bytes: Vec<u8>,
+    },
+}
+
+#[derive(Debug, ClapArgs)]
+pub struct FootArgs {
+    /// The bus.
+    #[arg(long, global = true, default_value = "/dev/i2c-0")]
+    pub bus: String,
+    /// The foot's address (left 0x10, right 0x11 on the KHR-2).
+    #[arg(long, global = true, value_parser = parse_addr, default_value = "0x10")]
+    pub addr: u8,
+    #[command(subcommand)]
+    pub action: FootAction,
+}
+
+#[derive(Debug, Clone, Copy, Subcommand)]
+pub enum FootAction {
+    /// Raw pressures.
+    Raw,
+    /// Calibrated pressures.
+    Cooked,
+    /// Device id and firmware version.
+    Ids,
+    /// Make the current load the zero mark.
+    Calibrate,
+}
+
+#[derive(Debug, ClapArgs)]
+pub struct ImuArgs {
+    /// The bus.
+    #[arg(long, global = true, default_value = "/dev/i2c-0")]
+    pub bus: String,
+    /// The IMU's address.
+    #[arg(long, global = true, value_parser = parse_addr, default_value = "0x71")]
+    pub addr: u8,
+    #[command(subcommand)]
+    pub action: ImuAction,
+}
+
+#[derive(Debug, Clone, Copy, Subcommand)]
+pub enum ImuAction {
+    /// Raw accelerations.
+    Raw,
+    /// Calibrated accelerations.
+    Cooked,
+    /// Device id and firmware version.
+    Ids,
+    /// Calibrate level, optionally setting the orientation.
+    Calibrate {
+        /// 0 = +z down, 1 = -z, 2 = +x, 3 = -x, 4 = +y, 5 = -y.
+        #[arg(long)]
+        orientation: Option<u8>,
+    },
+    /// Set the mounting orientation.
+    Orient {
+        /// 0 = +z down, 1 = -z, 2 = +x, 3 = -x, 4 = +y, 5 = -y.
+        orientation: u8,
+    },
+}
+
+#[derive(Debug, ClapArgs)]
+pub struct Rcb3Args {
+    /// The RCB-3's tty.
+    #[arg(long, global = true, default_value = "/dev/ttyUSB0")]
+    pub tty: String,
+    #[command(subcommand)]
+    pub action: Rcb3Action,
+}
+
+#[derive(Debug, Clone, Copy, Subcommand)]
+pub enum Rcb3Action {
+    /// The board's version.
+    Version,
+    /// The 24 servo positions, in degrees off centre.
+    Positions {
+        /// Raw positions instead of degrees.
+        #[arg(long)]
+        raw: bool,
+    },
+    /// Move one servo to an angle.
+    Move {
+        /// Servo 0..23.
+        servo: u8,
+        /// Degrees off centre.
+        #[arg(allow_negative_numbers = true)]
+        degrees: f64,
+        /// 1 (slowest) .. 127 (fastest).
+        #[arg(long, default_value_t = 60)]
+        speed: u8,
+    },
+    /// Play motion 0..84 from the board's EEPROM.
+    Play { index: u8 },
+    /// Stop every servo.
+    Stop,
+}
+
+#[derive(Debug, ClapArgs)]
+pub struct SerialArgs {
+    /// The tty.
+    #[arg(long, global = true, default_value = "/dev/ttyS0")]
+    pub tty: String,
+    #[command(subcommand)]
+    pub action: SerialAction,
+}
+
+#[derive(Debug, Clone, Subcommand)]
+pub enum SerialAction {
+    /// Read up to LEN bytes (what arrives within the server's read timeout).
+    Read {
+        #[arg(long, default_value_t = 252)]
+        len: usize,
+    },
+    /// Write bytes (each 0x-hex or decimal) or --text.
+    Write {
+        #[arg(value_parser = parse_byte)]
+        bytes: Vec<u8>,
+        /// Text to write instead of bytes.
+        #[arg(long, conflicts_with = "bytes")]
+        text: Option<String>,
+    },
+    /// Write, then read up to LEN bytes.
+    Trans {
+        #[arg(long, default_value_t = 252)]
+        len: usize,
+        #[arg(value_parser = parse_byte)]
+        bytes: Vec<u8>,
+        /// Text to write instead of bytes.
+        #[arg(long, conflicts_with = "bytes")]
+        text: Option<String>,
+    },
+    /// Set the line.
+    Config {
+        #[arg(long)]
+        baud: u32,
+        /// Data bits 5..8.
+        #[arg(long, default_value_t = 8)]
+        bits: u8,
+        /// N, E or O.
+        #[arg(long, default_value = "N")]
+        parity: char,
+        /// 1 or 2.
+        #[arg(long, default_value_t = 1)]
+        stop: u8,
+        /// Software flow control.
+        #[arg(long)]
+        xonxoff: bool,
+        /// Hardware flow control.
+        #[arg(long)]
+        rtscts: bool,
+    },
+}
+
+#[derive(Debug, Clone, ClapArgs)]
+pub struct WatchArgs {
+    /// The BrainPack's bus.
+    #[arg(long, default_value = "/dev/i2c-0")]
+    pub bus: String,
+    /// The RCB-3's tty.
+    #[arg(long, default_value = "/dev/ttyUSB0")]
+    pub tty: String,
+    /// Refreshes per second.
+    #[arg(long, default_value_t = 10.0)]
+    pub rate: f64,
+}

@@ -1,0 +1,7 @@
+//! The commands, one module per device family.
+
+pub mod brainpack;
+pub mod i2c;
+pub mod rcb3;
+pub mod serial;
+pub mod server;

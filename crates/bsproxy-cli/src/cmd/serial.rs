@@ -1,0 +1,85 @@
+//! Raw serial ports.
+
+use bsproxy_client::{Client, Error};
+use bsproxy_proto::line::{DataBits, LineSettings, Parity, StopBits};
+use serde_json::json;
+
+use crate::args::{SerialAction, SerialArgs};
+use crate::output::{hex, Output};
+
+fn payload(bytes: Vec<u8>, text: Option<String>) -> Vec<u8> {
+    text.map(String::into_bytes).unwrap_or(bytes)
+}
+
+fn settings(
+    baud: u32,
+    bits: u8,
+    parity: char,
+    stop: u8,
+    xonxoff: bool,
+    rtscts: bool,
+) -> Result<LineSettings, Error> {
+    let data_bits = match bits {
+        5 => DataBits::Five,
+        6 => DataBits::Six,
+        7 => DataBits::Seven,
+        8 => DataBits::Eight,
+        _ => return Err(Error::Invalid(format!("--bits {bits}: use 5..8"))),
+    };
+    let parity = match parity.to_ascii_uppercase() {
+        'N' => Parity::None,
+        'E' => Parity::Even,
+        'O' => Parity::Odd,
+        other => return Err(Error::Invalid(format!("--parity {other}: use N, E or O"))),
+    };
+    let stop_bits = match stop {
+        1 => StopBits::One,
+        2 => StopBits::Two,
+        _ => return Err(Error::Invalid(format!("--stop {stop}: use 1 or 2"))),
+    };
+    if baud == 0 {
+        return Err(Error::Invalid("--baud must be positive".into()));
+    }
+    Ok(LineSettings {
+        baud,
+        data_bits,
+        parity,
+        stop_bits,
+        xonxoff,
+        rtscts,
+    })
+}
+
+fn show_bytes(out: &Output, data: &[u8]) {
+    out.show(
+        || hex(data),
+        || json!({ "bytes": data, "text": String::from_utf8_lossy(data) }),
+    );
+}
+
+pub async fn run(client: &Client, out: &Output, args: SerialArgs) -> Result<(), Error> {
+    let port = client.open_serial(&args.tty).await?;
+    match args.action {
+        SerialAction::Read { len } => show_bytes(out, &port.read(len).await?),
+        SerialAction::Write { bytes, text } => {
+            let n = port.write(&payload(bytes, text)).await?;
+            out.show(|| format!("wrote {n} bytes"), || json!({ "written": n }));
+        }
+        SerialAction::Trans { len, bytes, text } => {
+            show_bytes(out, &port.transaction(&payload(bytes, text), len).await?)
+        }
+        SerialAction::Config {
+            baud,
+            bits,
+            parity,
+            stop,
+            xonxoff,
+            rtscts,
+        } => {
+            port.configure(settings(baud, bits, parity, stop, xonxoff, rtscts)?)
+                .await?;
+            out.done("line set");
+        }
+    }
+    port.close().await
+}

@@ -1,0 +1,233 @@
+//! The `bsproxy-cli` binary run as a user would, against the daemon on the simulator.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+use std::net::SocketAddr;
+use std::process::{Command, Output};
+use std::sync::Arc;
+
+use bsproxy_server::{run, Config, DeviceSource};
+use bsproxy_sim::SimRobot;
+use serde_json::Value;
+use tokio_util::sync::CancellationToken;
+
+/// A daemon on its own runtime for the length of a test.
+struct Daemon {
+    addr: SocketAddr,
+    shutdown: CancellationToken,
+    _runtime: tokio::runtime::Runtime,
+}
+
+impl Daemon {
+    fn start() -> Daemon {
+        let runtime = tokio::runtime::Runtime::new().unwrap();
+        let robot = Arc::new(SimRobot::start(false).unwrap());
+        let shutdown = CancellationToken::new();
+        let listener = runtime
+            .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
+            .unwrap();
+        let addr = listener.local_addr().unwrap();
+        runtime.spawn(run(
+            vec![listener],
+            Config::new(DeviceSource::Sim(robot)),
+            shutdown.clone(),
+        ));
+        Daemon {
+            addr,
+            shutdown,
+            _runtime: runtime,
+        }
+    }
+
+    fn cli(&self, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+            .arg("--server")
+            .arg(self.addr.to_string())
+            .args(args)
+            .output()
+            .unwrap()
+    }
+
+    fn json(&self, args: &[&str]) -> Value {
+        let mut all = vec!["--json"];
+        all.extend_from_slice(args);
+        let out = self.cli(&all);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        self.shutdown.cancel();
+    }
+}
+
+fn stdout(out: &Output) -> String {
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+#[test]
+fn help_lists_every_command() {
+    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+        .arg("--help")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = stdout(&out);
+    for cmd in [
+        "version",
+        "info",
+        "log-level",
+        "ping",
+        "scan",
+        "i2c",
+        "foot",
+        "imu",
+        "rcb3",
+        "serial",
+        "watch",
+        "--server",
+        "--json",
+    ] {
+        assert!(text.contains(cmd), "{cmd}");
+    }
+}
+
+#[test]
+fn version_info_and_log_level() {
+    let d = Daemon::start();
+    assert!(stdout(&d.cli(&["version"])).starts_with("bsproxy 0.1.0 "));
+    let v = d.json(&["version"]);
+    assert_eq!(v["name"], "bsproxy");
+    let info = d.json(&["info"]);
+    assert_eq!(info["device_types"].as_array().unwrap().len(), 7);
+    let level = d.json(&["log-level", "diag2"]);
+    assert_eq!(level["level"], 3);
+}
+
+#[test]
+fn scan_and_raw_i2c() {
+    let d = Daemon::start();
+    assert_eq!(
+        stdout(&d.cli(&["scan", "/dev/i2c-0"])).trim(),
+        "/dev/i2c-0: 0x10 0x11 0x1e 0x20 0x21 0x50 0x71"
+    );
+    let scan = d.json(&["scan", "/dev/i2c-0"]);
+    assert_eq!(
+        scan["addresses"],
+        serde_json::json!([16, 17, 30, 32, 33, 80, 113])
+    );
+    let w = d.json(&["i2c", "write", "--addr", "0x50", "0x10", "0xaa", "0xbb"]);
+    assert_eq!(w["written"], 3);
+    let t = d.json(&["i2c", "trans", "--addr", "0x50", "--len", "2", "0x10"]);
+    assert_eq!(t["bytes"], serde_json::json!([0xaa, 0xbb]));
+}
+
+#[test]
+fn foot_and_imu_json() {
+    let d = Daemon::start();
+    let raw = d.json(&["foot", "raw", "--addr", "0x11"]);
+    let values = raw["values"].as_array().unwrap();
+    assert_eq!(values.len(), 8);
+    assert!(values.iter().all(|v| v.as_u64().unwrap() <= 255));
+    assert_eq!(d.json(&["foot", "ids"])["dev_id"], 0x4246);
+    assert_eq!(d.json(&["foot", "calibrate"])["ok"], true);
+    let imu = d.json(&["imu", "raw"]);
+    assert_eq!(imu["values"].as_array().unwrap().len(), 3);
+    let gz = imu["g"][2].as_f64().unwrap();
+    assert!((gz - 1.0).abs() < 0.2, "{gz}");
+    assert_eq!(d.json(&["imu", "orient", "2"])["ok"], true);
+    assert_eq!(
+        d.json(&["imu", "calibrate", "--orientation", "2"])["ok"],
+        true
+    );
+}
+
+#[test]
+fn rcb3_positions_and_moves() {
+    let d = Daemon::start();
+    let p = d.json(&["rcb3", "positions"]);
+    assert_eq!(p["raw"].as_array().unwrap().len(), 24);
+    assert_eq!(p["degrees"].as_array().unwrap().len(), 24);
+    assert_eq!(
+        d.json(&["rcb3", "move", "4", "-12.5", "--speed", "100"])["ok"],
+        true
+    );
+    assert!(stdout(&d.cli(&["rcb3", "positions"])).contains("servo  4:"));
+    assert!(stdout(&d.cli(&["rcb3", "positions", "--raw"])).contains("servo  0: "));
+    assert_eq!(d.json(&["rcb3", "play", "3"])["ok"], true);
+    assert_eq!(d.json(&["rcb3", "stop"])["ok"], true);
+    assert!(d.json(&["rcb3", "version"])["version"]
+        .as_str()
+        .unwrap()
+        .starts_with("RCB-3"));
+}
+
+#[test]
+fn serial_loopback() {
+    let d = Daemon::start();
+    let t = d.json(&["serial", "trans", "--text", "hello", "--len", "5"]);
+    assert_eq!(t["text"], "hello");
+    assert_eq!(
+        d.json(&["serial", "config", "--baud", "115200"])["ok"],
+        true
+    );
+}
+
+#[test]
+fn ping_reports_min_avg_p99() {
+    let d = Daemon::start();
+    let text = stdout(&d.cli(&["ping", "--count", "20"]));
+    assert!(
+        text.contains("20 round trips of 16 bytes") && text.contains("p99"),
+        "{text}"
+    );
+    let j = d.json(&["ping", "--count", "5", "--size", "100"]);
+    assert_eq!(j["count"], 5);
+    assert!(j["min_us"].as_f64().unwrap() <= j["p99_us"].as_f64().unwrap());
+}
+
+#[test]
+fn errors_are_one_line_and_nonzero() {
+    let d = Daemon::start();
+    let out = d.cli(&["serial", "--tty", "/etc/passwd", "read"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("server refused open: device '/etc/passwd' is not allowed"),
+        "{err}"
+    );
+
+    let dead = {
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        l.local_addr().unwrap()
+    };
+    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+        .args(["--server", &dead.to_string(), "version"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1);
+    assert!(
+        err.starts_with(&format!("bsproxy-cli: cannot connect to {dead}")),
+        "{err}"
+    );
+}
+
+#[test]
+fn server_address_from_the_environment() {
+    let d = Daemon::start();
+    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+        .env("BSPROXY_SERVER", d.addr.to_string())
+        .arg("version")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+}

@@ -1,0 +1,125 @@
+//! The RCB-3 servo controller: version, positions, moves, motions, stop, and the conversions
+//! between degrees and raw positions (centre 16384, 300 raw per 90 degrees).
+
+use bsproxy_proto::command::{CommandReply, RCB3_SERVOS};
+use bsproxy_proto::{DeviceCommand, PlayIndex, Rcb3Command, ServoId, ServoPos, ServoSpeed};
+
+use super::{wrong_reply, DeviceHandle};
+use crate::error::Error;
+
+/// Raw units per degree.
+const RAW_PER_DEGREE: f64 = ServoPos::PER_90_DEGREES as f64 / 90.0;
+
+/// Degrees off centre to a raw position, or an error outside 1..32767.
+pub fn degrees_to_raw(degrees: f64) -> Result<ServoPos, Error> {
+    let raw = (f64::from(ServoPos::CENTER) + degrees * RAW_PER_DEGREE).round();
+    if !(f64::from(ServoPos::MIN)..=f64::from(ServoPos::MAX)).contains(&raw) {
+        return Err(Error::Invalid(format!(
+            "{degrees} degrees is outside the servo range"
+        )));
+    }
+    ServoPos::new(raw as u16).map_err(|e| Error::Invalid(e.to_string()))
+}
+
+/// A raw position to degrees off centre.
+pub fn raw_to_degrees(raw: u16) -> f64 {
+    (f64::from(raw) - f64::from(ServoPos::CENTER)) / RAW_PER_DEGREE
+}
+
+fn invalid(e: bsproxy_proto::DecodeError) -> Error {
+    Error::Invalid(e.to_string())
+}
+
+/// An RCB-3 on a tty.
+#[derive(Debug)]
+pub struct Rcb3(pub(crate) DeviceHandle);
+
+impl Rcb3 {
+    async fn run(&self, cmd: Rcb3Command) -> Result<CommandReply, Error> {
+        self.0.command(DeviceCommand::Rcb3(cmd)).await
+    }
+
+    async fn done(&self, cmd: Rcb3Command) -> Result<(), Error> {
+        match self.run(cmd).await? {
+            CommandReply::Done => Ok(()),
+            other => Err(wrong_reply(&other)),
+        }
+    }
+
+    /// The board's version text.
+    pub async fn version(&self) -> Result<String, Error> {
+        match self.run(Rcb3Command::Version).await? {
+            CommandReply::Rcb3Version(text) => Ok(text.as_str().to_string()),
+            other => Err(wrong_reply(&other)),
+        }
+    }
+
+    /// All 24 raw positions.
+    pub async fn positions(&self) -> Result<[u16; RCB3_SERVOS], Error> {
+        match self.run(Rcb3Command::Positions).await? {
+            CommandReply::Rcb3Positions(p) => Ok(p),
+            other => Err(wrong_reply(&other)),
+        }
+    }
+
+    /// All 24 positions in degrees off centre.
+    pub async fn positions_degrees(&self) -> Result<[f64; RCB3_SERVOS], Error> {
+        Ok(self.positions().await?.map(raw_to_degrees))
+    }
+
+    /// Moves servo 0..23 to a raw position at speed 1 (slowest) ..127 (fastest).
+    pub async fn move_servo(&self, servo: u8, pos: u16, speed: u8) -> Result<(), Error> {
+        self.done(Rcb3Command::MoveServo {
+            servo: ServoId::new(servo).map_err(invalid)?,
+            pos: ServoPos::new(pos).map_err(invalid)?,
+            speed: ServoSpeed::new(speed).map_err(invalid)?,
+        })
+        .await
+    }
+
+    /// Moves servo 0..23 to an angle in degrees off centre.
+    pub async fn move_servo_degrees(
+        &self,
+        servo: u8,
+        degrees: f64,
+        speed: u8,
+    ) -> Result<(), Error> {
+        self.move_servo(servo, degrees_to_raw(degrees)?.get(), speed)
+            .await
+    }
+
+    /// Plays motion or scenario 0..84 from the board's EEPROM.
+    pub async fn play(&self, index: u8) -> Result<(), Error> {
+        self.done(Rcb3Command::Play(PlayIndex::new(index).map_err(invalid)?))
+            .await
+    }
+
+    /// Stops every servo.
+    pub async fn stop(&self) -> Result<(), Error> {
+        self.done(Rcb3Command::Stop).await
+    }
+
+    /// The underlying handle.
+    pub fn handle(&self) -> &DeviceHandle {
+        &self.0
+    }
+
+    /// Closes the handle.
+    pub async fn close(self) -> Result<(), Error> {
+        self.0.close().await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn degrees_and_raw() {
+        assert_eq!(degrees_to_raw(0.0).unwrap().get(), 16384);
+        assert_eq!(degrees_to_raw(90.0).unwrap().get(), 16684);
+        assert_eq!(degrees_to_raw(-90.0).unwrap().get(), 16084);
+        assert!((raw_to_degrees(16684) - 90.0).abs() < 1e-9);
+        assert!(degrees_to_raw(1e6).is_err());
+    }
+}

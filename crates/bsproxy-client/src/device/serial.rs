@@ -1,0 +1,55 @@
+//! A serial port: raw reads and writes, write-then-read, and line settings.
+
+use bsproxy_proto::{LineSettings, Reply, Request};
+
+use super::DeviceHandle;
+use crate::client::unexpected;
+use crate::error::Error;
+
+/// An open serial port.
+#[derive(Debug)]
+pub struct SerialPort(pub(crate) DeviceHandle);
+
+impl SerialPort {
+    /// Up to `len` bytes (at most 252): what has arrived when they are in or the server's read
+    /// timeout has passed (possibly none).
+    pub async fn read(&self, len: usize) -> Result<Vec<u8>, Error> {
+        self.0.read(None, len).await
+    }
+
+    /// Writes bytes; returns how many were written.
+    pub async fn write(&self, data: &[u8]) -> Result<usize, Error> {
+        self.0.write(None, data).await
+    }
+
+    /// Writes, then reads up to `len` bytes, with no other client's I/O between.
+    pub async fn transaction(&self, data: &[u8], len: usize) -> Result<Vec<u8>, Error> {
+        self.0.transaction(None, data, len).await
+    }
+
+    /// Sets the line.
+    pub async fn configure(&self, settings: LineSettings) -> Result<(), Error> {
+        match self
+            .0
+            .client()
+            .request(Request::DevIoctl {
+                handle: self.0.handle(),
+                settings,
+            })
+            .await?
+        {
+            Reply::Ioctl => Ok(()),
+            other => Err(unexpected(&other)),
+        }
+    }
+
+    /// The underlying handle.
+    pub fn handle(&self) -> &DeviceHandle {
+        &self.0
+    }
+
+    /// Closes the handle.
+    pub async fn close(self) -> Result<(), Error> {
+        self.0.close().await
+    }
+}
