@@ -8,6 +8,7 @@ mod binary;
 mod client;
 mod devices;
 mod faults;
+mod hostile;
 mod limits;
 mod linux;
 mod messages;

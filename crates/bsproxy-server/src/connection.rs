@@ -8,11 +8,12 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
+use tokio::io::{AsyncRead, AsyncWrite};
+use tokio::time::Instant;
+
 use bsproxy_proto::limits::MAX_MESSAGE;
 use bsproxy_proto::{decode_request_frame, FrameError, Request, Response};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::tcp::OwnedWriteHalf;
-use tokio::net::TcpStream;
 use tokio_util::sync::CancellationToken;
 
 use crate::dispatch::{Session, Shared};
@@ -38,14 +39,14 @@ pub enum Ending {
     Error,
 }
 
-struct Writer {
-    half: OwnedWriteHalf,
+struct Writer<W> {
+    half: W,
     buf: Vec<u8>,
     timeout: Duration,
     peer: SocketAddr,
 }
 
-impl Writer {
+impl<W: AsyncWrite + Unpin> Writer<W> {
     /// Sends one response in one write.
     async fn send(&mut self, response: &Response) -> Result<(), Ending> {
         self.buf.clear();
@@ -67,19 +68,25 @@ impl Writer {
     }
 }
 
-/// Serves a connection until it ends.
-pub async fn serve(
-    stream: TcpStream,
+/// Serves a connection until it ends: requests from `reader`, responses to `writer` (the two
+/// halves of a TCP stream, or of an in-memory pipe under the fuzzer).
+pub async fn serve<R, W>(
+    mut reader: R,
+    half: W,
     peer: SocketAddr,
     shared: Arc<Shared>,
     shutdown: CancellationToken,
-) -> Ending {
-    // Responses are small and latency matters: no Nagle delay.
-    let _ = stream.set_nodelay(true);
+) -> Ending
+where
+    R: AsyncRead + Unpin,
+    W: AsyncWrite + Unpin,
+{
     let config = &shared.config;
     let frame_timeout = config.frame_timeout;
     let idle_timeout = config.idle_timeout;
-    let (mut reader, half) = stream.into_split();
+    // A partial frame must complete within the frame timeout of its first byte, however
+    // slowly it trickles in.
+    let mut partial_since: Option<Instant> = None;
     let mut writer = Writer {
         half,
         buf: Vec::with_capacity(MAX_MESSAGE),
@@ -94,6 +101,8 @@ pub async fn serve(
     let ending = 'conn: loop {
         // Serve every whole frame already buffered.
         let mut start = 0usize;
+        // Whether a frame was finished: the next partial frame gets a fresh deadline.
+        let mut progressed = false;
         loop {
             if skip > 0 {
                 let n = skip.min(len - start);
@@ -102,10 +111,12 @@ pub async fn serve(
                 if skip > 0 {
                     break;
                 }
+                progressed = true;
             }
             let pending = buf.get(start..len).unwrap_or_default();
             match decode_request_frame(pending) {
                 Ok(Some(frame)) => {
+                    progressed = true;
                     let used = frame.wire_len();
                     if logging::frames_enabled() {
                         let raw = pending.get(..used).unwrap_or_default();
@@ -150,17 +161,24 @@ pub async fn serve(
             break Ending::Shutdown;
         }
         let partial = len > 0 || skip > 0;
-        let limit = if partial {
-            Some(frame_timeout)
+        if progressed {
+            partial_since = None;
+        }
+        let deadline = if partial {
+            let since = *partial_since.get_or_insert_with(Instant::now);
+            Some(since + frame_timeout)
         } else {
-            idle_timeout
+            partial_since = None;
+            idle_timeout.map(|idle| Instant::now() + idle)
         };
         let Some(space) = buf.get_mut(len..) else {
             break Ending::Error;
         };
         let read = async {
-            match limit {
-                Some(limit) => tokio::time::timeout(limit, reader.read(space)).await.ok(),
+            match deadline {
+                Some(deadline) => tokio::time::timeout_at(deadline, reader.read(space))
+                    .await
+                    .ok(),
                 None => Some(reader.read(space).await),
             }
         };

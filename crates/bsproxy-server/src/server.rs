@@ -125,7 +125,10 @@ impl Accept {
                 let shutdown = self.shutdown.clone();
                 self.tracker.spawn(async move {
                     tracing::info!(%peer, "connected");
-                    let ending = connection::serve(stream, peer, shared, shutdown).await;
+                    // Responses are small and latency matters: no Nagle delay.
+                    let _ = stream.set_nodelay(true);
+                    let (reader, writer) = stream.into_split();
+                    let ending = connection::serve(reader, writer, peer, shared, shutdown).await;
                     tracing::info!(%peer, ?ending, "disconnected");
                     drop(permit);
                 });
