@@ -175,17 +175,23 @@ async fn a_server_that_never_answers_times_out() {
     assert!(matches!(err, Error::Timeout { .. }), "{err}");
 }
 
-#[tokio::test]
-async fn a_server_that_answers_garbage_is_a_protocol_error() {
+/// A fake server that answers the first 3-byte request with `answer`, then holds the line.
+async fn answering(answer: &'static [u8]) -> std::net::SocketAddr {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     tokio::spawn(async move {
         let (mut s, _) = listener.accept().await.unwrap();
         let mut req = [0u8; 3];
         s.read_exact(&mut req).await.unwrap();
-        s.write_all(&[0x76, 0x00, b'X', 0x00]).await.unwrap();
+        s.write_all(answer).await.unwrap();
         tokio::time::sleep(Duration::from_secs(1)).await;
     });
+    addr
+}
+
+#[tokio::test]
+async fn a_server_that_answers_garbage_is_a_protocol_error() {
+    let addr = answering(&[0x76, 0x00, b'X', 0x00]).await;
     let client = Client::connect(addr).await.unwrap();
     let err = client.version().await.unwrap_err();
     assert!(
@@ -198,15 +204,7 @@ async fn a_server_that_answers_garbage_is_a_protocol_error() {
 
 #[tokio::test]
 async fn a_response_with_the_wrong_tid_is_a_protocol_error() {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    tokio::spawn(async move {
-        let (mut s, _) = listener.accept().await.unwrap();
-        let mut req = [0u8; 3];
-        s.read_exact(&mut req).await.unwrap();
-        s.write_all(&[0x76, 0x09, b'P', 0x01, 0x00]).await.unwrap();
-        tokio::time::sleep(Duration::from_secs(1)).await;
-    });
+    let addr = answering(&[0x76, 0x09, b'P', 0x01, 0x00]).await;
     let client = Client::connect(addr).await.unwrap();
     let err = client.version().await.unwrap_err();
     assert!(

@@ -36,6 +36,42 @@ pub enum StopBits {
     Two = 2,
 }
 
+impl DataBits {
+    /// The value for a count of bits, 5..8.
+    pub fn from_count(bits: u8) -> Option<DataBits> {
+        match bits {
+            5 => Some(DataBits::Five),
+            6 => Some(DataBits::Six),
+            7 => Some(DataBits::Seven),
+            8 => Some(DataBits::Eight),
+            _ => None,
+        }
+    }
+}
+
+impl Parity {
+    /// The value for its wire character, `N`, `E` or `O`.
+    pub fn from_byte(byte: u8) -> Option<Parity> {
+        match byte {
+            b'N' => Some(Parity::None),
+            b'E' => Some(Parity::Even),
+            b'O' => Some(Parity::Odd),
+            _ => None,
+        }
+    }
+}
+
+impl StopBits {
+    /// The value for a count of stop bits, 1 or 2.
+    pub fn from_count(bits: u8) -> Option<StopBits> {
+        match bits {
+            1 => Some(StopBits::One),
+            2 => Some(StopBits::Two),
+            _ => None,
+        }
+    }
+}
+
 /// Everything a DevIoctl sets on a serial line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct LineSettings {
@@ -100,38 +136,22 @@ impl LineSettings {
                 max: u32::MAX,
             });
         }
-        let data_bits = match cur.u8("byte size")? {
-            5 => DataBits::Five,
-            6 => DataBits::Six,
-            7 => DataBits::Seven,
-            8 => DataBits::Eight,
-            value => {
-                return Err(DecodeError::OutOfRange {
-                    field: "byte size",
-                    value: u32::from(value),
-                    min: 5,
-                    max: 8,
-                })
-            }
-        };
-        let parity = match cur.u8("parity")? {
-            b'N' => Parity::None,
-            b'E' => Parity::Even,
-            b'O' => Parity::Odd,
-            byte => return Err(DecodeError::BadParity { byte }),
-        };
-        let stop_bits = match cur.u8("stop bits")? {
-            1 => StopBits::One,
-            2 => StopBits::Two,
-            value => {
-                return Err(DecodeError::OutOfRange {
-                    field: "stop bits",
-                    value: u32::from(value),
-                    min: 1,
-                    max: 2,
-                })
-            }
-        };
+        let bits = cur.u8("byte size")?;
+        let data_bits = DataBits::from_count(bits).ok_or(DecodeError::OutOfRange {
+            field: "byte size",
+            value: u32::from(bits),
+            min: 5,
+            max: 8,
+        })?;
+        let byte = cur.u8("parity")?;
+        let parity = Parity::from_byte(byte).ok_or(DecodeError::BadParity { byte })?;
+        let stops = cur.u8("stop bits")?;
+        let stop_bits = StopBits::from_count(stops).ok_or(DecodeError::OutOfRange {
+            field: "stop bits",
+            value: u32::from(stops),
+            min: 1,
+            max: 2,
+        })?;
         let xonxoff = flag(cur, "xonxoff")?;
         let rtscts = flag(cur, "rtscts")?;
         if reserved {

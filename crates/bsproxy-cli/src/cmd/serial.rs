@@ -19,24 +19,14 @@ fn settings(
     xonxoff: bool,
     rtscts: bool,
 ) -> Result<LineSettings, Error> {
-    let data_bits = match bits {
-        5 => DataBits::Five,
-        6 => DataBits::Six,
-        7 => DataBits::Seven,
-        8 => DataBits::Eight,
-        _ => return Err(Error::Invalid(format!("--bits {bits}: use 5..8"))),
-    };
-    let parity = match parity.to_ascii_uppercase() {
-        'N' => Parity::None,
-        'E' => Parity::Even,
-        'O' => Parity::Odd,
-        other => return Err(Error::Invalid(format!("--parity {other}: use N, E or O"))),
-    };
-    let stop_bits = match stop {
-        1 => StopBits::One,
-        2 => StopBits::Two,
-        _ => return Err(Error::Invalid(format!("--stop {stop}: use 1 or 2"))),
-    };
+    let data_bits = DataBits::from_count(bits)
+        .ok_or_else(|| Error::Invalid(format!("--bits {bits}: use 5..8")))?;
+    let parity = u8::try_from(parity.to_ascii_uppercase())
+        .ok()
+        .and_then(Parity::from_byte)
+        .ok_or_else(|| Error::Invalid(format!("--parity {parity}: use N, E or O")))?;
+    let stop_bits = StopBits::from_count(stop)
+        .ok_or_else(|| Error::Invalid(format!("--stop {stop}: use 1 or 2")))?;
     if baud == 0 {
         return Err(Error::Invalid("--baud must be positive".into()));
     }

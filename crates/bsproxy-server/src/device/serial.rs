@@ -156,26 +156,18 @@ pub fn execute(
     };
     match op {
         DeviceOp::Ensure => Ok(DeviceReply::Done),
-        DeviceOp::SerialRead { len } => {
-            let mut buf = vec![0u8; len.len()];
-            let n = line
-                .read_until(&mut buf, Instant::now() + timing.read_timeout)
-                .map_err(link)?;
-            buf.truncate(n);
-            Ok(DeviceReply::Bytes(buf))
-        }
+        DeviceOp::SerialRead { len } => read_within(line, len.len(), timing)
+            .map(DeviceReply::Bytes)
+            .map_err(link),
         DeviceOp::SerialWrite { data } => {
             line.write_all(data).map_err(link)?;
             Ok(DeviceReply::Written(data.len()))
         }
         DeviceOp::SerialTrans { data, len } => {
             line.write_all(data).map_err(link)?;
-            let mut buf = vec![0u8; len.len()];
-            let n = line
-                .read_until(&mut buf, Instant::now() + timing.read_timeout)
-                .map_err(link)?;
-            buf.truncate(n);
-            Ok(DeviceReply::Bytes(buf))
+            read_within(line, len.len(), timing)
+                .map(DeviceReply::Bytes)
+                .map_err(link)
         }
         DeviceOp::SerialConfigure(settings) => match line.configure(settings) {
             Ok(()) => Ok(DeviceReply::Done),
@@ -194,6 +186,14 @@ pub fn execute(
             "{name} is a serial port, not an I2C bus"
         ))),
     }
+}
+
+/// A raw read: up to `len` bytes, what has arrived when they are in or the read timeout passes.
+fn read_within(line: &mut dyn SerialLine, len: usize, timing: SerialTiming) -> io::Result<Vec<u8>> {
+    let mut buf = vec![0u8; len];
+    let n = line.read_until(&mut buf, Instant::now() + timing.read_timeout)?;
+    buf.truncate(n);
+    Ok(buf)
 }
 
 /// One RCB-3 command: clear stale input, handshake, frame, reply (SPEC §7.5).

@@ -1,0 +1,113 @@
+//! The servers under test, each in a process of its own: bsproxy `--sim`, and the floor (this
+//! binary in `floor` mode).
+
+use std::io::{BufRead, BufReader};
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+/// A running server process; killed when dropped.
+#[derive(Debug)]
+pub struct Child {
+    pub addr: SocketAddr,
+    pub process: std::process::Child,
+}
+
+/// Raises the open-file limit to its hard limit: a thousand idle connections need the fds.
+pub fn raise_fd_limit() {
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit/setrlimit read and write the struct we pass, nothing else.
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) == 0 {
+            limit.rlim_cur = limit.rlim_max;
+            libc::setrlimit(libc::RLIMIT_NOFILE, &limit);
+        }
+    }
+}
+
+/// The bsproxy binary: given, or next to this one.
+pub fn bsproxy_path(given: Option<PathBuf>) -> Result<PathBuf, String> {
+    let path = match given {
+        Some(p) => p,
+        None => std::env::current_exe()
+            .map_err(|e| e.to_string())?
+            .with_file_name("bsproxy"),
+    };
+    if path.exists() {
+        Ok(path)
+    } else {
+        Err(format!(
+            "{} not found: build it with `cargo build --release -p bsproxy-server` or pass --bsproxy",
+            path.display()
+        ))
+    }
+}
+
+/// Starts a process and reads the address it prints ("... listening on ADDR ...").
+fn start(mut command: Command, from_stderr: bool) -> Result<Child, String> {
+    if from_stderr {
+        command.stderr(Stdio::piped()).stdout(Stdio::null());
+    } else {
+        command.stdout(Stdio::piped()).stderr(Stdio::inherit());
+    }
+    let mut process = command
+        .spawn()
+        .map_err(|e| format!("cannot start server: {e}"))?;
+    let pipe: Box<dyn std::io::Read + Send> = if from_stderr {
+        Box::new(process.stderr.take().ok_or("no stderr")?)
+    } else {
+        Box::new(process.stdout.take().ok_or("no stdout")?)
+    };
+    let mut reader = BufReader::new(pipe);
+    let mut line = String::new();
+    reader.read_line(&mut line).map_err(|e| e.to_string())?;
+    let addr = line
+        .split_whitespace()
+        .skip_while(|w| *w != "on")
+        .nth(1)
+        .and_then(|a| a.trim_end_matches([',', ';']).parse().ok())
+        .ok_or_else(|| format!("no listen address in {line:?}"))?;
+    // Drain the rest so the server never blocks on a full pipe.
+    std::thread::spawn(move || {
+        let mut sink = String::new();
+        while reader.read_line(&mut sink).is_ok_and(|n| n > 0) {
+            sink.clear();
+        }
+    });
+    Ok(Child { addr, process })
+}
+
+impl Child {
+    /// The floor, in a child process.
+    pub fn floor() -> Result<Child, String> {
+        let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+        let mut command = Command::new(exe);
+        command.args(["floor", "--listen", "127.0.0.1:0"]);
+        start(command, false)
+    }
+
+    /// bsproxy on the simulated robot. It starts at the info level, which prints the listen
+    /// line; the load clients then lower it to errors only with a Log request, as a loaded
+    /// production daemon would run.
+    pub fn bsproxy(path: &Path, max_clients: usize) -> Result<Child, String> {
+        let mut command = Command::new(path);
+        command.args(["--sim", "--listen", "127.0.0.1:0", "--log-level", "3"]);
+        command.args(["--max-clients", &max_clients.to_string()]);
+        start(command, true)
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.process.id()
+    }
+}
+
+impl Drop for Child {
+    fn drop(&mut self) {
+        let _ = self.process.kill();
+        let _ = self.process.wait();
+    }
+}
