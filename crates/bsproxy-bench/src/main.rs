@@ -38,6 +38,24 @@ struct Args {
     /// Print the results as JSON too.
     #[arg(long)]
     json: bool,
+    /// Measure only these bsproxy workloads (the floor is always measured), e.g. for a profile.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_enum,
+        default_value = "loopback,foot,rcb3"
+    )]
+    only: Vec<Only>,
+    /// Skip the memory measurement.
+    #[arg(long)]
+    no_memory: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Only {
+    Loopback,
+    Foot,
+    Rcb3,
 }
 
 #[derive(Debug, Subcommand)]
@@ -107,42 +125,52 @@ async fn run(args: Args) -> Result<(), String> {
     for &clients in &args.clients {
         let floor_result = load::run(floor.addr, Workload::Loopback, clients, duration).await?;
         println!("{}", row("floor loopback", clients, &floor_result, None));
-        let loopback = load::run(server.addr, Workload::Loopback, clients, duration).await?;
-        println!(
-            "{}",
-            row(
+        let mut entry = serde_json::Map::new();
+        entry.insert("clients".into(), json!(clients));
+        entry.insert("floor".into(), floor_result.to_json());
+        for (only, workload, name, key) in [
+            (
+                Only::Loopback,
+                Workload::Loopback,
                 "bsproxy loopback",
-                clients,
-                &loopback,
-                Some(floor_result.rps)
-            )
-        );
-        let foot = load::run(server.addr, Workload::FootRaw, clients, duration).await?;
-        println!(
-            "{}",
-            row("bsproxy foot raw", clients, &foot, Some(floor_result.rps))
-        );
-        let rcb3 = load::run(server.addr, Workload::Rcb3Positions, clients, duration).await?;
-        println!(
-            "{}",
-            row(
+                "loopback",
+            ),
+            (
+                Only::Foot,
+                Workload::FootRaw,
+                "bsproxy foot raw",
+                "foot_raw",
+            ),
+            (
+                Only::Rcb3,
+                Workload::Rcb3Positions,
                 "bsproxy rcb3 positions",
-                clients,
-                &rcb3,
-                Some(floor_result.rps)
-            )
-        );
-        results.push(json!({
-            "clients": clients,
-            "floor": floor_result.to_json(),
-            "loopback": loopback.to_json(),
-            "foot_raw": foot.to_json(),
-            "rcb3_positions": rcb3.to_json(),
-            "loopback_vs_floor": loopback.rps / floor_result.rps,
-            "foot_vs_floor": foot.rps / floor_result.rps,
-        }));
+                "rcb3_positions",
+            ),
+        ] {
+            if !args.only.contains(&only) {
+                continue;
+            }
+            let result = load::run(server.addr, workload, clients, duration).await?;
+            println!("{}", row(name, clients, &result, Some(floor_result.rps)));
+            entry.insert(key.into(), result.to_json());
+            entry.insert(
+                format!("{key}_vs_floor"),
+                json!(result.rps / floor_result.rps),
+            );
+        }
+        results.push(serde_json::Value::Object(entry));
     }
     drop(server);
+    if args.no_memory {
+        if args.json {
+            println!(
+                "{}",
+                json!({ "duration_s": args.duration, "throughput": results })
+            );
+        }
+        return Ok(());
+    }
     let fresh = procs::Child::bsproxy(&bsproxy, max_clients)?;
     let mem = memory::idle_connections(&fresh, args.idle).await?;
     println!(

@@ -189,6 +189,24 @@ impl DeviceHandle {
     }
 }
 
+/// How long a device thread keeps looking for the next job, yielding its core, before it
+/// sleeps. Under load the next job is usually microseconds away; catching it saves a futex wake
+/// and a trip through the scheduler per request.
+const LINGER: Duration = Duration::from_micros(50);
+
+/// The next job, or `None` once every handle is gone.
+fn next_job(rx: &Receiver<Job>) -> Option<Job> {
+    let until = Instant::now() + LINGER;
+    loop {
+        match rx.try_recv() {
+            Ok(job) => return Some(job),
+            Err(mpsc::TryRecvError::Disconnected) => return None,
+            Err(mpsc::TryRecvError::Empty) if Instant::now() < until => std::thread::yield_now(),
+            Err(mpsc::TryRecvError::Empty) => return rx.recv().ok(),
+        }
+    }
+}
+
 fn serve(
     name: &str,
     opener: Opener,
@@ -198,7 +216,7 @@ fn serve(
 ) {
     let mut resource: Option<Resource> = None;
     // Ends when every handle is gone: that is the reference count.
-    for job in rx {
+    while let Some(job) = next_job(&rx) {
         if job.reply.is_closed() || Instant::now() >= job.deadline {
             continue;
         }
