@@ -130,3 +130,44 @@ fn listens_on_ipv4_and_ipv6_and_logs_to_a_file() {
     }
     std::fs::remove_file(&log).unwrap();
 }
+
+#[test]
+fn level_6_hex_dumps_every_frame() {
+    let mut child = Running(
+        bsproxy()
+            .args(["--sim", "--listen", "127.0.0.1:0", "--log-level", "diag5"])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut stderr = BufReader::new(child.0.stderr.take().unwrap());
+    let mut line = String::new();
+    while !line.contains("listening on") {
+        line.clear();
+        stderr.read_line(&mut line).unwrap();
+    }
+    let addr: std::net::SocketAddr = line
+        .split("listening on ")
+        .nth(1)
+        .and_then(|rest| rest.split([' ', ',']).next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    std::io::Write::write_all(&mut s, &[0x62, 0x07, 0x02, 0xbe, 0xef]).unwrap();
+    let mut answer = [0u8; 6];
+    std::io::Read::read_exact(&mut s, &mut answer).unwrap();
+    let mut seen = String::new();
+    for _ in 0..50 {
+        line.clear();
+        if stderr.read_line(&mut line).unwrap() == 0 {
+            break;
+        }
+        seen.push_str(&line);
+        if seen.contains("tx 62 07 50 02 be ef") {
+            break;
+        }
+    }
+    assert!(seen.contains("rx 62 07 02 be ef"), "{seen}");
+    assert!(seen.contains("tx 62 07 50 02 be ef"), "{seen}");
+}

@@ -29,3 +29,33 @@ fn rcb3_binary_serves_on_the_printed_path() {
     child.wait().unwrap();
     assert_eq!(echo, [0x0d]);
 }
+
+#[test]
+fn trace_hex_dumps_every_frame() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bsproxy-sim"))
+        .args(["rcb3", "--trace"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let path = line.split_whitespace().last().unwrap().to_string();
+    let mut port = serialport::new(&path, 115_200)
+        .timeout(Duration::from_millis(500))
+        .open_native()
+        .unwrap();
+    port.write_all(&[0x0d]).unwrap();
+    let mut echo = [0u8; 1];
+    port.read_exact(&mut echo).unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let (mut rx, mut tx) = (String::new(), String::new());
+    stderr.read_line(&mut rx).unwrap();
+    stderr.read_line(&mut tx).unwrap();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(rx.trim(), "rcb3 rx 0d");
+    assert_eq!(tx.trim(), "rcb3 tx 0d");
+}
