@@ -126,7 +126,7 @@ impl BrainpackKind {
 pub enum BrainpackCommand {
     /// Device id and firmware version.
     GetIds,
-    /// The current readings become the zero mark; the IMU may carry its orientation [compat].
+    /// The current readings become the zero mark; the IMU may carry its orientation \[compat\].
     Calibrate(Option<Orientation>),
     /// Set the IMU's orientation.
     SetOrientation(Orientation),

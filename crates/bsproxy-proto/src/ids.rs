@@ -89,7 +89,7 @@ impl fmt::Display for MsgId {
     }
 }
 
-/// The `pf` byte of a response header: nothing but `'P'` or `'F'` [compat].
+/// The `pf` byte of a response header: nothing but `'P'` or `'F'` \[compat\].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u8)]
 pub enum PassFail {

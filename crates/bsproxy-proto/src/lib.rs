@@ -11,7 +11,7 @@
 //! - [`ids`]: message ids, pass/fail, device types and classes.
 //! - [`values`]: newtypes for the numbers a message carries (tid, handle, address, …).
 //! - [`text`]: the ASCII zero-terminated strings of the wire.
-//! - [`line`]: RS-232 line settings (the ioctl body).
+//! - [`line`](mod@line): RS-232 line settings (the ioctl body).
 //! - [`command`]: device commands (DevCmd) and their replies.
 //! - [`frame`]: the incremental frame decoders for both directions.
 //! - [`request`], [`response`]: typed messages with their encoders and decoders.

@@ -26,7 +26,7 @@ pub const VERSION_REPLY_LEN: usize = VERSION_TEXT_LEN + 1;
 pub const POSITIONS_REPLY_LEN: usize = RCB3_SERVOS * 2 + 1;
 /// The longest command frame (move servo).
 pub const MAX_FRAME_LEN: usize = 7;
-/// How long the board waits on a partial frame before dropping it [decided], in milliseconds.
+/// How long the board waits on a partial frame before dropping it \[decided\], in milliseconds.
 pub const INTERFRAME_TIMEOUT_MS: u64 = 50;
 /// How long a host allows for an ACK, in milliseconds.
 pub const ACK_TIMEOUT_MS: u64 = 100;

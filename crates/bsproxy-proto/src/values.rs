@@ -109,7 +109,7 @@ impl ReadLen {
 }
 
 ranged!(
-    /// An IMU mounting orientation: which axis points down [decided]: 0 = +z (flat, the
+    /// An IMU mounting orientation: which axis points down \[decided\]: 0 = +z (flat, the
     /// default), 1 = -z, 2 = +x, 3 = -x, 4 = +y, 5 = -y.
     Orientation(u8), "orientation", 0, 5
 );

@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long, value_name = "PATH")]
     pub config: Option<PathBuf>,
     /// Address to listen on; repeat for several (IPv4 and IPv6). Default 127.0.0.1:9195; use
-    /// 0.0.0.0:9195 or [::]:9195 to accept remote clients.
+    /// 0.0.0.0:9195 or `[::]:9195` to accept remote clients.
     #[arg(long, value_name = "ADDR")]
     pub listen: Vec<SocketAddr>,
     /// Serve the simulated KHR-2 robot with its BrainPack instead of real devices.
