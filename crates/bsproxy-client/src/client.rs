@@ -43,7 +43,20 @@ pub struct ServerVersion {
     pub build_time: String,
 }
 
-/// A connection to a bsproxy server. Clones share the connection.
+/// A connection to a bsproxy server. Clones share the connection, and calls from many tasks
+/// are pipelined on it.
+///
+/// ```no_run
+/// # async fn demo() -> Result<(), bsproxy_client::Error> {
+/// use bsproxy_client::Client;
+/// let robot = Client::connect("127.0.0.1:9195").await?;
+/// println!("{}", robot.version().await?.text);
+/// let (a, b) = (robot.clone(), robot.clone());
+/// // Two requests in flight on the one connection, each answer to its caller.
+/// let (x, y) = tokio::join!(a.loopback(b"one"), b.loopback(b"two"));
+/// assert_eq!((x?, y?), (b"one".to_vec(), b"two".to_vec()));
+/// # Ok(()) }
+/// ```
 #[derive(Debug, Clone)]
 pub struct Client {
     tx: Sender,

@@ -37,6 +37,17 @@ impl embedded_hal::i2c::Error for RemoteI2cError {
 }
 
 /// An I2C bus on the robot, as an embedded-hal `I2c`.
+///
+/// ```no_run
+/// # fn demo() -> Result<(), Box<dyn std::error::Error>> {
+/// use bsproxy_client::{blocking, RemoteI2c};
+/// use embedded_hal::i2c::I2c;
+/// let robot = blocking::Client::connect("127.0.0.1:9195")?;
+/// let mut i2c = RemoteI2c::open(&robot, "/dev/i2c-0")?;
+/// let mut ids = [0u8; 3];
+/// i2c.write_read(0x10, b"i", &mut ids)?; // a BrainPack foot's ids, by hand
+/// # Ok(()) }
+/// ```
 #[derive(Debug)]
 pub struct RemoteI2c {
     bus: Blocking<I2cBus>,

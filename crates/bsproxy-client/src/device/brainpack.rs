@@ -38,6 +38,14 @@ fn orientation(value: u8) -> Result<Orientation, Error> {
 
 /// A BrainPack foot: eight pressures, 0..255 each: six on the sole (left to right, front to
 /// back), then the left and right toe.
+///
+/// ```no_run
+/// # async fn demo(robot: bsproxy_client::Client) -> Result<(), bsproxy_client::Error> {
+/// let left = robot.open_foot("/dev/i2c-0", 0x10).await?;
+/// left.calibrate().await?; // standing still: this load is zero
+/// let load: u32 = left.calibrated().await?.iter().map(|&v| u32::from(v)).sum();
+/// # let _ = load; Ok(()) }
+/// ```
 #[derive(Debug)]
 pub struct Foot(pub(crate) DeviceHandle);
 
@@ -87,6 +95,15 @@ impl Foot {
 
 /// The BrainPack IMU: three accelerometer axes x, y, z (128 = 0 g, 64 counts per g), relabelled
 /// by the orientation (0 = +z down, 1 = -z, 2 = +x, 3 = -x, 4 = +y, 5 = -y).
+///
+/// ```no_run
+/// # async fn demo(robot: bsproxy_client::Client) -> Result<(), bsproxy_client::Error> {
+/// use bsproxy_client::Imu;
+/// let imu = robot.open_imu("/dev/i2c-0", 0x71).await?;
+/// imu.calibrate(Some(0)).await?; // mounted flat, level now
+/// let [x, y, z] = imu.calibrated().await?.map(Imu::to_g);
+/// # let _ = (x, y, z); Ok(()) }
+/// ```
 #[derive(Debug)]
 pub struct Imu(pub(crate) DeviceHandle);
 

@@ -7,6 +7,15 @@ use crate::client::unexpected;
 use crate::error::Error;
 
 /// An open I2C bus.
+///
+/// ```no_run
+/// # async fn demo(robot: bsproxy_client::Client) -> Result<(), bsproxy_client::Error> {
+/// let bus = robot.open_i2c_bus("/dev/i2c-0").await?;
+/// println!("{:02x?}", bus.scan().await?);
+/// bus.write(0x50, &[0x00, 0xAA]).await?; // EEPROM: register 0 = 0xAA
+/// assert_eq!(bus.write_read(0x50, &[0x00], 1).await?, vec![0xAA]);
+/// # Ok(()) }
+/// ```
 #[derive(Debug)]
 pub struct I2cBus(pub(crate) DeviceHandle);
 

@@ -11,6 +11,12 @@ use crate::error::Error;
 const RAW_PER_DEGREE: f64 = ServoPos::PER_90_DEGREES as f64 / 90.0;
 
 /// Degrees off centre to a raw position, or an error outside 1..32767.
+///
+/// ```
+/// use bsproxy_client::device::{degrees_to_raw, raw_to_degrees};
+/// assert_eq!(degrees_to_raw(90.0).unwrap().get(), 16384 + 300);
+/// assert_eq!(raw_to_degrees(16384), 0.0);
+/// ```
 pub fn degrees_to_raw(degrees: f64) -> Result<ServoPos, Error> {
     let raw = (f64::from(ServoPos::CENTER) + degrees * RAW_PER_DEGREE).round();
     if !(f64::from(ServoPos::MIN)..=f64::from(ServoPos::MAX)).contains(&raw) {
@@ -31,6 +37,15 @@ fn invalid(e: bsproxy_proto::DecodeError) -> Error {
 }
 
 /// An RCB-3 on a tty.
+///
+/// ```no_run
+/// # async fn demo(robot: bsproxy_client::Client) -> Result<(), bsproxy_client::Error> {
+/// let rcb3 = robot.open_rcb3("/dev/ttyUSB0").await?;
+/// rcb3.move_servo_degrees(3, -20.0, 100).await?;
+/// rcb3.play(0).await?; // motion 0: home, standing
+/// let degrees = rcb3.positions_degrees().await?;
+/// # let _ = degrees; Ok(()) }
+/// ```
 #[derive(Debug)]
 pub struct Rcb3(pub(crate) DeviceHandle);
 

@@ -7,6 +7,15 @@ use crate::client::unexpected;
 use crate::error::Error;
 
 /// An open serial port.
+///
+/// ```no_run
+/// # async fn demo(robot: bsproxy_client::Client) -> Result<(), bsproxy_client::Error> {
+/// use bsproxy_client::proto::LineSettings;
+/// let port = robot.open_serial("/dev/ttyS0").await?;
+/// port.configure(LineSettings::RCB3).await?; // 115200 8N1
+/// let answer = port.transaction(b"AT\r", 16).await?;
+/// # let _ = answer; Ok(()) }
+/// ```
 #[derive(Debug)]
 pub struct SerialPort(pub(crate) DeviceHandle);
 
