@@ -281,6 +281,17 @@ async fn rcb3_commands_and_raw_serial_io() {
     assert_eq!(c.pass(&trans).await, Reply::Trans(vec![0x0d]));
     let text = c.fail(&Request::DevScan { handle: h }).await;
     assert_eq!(text, "scan is not supported on RCB-3 controller handles");
+    // A partial frame left on the line by raw I/O: the next command still gets through.
+    let garbage = Request::DevWrite {
+        handle: h,
+        addr: None,
+        data: vec![0xfe, 0x01],
+    };
+    assert_eq!(c.pass(&garbage).await, Reply::Written(2));
+    assert!(matches!(
+        c.pass(&rcb3(h, Rcb3Command::Positions)).await,
+        Reply::Command(CommandReply::Rcb3Positions(_))
+    ));
     server.stop().await;
 }
 

@@ -196,6 +196,39 @@ fn read_within(line: &mut dyn SerialLine, len: usize, timing: SerialTiming) -> i
     Ok(buf)
 }
 
+enum HandshakeError {
+    Link(io::Error),
+    Failed(DeviceError),
+}
+
+/// Tries of the handshake: a board holding a partial frame (garbage a client wrote) swallows
+/// the first handshake byte into it; by the time the echo has not come it has dropped that
+/// frame after 50 ms of silence, so a second try gets through.
+const HANDSHAKE_TRIES: usize = 2;
+
+/// Clears stale input, writes the handshake byte and checks its echo.
+fn handshake(line: &mut dyn SerialLine, name: &str) -> Result<(), HandshakeError> {
+    let ack_wait = Duration::from_millis(rcb3::ACK_TIMEOUT_MS);
+    for _ in 0..HANDSHAKE_TRIES {
+        line.clear_input().map_err(HandshakeError::Link)?;
+        line.write_all(&[rcb3::HANDSHAKE])
+            .map_err(HandshakeError::Link)?;
+        let mut echo = [0u8; 1];
+        let got = line
+            .read_until(&mut echo, Instant::now() + ack_wait)
+            .map_err(HandshakeError::Link)?;
+        if got == 1 {
+            return rcb3::check_handshake(echo.first().copied().unwrap_or_default()).map_err(|e| {
+                HandshakeError::Failed(DeviceError::Refused(format!("{e} (handshake)")))
+            });
+        }
+    }
+    Err(HandshakeError::Failed(DeviceError::Timeout(format!(
+        "RCB-3 on {name} did not echo the handshake within {} ms ({HANDSHAKE_TRIES} tries)",
+        rcb3::ACK_TIMEOUT_MS
+    ))))
+}
+
 /// One RCB-3 command: clear stale input, handshake, frame, reply (SPEC §7.5).
 fn rcb3_exchange(
     line: &mut dyn SerialLine,
@@ -206,22 +239,10 @@ fn rcb3_exchange(
         resource: name.to_string(),
         source,
     };
-    line.clear_input().map_err(link)?;
-    line.write_all(&[rcb3::HANDSHAKE]).map_err(link)?;
-    let mut echo = [0u8; 1];
-    let ack_wait = Duration::from_millis(rcb3::ACK_TIMEOUT_MS);
-    if line
-        .read_until(&mut echo, Instant::now() + ack_wait)
-        .map_err(link)?
-        == 0
-    {
-        return Err(DeviceError::Timeout(format!(
-            "RCB-3 on {name} did not echo the handshake within {} ms",
-            rcb3::ACK_TIMEOUT_MS
-        )));
-    }
-    rcb3::check_handshake(echo.first().copied().unwrap_or_default())
-        .map_err(|e| DeviceError::Refused(format!("{e} (handshake)")))?;
+    handshake(line, name).map_err(|e| match e {
+        HandshakeError::Link(source) => link(source),
+        HandshakeError::Failed(e) => e,
+    })?;
     line.write_all(rcb3::command_frame(cmd).as_bytes())
         .map_err(link)?;
     let expected = rcb3::reply_len(cmd);
