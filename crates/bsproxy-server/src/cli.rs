@@ -274,7 +274,7 @@ mod tests {
         let path = std::env::temp_dir().join(format!("bsproxy-cli-{}.toml", std::process::id()));
         std::fs::write(
             &path,
-            "listen = [\"127.0.0.1:7000\", \"[::1]:7000\"]\nmax-clients = 4\nlog-level = \"diag4\"\nsim = true\nallow-from = [\"10.0.0.0/8\"]\n",
+            "listen = [\"127.0.0.1:0\", \"[::1]:0\"]\nmax-clients = 4\nlog-level = \"diag4\"\nsim = true\nallow-from = [\"10.0.0.0/8\"]\n",
         )
         .unwrap();
         let p = path.to_str().unwrap();
