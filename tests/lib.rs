@@ -102,14 +102,26 @@ pub fn daemon_path() -> PathBuf {
 }
 
 impl Daemon {
-    /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` and reads its listen address.
+    /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` and reads its listen address. The
+    /// daemon dies with the test process, however that ends.
     pub fn start(args: &[&str]) -> Daemon {
-        let mut child = Command::new(daemon_path())
+        use std::os::unix::process::CommandExt;
+        let mut command = Command::new(daemon_path());
+        command
             .args(["--sim", "--listen", "127.0.0.1:0"])
             .args(args)
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+            .stderr(Stdio::piped());
+        // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no parent memory.
+        unsafe {
+            command.pre_exec(|| {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == 0 {
+                    Ok(())
+                } else {
+                    Err(std::io::Error::last_os_error())
+                }
+            });
+        }
+        let mut child = command.spawn().unwrap();
         let mut reader = BufReader::new(child.stderr.take().unwrap());
         let mut line = String::new();
         reader.read_line(&mut line).unwrap();

@@ -46,8 +46,24 @@ pub fn bsproxy_path(given: Option<PathBuf>) -> Result<PathBuf, String> {
     }
 }
 
+/// Makes a child die with this process, so stopping the bench (Ctrl-C) leaves no server behind.
+fn die_with_parent(command: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no memory of the parent.
+    unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == 0 {
+                Ok(())
+            } else {
+                Err(std::io::Error::last_os_error())
+            }
+        });
+    }
+}
+
 /// Starts a process and reads the address it prints ("... listening on ADDR ...").
 fn start(mut command: Command, from_stderr: bool) -> Result<Child, String> {
+    die_with_parent(&mut command);
     if from_stderr {
         command.stderr(Stdio::piped()).stdout(Stdio::null());
     } else {
