@@ -1,6 +1,7 @@
 //! BrainPack feet and IMU.
 
 use bsproxy_client::{Client, Error, Imu};
+use bsproxy_proto::command::DeviceIds;
 use serde_json::json;
 
 use crate::args::{FootAction, FootArgs, ImuAction, ImuArgs};
@@ -17,6 +18,18 @@ pub const FOOT_SENSORS: [&str; 8] = [
     "toe L",
     "toe R",
 ];
+
+fn show_ids(out: &Output, ids: DeviceIds) {
+    out.show(
+        || {
+            format!(
+                "device id 0x{:04x}, firmware version {}",
+                ids.dev_id, ids.version
+            )
+        },
+        || json!({ "dev_id": ids.dev_id, "version": ids.version }),
+    );
+}
 
 pub async fn foot(client: &Client, out: &Output, args: FootArgs) -> Result<(), Error> {
     let foot = client.open_foot(&args.bus, args.addr).await?;
@@ -39,18 +52,7 @@ pub async fn foot(client: &Client, out: &Output, args: FootArgs) -> Result<(), E
                 || json!({ "bus": bus, "addr": addr, "kind": kind, "values": values }),
             );
         }
-        FootAction::Ids => {
-            let ids = foot.ids().await?;
-            out.show(
-                || {
-                    format!(
-                        "device id 0x{:04x}, firmware version {}",
-                        ids.dev_id, ids.version
-                    )
-                },
-                || json!({ "dev_id": ids.dev_id, "version": ids.version }),
-            );
-        }
+        FootAction::Ids => show_ids(out, foot.ids().await?),
         FootAction::Calibrate => {
             foot.calibrate().await?;
             out.done("calibrated: the current load is the zero mark");
@@ -79,18 +81,7 @@ pub async fn imu(client: &Client, out: &Output, args: ImuArgs) -> Result<(), Err
                 || json!({ "bus": bus, "addr": addr, "kind": kind, "values": values, "g": g }),
             );
         }
-        ImuAction::Ids => {
-            let ids = imu.ids().await?;
-            out.show(
-                || {
-                    format!(
-                        "device id 0x{:04x}, firmware version {}",
-                        ids.dev_id, ids.version
-                    )
-                },
-                || json!({ "dev_id": ids.dev_id, "version": ids.version }),
-            );
-        }
+        ImuAction::Ids => show_ids(out, imu.ids().await?),
         ImuAction::Calibrate { orientation } => {
             imu.calibrate(orientation).await?;
             out.done("calibrated");

@@ -150,11 +150,6 @@ impl DeviceHandle {
         WeakHandle(Arc::downgrade(&self.shared))
     }
 
-    /// The resource's name.
-    pub fn name(&self) -> &str {
-        &self.shared.name
-    }
-
     /// Runs an operation with a deadline `timeout` from now.
     pub async fn call(&self, op: DeviceOp, timeout: Duration) -> JobResult {
         let deadline = Instant::now() + timeout;

@@ -67,27 +67,6 @@ pub enum DeviceOp {
     Rcb3(Rcb3Command),
 }
 
-impl DeviceOp {
-    /// Whether the operation needs an I2C resource (otherwise a serial one), or either.
-    pub fn class(&self) -> Option<bsproxy_proto::DevClass> {
-        use bsproxy_proto::DevClass;
-        match self {
-            DeviceOp::Ensure => None,
-            DeviceOp::I2cProbe(_)
-            | DeviceOp::I2cRead { .. }
-            | DeviceOp::I2cWrite { .. }
-            | DeviceOp::I2cTrans { .. }
-            | DeviceOp::I2cScan
-            | DeviceOp::Brainpack { .. } => Some(DevClass::I2c),
-            DeviceOp::SerialRead { .. }
-            | DeviceOp::SerialWrite { .. }
-            | DeviceOp::SerialTrans { .. }
-            | DeviceOp::SerialConfigure(_)
-            | DeviceOp::Rcb3(_) => Some(DevClass::Serial),
-        }
-    }
-}
-
 /// What an operation returns.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum DeviceReply {
