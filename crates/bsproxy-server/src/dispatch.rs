@@ -230,7 +230,7 @@ impl Session {
         let device = self
             .shared
             .registry
-            .handle(key, name, || opener, settings)
+            .handle(key, name, opener, settings)
             .map_err(|e| format!("cannot start a device thread for {name}: {e}"))?;
         let timeout = self.shared.config.device_timeout;
         device

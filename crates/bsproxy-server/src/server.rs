@@ -66,12 +66,9 @@ pub async fn run(
     tracker.close();
     tracker.wait().await;
     tracing::info!("all connections closed; closing devices");
-    let registry_owner = Arc::clone(&shared);
-    drop(shared);
-    let closed =
-        tokio::task::spawn_blocking(move || registry_owner.registry.join_all(DEVICE_CLOSE_WAIT))
-            .await
-            .unwrap_or(false);
+    let closed = tokio::task::spawn_blocking(move || shared.registry.join_all(DEVICE_CLOSE_WAIT))
+        .await
+        .unwrap_or(false);
     if !closed {
         tracing::warn!("a device did not close in time (stalled); exiting anyway");
     }

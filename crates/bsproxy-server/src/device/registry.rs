@@ -64,7 +64,7 @@ impl Registry {
         &self,
         key: ResourceKey,
         name: &str,
-        opener: impl FnOnce() -> Opener,
+        opener: Opener,
         settings: LineSettings,
     ) -> std::io::Result<DeviceHandle> {
         let mut entries = lock(&self.entries);
@@ -76,8 +76,7 @@ impl Registry {
             e.handle.upgrade().is_some() || e.thread.as_ref().is_some_and(|t| !t.is_finished())
         });
         let previous = entries.get_mut(&key).and_then(|e| e.thread.take());
-        let (handle, thread) =
-            DeviceHandle::spawn(name, opener(), settings, self.config, previous)?;
+        let (handle, thread) = DeviceHandle::spawn(name, opener, settings, self.config, previous)?;
         entries.insert(
             key,
             Entry {
