@@ -66,6 +66,47 @@ async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
 }
 
 #[tokio::test]
+async fn a_device_reply_that_comes_after_its_timeout_is_never_sent() {
+    let server = Server::start_with(|c| c.device_timeout = Duration::from_millis(300)).await;
+    let mut conn = server.connect().await;
+    let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
+    server
+        .robot
+        .bus()
+        .inject(FaultTarget::Bus, Fault::Stall(Duration::MAX));
+    // Pipelined: the version request waits behind the stalled one, and comes right after its
+    // timeout.
+    let mut batch = Vec::new();
+    foot_raw(foot).encode(Tid(1), &mut batch).unwrap();
+    Request::Version.encode(Tid(2), &mut batch).unwrap();
+    conn.send_raw(&batch).await;
+    let first = conn.recv_frame().await;
+    let first = decode_response_frame(&first).unwrap().unwrap();
+    let first = Response::decode(&first, foot_raw(foot).reply_kind()).unwrap();
+    assert_eq!(first.tid, Tid(1));
+    match first.outcome {
+        Outcome::Fail(text) => assert!(text.as_str().starts_with("timeout: "), "{text}"),
+        Outcome::Pass(reply) => panic!("a stalled read passed: {reply:?}"),
+    }
+    let second = conn.recv_frame().await;
+    assert_eq!(second[..2], [MsgId::Version.byte(), 2]);
+    // The bus comes back and the stalled job finishes: its result is dropped.
+    server.robot.bus().clear_all();
+    let mut byte = [0u8; 1];
+    let late = tokio::time::timeout(
+        Duration::from_millis(500),
+        tokio::io::AsyncReadExt::read(&mut conn.stream, &mut byte),
+    )
+    .await;
+    assert!(late.is_err(), "a late reply was sent: {late:?} {byte:?}");
+    assert!(matches!(
+        conn.pass(&foot_raw(foot)).await,
+        Reply::Command(CommandReply::FootReadings(_))
+    ));
+    server.stop().await;
+}
+
+#[tokio::test]
 async fn nack_and_corrupt_reply_are_refusals_not_broken_links() {
     let server = Server::start().await;
     let mut c = server.connect().await;

@@ -12,4 +12,5 @@ mod hostile;
 mod limits;
 mod linux;
 mod messages;
+mod ordering;
 mod sharing;

@@ -1,0 +1,130 @@
+//! Responses come back in request order and whole: a pipelined mix of plain messages,
+//! malformed requests and requests on handles served by two device threads must not reorder,
+//! and a 2007 client reading each response with one `recv` must never see one split.
+
+use bsproxy_e2e::Server;
+use bsproxy_proto::command::{BrainpackKind, CommandReply};
+use bsproxy_proto::*;
+
+fn brainpack(handle: Handle, kind: BrainpackKind) -> Request {
+    Request::DevCmd {
+        handle,
+        command: DeviceCommand::Brainpack {
+            kind,
+            cmd: BrainpackCommand::Raw,
+        },
+    }
+}
+
+#[tokio::test]
+async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
+    let server = Server::start().await;
+    let mut conn = server.connect().await;
+    let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
+    let imu = conn.open(DevType::Imu, Some(0x71), "/dev/i2c-0").await;
+    let rcb3 = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let kinds = [
+        brainpack(foot, BrainpackKind::Foot),
+        Request::Version,
+        Request::DevCmd {
+            handle: rcb3,
+            command: DeviceCommand::Rcb3(Rcb3Command::Positions),
+        },
+        brainpack(imu, BrainpackKind::Imu),
+        Request::ProxyInfo,
+        // Not open: refused by the connection task, between device replies.
+        brainpack(Handle(9), BrainpackKind::Foot),
+    ];
+    const ROUNDS: usize = 40;
+    let mut batch = Vec::new();
+    let mut sent = Vec::new();
+    for i in 0..ROUNDS * kinds.len() {
+        let tid = Tid(u8::try_from(i % 256).unwrap());
+        let request = match i % (kinds.len() + 1) {
+            k if k < kinds.len() => kinds[k].clone(),
+            _ => Request::Loopback {
+                data: vec![u8::try_from(i % 256).unwrap(); 16],
+            },
+        };
+        request.encode(tid, &mut batch).unwrap();
+        sent.push((tid, request));
+    }
+    // One write: every request is buffered before the first is answered.
+    conn.send_raw(&batch).await;
+    for (i, (tid, request)) in sent.iter().enumerate() {
+        let frame = conn.recv_frame().await;
+        let parsed = decode_response_frame(&frame).unwrap().unwrap();
+        let response = Response::decode(&parsed, request.reply_kind()).unwrap();
+        assert_eq!(
+            (response.msg, response.tid),
+            (request.msg_id(), *tid),
+            "response {i}"
+        );
+        match (&request, &response.outcome) {
+            (Request::DevCmd { handle, .. }, Outcome::Fail(text)) if *handle == Handle(9) => {
+                assert!(text.as_str().contains("not open"), "{text}");
+            }
+            (Request::Loopback { data }, Outcome::Pass(Reply::Loopback(echo))) => {
+                assert_eq!(echo, data, "response {i}");
+            }
+            (Request::DevCmd { handle, .. }, Outcome::Pass(Reply::Command(reply))) => {
+                let expected = match reply {
+                    CommandReply::FootReadings(_) => *handle == foot,
+                    CommandReply::ImuReadings(_) => *handle == imu,
+                    CommandReply::Rcb3Positions(_) => *handle == rcb3,
+                    _ => false,
+                };
+                assert!(expected, "response {i} to {request:?}: {reply:?}");
+            }
+            (_, Outcome::Pass(_)) => {}
+            (_, Outcome::Fail(text)) => panic!("response {i} to {request:?} failed: {text}"),
+        }
+    }
+    server.stop().await;
+}
+
+/// The 2007 client reads each response with one `recv(256)` [compat]: every response, whoever
+/// writes it, must arrive whole in one read.
+#[tokio::test]
+async fn a_2007_client_reading_each_response_with_one_recv_stays_in_sync() {
+    let server = Server::start().await;
+    let mut conn = server.connect().await;
+    let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
+    let rcb3 = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let requests = [
+        brainpack(foot, BrainpackKind::Foot),
+        Request::DevCmd {
+            handle: rcb3,
+            command: DeviceCommand::Rcb3(Rcb3Command::Positions),
+        },
+        Request::Version,
+        Request::Loopback {
+            data: vec![0x5a; 200],
+        },
+    ];
+    let mut stream = conn.stream.into_std().unwrap();
+    stream.set_nonblocking(false).unwrap();
+    stream
+        .set_read_timeout(Some(std::time::Duration::from_secs(5)))
+        .unwrap();
+    tokio::task::spawn_blocking(move || {
+        use std::io::{Read, Write};
+        for i in 0..400 {
+            let request = &requests[i % requests.len()];
+            let mut bytes = Vec::new();
+            request.encode(Tid(7), &mut bytes).unwrap();
+            stream.write_all(&bytes).unwrap();
+            let mut buf = [0u8; 256];
+            let n = stream.read(&mut buf).unwrap();
+            assert!(n >= 4, "response {i}: {n} bytes");
+            assert_eq!(
+                n,
+                4 + usize::from(buf[3]),
+                "response {i} to {request:?} split"
+            );
+        }
+    })
+    .await
+    .unwrap();
+    server.stop().await;
+}
