@@ -1,0 +1,126 @@
+//! `bsproxy-cli watch` on a real pseudo-terminal, as a user at a terminal runs it: it draws
+//! live readings from the simulated robot, leaves on `q`, and restores the terminal.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+use std::io::{Read, Write};
+use std::process::{Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use bsproxy_server::{run, Config, DeviceSource};
+use bsproxy_sim::SimRobot;
+use nix::pty::{openpty, Winsize};
+use tokio_util::sync::CancellationToken;
+
+/// How long the screen may take to show what the test waits for.
+const WAIT: Duration = Duration::from_secs(20);
+/// The terminal's leave-the-alternate-screen sequence: the terminal is restored.
+const LEAVE_ALTERNATE_SCREEN: &str = "\x1b[?1049l";
+
+/// Kills the child if the test fails before it exits.
+struct Reap(std::process::Child);
+
+impl Drop for Reap {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+fn wait_for(screen: &Mutex<String>, what: impl Fn(&str) -> bool) -> bool {
+    let deadline = Instant::now() + WAIT;
+    while Instant::now() < deadline {
+        if what(&screen.lock().unwrap()) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+#[test]
+fn watch_draws_live_readings_and_leaves_on_q_restoring_the_terminal() {
+    let runtime = tokio::runtime::Runtime::new().unwrap();
+    let robot = Arc::new(SimRobot::start(false).unwrap());
+    let shutdown = CancellationToken::new();
+    let listener = runtime
+        .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
+        .unwrap();
+    let addr = listener.local_addr().unwrap();
+    runtime.spawn(run(
+        vec![listener],
+        Config::new(DeviceSource::Sim(robot)),
+        shutdown.clone(),
+    ));
+
+    let size = Winsize {
+        ws_row: 40,
+        ws_col: 120,
+        ws_xpixel: 0,
+        ws_ypixel: 0,
+    };
+    let pty = openpty(Some(&size), None).unwrap();
+    let mut child = Reap(
+        Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+            .args(["--server", &addr.to_string(), "watch", "--rate", "20"])
+            .stdin(Stdio::from(pty.slave.try_clone().unwrap()))
+            .stdout(Stdio::from(pty.slave.try_clone().unwrap()))
+            .stderr(Stdio::from(pty.slave))
+            .spawn()
+            .unwrap(),
+    );
+    let mut master = std::fs::File::from(pty.master);
+    let mut keys = master.try_clone().unwrap();
+    let screen = Arc::new(Mutex::new(String::new()));
+    let reader = {
+        let screen = Arc::clone(&screen);
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            // Ends with EIO once the child has exited and the slave is closed.
+            while let Ok(n @ 1..) = master.read(&mut buf) {
+                screen
+                    .lock()
+                    .unwrap()
+                    .push_str(&String::from_utf8_lossy(&buf[..n]));
+            }
+        })
+    };
+
+    let drawn = wait_for(&screen, |s| {
+        s.contains("left foot 0x10")
+            && s.contains("right foot 0x11")
+            && s.contains("IMU 0x71   x ")
+            && s.contains(" 23:")
+            && !s.contains("unavailable")
+    });
+    assert!(drawn, "no full frame drawn:\n{}", screen.lock().unwrap());
+    // Two frames at least: it keeps polling.
+    assert!(
+        wait_for(&screen, |s| s.matches("bsproxy watch").count() >= 2),
+        "only one frame"
+    );
+
+    keys.write_all(b"q").unwrap();
+    let deadline = Instant::now() + WAIT;
+    let status = loop {
+        if let Some(status) = child.0.try_wait().unwrap() {
+            break status;
+        }
+        assert!(Instant::now() < deadline, "watch did not leave on q");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status}");
+    drop(keys);
+    reader.join().unwrap();
+    let screen = screen.lock().unwrap();
+    let left = screen.rfind(LEAVE_ALTERNATE_SCREEN);
+    let last_frame = screen.rfind("bsproxy watch");
+    assert!(
+        left > last_frame,
+        "the terminal was not restored after the last frame"
+    );
+    shutdown.cancel();
+}
