@@ -2,43 +2,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
-use std::net::SocketAddr;
+mod common;
+
 use std::process::{Command, Output};
-use std::sync::Arc;
 
-use bsproxy_server::{run, Config, DeviceSource};
-use bsproxy_sim::SimRobot;
+use common::Daemon;
 use serde_json::Value;
-use tokio_util::sync::CancellationToken;
-
-/// A daemon on its own runtime for the length of a test.
-struct Daemon {
-    addr: SocketAddr,
-    shutdown: CancellationToken,
-    _runtime: tokio::runtime::Runtime,
-}
 
 impl Daemon {
-    fn start() -> Daemon {
-        let runtime = tokio::runtime::Runtime::new().unwrap();
-        let robot = Arc::new(SimRobot::start(false).unwrap());
-        let shutdown = CancellationToken::new();
-        let listener = runtime
-            .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
-            .unwrap();
-        let addr = listener.local_addr().unwrap();
-        runtime.spawn(run(
-            vec![listener],
-            Config::new(DeviceSource::Sim(robot)),
-            shutdown.clone(),
-        ));
-        Daemon {
-            addr,
-            shutdown,
-            _runtime: runtime,
-        }
-    }
-
     fn cli(&self, args: &[&str]) -> Output {
         Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
             .arg("--server")
@@ -58,12 +29,6 @@ impl Daemon {
             String::from_utf8_lossy(&out.stderr)
         );
         serde_json::from_slice(&out.stdout).unwrap()
-    }
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        self.shutdown.cancel();
     }
 }
 

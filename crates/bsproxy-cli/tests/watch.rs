@@ -3,15 +3,15 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
+mod common;
+
 use std::io::{Read, Write};
 use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use bsproxy_server::{run, Config, DeviceSource};
-use bsproxy_sim::SimRobot;
+use common::Daemon;
 use nix::pty::{openpty, Winsize};
-use tokio_util::sync::CancellationToken;
 
 /// How long the screen may take to show what the test waits for.
 const WAIT: Duration = Duration::from_secs(20);
@@ -43,18 +43,8 @@ fn wait_for(screen: &Mutex<String>, what: impl Fn(&str) -> bool) -> bool {
 
 #[test]
 fn watch_draws_live_readings_and_leaves_on_q_restoring_the_terminal() {
-    let runtime = tokio::runtime::Runtime::new().unwrap();
-    let robot = Arc::new(SimRobot::start(false).unwrap());
-    let shutdown = CancellationToken::new();
-    let listener = runtime
-        .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
-        .unwrap();
-    let addr = listener.local_addr().unwrap();
-    runtime.spawn(run(
-        vec![listener],
-        Config::new(DeviceSource::Sim(robot)),
-        shutdown.clone(),
-    ));
+    let daemon = Daemon::start();
+    let addr = daemon.addr;
 
     let size = Winsize {
         ws_row: 40,
@@ -122,5 +112,4 @@ fn watch_draws_live_readings_and_leaves_on_q_restoring_the_terminal() {
         left > last_frame,
         "the terminal was not restored after the last frame"
     );
-    shutdown.cancel();
 }
