@@ -12,8 +12,10 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::Duration;
 
+use bsproxy_proto::command::BrainpackKind;
 use bsproxy_proto::{
-    decode_response_frame, AsciiZ, DevType, Handle, I2cAddr, Request, Response, Tid,
+    decode_response_frame, AsciiZ, BrainpackCommand, DevType, DeviceCommand, Handle, I2cAddr,
+    Rcb3Command, Request, Response, Tid,
 };
 use bsproxy_server::{run, Config, DeviceSource};
 use bsproxy_sim::SimRobot;
@@ -172,6 +174,23 @@ pub fn hex(s: &str) -> Vec<u8> {
 }
 
 /// A name as a zstr field.
+/// A BrainPack command on a handle.
+pub fn brainpack(handle: Handle, kind: BrainpackKind, cmd: BrainpackCommand) -> Request {
+    Request::DevCmd {
+        handle,
+        command: DeviceCommand::Brainpack { kind, cmd },
+    }
+}
+
+/// An RCB-3 command on a handle.
+pub fn rcb3(handle: Handle, cmd: Rcb3Command) -> Request {
+    Request::DevCmd {
+        handle,
+        command: DeviceCommand::Rcb3(cmd),
+    }
+}
+
+/// A device name.
 pub fn name(s: &str) -> AsciiZ {
     AsciiZ::new("name", s).unwrap()
 }

@@ -3,7 +3,8 @@
 
 use std::time::Duration;
 
-use bsproxy_e2e::{hex, Conn, Server};
+use bsproxy_e2e::{brainpack, hex, Conn, Server};
+use bsproxy_proto::command::BrainpackKind;
 use bsproxy_proto::*;
 
 /// Sends `bad`, expects `answer` (pf and text), then checks the stream is still in sync.
@@ -151,13 +152,7 @@ async fn a_stream_of_garbage_never_hurts_other_clients() {
             .await;
         }
     });
-    let raw = Request::DevCmd {
-        handle: h,
-        command: DeviceCommand::Brainpack {
-            kind: bsproxy_proto::command::BrainpackKind::Foot,
-            cmd: BrainpackCommand::Raw,
-        },
-    };
+    let raw = brainpack(h, BrainpackKind::Foot, BrainpackCommand::Raw);
     while !attacker.is_finished() {
         victim.pass(&raw).await;
     }

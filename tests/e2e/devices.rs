@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use bsproxy_e2e::{hex, Server};
+use bsproxy_e2e::{brainpack, hex, rcb3, Server};
 use bsproxy_proto::command::{BrainpackKind, CommandReply, DeviceIds};
 use bsproxy_proto::*;
 
@@ -15,30 +15,11 @@ fn rlen(n: u8) -> ReadLen {
 }
 
 fn foot(handle: Handle, cmd: BrainpackCommand) -> Request {
-    Request::DevCmd {
-        handle,
-        command: DeviceCommand::Brainpack {
-            kind: BrainpackKind::Foot,
-            cmd,
-        },
-    }
+    brainpack(handle, BrainpackKind::Foot, cmd)
 }
 
 fn imu(handle: Handle, cmd: BrainpackCommand) -> Request {
-    Request::DevCmd {
-        handle,
-        command: DeviceCommand::Brainpack {
-            kind: BrainpackKind::Imu,
-            cmd,
-        },
-    }
-}
-
-fn rcb3(handle: Handle, cmd: Rcb3Command) -> Request {
-    Request::DevCmd {
-        handle,
-        command: DeviceCommand::Rcb3(cmd),
-    }
+    brainpack(handle, BrainpackKind::Imu, cmd)
 }
 
 #[tokio::test]
@@ -207,13 +188,7 @@ async fn hand_and_compass_answer_ids_only() {
     let mut c = server.connect().await;
     let hand = c.open(DevType::Hand, Some(0x21), "/dev/i2c-0").await;
     let compass = c.open(DevType::Compass, Some(0x1e), "/dev/i2c-0").await;
-    let ids = |handle, kind| Request::DevCmd {
-        handle,
-        command: DeviceCommand::Brainpack {
-            kind,
-            cmd: BrainpackCommand::GetIds,
-        },
-    };
+    let ids = |handle, kind| brainpack(handle, kind, BrainpackCommand::GetIds);
     assert!(matches!(
         c.pass(&ids(hand, BrainpackKind::Hand)).await,
         Reply::Command(CommandReply::Ids(DeviceIds { dev_id: 0x4248, .. }))

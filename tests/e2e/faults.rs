@@ -3,26 +3,17 @@
 
 use std::time::{Duration, Instant};
 
-use bsproxy_e2e::Server;
+use bsproxy_e2e::{brainpack, rcb3, Server};
 use bsproxy_proto::command::{BrainpackKind, CommandReply};
 use bsproxy_proto::*;
 use bsproxy_sim::{Fault, FaultTarget};
 
 fn foot_raw(handle: Handle) -> Request {
-    Request::DevCmd {
-        handle,
-        command: DeviceCommand::Brainpack {
-            kind: BrainpackKind::Foot,
-            cmd: BrainpackCommand::Raw,
-        },
-    }
+    brainpack(handle, BrainpackKind::Foot, BrainpackCommand::Raw)
 }
 
 fn positions(handle: Handle) -> Request {
-    Request::DevCmd {
-        handle,
-        command: DeviceCommand::Rcb3(Rcb3Command::Positions),
-    }
+    rcb3(handle, Rcb3Command::Positions)
 }
 
 #[tokio::test]

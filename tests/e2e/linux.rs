@@ -5,7 +5,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use bsproxy_e2e::{name, Conn};
+use bsproxy_e2e::{name, rcb3, Conn};
 use bsproxy_proto::command::CommandReply;
 use bsproxy_proto::*;
 use bsproxy_server::policy::DevicePolicy;
@@ -37,12 +37,7 @@ async fn a_real_tty_serves_an_rcb3() {
     let h = c
         .open(DevType::Rcb3, None, board.path().to_str().unwrap())
         .await;
-    let reply = c
-        .pass(&Request::DevCmd {
-            handle: h,
-            command: DeviceCommand::Rcb3(Rcb3Command::Positions),
-        })
-        .await;
+    let reply = c.pass(&rcb3(h, Rcb3Command::Positions)).await;
     assert!(matches!(
         reply,
         Reply::Command(CommandReply::Rcb3Positions(_))

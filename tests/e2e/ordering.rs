@@ -2,18 +2,12 @@
 //! malformed requests and requests on handles served by two device threads must not reorder,
 //! and a 2007 client reading each response with one `recv` must never see one split.
 
-use bsproxy_e2e::Server;
+use bsproxy_e2e::{brainpack, rcb3, Server};
 use bsproxy_proto::command::{BrainpackKind, CommandReply};
 use bsproxy_proto::*;
 
-fn brainpack(handle: Handle, kind: BrainpackKind) -> Request {
-    Request::DevCmd {
-        handle,
-        command: DeviceCommand::Brainpack {
-            kind,
-            cmd: BrainpackCommand::Raw,
-        },
-    }
+fn raw(handle: Handle, kind: BrainpackKind) -> Request {
+    brainpack(handle, kind, BrainpackCommand::Raw)
 }
 
 #[tokio::test]
@@ -22,18 +16,15 @@ async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
     let mut conn = server.connect().await;
     let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
     let imu = conn.open(DevType::Imu, Some(0x71), "/dev/i2c-0").await;
-    let rcb3 = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let rcb3_handle = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
     let kinds = [
-        brainpack(foot, BrainpackKind::Foot),
+        raw(foot, BrainpackKind::Foot),
         Request::Version,
-        Request::DevCmd {
-            handle: rcb3,
-            command: DeviceCommand::Rcb3(Rcb3Command::Positions),
-        },
-        brainpack(imu, BrainpackKind::Imu),
+        rcb3(rcb3_handle, Rcb3Command::Positions),
+        raw(imu, BrainpackKind::Imu),
         Request::ProxyInfo,
         // Not open: refused by the connection task, between device replies.
-        brainpack(Handle(9), BrainpackKind::Foot),
+        raw(Handle(9), BrainpackKind::Foot),
     ];
     const ROUNDS: usize = 40;
     let mut batch = Vec::new();
@@ -71,7 +62,7 @@ async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
                 let expected = match reply {
                     CommandReply::FootReadings(_) => *handle == foot,
                     CommandReply::ImuReadings(_) => *handle == imu,
-                    CommandReply::Rcb3Positions(_) => *handle == rcb3,
+                    CommandReply::Rcb3Positions(_) => *handle == rcb3_handle,
                     _ => false,
                 };
                 assert!(expected, "response {i} to {request:?}: {reply:?}");
@@ -90,13 +81,10 @@ async fn a_2007_client_reading_each_response_with_one_recv_stays_in_sync() {
     let server = Server::start().await;
     let mut conn = server.connect().await;
     let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
-    let rcb3 = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let rcb3_handle = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
     let requests = [
-        brainpack(foot, BrainpackKind::Foot),
-        Request::DevCmd {
-            handle: rcb3,
-            command: DeviceCommand::Rcb3(Rcb3Command::Positions),
-        },
+        raw(foot, BrainpackKind::Foot),
+        rcb3(rcb3_handle, Rcb3Command::Positions),
         Request::Version,
         Request::Loopback {
             data: vec![0x5a; 200],
