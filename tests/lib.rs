@@ -15,7 +15,7 @@ use std::time::Duration;
 use bsproxy_proto::command::BrainpackKind;
 use bsproxy_proto::{
     decode_response_frame, AsciiZ, BrainpackCommand, DevType, DeviceCommand, Handle, I2cAddr,
-    Rcb3Command, Request, Response, Tid,
+    Rcb3Command, ReplyKind, Request, Response, Tid,
 };
 use bsproxy_server::{run, Config, DeviceSource};
 use bsproxy_sim::SimRobot;
@@ -237,15 +237,21 @@ impl Conn {
         self.recv_frame().await
     }
 
+    /// Reads one response frame and decodes it as a reply of `kind`.
+    pub async fn recv_response(&mut self, kind: ReplyKind) -> Response {
+        let frame = self.recv_frame().await;
+        let parsed = decode_response_frame(&frame).unwrap().unwrap();
+        Response::decode(&parsed, kind).unwrap()
+    }
+
     /// A typed request and its typed response.
     pub async fn request(&mut self, request: &Request) -> Response {
         let tid = Tid(self.tid);
         self.tid = self.tid.wrapping_add(1);
         let mut bytes = Vec::new();
         request.encode(tid, &mut bytes).unwrap();
-        let frame = self.exchange(&bytes).await;
-        let parsed = decode_response_frame(&frame).unwrap().unwrap();
-        let response = Response::decode(&parsed, request.reply_kind()).unwrap();
+        self.send_raw(&bytes).await;
+        let response = self.recv_response(request.reply_kind()).await;
         assert_eq!(response.tid, tid, "tid echoed");
         assert_eq!(response.msg, request.msg_id(), "msg id echoed");
         response

@@ -71,9 +71,7 @@ async fn a_device_reply_that_comes_after_its_timeout_is_never_sent() {
     foot_raw(foot).encode(Tid(1), &mut batch).unwrap();
     Request::Version.encode(Tid(2), &mut batch).unwrap();
     conn.send_raw(&batch).await;
-    let first = conn.recv_frame().await;
-    let first = decode_response_frame(&first).unwrap().unwrap();
-    let first = Response::decode(&first, foot_raw(foot).reply_kind()).unwrap();
+    let first = conn.recv_response(foot_raw(foot).reply_kind()).await;
     assert_eq!(first.tid, Tid(1));
     match first.outcome {
         Outcome::Fail(text) => assert!(text.as_str().starts_with("timeout: "), "{text}"),

@@ -43,9 +43,7 @@ async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
     // One write: every request is buffered before the first is answered.
     conn.send_raw(&batch).await;
     for (i, (tid, request)) in sent.iter().enumerate() {
-        let frame = conn.recv_frame().await;
-        let parsed = decode_response_frame(&frame).unwrap().unwrap();
-        let response = Response::decode(&parsed, request.reply_kind()).unwrap();
+        let response = conn.recv_response(request.reply_kind()).await;
         assert_eq!(
             (response.msg, response.tid),
             (request.msg_id(), *tid),
