@@ -101,3 +101,32 @@ async fn sigterm_finishes_the_request_in_flight_and_exits_0() {
         .unwrap();
     assert!(status.success(), "exit status {status:?}");
 }
+
+/// The daemon's threads named `name`, from /proc.
+fn threads_named(daemon: &Daemon, name: &str) -> usize {
+    let tasks = format!("/proc/{}/task", daemon.child.id());
+    std::fs::read_dir(tasks)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|task| {
+            std::fs::read_to_string(task.path().join("comm")).is_ok_and(|comm| comm.trim() == name)
+        })
+        .count()
+}
+
+#[tokio::test]
+async fn workers_sets_the_number_of_network_threads() {
+    let cores = std::thread::available_parallelism().unwrap().get();
+    for (args, expected) in [
+        (&["--workers", "1"][..], 1),
+        (&["--workers", "3"][..], 3),
+        (&[][..], cores),
+    ] {
+        let daemon = Daemon::start(args);
+        // Serving still works, whatever the count.
+        let mut c = Conn::connect(daemon.addr).await;
+        let echo = c.exchange(&hex("62 07 01 5a")).await;
+        assert_eq!(echo, hex("62 07 50 01 5a"), "{args:?}");
+        assert_eq!(threads_named(&daemon, "bsproxy-net"), expected, "{args:?}");
+    }
+}

@@ -2,6 +2,7 @@
 //! which overrides the defaults.
 
 use std::net::SocketAddr;
+use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -63,6 +64,10 @@ pub struct Args {
     /// Milliseconds a raw serial read waits for its bytes.
     #[arg(long, value_name = "MS")]
     pub serial_read_timeout_ms: Option<u64>,
+    /// Threads serving the network (default: one per CPU core). Each device has its own
+    /// thread besides; fewer network threads leave more of a small computer to its controller.
+    #[arg(long, value_name = "N")]
+    pub workers: Option<NonZeroUsize>,
 }
 
 fn parse_level(text: &str) -> Result<LogLevel, String> {
@@ -94,6 +99,7 @@ struct FileConfig {
     idle_timeout: Option<f64>,
     device_timeout_ms: Option<u64>,
     serial_read_timeout_ms: Option<u64>,
+    workers: Option<NonZeroUsize>,
 }
 
 /// A setting that cannot be used.
@@ -131,6 +137,8 @@ pub struct Settings {
     pub log_level: LogLevel,
     /// The log file, if any.
     pub log_file: Option<PathBuf>,
+    /// Network threads, if not one per core.
+    pub workers: Option<NonZeroUsize>,
     /// The server configuration, devices left to the caller ([`DeviceSource::Linux`] here).
     pub config: Config,
 }
@@ -244,6 +252,7 @@ impl Settings {
             sim: args.sim || file.sim.unwrap_or(false),
             log_level,
             log_file: args.log_file.or(file.log_file),
+            workers: args.workers.or(file.workers),
             config,
         })
     }
@@ -267,6 +276,7 @@ mod tests {
         assert_eq!(s.config.max_handles, 32);
         assert_eq!(s.log_level.get(), 3);
         assert!(!s.sim);
+        assert_eq!(s.workers, None);
     }
 
     #[test]
@@ -274,7 +284,7 @@ mod tests {
         let path = std::env::temp_dir().join(format!("bsproxy-cli-{}.toml", std::process::id()));
         std::fs::write(
             &path,
-            "listen = [\"127.0.0.1:0\", \"[::1]:0\"]\nmax-clients = 4\nlog-level = \"diag4\"\nsim = true\nallow-from = [\"10.0.0.0/8\"]\n",
+            "listen = [\"127.0.0.1:0\", \"[::1]:0\"]\nmax-clients = 4\nlog-level = \"diag4\"\nsim = true\nallow-from = [\"10.0.0.0/8\"]\nworkers = 1\n",
         )
         .unwrap();
         let p = path.to_str().unwrap();
@@ -283,9 +293,21 @@ mod tests {
         assert_eq!(s.config.max_clients, 4);
         assert_eq!(s.log_level.get(), 5);
         assert!(s.sim);
-        let s = resolve(&["--config", p, "--max-clients", "9", "--log-level", "error"]).unwrap();
+        assert_eq!(s.workers.map(NonZeroUsize::get), Some(1));
+        let s = resolve(&[
+            "--config",
+            p,
+            "--max-clients",
+            "9",
+            "--log-level",
+            "error",
+            "--workers",
+            "3",
+        ])
+        .unwrap();
         assert_eq!(s.config.max_clients, 9);
         assert_eq!(s.log_level.get(), 1);
+        assert_eq!(s.workers.map(NonZeroUsize::get), Some(3));
         std::fs::remove_file(&path).unwrap();
     }
 
@@ -296,6 +318,7 @@ mod tests {
             .to_string()
             .contains("1..256"));
         assert!(resolve(&["--max-clients", "0"]).is_err());
+        assert!(Args::try_parse_from(["bsproxy", "--workers", "0"]).is_err());
         assert!(Args::try_parse_from(["bsproxy", "--log-level", "loud"]).is_err());
         let path =
             std::env::temp_dir().join(format!("bsproxy-cli-bad-{}.toml", std::process::id()));
@@ -305,5 +328,45 @@ mod tests {
             .to_string();
         assert!(err.contains("max-clientz"), "{err}");
         std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn the_example_file_parses_with_its_commented_keys_too() {
+        let example = concat!(env!("CARGO_MANIFEST_DIR"), "/../../dist/bsproxy.toml");
+        let text = std::fs::read_to_string(example).unwrap();
+        // Every `# key = value` line documents a real key: uncommented, it must parse too.
+        let all: String = text
+            .lines()
+            .map(|line| match line.strip_prefix("# ") {
+                Some(rest)
+                    if rest.split_once(" = ").is_some_and(|(key, _)| {
+                        key.chars().all(|c| c.is_ascii_lowercase() || c == '-')
+                    }) =>
+                {
+                    rest
+                }
+                _ => line,
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert_ne!(all, text, "the example has commented keys");
+        let dir = std::env::temp_dir();
+        for (name, contents) in [("plain", &text), ("all", &all)] {
+            let path = dir.join(format!(
+                "bsproxy-example-{name}-{}.toml",
+                std::process::id()
+            ));
+            std::fs::write(&path, contents).unwrap();
+            let s = resolve(&["--config", path.to_str().unwrap()]);
+            std::fs::remove_file(&path).unwrap();
+            let s = s.unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(s.config.max_clients, 16, "{name}");
+            assert_eq!(s.listen, vec!["0.0.0.0:9195".parse().unwrap()], "{name}");
+            if name == "all" {
+                assert_eq!(s.workers.map(NonZeroUsize::get), Some(1));
+                assert_eq!(s.config.idle_timeout, Some(Duration::from_secs(300)));
+                assert!(s.log_file.is_some());
+            }
+        }
     }
 }

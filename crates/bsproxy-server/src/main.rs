@@ -25,10 +25,12 @@ fn main() -> ExitCode {
         eprintln!("bsproxy: cannot log to the file: {e}");
         return ExitCode::FAILURE;
     }
-    let runtime = match tokio::runtime::Builder::new_multi_thread()
-        .enable_all()
-        .build()
-    {
+    let mut builder = tokio::runtime::Builder::new_multi_thread();
+    builder.enable_all().thread_name("bsproxy-net");
+    if let Some(workers) = settings.workers {
+        builder.worker_threads(workers.get());
+    }
+    let runtime = match builder.build() {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("bsproxy: cannot start the runtime: {e}");
