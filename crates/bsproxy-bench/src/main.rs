@@ -2,6 +2,7 @@
 //! the framing and loopback, in the same run and on the same machine, and the daemon's memory
 //! per idle connection. See BENCHMARKS.md for the commands and the latest figures.
 
+mod compare;
 mod floor;
 mod load;
 mod memory;
@@ -15,6 +16,7 @@ use std::time::Duration;
 use clap::{Parser, Subcommand};
 use serde_json::json;
 
+use crate::compare::Rounds;
 use crate::load::{Workload, WorkloadResult};
 
 /// Benchmarks for bsproxy.
@@ -26,6 +28,10 @@ struct Args {
     /// Seconds of load per measurement.
     #[arg(long, default_value_t = 5.0)]
     duration: f64,
+    /// Rounds per workload and client count: each round is a floor run and a bsproxy run back
+    /// to back, in alternating order; the summary gives the medians.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u16).range(1..))]
+    rounds: u16,
     /// Client counts to measure, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,8,64,256")]
     clients: Vec<usize>,
@@ -35,6 +41,9 @@ struct Args {
     /// The bsproxy binary (default: next to this one).
     #[arg(long)]
     bsproxy: Option<PathBuf>,
+    /// One more argument for bsproxy, e.g. `--bsproxy-arg=--workers=1`; repeat for several.
+    #[arg(long, value_name = "ARG", allow_hyphen_values = true)]
+    bsproxy_arg: Vec<String>,
     /// Print the results as JSON too.
     #[arg(long)]
     json: bool,
@@ -73,6 +82,7 @@ fn main() -> ExitCode {
         return floor::main(listen);
     }
     procs::raise_fd_limit();
+    procs::die_on_broken_pipe();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -100,6 +110,43 @@ fn row(name: &str, clients: usize, r: &WorkloadResult, floor_rps: Option<f64>) -
     )
 }
 
+fn summary_row(r: &Rounds) -> String {
+    let (low, high) = r.ratio_range();
+    format!(
+        "{:<22} {:>4} {:>10.0} {:>10.0} {:5.2} {low:4.2}-{high:4.2} {:>9.1} {:>9.1} {:>7}",
+        r.name,
+        r.clients,
+        r.floor_rps(),
+        r.rps(),
+        r.ratio(),
+        r.p50_us(),
+        r.p99_us(),
+        r.failed()
+    )
+}
+
+/// The bsproxy workloads: what `--only` calls each, the load, its name in the table and in JSON.
+const WORKLOADS: [(Only, Workload, &str, &str); 3] = [
+    (
+        Only::Loopback,
+        Workload::Loopback,
+        "bsproxy loopback",
+        "loopback",
+    ),
+    (
+        Only::Foot,
+        Workload::FootRaw,
+        "bsproxy foot raw",
+        "foot_raw",
+    ),
+    (
+        Only::Rcb3,
+        Workload::Rcb3Positions,
+        "bsproxy rcb3 positions",
+        "rcb3_positions",
+    ),
+];
+
 async fn run(args: Args) -> Result<(), String> {
     let duration = Duration::from_secs_f64(args.duration);
     let max_clients = args
@@ -112,66 +159,74 @@ async fn run(args: Args) -> Result<(), String> {
         + 16;
     let bsproxy = procs::bsproxy_path(args.bsproxy)?;
     let floor = procs::Child::floor()?;
-    let server = procs::Child::bsproxy(&bsproxy, max_clients)?;
+    let server = procs::Child::bsproxy(&bsproxy, max_clients, &args.bsproxy_arg)?;
     println!(
-        "floor at {}, bsproxy at {} (--max-clients {max_clients}); {:.0} s per measurement",
-        floor.addr, server.addr, args.duration
+        "floor at {}, bsproxy at {} (--max-clients {max_clients}{}); {:.0} s per measurement, \
+         {} round(s)",
+        floor.addr,
+        server.addr,
+        args.bsproxy_arg
+            .iter()
+            .fold(String::new(), |all, arg| all + " " + arg),
+        args.duration,
+        args.rounds
     );
     println!(
         "{:<22} {:>4} {:>10} {:>5} {:>9} {:>9} {:>7}",
         "workload", "cli", "req/s", "x flr", "p50 us", "p99 us", "failed"
     );
-    let mut results = Vec::new();
+    let mut summaries = Vec::new();
     for &clients in &args.clients {
-        let floor_result = load::run(floor.addr, Workload::Loopback, clients, duration).await?;
-        println!("{}", row("floor loopback", clients, &floor_result, None));
-        let mut entry = serde_json::Map::new();
-        entry.insert("clients".into(), json!(clients));
-        entry.insert("floor".into(), floor_result.to_json());
-        for (only, workload, name, key) in [
-            (
-                Only::Loopback,
-                Workload::Loopback,
-                "bsproxy loopback",
-                "loopback",
-            ),
-            (
-                Only::Foot,
-                Workload::FootRaw,
-                "bsproxy foot raw",
-                "foot_raw",
-            ),
-            (
-                Only::Rcb3,
-                Workload::Rcb3Positions,
-                "bsproxy rcb3 positions",
-                "rcb3_positions",
-            ),
-        ] {
+        for (only, workload, name, key) in WORKLOADS {
             if !args.only.contains(&only) {
                 continue;
             }
-            let result = load::run(server.addr, workload, clients, duration).await?;
-            println!("{}", row(name, clients, &result, Some(floor_result.rps)));
-            entry.insert(key.into(), result.to_json());
-            entry.insert(
-                format!("{key}_vs_floor"),
-                json!(result.rps / floor_result.rps),
-            );
+            let mut rounds = Rounds {
+                name,
+                key,
+                clients,
+                pairs: Vec::new(),
+            };
+            for round in 0..usize::from(args.rounds) {
+                let pair =
+                    compare::pair(floor.addr, server.addr, workload, clients, duration, round)
+                        .await?;
+                let floor_row = row("floor loopback", clients, &pair.floor, None);
+                let bsproxy_row = row(name, clients, &pair.bsproxy, Some(pair.floor.rps));
+                // In the order they ran.
+                if compare::floor_first(round) {
+                    println!("{floor_row}\n{bsproxy_row}");
+                } else {
+                    println!("{bsproxy_row}\n{floor_row}");
+                }
+                rounds.pairs.push(pair);
+            }
+            summaries.push(rounds);
         }
-        results.push(serde_json::Value::Object(entry));
     }
     drop(server);
+    println!(
+        "\nmedians of {} round(s); range: the lowest and highest ratio of a round",
+        args.rounds
+    );
+    println!(
+        "{:<22} {:>4} {:>10} {:>10} {:>5} {:>9} {:>9} {:>9} {:>7}",
+        "workload", "cli", "floor", "req/s", "x flr", "range", "p50 us", "p99 us", "failed"
+    );
+    for r in &summaries {
+        println!("{}", summary_row(r));
+    }
+    let throughput: Vec<serde_json::Value> = summaries.iter().map(Rounds::to_json).collect();
     if args.no_memory {
         if args.json {
             println!(
                 "{}",
-                json!({ "duration_s": args.duration, "throughput": results })
+                json!({ "duration_s": args.duration, "rounds": args.rounds, "throughput": throughput })
             );
         }
         return Ok(());
     }
-    let fresh = procs::Child::bsproxy(&bsproxy, max_clients)?;
+    let fresh = procs::Child::bsproxy(&bsproxy, max_clients, &args.bsproxy_arg)?;
     let mem = memory::idle_connections(&fresh, args.idle).await?;
     println!(
         "memory: {} idle connections: RSS {} KiB -> {} KiB: {:.0} bytes per connection",
@@ -183,7 +238,8 @@ async fn run(args: Args) -> Result<(), String> {
     if args.json {
         let doc = json!({
             "duration_s": args.duration,
-            "throughput": results,
+            "rounds": args.rounds,
+            "throughput": throughput,
             "memory": { "idle": args.idle, "rss_before": mem.before, "rss_after": mem.after, "bytes_per_connection": mem.per_connection() },
         });
         println!("{doc}");

@@ -28,6 +28,15 @@ pub fn raise_fd_limit() {
     }
 }
 
+/// Lets a closed stdout (`bsproxy-bench | head`) end the bench quietly, as it does any Unix
+/// filter, instead of a panic in the middle of a table.
+pub fn die_on_broken_pipe() {
+    // SAFETY: restoring a signal's default disposition touches no memory of this process.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// The bsproxy binary: given, or next to this one.
 pub fn bsproxy_path(given: Option<PathBuf>) -> Result<PathBuf, String> {
     let path = match given {
@@ -108,10 +117,11 @@ impl Child {
     /// bsproxy on the simulated robot. It starts at the info level, which prints the listen
     /// line; the load clients then lower it to errors only with a Log request, as a loaded
     /// production daemon would run.
-    pub fn bsproxy(path: &Path, max_clients: usize) -> Result<Child, String> {
+    pub fn bsproxy(path: &Path, max_clients: usize, extra: &[String]) -> Result<Child, String> {
         let mut command = Command::new(path);
         command.args(["--sim", "--listen", "127.0.0.1:0", "--log-level", "3"]);
         command.args(["--max-clients", &max_clients.to_string()]);
+        command.args(extra);
         start(command, true)
     }
 
