@@ -169,6 +169,10 @@ impl DeviceHandle {
                 })
             }
         }
+        // A fresh timer per call, on purpose: registering one that is due before any other
+        // wakes the network thread parked in the I/O driver, and that thread is then awake
+        // when the answer comes. A reused timer or none doubled one client's latency
+        // (BENCHMARKS.md, third round).
         match tokio::time::timeout(timeout, rx).await {
             Ok(Ok(result)) => result,
             Ok(Err(_)) => Err(DeviceError::Link {
