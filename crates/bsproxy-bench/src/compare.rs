@@ -1,7 +1,7 @@
 //! One bsproxy workload against the floor: pairs of back-to-back runs, summarised over rounds.
-//! On a shared machine the load drifts over minutes and the second run of a pair does better
-//! (an A/A test shows it), so each bsproxy run gets its own floor run, the order alternates
-//! between rounds, and the summary is the median of the rounds.
+//! On a shared machine the load drifts over minutes (an A/A test shows it), so each bsproxy
+//! run gets its own floor run, the order alternates between rounds so neither side always
+//! goes first, and the summary is the median of the rounds.
 
 use std::net::SocketAddr;
 use std::time::Duration;

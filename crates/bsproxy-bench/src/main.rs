@@ -102,8 +102,8 @@ fn main() -> ExitCode {
     }
 }
 
-fn row(name: &str, clients: usize, r: &WorkloadResult, floor_rps: Option<f64>) -> String {
-    let ratio = floor_rps.map_or(String::from("     "), |f| format!("{:5.2}", r.rps / f));
+fn row(name: &str, clients: usize, r: &WorkloadResult, vs_floor: Option<f64>) -> String {
+    let ratio = vs_floor.map_or(String::from("     "), |x| format!("{x:5.2}"));
     format!(
         "{name:<22} {clients:>4} {:>10.0} {ratio} {:>9.1} {:>9.1} {:>7}",
         r.rps, r.p50_us, r.p99_us, r.failed
@@ -192,7 +192,7 @@ async fn run(args: Args) -> Result<(), String> {
                     compare::pair(floor.addr, server.addr, workload, clients, duration, round)
                         .await?;
                 let floor_row = row("floor loopback", clients, &pair.floor, None);
-                let bsproxy_row = row(name, clients, &pair.bsproxy, Some(pair.floor.rps));
+                let bsproxy_row = row(name, clients, &pair.bsproxy, Some(pair.ratio()));
                 // In the order they ran.
                 if compare::floor_first(round) {
                     println!("{floor_row}\n{bsproxy_row}");
