@@ -12,10 +12,10 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::Duration;
 
-use bsproxy_proto::command::BrainpackKind;
+use bsproxy_proto::device::ids_only::IdsOnlyType;
 use bsproxy_proto::{
-    decode_response_frame, AsciiZ, BrainpackCommand, DevType, DeviceCommand, Handle, I2cAddr,
-    Rcb3Command, ReplyKind, Request, Response, Tid,
+    decode_response_frame, AsciiZ, DevType, DeviceCommand, FootCmd, Handle, I2cAddr, IdsOnlyCmd,
+    ImuCmd, Rcb3Cmd, ReplyKind, Request, Response, Tid,
 };
 use bsproxy_server::{run, Config, DeviceSource};
 use bsproxy_sim::SimRobot;
@@ -173,17 +173,28 @@ pub fn hex(s: &str) -> Vec<u8> {
         .collect()
 }
 
-/// A name as a zstr field.
-/// A BrainPack command on a handle.
-pub fn brainpack(handle: Handle, kind: BrainpackKind, cmd: BrainpackCommand) -> Request {
-    Request::DevCmd {
-        handle,
-        command: DeviceCommand::Brainpack { kind, cmd },
-    }
+/// A device command on a handle.
+pub fn command(handle: Handle, command: DeviceCommand) -> Request {
+    Request::DevCmd { handle, command }
+}
+
+/// A foot command on a handle.
+pub fn foot(handle: Handle, cmd: FootCmd) -> Request {
+    command(handle, DeviceCommand::Foot(cmd))
+}
+
+/// An IMU command on a handle.
+pub fn imu(handle: Handle, cmd: ImuCmd) -> Request {
+    command(handle, DeviceCommand::Imu(cmd))
+}
+
+/// Get ids of a hand or compass.
+pub fn ids_only(handle: Handle, of: IdsOnlyType) -> Request {
+    command(handle, DeviceCommand::IdsOnly(IdsOnlyCmd { of }))
 }
 
 /// An RCB-3 command on a handle.
-pub fn rcb3(handle: Handle, cmd: Rcb3Command) -> Request {
+pub fn rcb3(handle: Handle, cmd: Rcb3Cmd) -> Request {
     Request::DevCmd {
         handle,
         command: DeviceCommand::Rcb3(cmd),

@@ -32,14 +32,22 @@ fn rss_bytes() -> u64 {
 
 async fn client_loop(addr: std::net::SocketAddr, n: usize, until: Instant, done: Arc<AtomicU64>) {
     let client = Client::connect(addr).await.unwrap();
-    let foot = client
-        .open_foot("/dev/i2c-0", if n.is_multiple_of(2) { 0x10 } else { 0x11 })
+    let foot_addr = if n.is_multiple_of(2) { 0x10 } else { 0x11 };
+    let foot = bsproxy_client::Foot::open(&client, "/dev/i2c-0", foot_addr)
         .await
         .unwrap();
-    let imu = client.open_imu("/dev/i2c/0", 0x71).await.unwrap();
-    let bus = client.open_i2c_bus("/dev/i2c-0").await.unwrap();
-    let rcb3 = client.open_rcb3("/dev/ttyUSB0").await.unwrap();
-    let serial = client.open_serial("/dev/ttyS0").await.unwrap();
+    let imu = bsproxy_client::Imu::open(&client, "/dev/i2c/0", 0x71)
+        .await
+        .unwrap();
+    let bus = bsproxy_client::I2cBus::open(&client, "/dev/i2c-0")
+        .await
+        .unwrap();
+    let rcb3 = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
+        .await
+        .unwrap();
+    let serial = bsproxy_client::SerialPort::open(&client, "/dev/ttyS0")
+        .await
+        .unwrap();
     let mut i = 0u64;
     while Instant::now() < until {
         let payload = format!("client {n} request {i}").into_bytes();

@@ -3,8 +3,7 @@
 
 use std::time::Duration;
 
-use bsproxy_e2e::{brainpack, hex, Conn, Server};
-use bsproxy_proto::command::BrainpackKind;
+use bsproxy_e2e::{foot, hex, Conn, Server};
 use bsproxy_proto::*;
 
 /// Sends `bad`, expects `answer` (pf and text), then checks the stream is still in sync.
@@ -152,7 +151,7 @@ async fn a_stream_of_garbage_never_hurts_other_clients() {
             .await;
         }
     });
-    let raw = brainpack(h, BrainpackKind::Foot, BrainpackCommand::Raw);
+    let raw = foot(h, FootCmd::Raw);
     while !attacker.is_finished() {
         victim.pass(&raw).await;
     }

@@ -31,7 +31,9 @@ async fn server_calls() {
 async fn device_calls() {
     let server = Server::start().await;
     let client = Client::connect(server.addr).await.unwrap();
-    let bus = client.open_i2c_bus("/dev/i2c-0").await.unwrap();
+    let bus = bsproxy_client::I2cBus::open(&client, "/dev/i2c-0")
+        .await
+        .unwrap();
     assert_eq!(
         bus.scan().await.unwrap(),
         vec![0x10, 0x11, 0x1e, 0x20, 0x21, 0x50, 0x71]
@@ -44,13 +46,17 @@ async fn device_calls() {
     bus.write(0x50, &[0x01]).await.unwrap();
     assert_eq!(bus.read(0x50, 2).await.unwrap(), vec![8, 7]);
 
-    let left = client.open_foot("/dev/i2c-0", 0x10).await.unwrap();
+    let left = bsproxy_client::Foot::open(&client, "/dev/i2c-0", 0x10)
+        .await
+        .unwrap();
     assert_eq!(left.ids().await.unwrap().dev_id, 0x4246);
     assert!(left.raw().await.unwrap().iter().any(|&v| v > 20));
     left.calibrate().await.unwrap();
     assert!(left.calibrated().await.unwrap().iter().all(|&v| v <= 10));
 
-    let imu = client.open_imu("/dev/i2c-0", 0x71).await.unwrap();
+    let imu = bsproxy_client::Imu::open(&client, "/dev/i2c-0", 0x71)
+        .await
+        .unwrap();
     assert_eq!(imu.ids().await.unwrap().dev_id, 0x4249);
     imu.set_orientation(0).await.unwrap();
     let z = bsproxy_client::Imu::to_g(imu.raw().await.unwrap()[2]);
@@ -67,12 +73,18 @@ async fn device_calls() {
         Err(Error::Invalid(_))
     ));
 
-    let hand = client.open_hand("/dev/i2c-0", 0x20).await.unwrap();
+    let hand = bsproxy_client::Hand::open(&client, "/dev/i2c-0", 0x20)
+        .await
+        .unwrap();
     assert_eq!(hand.ids().await.unwrap().dev_id, 0x4248);
-    let compass = client.open_compass("/dev/i2c-0", 0x1e).await.unwrap();
+    let compass = bsproxy_client::Compass::open(&client, "/dev/i2c-0", 0x1e)
+        .await
+        .unwrap();
     assert_eq!(compass.ids().await.unwrap().dev_id, 0x4243);
 
-    let rcb3 = client.open_rcb3("/dev/ttyUSB0").await.unwrap();
+    let rcb3 = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
+        .await
+        .unwrap();
     assert!(rcb3.version().await.unwrap().starts_with("RCB-3"));
     let before = rcb3.positions_degrees().await.unwrap();
     rcb3.move_servo_degrees(0, 20.0, 127).await.unwrap();
@@ -91,7 +103,9 @@ async fn device_calls() {
         Err(Error::Invalid(_))
     ));
 
-    let serial = client.open_serial("/dev/ttyS0").await.unwrap();
+    let serial = bsproxy_client::SerialPort::open(&client, "/dev/ttyS0")
+        .await
+        .unwrap();
     serial.configure(LineSettings::RCB3).await.unwrap();
     assert_eq!(serial.write(b"abc").await.unwrap(), 3);
     assert_eq!(serial.read(3).await.unwrap(), b"abc");
@@ -104,7 +118,9 @@ async fn device_calls() {
 async fn refusals_carry_the_servers_reason() {
     let server = Server::start().await;
     let client = Client::connect(server.addr).await.unwrap();
-    let err = client.open_serial("/etc/passwd").await.unwrap_err();
+    let err = bsproxy_client::SerialPort::open(&client, "/etc/passwd")
+        .await
+        .unwrap_err();
     assert!(err.is_refusal() && !err.is_link_failure());
     let Error::Refused { msg, text } = err else {
         panic!()
@@ -123,11 +139,15 @@ async fn refusals_carry_the_servers_reason() {
 async fn dropping_a_handle_closes_it_on_the_server() {
     let server = Server::start().await;
     let client = Client::connect(server.addr).await.unwrap();
-    let first = client.open_serial("/dev/ttyS0").await.unwrap();
+    let first = bsproxy_client::SerialPort::open(&client, "/dev/ttyS0")
+        .await
+        .unwrap();
     assert_eq!(first.handle().handle().0, 0);
     drop(first);
     // The close was sent before this open, so handle 0 is free again.
-    let again = client.open_serial("/dev/ttyS0").await.unwrap();
+    let again = bsproxy_client::SerialPort::open(&client, "/dev/ttyS0")
+        .await
+        .unwrap();
     assert_eq!(again.handle().handle().0, 0);
     server.stop().await;
 }
@@ -136,7 +156,11 @@ async fn dropping_a_handle_closes_it_on_the_server() {
 async fn many_tasks_pipeline_on_one_connection() {
     let server = Server::start_with(|c| c.max_clients = 4).await;
     let client = Client::connect(server.addr).await.unwrap();
-    let foot = std::sync::Arc::new(client.open_foot("/dev/i2c-0", 0x11).await.unwrap());
+    let foot = std::sync::Arc::new(
+        bsproxy_client::Foot::open(&client, "/dev/i2c-0", 0x11)
+            .await
+            .unwrap(),
+    );
     let mut tasks = Vec::new();
     for t in 0..64u32 {
         let client = client.clone();
@@ -238,7 +262,9 @@ fn blocking_facade_and_remote_i2c_with_an_embedded_hal_driver() {
 
     let client = blocking::Client::connect(&addr).unwrap();
     assert_eq!(client.run(|c| c.loopback(b"sync")).unwrap(), b"sync");
-    let foot = client.open(|c| c.open_foot("/dev/i2c-0", 0x10)).unwrap();
+    let foot = client
+        .open(|c| bsproxy_client::Foot::open(c, "/dev/i2c-0", 0x10))
+        .unwrap();
     assert_eq!(foot.run(|f| f.ids()).unwrap().dev_id, 0x4246);
     foot.finish(|f| f.close()).unwrap();
 

@@ -2,8 +2,11 @@
 
 use std::time::Duration;
 
-use bsproxy_e2e::{brainpack, hex, rcb3, Server};
-use bsproxy_proto::command::{BrainpackKind, CommandReply, DeviceIds};
+use bsproxy_e2e::{foot, hex, ids_only, imu, rcb3, Server};
+use bsproxy_proto::device::foot::FootReply;
+use bsproxy_proto::device::ids_only::IdsOnlyType;
+use bsproxy_proto::device::imu::ImuReply;
+use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
 
 fn addr(a: u8) -> Option<I2cAddr> {
@@ -12,14 +15,6 @@ fn addr(a: u8) -> Option<I2cAddr> {
 
 fn rlen(n: u8) -> ReadLen {
     ReadLen::new(n).unwrap()
-}
-
-fn foot(handle: Handle, cmd: BrainpackCommand) -> Request {
-    brainpack(handle, BrainpackKind::Foot, cmd)
-}
-
-fn imu(handle: Handle, cmd: BrainpackCommand) -> Request {
-    brainpack(handle, BrainpackKind::Imu, cmd)
 }
 
 #[tokio::test]
@@ -84,14 +79,14 @@ async fn foot_commands_and_raw_io_at_its_own_address() {
     let mut c = server.connect().await;
     let left = c.open(DevType::Foot, Some(0x10), "/dev/i2c/0").await;
     assert_eq!(
-        c.pass(&foot(left, BrainpackCommand::GetIds)).await,
-        Reply::Command(CommandReply::Ids(DeviceIds {
+        c.pass(&foot(left, FootCmd::GetIds)).await,
+        Reply::Command(CommandReply::Foot(FootReply::Ids(DeviceIds {
             dev_id: 0x4246,
             version: 3
-        }))
+        })))
     );
-    let Reply::Command(CommandReply::FootReadings(raw)) =
-        c.pass(&foot(left, BrainpackCommand::Raw)).await
+    let Reply::Command(CommandReply::Foot(FootReply::Readings(raw))) =
+        c.pass(&foot(left, FootCmd::Raw)).await
     else {
         panic!()
     };
@@ -99,9 +94,9 @@ async fn foot_commands_and_raw_io_at_its_own_address() {
         raw.iter().all(|&v| v <= 255) && raw.iter().any(|&v| v > 20),
         "{raw:?}"
     );
-    c.pass(&foot(left, BrainpackCommand::Calibrate(None))).await;
-    let Reply::Command(CommandReply::FootReadings(cal)) =
-        c.pass(&foot(left, BrainpackCommand::Calibrated)).await
+    c.pass(&foot(left, FootCmd::Calibrate)).await;
+    let Reply::Command(CommandReply::Foot(FootReply::Readings(cal))) =
+        c.pass(&foot(left, FootCmd::Calibrated)).await
     else {
         panic!()
     };
@@ -117,13 +112,14 @@ async fn foot_commands_and_raw_io_at_its_own_address() {
         data: b"i".to_vec(),
     };
     assert_eq!(c.pass(&trans).await, Reply::Trans(vec![0x42, 0x46, 3]));
-    let text = c
-        .fail(&foot(
-            left,
-            BrainpackCommand::SetOrientation(Orientation::FLAT),
-        ))
-        .await;
-    assert!(text.contains("not defined for BrainPack foot"), "{text}");
+    // Set orientation is an IMU command; no typed request can carry it to a foot.
+    let frame = c.exchange(&[0x21, 0x50, 0x03, left.0, b'o', 0x00]).await;
+    assert_eq!(&frame[..3], &[0x21, 0x50, b'F']);
+    let text = String::from_utf8_lossy(&frame[4..frame.len() - 1]).into_owned();
+    assert_eq!(
+        text,
+        "command 0x6f is not defined for BrainPack foot (allowed: 'i', 'c', 'r', 'd')"
+    );
     let ioctl = Request::DevIoctl {
         handle: left,
         settings: LineSettings::RCB3,
@@ -141,25 +137,25 @@ async fn imu_commands() {
     let mut c = server.connect().await;
     let h = c.open(DevType::Imu, Some(0x71), "/dev/i2c-0").await;
     assert_eq!(
-        c.pass(&imu(h, BrainpackCommand::GetIds)).await,
-        Reply::Command(CommandReply::Ids(DeviceIds {
+        c.pass(&imu(h, ImuCmd::GetIds)).await,
+        Reply::Command(CommandReply::Imu(ImuReply::Ids(DeviceIds {
             dev_id: 0x4249,
             version: 3
-        }))
+        })))
     );
-    let Reply::Command(CommandReply::ImuReadings(flat)) =
-        c.pass(&imu(h, BrainpackCommand::Raw)).await
+    let Reply::Command(CommandReply::Imu(ImuReply::Readings(flat))) =
+        c.pass(&imu(h, ImuCmd::Raw)).await
     else {
         panic!()
     };
     assert!((i32::from(flat[2]) - 192).abs() <= 10, "1 g on z: {flat:?}");
     c.pass(&imu(
         h,
-        BrainpackCommand::SetOrientation(Orientation::new(2).unwrap()),
+        ImuCmd::SetOrientation(Orientation::new(2).unwrap()),
     ))
     .await;
-    let Reply::Command(CommandReply::ImuReadings(side)) =
-        c.pass(&imu(h, BrainpackCommand::Raw)).await
+    let Reply::Command(CommandReply::Imu(ImuReply::Readings(side))) =
+        c.pass(&imu(h, ImuCmd::Raw)).await
     else {
         panic!()
     };
@@ -170,8 +166,8 @@ async fn imu_commands() {
         hex("21 30 50 00")
     );
     assert_eq!(c.exchange(&hex("21 31 02 00 63")).await, hex("21 31 50 00"));
-    let Reply::Command(CommandReply::ImuReadings(cal)) =
-        c.pass(&imu(h, BrainpackCommand::Calibrated)).await
+    let Reply::Command(CommandReply::Imu(ImuReply::Readings(cal))) =
+        c.pass(&imu(h, ImuCmd::Calibrated)).await
     else {
         panic!()
     };
@@ -188,14 +184,14 @@ async fn hand_and_compass_answer_ids_only() {
     let mut c = server.connect().await;
     let hand = c.open(DevType::Hand, Some(0x21), "/dev/i2c-0").await;
     let compass = c.open(DevType::Compass, Some(0x1e), "/dev/i2c-0").await;
-    let ids = |handle, kind| brainpack(handle, kind, BrainpackCommand::GetIds);
+    let ids = ids_only;
     assert!(matches!(
-        c.pass(&ids(hand, BrainpackKind::Hand)).await,
-        Reply::Command(CommandReply::Ids(DeviceIds { dev_id: 0x4248, .. }))
+        c.pass(&ids(hand, IdsOnlyType::Hand)).await,
+        Reply::Command(CommandReply::IdsOnly(DeviceIds { dev_id: 0x4248, .. }))
     ));
     assert!(matches!(
-        c.pass(&ids(compass, BrainpackKind::Compass)).await,
-        Reply::Command(CommandReply::Ids(DeviceIds { dev_id: 0x4243, .. }))
+        c.pass(&ids(compass, IdsOnlyType::Compass)).await,
+        Reply::Command(CommandReply::IdsOnly(DeviceIds { dev_id: 0x4243, .. }))
     ));
     let answer = c.exchange(&[0x21, 0x40, 0x02, compass.0, b'r']).await;
     assert_eq!(
@@ -210,41 +206,43 @@ async fn rcb3_commands_and_raw_serial_io() {
     let server = Server::start().await;
     let mut c = server.connect().await;
     let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    match c.pass(&rcb3(h, Rcb3Command::Version)).await {
-        Reply::Command(CommandReply::Rcb3Version(v)) => assert!(v.as_str().starts_with("RCB-3")),
+    match c.pass(&rcb3(h, Rcb3Cmd::Version)).await {
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Version(v))) => {
+            assert!(v.as_str().starts_with("RCB-3"))
+        }
         other => panic!("{other:?}"),
     }
     let positions = |r: Reply| match r {
-        Reply::Command(CommandReply::Rcb3Positions(p)) => p,
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(p))) => p,
         other => panic!("{other:?}"),
     };
-    let home = positions(c.pass(&rcb3(h, Rcb3Command::Positions)).await);
+    let home = positions(c.pass(&rcb3(h, Rcb3Cmd::Positions)).await);
     let target = home[3] + 200;
-    let mv = Rcb3Command::MoveServo {
+    let mv = Rcb3Cmd::MoveServo {
         servo: ServoId::new(3).unwrap(),
         pos: ServoPos::new(target).unwrap(),
         speed: ServoSpeed::new(127).unwrap(),
     };
     assert_eq!(
         c.pass(&rcb3(h, mv)).await,
-        Reply::Command(CommandReply::Done)
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Done))
     );
     tokio::time::sleep(Duration::from_millis(300)).await;
     assert_eq!(
-        positions(c.pass(&rcb3(h, Rcb3Command::Positions)).await)[3],
+        positions(c.pass(&rcb3(h, Rcb3Cmd::Positions)).await)[3],
         target
     );
-    let play = Rcb3Command::Play(PlayIndex::new(5).unwrap());
+    let play = Rcb3Cmd::Play(PlayIndex::new(5).unwrap());
     assert_eq!(
         c.pass(&rcb3(h, play)).await,
-        Reply::Command(CommandReply::Done)
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Done))
     );
     tokio::time::sleep(Duration::from_millis(150)).await;
-    let during = positions(c.pass(&rcb3(h, Rcb3Command::Positions)).await);
+    let during = positions(c.pass(&rcb3(h, Rcb3Cmd::Positions)).await);
     assert_ne!(during[1], home[1], "motion 5 raises the arms");
     assert_eq!(
-        c.pass(&rcb3(h, Rcb3Command::Stop)).await,
-        Reply::Command(CommandReply::Done)
+        c.pass(&rcb3(h, Rcb3Cmd::Stop)).await,
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Done))
     );
     // Raw serial I/O on the RCB-3's handle: the handshake byte comes back.
     let trans = Request::DevTrans {
@@ -264,8 +262,8 @@ async fn rcb3_commands_and_raw_serial_io() {
     };
     assert_eq!(c.pass(&garbage).await, Reply::Written(2));
     assert!(matches!(
-        c.pass(&rcb3(h, Rcb3Command::Positions)).await,
-        Reply::Command(CommandReply::Rcb3Positions(_))
+        c.pass(&rcb3(h, Rcb3Cmd::Positions)).await,
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(_)))
     ));
     server.stop().await;
 }

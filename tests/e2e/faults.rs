@@ -3,17 +3,18 @@
 
 use std::time::{Duration, Instant};
 
-use bsproxy_e2e::{brainpack, rcb3, Server};
-use bsproxy_proto::command::{BrainpackKind, CommandReply};
+use bsproxy_e2e::{foot, rcb3, Server};
+use bsproxy_proto::device::foot::FootReply;
+use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
 use bsproxy_sim::{Fault, FaultTarget};
 
 fn foot_raw(handle: Handle) -> Request {
-    brainpack(handle, BrainpackKind::Foot, BrainpackCommand::Raw)
+    foot(handle, FootCmd::Raw)
 }
 
 fn positions(handle: Handle) -> Request {
-    rcb3(handle, Rcb3Command::Positions)
+    rcb3(handle, Rcb3Cmd::Positions)
 }
 
 #[tokio::test]
@@ -35,7 +36,7 @@ async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
     for _ in 0..3 {
         assert!(matches!(
             b.pass(&positions(rcb3)).await,
-            Reply::Command(CommandReply::Rcb3Positions(_))
+            Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(_)))
         ));
         b.pass(&Request::Version).await;
     }
@@ -90,7 +91,7 @@ async fn a_device_reply_that_comes_after_its_timeout_is_never_sent() {
     assert!(late.is_err(), "a late reply was sent: {late:?} {byte:?}");
     assert!(matches!(
         conn.pass(&foot_raw(foot)).await,
-        Reply::Command(CommandReply::FootReadings(_))
+        Reply::Command(CommandReply::Foot(FootReply::Readings(_)))
     ));
     server.stop().await;
 }

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use bsproxy_e2e::{name, rcb3, Conn};
-use bsproxy_proto::command::CommandReply;
+use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
 use bsproxy_server::policy::DevicePolicy;
 use bsproxy_server::{run, Config, DeviceSource};
@@ -37,10 +37,10 @@ async fn a_real_tty_serves_an_rcb3() {
     let h = c
         .open(DevType::Rcb3, None, board.path().to_str().unwrap())
         .await;
-    let reply = c.pass(&rcb3(h, Rcb3Command::Positions)).await;
+    let reply = c.pass(&rcb3(h, Rcb3Cmd::Positions)).await;
     assert!(matches!(
         reply,
-        Reply::Command(CommandReply::Rcb3Positions(_))
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(_)))
     ));
     shutdown.cancel();
 }

@@ -2,13 +2,11 @@
 //! malformed requests and requests on handles served by two device threads must not reorder,
 //! and a 2007 client reading each response with one `recv` must never see one split.
 
-use bsproxy_e2e::{brainpack, rcb3, Server};
-use bsproxy_proto::command::{BrainpackKind, CommandReply};
+use bsproxy_e2e::{foot as foot_cmd, imu as imu_cmd, rcb3, Server};
+use bsproxy_proto::device::foot::FootReply;
+use bsproxy_proto::device::imu::ImuReply;
+use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
-
-fn raw(handle: Handle, kind: BrainpackKind) -> Request {
-    brainpack(handle, kind, BrainpackCommand::Raw)
-}
 
 #[tokio::test]
 async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
@@ -18,13 +16,13 @@ async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
     let imu = conn.open(DevType::Imu, Some(0x71), "/dev/i2c-0").await;
     let rcb3_handle = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
     let kinds = [
-        raw(foot, BrainpackKind::Foot),
+        foot_cmd(foot, FootCmd::Raw),
         Request::Version,
-        rcb3(rcb3_handle, Rcb3Command::Positions),
-        raw(imu, BrainpackKind::Imu),
+        rcb3(rcb3_handle, Rcb3Cmd::Positions),
+        imu_cmd(imu, ImuCmd::Raw),
         Request::ProxyInfo,
         // Not open: refused by the connection task, between device replies.
-        raw(Handle(9), BrainpackKind::Foot),
+        foot_cmd(Handle(9), FootCmd::Raw),
     ];
     const ROUNDS: usize = 40;
     let mut batch = Vec::new();
@@ -58,9 +56,9 @@ async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
             }
             (Request::DevCmd { handle, .. }, Outcome::Pass(Reply::Command(reply))) => {
                 let expected = match reply {
-                    CommandReply::FootReadings(_) => *handle == foot,
-                    CommandReply::ImuReadings(_) => *handle == imu,
-                    CommandReply::Rcb3Positions(_) => *handle == rcb3_handle,
+                    CommandReply::Foot(FootReply::Readings(_)) => *handle == foot,
+                    CommandReply::Imu(ImuReply::Readings(_)) => *handle == imu,
+                    CommandReply::Rcb3(Rcb3Reply::Positions(_)) => *handle == rcb3_handle,
                     _ => false,
                 };
                 assert!(expected, "response {i} to {request:?}: {reply:?}");
@@ -81,8 +79,8 @@ async fn a_2007_client_reading_each_response_with_one_recv_stays_in_sync() {
     let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
     let rcb3_handle = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
     let requests = [
-        raw(foot, BrainpackKind::Foot),
-        rcb3(rcb3_handle, Rcb3Command::Positions),
+        foot_cmd(foot, FootCmd::Raw),
+        rcb3(rcb3_handle, Rcb3Cmd::Positions),
         Request::Version,
         Request::Loopback {
             data: vec![0x5a; 200],

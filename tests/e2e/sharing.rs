@@ -2,8 +2,7 @@
 
 use std::time::Duration;
 
-use bsproxy_e2e::{brainpack, hex, Server};
-use bsproxy_proto::command::BrainpackKind;
+use bsproxy_e2e::{foot, hex, Server};
 use bsproxy_proto::*;
 
 /// Whether this process can take the tty exclusively: only once the server has closed it.
@@ -53,7 +52,7 @@ async fn two_clients_share_one_bus_under_its_two_names() {
     // Both feet, from two clients, concurrently.
     let fa = a.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
     let fb = b.open(DevType::Foot, Some(0x11), "/dev/i2c/0").await;
-    let raw = |h| brainpack(h, BrainpackKind::Foot, BrainpackCommand::Raw);
+    let raw = |h| foot(h, FootCmd::Raw);
     let (qa, qb) = (raw(fa), raw(fb));
     let (ra, rb) = tokio::join!(a.pass(&qa), b.pass(&qb));
     assert!(matches!(ra, Reply::Command(_)) && matches!(rb, Reply::Command(_)));

@@ -4,10 +4,8 @@
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::command::BrainpackKind;
 use bsproxy_proto::{
-    AsciiZ, BrainpackCommand, DevType, DeviceCommand, Handle, I2cAddr, LogLevel, Rcb3Command,
-    Request, Tid,
+    AsciiZ, DevType, DeviceCommand, FootCmd, Handle, I2cAddr, LogLevel, Rcb3Cmd, Request, Tid,
 };
 use serde_json::{json, Value};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -101,10 +99,7 @@ async fn setup(stream: &mut TcpStream, workload: Workload, n: usize) -> std::io:
             .await?;
             Request::DevCmd {
                 handle: Handle(frame.first().copied().unwrap_or(0)),
-                command: DeviceCommand::Brainpack {
-                    kind: BrainpackKind::Foot,
-                    cmd: BrainpackCommand::Raw,
-                },
+                command: DeviceCommand::Foot(FootCmd::Raw),
             }
         }
         Workload::Rcb3Positions => {
@@ -116,7 +111,7 @@ async fn setup(stream: &mut TcpStream, workload: Workload, n: usize) -> std::io:
             .await?;
             Request::DevCmd {
                 handle: Handle(frame.first().copied().unwrap_or(0)),
-                command: DeviceCommand::Rcb3(Rcb3Command::Positions),
+                command: DeviceCommand::Rcb3(Rcb3Cmd::Positions),
             }
         }
     };

@@ -174,10 +174,10 @@ pub async fn run(client: &Client, args: WatchArgs) -> Result<(), Error> {
         return Err(Error::Invalid("--rate must be a positive number".into()));
     }
     let period = Duration::from_secs_f64(1.0 / args.rate.clamp(0.2, 100.0));
-    let left = text(client.open_foot(&args.bus, LEFT_FOOT).await);
-    let right = text(client.open_foot(&args.bus, RIGHT_FOOT).await);
-    let imu = text(client.open_imu(&args.bus, IMU).await);
-    let rcb3 = text(client.open_rcb3(&args.tty).await);
+    let left = text(bsproxy_client::Foot::open(client, &args.bus, LEFT_FOOT).await);
+    let right = text(bsproxy_client::Foot::open(client, &args.bus, RIGHT_FOOT).await);
+    let imu = text(bsproxy_client::Imu::open(client, &args.bus, IMU).await);
+    let rcb3 = text(bsproxy_client::Rcb3::open(client, &args.tty).await);
     let screen =
         Screen::enter().map_err(|e| Error::Invalid(format!("cannot use the terminal: {e}")))?;
     loop {

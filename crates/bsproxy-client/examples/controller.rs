@@ -27,10 +27,10 @@ async fn main() -> Result<(), Error> {
 
     let robot = Client::connect(server.as_str()).await?;
     println!("connected to {}", robot.version().await?.text);
-    let left = robot.open_foot("/dev/i2c-0", 0x10).await?;
-    let right = robot.open_foot("/dev/i2c-0", 0x11).await?;
-    let imu = robot.open_imu("/dev/i2c-0", 0x71).await?;
-    let rcb3 = robot.open_rcb3("/dev/ttyUSB0").await?;
+    let left = bsproxy_client::Foot::open(&robot, "/dev/i2c-0", 0x10).await?;
+    let right = bsproxy_client::Foot::open(&robot, "/dev/i2c-0", 0x11).await?;
+    let imu = bsproxy_client::Imu::open(&robot, "/dev/i2c-0", 0x71).await?;
+    let rcb3 = bsproxy_client::Rcb3::open(&robot, "/dev/ttyUSB0").await?;
     left.calibrate().await?;
     right.calibrate().await?;
     imu.calibrate(Some(0)).await?;

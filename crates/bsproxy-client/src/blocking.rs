@@ -6,7 +6,7 @@
 //! use bsproxy_client::blocking;
 //! # fn demo() -> Result<(), bsproxy_client::Error> {
 //! let robot = blocking::Client::connect("127.0.0.1:9195")?;
-//! let foot = robot.open(|c| c.open_foot("/dev/i2c-0", 0x10))?;
+//! let foot = robot.open(|c| bsproxy_client::Foot::open(c, "/dev/i2c-0", 0x10))?;
 //! loop {
 //!     let pressures = foot.run(|f| f.calibrated())?;
 //!     # let _ = pressures; break;

@@ -1,13 +1,14 @@
-//! The client: connect, the server messages (SPEC §4), and opening devices.
+//! The client: connect, the server messages (SPEC §4), and the typed call every device handle
+//! makes its requests through.
 
 use std::time::Duration;
 
-use bsproxy_proto::{AsciiZ, DevType, I2cAddr, LogLevel, Outcome, Reply, Request, Response};
+use bsproxy_proto::{DecodeError, DevType, LogLevel, Request, Response, ResponseFrame};
 use tokio::net::{TcpStream, ToSocketAddrs};
 use tokio::sync::oneshot;
 
+use crate::codec::RawResponse;
 use crate::connection::{self, Command, Sender};
-use crate::device::{DeviceHandle, Foot, I2cBus, IdsDevice, Imu, Rcb3, SerialPort};
 use crate::error::Error;
 
 /// Timeouts of a client.
@@ -63,6 +64,11 @@ pub struct Client {
     config: ClientConfig,
 }
 
+/// Turns a body decode error into the client's error for `msg`.
+fn bad_body(msg: bsproxy_proto::MsgId) -> impl FnOnce(DecodeError) -> Error {
+    move |e| Error::Protocol(format!("{msg} response: {e}"))
+}
+
 impl Client {
     /// Connects with the default timeouts (5 s each).
     pub async fn connect(addr: impl ToSocketAddrs + std::fmt::Display) -> Result<Client, Error> {
@@ -103,8 +109,7 @@ impl Client {
         self.config
     }
 
-    /// Sends any request and waits for its response (pass or fail).
-    pub async fn send(&self, request: Request) -> Result<Response, Error> {
+    async fn exchange(&self, request: Request) -> Result<RawResponse, Error> {
         let (reply, rx) = oneshot::channel();
         let timeout = self.config.request_timeout;
         let exchange = async {
@@ -126,16 +131,28 @@ impl Client {
             })?
     }
 
-    /// Sends a request that must pass and returns its reply.
-    pub async fn request(&self, request: Request) -> Result<Reply, Error> {
-        let response = self.send(request).await?;
-        match response.outcome {
-            Outcome::Pass(reply) => Ok(reply),
-            Outcome::Fail(text) => Err(Error::Refused {
-                msg: response.msg,
-                text: text.as_str().to_string(),
-            }),
-        }
+    /// Sends any request and waits for its response (pass or fail), decoded.
+    pub async fn send(&self, request: Request) -> Result<Response, Error> {
+        let kind = request.reply_kind();
+        let raw = self.exchange(request).await?;
+        let frame = ResponseFrame {
+            msg: raw.msg,
+            tid: raw.tid,
+            pf: raw.pf,
+            body: &raw.body,
+        };
+        Response::decode(&frame, kind).map_err(bad_body(raw.msg))
+    }
+
+    /// Sends a request that must pass and decodes its pass body with `decode`: the one place
+    /// a reply is unwrapped, by the decoder of what was asked.
+    pub async fn call<T>(
+        &self,
+        request: Request,
+        decode: impl FnOnce(&[u8]) -> Result<T, DecodeError>,
+    ) -> Result<T, Error> {
+        let raw = self.exchange(request).await?;
+        decode(raw.pass_body()?).map_err(bad_body(raw.msg))
     }
 
     /// Queues a request whose answer nobody waits for (a close from `Drop`).
@@ -148,117 +165,44 @@ impl Client {
 
     /// The server's version.
     pub async fn version(&self) -> Result<ServerVersion, Error> {
-        match self.request(Request::Version).await? {
-            Reply::Version(text) => {
-                let text = text.as_str().to_string();
-                let mut fields = text.split_whitespace().map(str::to_string);
-                let mut next = || fields.next().unwrap_or_default();
-                Ok(ServerVersion {
-                    name: next(),
-                    version: next(),
-                    build_date: next(),
-                    build_time: next(),
-                    text,
-                })
-            }
-            other => Err(unexpected(&other)),
-        }
+        let text = self
+            .call(Request::Version, bsproxy_proto::response::version_from_body)
+            .await?;
+        let text = text.as_str().to_string();
+        let mut fields = text.split_whitespace().map(str::to_string);
+        let mut next = || fields.next().unwrap_or_default();
+        Ok(ServerVersion {
+            name: next(),
+            version: next(),
+            build_date: next(),
+            build_time: next(),
+            text,
+        })
     }
 
     /// Echoes `data` (at most 252 bytes) through the server.
     pub async fn loopback(&self, data: &[u8]) -> Result<Vec<u8>, Error> {
-        match self
-            .request(Request::Loopback {
-                data: data.to_vec(),
-            })
-            .await?
-        {
-            Reply::Loopback(echo) => Ok(echo),
-            other => Err(unexpected(&other)),
-        }
+        let request = Request::Loopback {
+            data: data.to_vec(),
+        };
+        self.call(request, |body| Ok(body.to_vec())).await
     }
 
     /// Sets the server's diagnostics level; returns the level now in force.
     pub async fn set_log_level(&self, level: LogLevel) -> Result<LogLevel, Error> {
-        match self.request(Request::Log { level }).await? {
-            Reply::Log(level) => Ok(level),
-            other => Err(unexpected(&other)),
-        }
+        self.call(
+            Request::Log { level },
+            bsproxy_proto::response::level_from_body,
+        )
+        .await
     }
 
     /// The device types the server supports.
     pub async fn proxy_info(&self) -> Result<Vec<DevType>, Error> {
-        match self.request(Request::ProxyInfo).await? {
-            Reply::ProxyInfo(types) => Ok(types),
-            other => Err(unexpected(&other)),
-        }
+        self.call(
+            Request::ProxyInfo,
+            bsproxy_proto::response::device_types_from_body,
+        )
+        .await
     }
-
-    pub(crate) async fn open(
-        &self,
-        dev_type: DevType,
-        addr: Option<u8>,
-        name: &str,
-    ) -> Result<DeviceHandle, Error> {
-        let addr = addr
-            .map(|a| I2cAddr::new(a).map_err(|e| Error::Invalid(e.to_string())))
-            .transpose()?;
-        let name = AsciiZ::new("device name", name).map_err(|e| Error::Invalid(e.to_string()))?;
-        match self
-            .request(Request::DevOpen {
-                dev_type,
-                addr,
-                name,
-            })
-            .await?
-        {
-            Reply::Opened(handle) => Ok(DeviceHandle::new(self.clone(), handle, dev_type)),
-            other => Err(unexpected(&other)),
-        }
-    }
-
-    /// Opens a whole I2C bus (generic I2C, type 1).
-    pub async fn open_i2c_bus(&self, bus: &str) -> Result<I2cBus, Error> {
-        Ok(I2cBus(self.open(DevType::GenericI2c, None, bus).await?))
-    }
-
-    /// Opens a BrainPack foot at `addr` on `bus`.
-    pub async fn open_foot(&self, bus: &str, addr: u8) -> Result<Foot, Error> {
-        Ok(Foot(self.open(DevType::Foot, Some(addr), bus).await?))
-    }
-
-    /// Opens a BrainPack IMU at `addr` on `bus`.
-    pub async fn open_imu(&self, bus: &str, addr: u8) -> Result<Imu, Error> {
-        Ok(Imu(self.open(DevType::Imu, Some(addr), bus).await?))
-    }
-
-    /// Opens a BrainPack hand at `addr` on `bus`.
-    pub async fn open_hand(&self, bus: &str, addr: u8) -> Result<IdsDevice, Error> {
-        Ok(IdsDevice::new(
-            self.open(DevType::Hand, Some(addr), bus).await?,
-        ))
-    }
-
-    /// Opens a BrainPack compass at `addr` on `bus`.
-    pub async fn open_compass(&self, bus: &str, addr: u8) -> Result<IdsDevice, Error> {
-        Ok(IdsDevice::new(
-            self.open(DevType::Compass, Some(addr), bus).await?,
-        ))
-    }
-
-    /// Opens a serial port (generic RS-232).
-    pub async fn open_serial(&self, tty: &str) -> Result<SerialPort, Error> {
-        Ok(SerialPort(
-            self.open(DevType::GenericSerial, None, tty).await?,
-        ))
-    }
-
-    /// Opens an RCB-3 servo controller on a tty.
-    pub async fn open_rcb3(&self, tty: &str) -> Result<Rcb3, Error> {
-        Ok(Rcb3(self.open(DevType::Rcb3, None, tty).await?))
-    }
-}
-
-pub(crate) fn unexpected(reply: &Reply) -> Error {
-    Error::Protocol(format!("unexpected reply {reply:?}"))
 }

@@ -1,15 +1,16 @@
 //! The connection actor: one task owns the socket, writes requests with fresh tids as callers
-//! send them, and matches each response to its request (the server answers in order; the tid
-//! is checked). When the link breaks every waiting caller gets the error.
+//! send them, and matches each response frame to its request (the server answers in order; the
+//! tid and message are checked). When the link breaks every waiting caller gets the error.
 
 use std::collections::VecDeque;
 
-use bsproxy_proto::limits::MAX_MESSAGE;
-use bsproxy_proto::{decode_response_frame, ReplyKind, Request, Response, Tid};
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use bsproxy_proto::{MsgId, PassFail, Request, Tid};
+use futures_util::{SinkExt, StreamExt};
 use tokio::net::TcpStream;
 use tokio::sync::{mpsc, oneshot};
+use tokio_util::codec::{FramedRead, FramedWrite};
 
+use crate::codec::{ClientCodec, RawResponse};
 use crate::error::Error;
 
 /// Requests in flight at once: one tid window, so every tid in flight is distinct.
@@ -17,7 +18,7 @@ pub(crate) const MAX_IN_FLIGHT: usize = 256;
 /// Callers queued before `send` waits.
 const QUEUE: usize = 64;
 
-pub(crate) type ReplyTx = oneshot::Sender<Result<Response, Error>>;
+pub(crate) type ReplyTx = oneshot::Sender<Result<RawResponse, Error>>;
 
 pub(crate) struct Command {
     pub(crate) request: Request,
@@ -26,7 +27,7 @@ pub(crate) struct Command {
 
 struct Pending {
     tid: Tid,
-    kind: ReplyKind,
+    msg: MsgId,
     reply: Option<ReplyTx>,
 }
 
@@ -42,48 +43,46 @@ pub(crate) fn spawn(stream: TcpStream) -> Sender {
 
 async fn run(stream: TcpStream, mut rx: mpsc::Receiver<Command>) {
     let _ = stream.set_nodelay(true);
-    let (mut reader, mut writer) = stream.into_split();
+    let (reader, writer) = stream.into_split();
+    let mut responses = FramedRead::new(reader, ClientCodec);
+    let mut requests = FramedWrite::new(writer, ClientCodec);
     let mut pending: VecDeque<Pending> = VecDeque::new();
     let mut next_tid = Tid(0);
-    let mut out = Vec::with_capacity(MAX_MESSAGE);
-    let mut buf = vec![0u8; 4 * MAX_MESSAGE];
-    let mut len = 0usize;
     let failure: Error = loop {
         tokio::select! {
             command = rx.recv(), if pending.len() < MAX_IN_FLIGHT => {
-                let Some(command) = command else {
+                let Some(Command { request, reply }) = command else {
                     // Every client handle is gone: close the connection.
                     break Error::Link("client closed".into());
                 };
-                out.clear();
-                let tid = next_tid;
-                if let Err(e) = command.request.encode(tid, &mut out) {
-                    if let Some(reply) = command.reply {
-                        let _ = reply.send(Err(Error::Invalid(e.to_string())));
+                let (tid, msg) = (next_tid, request.msg_id());
+                match requests.send((tid, request)).await {
+                    Ok(()) => {
+                        next_tid = tid.next();
+                        pending.push_back(Pending { tid, msg, reply });
                     }
-                    continue;
-                }
-                next_tid = tid.next();
-                if let Err(e) = writer.write_all(&out).await {
-                    if let Some(reply) = command.reply {
-                        let _ = reply.send(Err(Error::Link(e.to_string())));
+                    // Too long to encode: only this caller is told.
+                    Err(e @ Error::Invalid(_)) => {
+                        if let Some(reply) = reply {
+                            let _ = reply.send(Err(e));
+                        }
                     }
-                    break Error::Link(e.to_string());
+                    Err(e) => {
+                        if let Some(reply) = reply {
+                            let _ = reply.send(Err(e.clone()));
+                        }
+                        break e;
+                    }
                 }
-                pending.push_back(Pending { tid, kind: command.request.reply_kind(), reply: command.reply });
             }
-            read = reader.read(buf.get_mut(len..).unwrap_or_default()) => {
-                match read {
-                    Ok(0) => break Error::Link("the server closed the connection".into()),
-                    Ok(n) => len += n,
-                    Err(e) => break Error::Link(e.to_string()),
-                }
-                match deliver(buf.get(..len).unwrap_or_default(), &mut pending) {
-                    Ok(used) => {
-                        buf.copy_within(used..len, 0);
-                        len -= used;
-                    }
-                    Err(e) => break e,
+            frame = responses.next() => {
+                let frame = match frame {
+                    Some(Ok(frame)) => frame,
+                    Some(Err(e)) => break e,
+                    None => break Error::Link("the server closed the connection".into()),
+                };
+                if let Err(e) = deliver(frame, &mut pending) {
+                    break e;
                 }
             }
         }
@@ -102,56 +101,52 @@ async fn run(stream: TcpStream, mut rx: mpsc::Receiver<Command>) {
     }
 }
 
-/// Hands every whole response in `buf` to its caller; returns the bytes used.
-fn deliver(buf: &[u8], pending: &mut VecDeque<Pending>) -> Result<usize, Error> {
-    let mut used = 0;
-    loop {
-        let rest = buf.get(used..).unwrap_or_default();
-        let frame = match decode_response_frame(rest) {
-            Ok(Some(frame)) => frame,
-            Ok(None) => return Ok(used),
-            Err(e) => return Err(Error::Protocol(e.to_string())),
-        };
-        used += frame.wire_len();
-        if frame.msg == bsproxy_proto::MsgId::Error {
-            // The server found our stream undecipherable: nothing after it can be trusted.
-            let text = String::from_utf8_lossy(frame.body.strip_suffix(&[0]).unwrap_or(frame.body))
-                .into_owned();
-            return Err(Error::Protocol(format!(
-                "server answered with an error frame: {text}"
-            )));
+/// Hands a response frame to its caller.
+fn deliver(frame: RawResponse, pending: &mut VecDeque<Pending>) -> Result<(), Error> {
+    if frame.msg == MsgId::Error {
+        // The server found our stream undecipherable: nothing after it can be trusted.
+        let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
+        return Err(Error::Protocol(format!(
+            "server answered with an error frame: {}",
+            String::from_utf8_lossy(body)
+        )));
+    }
+    let Some(p) = pending.pop_front() else {
+        return Err(Error::Protocol(format!(
+            "response tid {} with no request outstanding",
+            frame.tid
+        )));
+    };
+    if frame.tid != p.tid || frame.msg != p.msg {
+        let e = Error::Protocol(format!(
+            "expected the response to {} tid {}, got {} tid {}",
+            p.msg, p.tid, frame.msg, frame.tid
+        ));
+        // The caller whose answer went wrong learns why; the rest get the same.
+        if let Some(reply) = p.reply {
+            let _ = reply.send(Err(e.clone()));
         }
-        let Some(p) = pending.pop_front() else {
-            return Err(Error::Protocol(format!(
-                "response tid {} with no request outstanding",
-                frame.tid
-            )));
-        };
-        let checked = if frame.tid != p.tid || frame.msg != p.kind.msg_id() {
-            Err(Error::Protocol(format!(
-                "expected the response to {} tid {}, got {} tid {}",
-                p.kind.msg_id(),
-                p.tid,
-                frame.msg,
-                frame.tid
-            )))
-        } else {
-            Response::decode(&frame, p.kind)
-                .map_err(|e| Error::Protocol(format!("{} response: {e}", frame.msg)))
-        };
-        match checked {
-            Ok(response) => {
-                if let Some(reply) = p.reply {
-                    // The caller may have timed out; its answer is dropped.
-                    let _ = reply.send(Ok(response));
-                }
-            }
-            Err(e) => {
-                // The caller whose answer went wrong learns why; the rest get the same below.
-                if let Some(reply) = p.reply {
-                    let _ = reply.send(Err(e.clone()));
-                }
-                return Err(e);
+        return Err(e);
+    }
+    if let Some(reply) = p.reply {
+        // The caller may have timed out; its answer is dropped.
+        let _ = reply.send(Ok(frame));
+    }
+    Ok(())
+}
+
+impl RawResponse {
+    /// The pass body, or the server's refusal.
+    pub(crate) fn pass_body(&self) -> Result<&[u8], Error> {
+        match self.pf {
+            PassFail::Pass => Ok(&self.body),
+            PassFail::Fail => {
+                let text = bsproxy_proto::response::fail_text(&self.body)
+                    .map_err(|e| Error::Protocol(format!("{} response: {e}", self.msg)))?;
+                Err(Error::Refused {
+                    msg: self.msg,
+                    text: text.as_str().to_string(),
+                })
             }
         }
     }

@@ -3,15 +3,17 @@
 //!
 //! One [`Client`] is one connection. It is cheap to clone and safe to share between tasks:
 //! requests from many tasks are pipelined on the one connection and each answer reaches its
-//! caller. Device handles ([`Foot`], [`Imu`], [`Rcb3`], [`I2cBus`], [`SerialPort`]) close when
-//! dropped or explicitly with `close`.
+//! caller. Device handles ([`Foot`], [`Imu`], [`Hand`], [`Compass`], [`Rcb3`], [`I2cBus`],
+//! [`SerialPort`]) open on their own type (`Foot::open(&client, …)`) and close when dropped or
+//! explicitly with `close`.
 //!
 //! ```no_run
 //! # async fn demo() -> Result<(), bsproxy_client::Error> {
-//! let robot = bsproxy_client::Client::connect("127.0.0.1:9195").await?;
-//! let left = robot.open_foot("/dev/i2c-0", 0x10).await?;
+//! use bsproxy_client::{Client, Foot, Rcb3};
+//! let robot = Client::connect("127.0.0.1:9195").await?;
+//! let left = Foot::open(&robot, "/dev/i2c-0", 0x10).await?;
 //! let pressures: [u16; 8] = left.calibrated().await?;
-//! let rcb3 = robot.open_rcb3("/dev/ttyUSB0").await?;
+//! let rcb3 = Rcb3::open(&robot, "/dev/ttyUSB0").await?;
 //! rcb3.move_servo_degrees(3, 10.0, 60).await?;
 //! # let _ = pressures; Ok(()) }
 //! ```
@@ -26,13 +28,14 @@
 
 pub mod blocking;
 mod client;
+mod codec;
 mod connection;
 pub mod device;
 mod error;
 mod remote_i2c;
 
 pub use client::{Client, ClientConfig, ServerVersion};
-pub use device::{Foot, I2cBus, IdsDevice, Imu, Rcb3, SerialPort};
+pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
 pub use error::Error;
 pub use remote_i2c::{RemoteI2c, RemoteI2cError};
 

@@ -6,12 +6,11 @@
 
 use embedded_hal::i2c::{ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operation};
 
+use bsproxy_proto::device::i2c::BusFault;
+
 use crate::blocking::Blocking;
 use crate::device::I2cBus;
 use crate::error::Error;
-
-/// The server's text for a NACK begins with this.
-const NACK_TEXT: &str = "no acknowledge";
 
 /// An error of a remote transfer.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -27,8 +26,16 @@ pub enum RemoteI2cError {
 impl embedded_hal::i2c::Error for RemoteI2cError {
     fn kind(&self) -> ErrorKind {
         match self {
-            RemoteI2cError::Client(Error::Refused { text, .. }) if text.starts_with(NACK_TEXT) => {
-                ErrorKind::NoAcknowledge(NoAcknowledgeSource::Unknown)
+            RemoteI2cError::Client(Error::Refused { text, .. }) => {
+                match BusFault::from_text(text) {
+                    Some(BusFault::NoAcknowledge) => {
+                        ErrorKind::NoAcknowledge(NoAcknowledgeSource::Unknown)
+                    }
+                    Some(BusFault::ArbitrationLoss) => ErrorKind::ArbitrationLoss,
+                    Some(BusFault::Bus) => ErrorKind::Bus,
+                    Some(BusFault::Overrun) => ErrorKind::Overrun,
+                    None => ErrorKind::Other,
+                }
             }
             RemoteI2cError::Client(Error::Invalid(_)) => ErrorKind::Overrun,
             RemoteI2cError::Client(_) | RemoteI2cError::Unsupported(_) => ErrorKind::Other,
@@ -61,7 +68,7 @@ impl RemoteI2c {
 
     /// Opens `bus` (e.g. `/dev/i2c-0`) through a blocking client.
     pub fn open(client: &crate::blocking::Client, bus: &str) -> Result<RemoteI2c, Error> {
-        Ok(RemoteI2c::new(client.open(|c| c.open_i2c_bus(bus))?))
+        Ok(RemoteI2c::new(client.open(|c| I2cBus::open(c, bus))?))
     }
 }
 

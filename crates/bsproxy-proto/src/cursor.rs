@@ -80,3 +80,15 @@ impl<'a> Cursor<'a> {
         }
     }
 }
+
+/// `N` big-endian u16 values.
+pub(crate) fn u16_array<const N: usize>(
+    cur: &mut Cursor<'_>,
+    field: &'static str,
+) -> Result<[u16; N], DecodeError> {
+    let mut values = [0u16; N];
+    for value in &mut values {
+        *value = cur.u16(field)?;
+    }
+    Ok(values)
+}

@@ -2,7 +2,8 @@
 //! fail response carries: what was wrong, and what is allowed.
 
 use crate::ids::{DevType, MsgId};
-use crate::values::{Handle, Tid};
+use crate::values::{Handle, RangeError, Tid};
+use crate::wire::list_bytes;
 
 /// Why a frame could not be taken off the stream. Each case knows how many bytes to skip, from
 /// the start of the frame, so the reader stays in sync (SPEC §3.3).
@@ -75,17 +76,8 @@ pub enum DecodeError {
         count: usize,
     },
     /// A number outside its range.
-    #[error("{field} {value} is out of range {min}..{max}")]
-    OutOfRange {
-        /// The field.
-        field: &'static str,
-        /// The value received.
-        value: u32,
-        /// The smallest allowed.
-        min: u32,
-        /// The largest allowed.
-        max: u32,
-    },
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// A length over its limit.
     #[error("{field} {len} exceeds {max}")]
     TooLong {
@@ -120,14 +112,17 @@ pub enum DecodeError {
     #[error("handle {0} is not open")]
     HandleNotOpen(Handle),
     /// A device command id that the device type does not define.
-    #[error("command 0x{cmd:02x} is not defined for {dev} (allowed: {allowed})")]
+    #[error(
+        "command 0x{cmd:02x} is not defined for {dev} (allowed: {})",
+        Allowed(allowed)
+    )]
     UnknownCommand {
         /// The device type of the handle.
         dev: DevType,
         /// The command byte.
         cmd: u8,
-        /// The ids that are allowed, as text.
-        allowed: &'static str,
+        /// The command bytes the type defines, in spec order.
+        allowed: &'static [u8],
     },
     /// A device type whose command set was never defined (hand, compass; SPEC §7.3).
     #[error("the command set of {dev} is not defined; only 'i' (get ids) is")]
@@ -186,4 +181,13 @@ pub enum EncodeError {
         /// The most allowed.
         max: usize,
     },
+}
+
+/// Shows a list of allowed command bytes in an error text.
+struct Allowed(&'static [u8]);
+
+impl std::fmt::Display for Allowed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        list_bytes(self.0, f)
+    }
 }

@@ -8,7 +8,7 @@
 use crate::error::FrameError;
 use crate::ids::{MsgId, PassFail};
 use crate::limits::{MAX_REQUEST_BODY, MAX_RESPONSE_BODY, REQUEST_HEADER, RESPONSE_HEADER};
-use crate::values::Tid;
+use crate::values::{Handle, Tid};
 
 /// A request frame taken off the stream; its body is not decoded yet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,6 +25,27 @@ impl RequestFrame<'_> {
     /// The frame's length on the wire: the bytes the decoder consumed.
     pub fn wire_len(&self) -> usize {
         REQUEST_HEADER + self.body.len()
+    }
+
+    /// The handle a device message (read, write, transaction, ioctl, scan, command) is for: its
+    /// first body byte, whose device type decides how the rest decodes. `None` for other
+    /// messages and for a body too short to have one.
+    pub fn device_handle(&self) -> Option<Handle> {
+        match self.msg {
+            MsgId::DevRead
+            | MsgId::DevWrite
+            | MsgId::DevTrans
+            | MsgId::DevIoctl
+            | MsgId::DevScan
+            | MsgId::DevCmd => self.body.first().copied().map(Handle),
+            MsgId::Log
+            | MsgId::Version
+            | MsgId::Error
+            | MsgId::Loopback
+            | MsgId::ProxyInfo
+            | MsgId::DevOpen
+            | MsgId::DevClose => None,
+        }
     }
 }
 

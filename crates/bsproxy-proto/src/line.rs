@@ -1,7 +1,10 @@
 //! RS-232 line settings: the body of DevIoctl (SPEC §6), with the two baud-rate layouts.
 
+use bytes::BufMut;
+
 use crate::cursor::Cursor;
 use crate::error::DecodeError;
+use crate::values::RangeError;
 
 /// Data bits per character, 5..8.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -129,29 +132,29 @@ impl LineSettings {
             len => return Err(DecodeError::IoctlLength { len }),
         };
         if baud == 0 {
-            return Err(DecodeError::OutOfRange {
+            return Err(DecodeError::OutOfRange(RangeError {
                 field: "baud rate",
                 value: 0,
                 min: 1,
                 max: u32::MAX,
-            });
+            }));
         }
         let bits = cur.u8("byte size")?;
-        let data_bits = DataBits::from_count(bits).ok_or(DecodeError::OutOfRange {
+        let data_bits = DataBits::from_count(bits).ok_or(DecodeError::OutOfRange(RangeError {
             field: "byte size",
             value: u32::from(bits),
             min: 5,
             max: 8,
-        })?;
+        }))?;
         let byte = cur.u8("parity")?;
         let parity = Parity::from_byte(byte).ok_or(DecodeError::BadParity { byte })?;
         let stops = cur.u8("stop bits")?;
-        let stop_bits = StopBits::from_count(stops).ok_or(DecodeError::OutOfRange {
+        let stop_bits = StopBits::from_count(stops).ok_or(DecodeError::OutOfRange(RangeError {
             field: "stop bits",
             value: u32::from(stops),
             min: 1,
             max: 2,
-        })?;
+        }))?;
         let xonxoff = flag(cur, "xonxoff")?;
         let rtscts = flag(cur, "rtscts")?;
         if reserved {
@@ -169,12 +172,12 @@ impl LineSettings {
 
     /// Writes the settings after the handle: the `u16` baud layout when the rate fits, in the
     /// spec's 9- and 11-byte forms.
-    pub(crate) fn encode(&self, out: &mut Vec<u8>) {
+    pub(crate) fn encode(&self, out: &mut impl BufMut) {
         match u16::try_from(self.baud) {
-            Ok(short) => out.extend_from_slice(&short.to_be_bytes()),
-            Err(_) => out.extend_from_slice(&self.baud.to_be_bytes()),
+            Ok(short) => out.put_u16(short),
+            Err(_) => out.put_u32(self.baud),
         }
-        out.extend_from_slice(&[
+        out.put_slice(&[
             self.data_bits as u8,
             self.parity as u8,
             self.stop_bits as u8,

@@ -1,12 +1,15 @@
 //! Typed requests (SPEC §4, §6, §7): decoding from a frame, encoding to the wire, and the shape
 //! of the reply each one expects.
 
-use crate::command::DeviceCommand;
+use bytes::BufMut;
+
+use crate::buf::{put_frame, FrameBuf};
 use crate::cursor::Cursor;
+use crate::device::DeviceCommand;
 use crate::error::{DecodeError, EncodeError};
 use crate::frame::RequestFrame;
 use crate::ids::{DevClass, DevType, MsgId};
-use crate::limits::{MAX_REQUEST_BODY, MAX_RESPONSE_BODY};
+use crate::limits::{MAX_REQUEST_BODY, MAX_RESPONSE_BODY, REQUEST_HEADER};
 use crate::line::LineSettings;
 use crate::response::ReplyKind;
 use crate::text::AsciiZ;
@@ -195,62 +198,48 @@ impl Request {
             Request::DevTrans { .. } => ReplyKind::Trans,
             Request::DevIoctl { .. } => ReplyKind::Ioctl,
             Request::DevScan { .. } => ReplyKind::Scan,
-            Request::DevCmd { command, .. } => ReplyKind::Command(command.reply_kind()),
+            Request::DevCmd { command, .. } => ReplyKind::Command(*command),
         }
     }
 
     /// Appends the whole frame to `out`. Fails only when the body would not fit in a message
     /// (or, for a loopback, when its echo would not fit in a response, SPEC §4).
-    pub fn encode(&self, tid: Tid, out: &mut Vec<u8>) -> Result<(), EncodeError> {
-        let start = out.len();
+    pub fn encode(&self, tid: Tid, out: &mut impl FrameBuf) -> Result<(), EncodeError> {
         let msg = self.msg_id();
-        out.extend_from_slice(&[msg.byte(), tid.0, 0]);
-        self.encode_body(out);
-        let len = out.len() - start - crate::limits::REQUEST_HEADER;
         let max = match self {
             Request::Loopback { .. } => MAX_RESPONSE_BODY,
             _ => MAX_REQUEST_BODY,
         };
-        match u8::try_from(len) {
-            Ok(blen) if len <= max => {
-                if let Some(slot) = out.get_mut(start + 2) {
-                    *slot = blen;
-                }
-                Ok(())
-            }
-            _ => {
-                out.truncate(start);
-                Err(EncodeError::BodyTooLong { msg, len, max })
-            }
-        }
+        let header: [u8; REQUEST_HEADER] = [msg.byte(), tid.0, 0];
+        put_frame(out, msg, &header, max, |out| self.encode_body(out))
     }
 
-    fn encode_body(&self, out: &mut Vec<u8>) {
+    fn encode_body(&self, out: &mut impl BufMut) {
         match self {
-            Request::Log { level } => out.push(level.get()),
+            Request::Log { level } => out.put_u8(level.get()),
             Request::Version | Request::ProxyInfo => {}
-            Request::Loopback { data } => out.extend_from_slice(data),
+            Request::Loopback { data } => out.put_slice(data),
             Request::DevOpen {
                 dev_type,
                 addr,
                 name,
             } => {
-                out.push(dev_type.byte());
-                if dev_type.has_open_address() {
-                    out.extend(addr.map(I2cAddr::get));
+                out.put_u8(dev_type.byte());
+                if let (true, Some(addr)) = (dev_type.has_open_address(), addr) {
+                    out.put_u8(addr.get());
                 }
-                name.write_to(out);
+                name.put(out);
             }
-            Request::DevClose { handle } | Request::DevScan { handle } => out.push(handle.0),
+            Request::DevClose { handle } | Request::DevScan { handle } => out.put_u8(handle.0),
             Request::DevRead { handle, addr, rlen } => {
-                out.push(handle.0);
-                out.extend(addr.map(I2cAddr::get));
-                out.push(rlen.get());
+                out.put_u8(handle.0);
+                put_addr(out, *addr);
+                out.put_u8(rlen.get());
             }
             Request::DevWrite { handle, addr, data } => {
-                out.push(handle.0);
-                out.extend(addr.map(I2cAddr::get));
-                out.extend_from_slice(data);
+                out.put_u8(handle.0);
+                put_addr(out, *addr);
+                out.put_slice(data);
             }
             Request::DevTrans {
                 handle,
@@ -258,20 +247,26 @@ impl Request {
                 rlen,
                 data,
             } => {
-                out.push(handle.0);
-                out.extend(addr.map(I2cAddr::get));
-                out.push(rlen.get());
-                out.extend_from_slice(data);
+                out.put_u8(handle.0);
+                put_addr(out, *addr);
+                out.put_u8(rlen.get());
+                out.put_slice(data);
             }
             Request::DevIoctl { handle, settings } => {
-                out.push(handle.0);
+                out.put_u8(handle.0);
                 settings.encode(out);
             }
             Request::DevCmd { handle, command } => {
-                out.push(handle.0);
-                command.encode(out);
+                out.put_u8(handle.0);
+                command.put(out);
             }
         }
+    }
+}
+
+fn put_addr(out: &mut impl BufMut, addr: Option<I2cAddr>) {
+    if let Some(addr) = addr {
+        out.put_u8(addr.get());
     }
 }
 

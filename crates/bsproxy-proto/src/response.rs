@@ -1,9 +1,12 @@
 //! Typed responses: a pass with its reply, or a fail with its text (SPEC §3.1), plus the `'e'`
 //! frame for undecipherable input (SPEC §3.3).
 
-use crate::command::{CommandReply, CommandReplyKind};
+use bytes::BufMut;
+
+use crate::buf::{put_frame, FrameBuf};
 use crate::cursor::Cursor;
-use crate::error::{DecodeError, EncodeError};
+use crate::device::{CommandReply, DeviceCommand};
+use crate::error::{DecodeError, EncodeError, FrameError};
 use crate::frame::ResponseFrame;
 use crate::ids::{DevType, MsgId, PassFail};
 use crate::limits::{MAX_FAIL_TEXT, MAX_RESPONSE_BODY, RESPONSE_HEADER};
@@ -84,8 +87,8 @@ pub enum ReplyKind {
     Ioctl,
     /// [`Reply::Scan`].
     Scan,
-    /// [`Reply::Command`].
-    Command(CommandReplyKind),
+    /// [`Reply::Command`], answering this command.
+    Command(DeviceCommand),
 }
 
 impl ReplyKind {
@@ -109,87 +112,125 @@ impl ReplyKind {
 }
 
 impl Reply {
-    /// The shape of this reply.
-    pub fn kind(&self) -> ReplyKind {
+    /// The message this reply answers.
+    pub fn msg_id(&self) -> MsgId {
         match self {
-            Reply::Log(_) => ReplyKind::Log,
-            Reply::Version(_) => ReplyKind::Version,
-            Reply::Loopback(_) => ReplyKind::Loopback,
-            Reply::ProxyInfo(_) => ReplyKind::ProxyInfo,
-            Reply::Opened(_) => ReplyKind::Opened,
-            Reply::Closed(_) => ReplyKind::Closed,
-            Reply::Read(_) => ReplyKind::Read,
-            Reply::Written(_) => ReplyKind::Written,
-            Reply::Trans(_) => ReplyKind::Trans,
-            Reply::Ioctl => ReplyKind::Ioctl,
-            Reply::Scan(_) => ReplyKind::Scan,
-            Reply::Command(reply) => ReplyKind::Command(reply.kind()),
+            Reply::Log(_) => MsgId::Log,
+            Reply::Version(_) => MsgId::Version,
+            Reply::Loopback(_) => MsgId::Loopback,
+            Reply::ProxyInfo(_) => MsgId::ProxyInfo,
+            Reply::Opened(_) => MsgId::DevOpen,
+            Reply::Closed(_) => MsgId::DevClose,
+            Reply::Read(_) => MsgId::DevRead,
+            Reply::Written(_) => MsgId::DevWrite,
+            Reply::Trans(_) => MsgId::DevTrans,
+            Reply::Ioctl => MsgId::DevIoctl,
+            Reply::Scan(_) => MsgId::DevScan,
+            Reply::Command(_) => MsgId::DevCmd,
         }
     }
 
-    fn encode_body(&self, out: &mut Vec<u8>) {
+    fn encode_body(&self, out: &mut impl BufMut) {
         match self {
-            Reply::Log(level) => out.push(level.get()),
-            Reply::Version(text) => text.write_to(out),
-            Reply::Loopback(data) | Reply::Read(data) | Reply::Trans(data) => {
-                out.extend_from_slice(data)
-            }
-            Reply::ProxyInfo(types) => out.extend(types.iter().map(|t| t.byte())),
-            Reply::Opened(handle) | Reply::Closed(handle) => out.push(handle.0),
-            Reply::Written(count) => out.push(*count),
+            Reply::Log(level) => out.put_u8(level.get()),
+            Reply::Version(text) => text.put(out),
+            Reply::Loopback(data) | Reply::Read(data) | Reply::Trans(data) => out.put_slice(data),
+            Reply::ProxyInfo(types) => types.iter().for_each(|t| out.put_u8(t.byte())),
+            Reply::Opened(handle) | Reply::Closed(handle) => out.put_u8(handle.0),
+            Reply::Written(count) => out.put_u8(*count),
             Reply::Ioctl => {}
             Reply::Scan(addrs) => {
                 // A scan probes 112 addresses, so the count always fits; saturating keeps a
                 // hand-built oversized list from wrapping.
-                out.push(u8::try_from(addrs.len()).unwrap_or(u8::MAX));
-                out.extend(addrs.iter().map(|a| a.get()));
+                out.put_u8(u8::try_from(addrs.len()).unwrap_or(u8::MAX));
+                addrs.iter().for_each(|a| out.put_u8(a.get()));
             }
-            Reply::Command(reply) => reply.encode(out),
+            Reply::Command(reply) => reply.put(out),
         }
     }
 
     /// Decodes a pass body of the given kind.
     pub fn decode(kind: ReplyKind, body: &[u8]) -> Result<Reply, DecodeError> {
-        let mut cur = Cursor::new(body);
-        let reply = match kind {
-            ReplyKind::Log => Reply::Log(LogLevel::new(cur.u8("log level")?)?),
-            ReplyKind::Version => {
-                Reply::Version(AsciiZ::from_bytes("version", cur.zstr("version")?)?)
+        Ok(match kind {
+            ReplyKind::Log => Reply::Log(level_from_body(body)?),
+            ReplyKind::Version => Reply::Version(version_from_body(body)?),
+            ReplyKind::Loopback => Reply::Loopback(body.to_vec()),
+            ReplyKind::ProxyInfo => Reply::ProxyInfo(device_types_from_body(body)?),
+            ReplyKind::Opened => Reply::Opened(handle_from_body(body)?),
+            ReplyKind::Closed => Reply::Closed(handle_from_body(body)?),
+            ReplyKind::Read => Reply::Read(body.to_vec()),
+            ReplyKind::Written => Reply::Written(written_from_body(body)?),
+            ReplyKind::Trans => Reply::Trans(body.to_vec()),
+            ReplyKind::Ioctl => {
+                empty_body(body)?;
+                Reply::Ioctl
             }
-            ReplyKind::Loopback => Reply::Loopback(cur.rest().to_vec()),
-            ReplyKind::ProxyInfo => Reply::ProxyInfo(
-                cur.rest()
-                    .iter()
-                    .map(|&byte| {
-                        DevType::from_byte(byte).ok_or(DecodeError::UnknownDeviceType { byte })
-                    })
-                    .collect::<Result<_, _>>()?,
-            ),
-            ReplyKind::Opened => Reply::Opened(Handle(cur.u8("handle")?)),
-            ReplyKind::Closed => Reply::Closed(Handle(cur.u8("handle")?)),
-            ReplyKind::Read => Reply::Read(cur.rest().to_vec()),
-            ReplyKind::Written => Reply::Written(cur.u8("write length")?),
-            ReplyKind::Trans => Reply::Trans(cur.rest().to_vec()),
-            ReplyKind::Ioctl => Reply::Ioctl,
-            ReplyKind::Scan => {
-                let count = cur.u8("address count")?;
-                let addrs = (0..count)
-                    .map(|_| I2cAddr::new(cur.u8("address")?))
-                    .collect::<Result<_, _>>()?;
-                Reply::Scan(addrs)
+            ReplyKind::Scan => Reply::Scan(scan_from_body(body)?),
+            ReplyKind::Command(command) => {
+                let mut cur = Cursor::new(body);
+                let reply = command.decode_reply(&mut cur)?;
+                cur.finish()?;
+                Reply::Command(reply)
             }
-            ReplyKind::Command(kind) => Reply::Command(CommandReply::decode(&mut cur, kind)?),
-        };
-        cur.finish()?;
-        Ok(reply)
+        })
     }
+}
+
+/// Decodes a body with `field`, which must take all of it.
+fn whole<T>(
+    body: &[u8],
+    field: impl FnOnce(&mut Cursor<'_>) -> Result<T, DecodeError>,
+) -> Result<T, DecodeError> {
+    let mut cur = Cursor::new(body);
+    let value = field(&mut cur)?;
+    cur.finish()?;
+    Ok(value)
+}
+
+/// Decodes a Log reply body: the level now in force.
+pub fn level_from_body(body: &[u8]) -> Result<LogLevel, DecodeError> {
+    whole(body, |cur| Ok(LogLevel::new(cur.u8("log level")?)?))
+}
+
+/// Decodes a Version reply body.
+pub fn version_from_body(body: &[u8]) -> Result<AsciiZ, DecodeError> {
+    whole(body, |cur| {
+        AsciiZ::from_bytes("version", cur.zstr("version")?)
+    })
+}
+
+/// Decodes a ProxyInfo reply body.
+pub fn device_types_from_body(body: &[u8]) -> Result<Vec<DevType>, DecodeError> {
+    body.iter()
+        .map(|&byte| DevType::from_byte(byte).ok_or(DecodeError::UnknownDeviceType { byte }))
+        .collect()
+}
+
+/// Decodes an open or close reply body: the handle.
+pub fn handle_from_body(body: &[u8]) -> Result<Handle, DecodeError> {
+    whole(body, |cur| Ok(Handle(cur.u8("handle")?)))
+}
+
+/// Decodes a write reply body: how many bytes were written.
+pub fn written_from_body(body: &[u8]) -> Result<u8, DecodeError> {
+    whole(body, |cur| cur.u8("write length"))
+}
+
+/// Decodes a scan reply body: the addresses that acknowledged.
+pub fn scan_from_body(body: &[u8]) -> Result<Vec<I2cAddr>, DecodeError> {
+    whole(body, |cur| {
+        let count = cur.u8("address count")?;
+        (0..count)
+            .map(|_| Ok(I2cAddr::new(cur.u8("address")?)?))
+            .collect()
+    })
 }
 
 impl Response {
     /// A pass response to a request with this tid.
     pub fn pass(tid: Tid, reply: Reply) -> Response {
         Response {
-            msg: reply.kind().msg_id(),
+            msg: reply.msg_id(),
             tid,
             outcome: Outcome::Pass(reply),
         }
@@ -217,54 +258,33 @@ impl Response {
     }
 
     /// Appends the whole frame to `out`. Fails only when a reply's data exceeds 252 bytes.
-    pub fn encode(&self, out: &mut Vec<u8>) -> Result<(), EncodeError> {
-        let start = out.len();
+    pub fn encode(&self, out: &mut impl FrameBuf) -> Result<(), EncodeError> {
         let pf = match self.outcome {
             Outcome::Pass(_) => PassFail::Pass,
             Outcome::Fail(_) => PassFail::Fail,
         };
-        out.extend_from_slice(&[self.msg.byte(), self.tid.0, pf.byte(), 0]);
-        match &self.outcome {
-            Outcome::Pass(reply) => reply.encode_body(out),
-            Outcome::Fail(text) => {
+        let header: [u8; RESPONSE_HEADER] = [self.msg.byte(), self.tid.0, pf.byte(), 0];
+        put_frame(
+            out,
+            self.msg,
+            &header,
+            MAX_RESPONSE_BODY,
+            |out| match &self.outcome {
+                Outcome::Pass(reply) => reply.encode_body(out),
                 // A text that did not come through `fail` may be long: cut it here too.
-                let text = if text.wire_len() > MAX_RESPONSE_BODY {
-                    AsciiZ::lossy(text.as_str(), MAX_FAIL_TEXT)
-                } else {
-                    text.clone()
-                };
-                text.write_to(out);
-            }
-        }
-        let len = out.len() - start - RESPONSE_HEADER;
-        match u8::try_from(len) {
-            Ok(blen) if len <= MAX_RESPONSE_BODY => {
-                if let Some(slot) = out.get_mut(start + 3) {
-                    *slot = blen;
+                Outcome::Fail(text) if text.wire_len() > MAX_RESPONSE_BODY => {
+                    AsciiZ::lossy(text.as_str(), MAX_FAIL_TEXT).put(out)
                 }
-                Ok(())
-            }
-            _ => {
-                out.truncate(start);
-                Err(EncodeError::BodyTooLong {
-                    msg: self.msg,
-                    len,
-                    max: MAX_RESPONSE_BODY,
-                })
-            }
-        }
+                Outcome::Fail(text) => text.put(out),
+            },
+        )
     }
 
     /// Decodes a frame; `expect` is the shape a pass body of this message has.
     pub fn decode(frame: &ResponseFrame<'_>, expect: ReplyKind) -> Result<Response, DecodeError> {
         let outcome = match frame.pf {
             PassFail::Pass => Outcome::Pass(Reply::decode(expect, frame.body)?),
-            PassFail::Fail => {
-                let mut cur = Cursor::new(frame.body);
-                let text = AsciiZ::from_bytes("error text", cur.zstr("error text")?)?;
-                cur.finish()?;
-                Outcome::Fail(text)
-            }
+            PassFail::Fail => Outcome::Fail(fail_text(frame.body)?),
         };
         Ok(Response {
             msg: frame.msg,
@@ -272,4 +292,30 @@ impl Response {
             outcome,
         })
     }
+}
+
+impl FrameError {
+    /// The server's answer to a bad frame (SPEC §3.3): a frame whose message is known but too
+    /// long gets a fail response echoing its id and tid; an undecipherable one gets the `'e'`
+    /// frame with tid 0. Either way the reader then skips [`FrameError::skip`] bytes.
+    pub fn response(&self) -> Response {
+        match *self {
+            FrameError::BodyTooLong { msg, tid, .. } => Response::fail(msg, tid, &self.to_string()),
+            FrameError::UnknownMessage { .. } | FrameError::BadPassFail { .. } => {
+                Response::error_frame(&self.to_string())
+            }
+        }
+    }
+}
+
+/// Decodes a fail body: the zstr error text.
+pub fn fail_text(body: &[u8]) -> Result<AsciiZ, DecodeError> {
+    whole(body, |cur| {
+        AsciiZ::from_bytes("error text", cur.zstr("error text")?)
+    })
+}
+
+/// Decodes a pass body that must be empty (a command carried out).
+pub fn empty_body(body: &[u8]) -> Result<(), DecodeError> {
+    Cursor::new(body).finish()
 }

@@ -2,6 +2,8 @@
 
 use std::fmt;
 
+use bytes::BufMut;
+
 use crate::error::DecodeError;
 
 /// A printable-ASCII string without NUL, ready to go on the wire as a `zstr`.
@@ -54,9 +56,10 @@ impl AsciiZ {
         self.0.len() + 1
     }
 
-    pub(crate) fn write_to(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(self.0.as_bytes());
-        out.push(0);
+    /// Writes the text and its NUL terminator.
+    pub fn put(&self, out: &mut impl BufMut) {
+        out.put_slice(self.0.as_bytes());
+        out.put_u8(0);
     }
 }
 

@@ -3,8 +3,21 @@
 
 use std::fmt;
 
-use crate::error::DecodeError;
 use crate::limits::MAX_READ_LEN;
+
+/// A number outside the range its field allows; its `Display` is a fail response's text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, thiserror::Error)]
+#[error("{field} {value} is out of range {min}..{max}")]
+pub struct RangeError {
+    /// The field.
+    pub field: &'static str,
+    /// The value received.
+    pub value: u32,
+    /// The smallest allowed.
+    pub min: u32,
+    /// The largest allowed.
+    pub max: u32,
+}
 
 /// A transaction id: chosen by the client, echoed by the server.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
@@ -47,11 +60,11 @@ macro_rules! ranged {
             pub const MAX: $int = $max;
 
             /// The value, if it is in range.
-            pub fn new(value: $int) -> Result<Self, DecodeError> {
+            pub fn new(value: $int) -> Result<Self, RangeError> {
                 if (Self::MIN..=Self::MAX).contains(&value) {
                     Ok(Self(value))
                 } else {
-                    Err(DecodeError::OutOfRange {
+                    Err(RangeError {
                         field: $field,
                         value: u32::from(value),
                         min: u32::from(Self::MIN),
@@ -164,11 +177,11 @@ impl LogLevel {
     }
 
     /// The level, if it is 0..6.
-    pub fn new(value: u8) -> Result<LogLevel, DecodeError> {
+    pub fn new(value: u8) -> Result<LogLevel, RangeError> {
         if value <= Self::MAX.0 {
             Ok(LogLevel(value))
         } else {
-            Err(DecodeError::OutOfRange {
+            Err(RangeError {
                 field: "log level",
                 value: u32::from(value),
                 min: 0,

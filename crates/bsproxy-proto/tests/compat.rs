@@ -2,7 +2,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
-use bsproxy_proto::command::{BrainpackKind, CommandReplyKind};
+use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
 
 fn decode(bytes: &[u8], dev: Option<DevType>) -> Result<Request, DecodeError> {
@@ -59,10 +59,7 @@ fn imu_calibrate_without_orientation() {
         decode(&[0x21, 0x01, 0x02, 0x01, 0x63], Some(DevType::Imu)),
         Ok(Request::DevCmd {
             handle: Handle(1),
-            command: DeviceCommand::Brainpack {
-                kind: BrainpackKind::Imu,
-                cmd: BrainpackCommand::Calibrate(None)
-            }
+            command: DeviceCommand::Imu(ImuCmd::Calibrate(None))
         })
     );
 }
@@ -182,11 +179,19 @@ fn hand_and_compass_answer_ids_only() {
 }
 
 #[test]
-fn rcb3_reply_kinds() {
-    let cmd = |c| DeviceCommand::Rcb3(c).reply_kind();
-    assert_eq!(cmd(Rcb3Command::Positions), CommandReplyKind::Rcb3Positions);
-    assert_eq!(cmd(Rcb3Command::Version), CommandReplyKind::Rcb3Version);
-    assert_eq!(cmd(Rcb3Command::Stop), CommandReplyKind::Done);
+fn rcb3_reply_shapes_follow_the_command() {
+    let reply = |c, body: &[u8]| Reply::decode(ReplyKind::Command(DeviceCommand::Rcb3(c)), body);
+    let rcb3 = |r| Ok(Reply::Command(CommandReply::Rcb3(r)));
+    assert_eq!(
+        reply(Rcb3Cmd::Positions, &[0u8; 48]),
+        rcb3(Rcb3Reply::Positions([0; 24]))
+    );
+    assert_eq!(
+        reply(Rcb3Cmd::Version, b"v1\0"),
+        rcb3(Rcb3Reply::Version(name("v1")))
+    );
+    assert_eq!(reply(Rcb3Cmd::Stop, &[]), rcb3(Rcb3Reply::Done));
+    assert!(reply(Rcb3Cmd::Stop, &[0]).is_err());
 }
 
 #[test]

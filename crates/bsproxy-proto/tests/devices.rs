@@ -2,93 +2,115 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
-use bsproxy_proto::brainpack::{self, BrainpackError};
-use bsproxy_proto::command::BrainpackKind;
-use bsproxy_proto::rcb3::{self, LineItem, Rcb3Error};
+use bsproxy_proto::device::brainpack::BrainpackError;
+use bsproxy_proto::device::foot::{self, FootReply};
+use bsproxy_proto::device::i2c::OnI2c;
+use bsproxy_proto::device::ids_only::IdsOnlyType;
+use bsproxy_proto::device::imu::ImuReply;
+use bsproxy_proto::device::rcb3::{self, LineItem, Rcb3Error, Rcb3Reply};
+use bsproxy_proto::device::serial::OnSerial;
 use bsproxy_proto::*;
 
 #[test]
 fn brainpack_exchanges() {
-    let foot_raw = brainpack::exchange(BrainpackKind::Foot, BrainpackCommand::Raw);
+    let foot_raw = FootCmd::Raw.exchange();
     assert_eq!((foot_raw.write(), foot_raw.read_len), (&b"r"[..], 16));
-    let imu_cal = brainpack::exchange(BrainpackKind::Imu, BrainpackCommand::Calibrated);
+    let imu_cal = ImuCmd::Calibrated.exchange();
     assert_eq!((imu_cal.write(), imu_cal.read_len), (&b"d"[..], 3));
     let orient = Orientation::new(4).unwrap();
-    let set = brainpack::exchange(BrainpackKind::Imu, BrainpackCommand::SetOrientation(orient));
+    let set = ImuCmd::SetOrientation(orient).exchange();
     assert_eq!((set.write(), set.read_len), (&[b'o', 4][..], 0));
-    let ids = brainpack::exchange(BrainpackKind::Compass, BrainpackCommand::GetIds);
+    let ids = IdsOnlyCmd {
+        of: IdsOnlyType::Compass,
+    }
+    .exchange();
     assert_eq!((ids.write(), ids.read_len), (&b"i"[..], 3));
 }
 
 #[test]
 fn brainpack_ids_reply_checks_the_device_id() {
-    let ok = brainpack::parse_reply(
-        BrainpackKind::Foot,
-        BrainpackCommand::GetIds,
-        &[0x42, 0x46, 3],
-    );
     assert_eq!(
-        ok,
-        Ok(CommandReply::Ids(DeviceIds {
+        FootCmd::GetIds.parse(&[0x42, 0x46, 3]),
+        Ok(FootReply::Ids(DeviceIds {
             dev_id: 0x4246,
             version: 3
         }))
     );
-    let wrong = brainpack::parse_reply(
-        BrainpackKind::Imu,
-        BrainpackCommand::GetIds,
-        &[0x42, 0x46, 3],
-    );
     assert!(matches!(
-        wrong,
-        Err(BrainpackError::WrongDeviceId { got: 0x4246, .. })
+        ImuCmd::GetIds.parse(&[0x42, 0x46, 3]),
+        Err(FirmwareError::Brainpack(BrainpackError::WrongDeviceId {
+            got: 0x4246,
+            ..
+        }))
     ));
+    assert_eq!(ImuCmd::Calibrate(None).parse(&[]), Ok(ImuReply::Done));
 }
 
 #[test]
 fn brainpack_foot_reading_over_255_is_corrupt() {
-    let mut bytes = brainpack::encode_foot(&[10; 8]);
+    let mut bytes = foot::encode_readings(&[10; 8]);
     bytes[4] = 0x01;
-    let err = brainpack::parse_reply(BrainpackKind::Foot, BrainpackCommand::Raw, &bytes);
     assert_eq!(
-        err,
-        Err(BrainpackError::FootReadingRange {
+        FootCmd::Raw.parse(&bytes),
+        Err(FirmwareError::Brainpack(BrainpackError::FootReadingRange {
             index: 2,
-            value: 266
-        })
+            value: 266,
+            max: 255,
+        }))
     );
 }
 
 #[test]
 fn brainpack_firmware_parses_what_the_host_writes() {
-    for (kind, cmd) in [
-        (BrainpackKind::Foot, BrainpackCommand::Raw),
-        (BrainpackKind::Foot, BrainpackCommand::Calibrate(None)),
-        (
-            BrainpackKind::Imu,
-            BrainpackCommand::Calibrate(Some(Orientation::new(1).unwrap())),
-        ),
-        (
-            BrainpackKind::Imu,
-            BrainpackCommand::SetOrientation(Orientation::new(5).unwrap()),
-        ),
-        (BrainpackKind::Hand, BrainpackCommand::GetIds),
-    ] {
-        let ex = brainpack::exchange(kind, cmd);
-        assert_eq!(brainpack::parse_written(kind, ex.write()), Ok(cmd));
+    for cmd in FootCmd::ALL {
+        assert_eq!(FootCmd::from_written(cmd.exchange().write()), Ok(*cmd));
     }
+    for cmd in [
+        ImuCmd::GetIds,
+        ImuCmd::Raw,
+        ImuCmd::Calibrated,
+        ImuCmd::Calibrate(None),
+        ImuCmd::Calibrate(Some(Orientation::new(1).unwrap())),
+        ImuCmd::SetOrientation(Orientation::new(5).unwrap()),
+    ] {
+        assert_eq!(ImuCmd::from_written(cmd.exchange().write()), Ok(cmd));
+    }
+    let hand = IdsOnlyCmd {
+        of: IdsOnlyType::Hand,
+    };
     assert_eq!(
-        brainpack::parse_written(BrainpackKind::Hand, b"r"),
+        IdsOnlyCmd::from_written(IdsOnlyType::Hand, hand.exchange().write()),
+        Ok(hand)
+    );
+    assert_eq!(
+        IdsOnlyCmd::from_written(IdsOnlyType::Hand, b"r"),
         Err(BrainpackError::UnknownCommand(b'r'))
     );
     assert_eq!(
-        brainpack::parse_written(BrainpackKind::Imu, &[b'o', 9]),
+        ImuCmd::from_written(&[b'o', 9]),
         Err(BrainpackError::BadParameters { cmd: b'o' })
+    );
+    assert_eq!(
+        FootCmd::from_written(b"o"),
+        Err(BrainpackError::UnknownCommand(b'o'))
     );
 }
 
-fn servo_move() -> Rcb3Command {
-    Rcb3Command::MoveServo {
+#[test]
+fn rcb3_exchanges_carry_the_handshake_and_reply_length() {
+    let ex = Rcb3Cmd::Positions.exchange();
+    assert_eq!(ex.frame(), &[0xf0, 0xf0]);
+    assert_eq!(ex.reply_len, rcb3::POSITIONS_REPLY_LEN);
+    assert_eq!(ex.handshake.map(|h| h.byte), Some(rcb3::HANDSHAKE));
+    assert_eq!(
+        Rcb3Cmd::Stop.refusal(&[rcb3::NACK]),
+        Some(FirmwareError::Rcb3(Rcb3Error::Nack))
+    );
+    assert_eq!(Rcb3Cmd::Stop.refusal(&[]), None);
+}
+
+fn servo_move() -> Rcb3Cmd {
+    Rcb3Cmd::MoveServo {
         servo: ServoId::new(3).unwrap(),
         pos: ServoPos::new(16417).unwrap(),
         speed: ServoSpeed::new(50).unwrap(),
@@ -98,11 +120,11 @@ fn servo_move() -> Rcb3Command {
 #[test]
 fn rcb3_command_frames() {
     assert_eq!(
-        rcb3::command_frame(Rcb3Command::Version).as_bytes(),
+        rcb3::command_frame(Rcb3Cmd::Version).as_bytes(),
         &[0xff, 0xff]
     );
     assert_eq!(
-        rcb3::command_frame(Rcb3Command::Positions).as_bytes(),
+        rcb3::command_frame(Rcb3Cmd::Positions).as_bytes(),
         &[0xf0, 0xf0]
     );
     // Speed goes before position on the line.
@@ -111,10 +133,10 @@ fn rcb3_command_frames() {
         rcb3::command_frame(servo_move()).as_bytes(),
         &[0xfe, 0x01, 3, 50, 0x40, 0x21, sum]
     );
-    let play = Rcb3Command::Play(PlayIndex::new(7).unwrap());
+    let play = Rcb3Cmd::Play(PlayIndex::new(7).unwrap());
     assert_eq!(rcb3::command_frame(play).as_bytes(), &[0xf4, 0x01, 7, 0xfc]);
     assert_eq!(
-        rcb3::command_frame(Rcb3Command::Stop).as_bytes(),
+        rcb3::command_frame(Rcb3Cmd::Stop).as_bytes(),
         &[0xf3, 0x01, 0xf4]
     );
 }
@@ -124,19 +146,19 @@ fn rcb3_replies_round_trip_and_checksum_is_checked() {
     let positions: [u16; 24] = std::array::from_fn(|i| 16384 + i as u16 * 10);
     let reply = rcb3::encode_positions_reply(&positions);
     assert_eq!(
-        rcb3::parse_reply(Rcb3Command::Positions, &reply),
-        Ok(CommandReply::Rcb3Positions(positions))
+        rcb3::parse_reply(Rcb3Cmd::Positions, &reply),
+        Ok(Rcb3Reply::Positions(positions))
     );
     let mut bad = reply;
     bad[5] ^= 0x01;
     assert!(matches!(
-        rcb3::parse_reply(Rcb3Command::Positions, &bad),
+        rcb3::parse_reply(Rcb3Cmd::Positions, &bad),
         Err(Rcb3Error::Checksum { .. })
     ));
     let version = rcb3::encode_version_reply("RCB-3 Ver.1.0 KHR-2HV");
     assert_eq!(
-        rcb3::parse_reply(Rcb3Command::Version, &version),
-        Ok(CommandReply::Rcb3Version(
+        rcb3::parse_reply(Rcb3Cmd::Version, &version),
+        Ok(Rcb3Reply::Version(
             AsciiZ::new("v", "RCB-3 Ver.1.0 KHR-2HV").unwrap()
         ))
     );
@@ -145,15 +167,15 @@ fn rcb3_replies_round_trip_and_checksum_is_checked() {
 #[test]
 fn rcb3_ack_nack_and_short() {
     assert_eq!(
-        rcb3::parse_reply(Rcb3Command::Stop, &[rcb3::ACK]),
-        Ok(CommandReply::Done)
+        rcb3::parse_reply(Rcb3Cmd::Stop, &[rcb3::ACK]),
+        Ok(Rcb3Reply::Done)
     );
     assert_eq!(
-        rcb3::parse_reply(Rcb3Command::Stop, &[rcb3::NACK]),
+        rcb3::parse_reply(Rcb3Cmd::Stop, &[rcb3::NACK]),
         Err(Rcb3Error::Nack)
     );
     assert_eq!(
-        rcb3::parse_reply(Rcb3Command::Positions, &[0; 10]),
+        rcb3::parse_reply(Rcb3Cmd::Positions, &[0; 10]),
         Err(Rcb3Error::Short {
             expected: 49,
             got: 10
@@ -168,7 +190,7 @@ fn rcb3_line_parser_takes_frames_and_resyncs() {
     let mut line = vec![0x0d, 0x00, 0x42];
     line.extend_from_slice(rcb3::command_frame(servo_move()).as_bytes());
     line.extend_from_slice(&[0xf3, 0x01, 0x00]); // bad checksum
-    line.extend_from_slice(rcb3::command_frame(Rcb3Command::Positions).as_bytes());
+    line.extend_from_slice(rcb3::command_frame(Rcb3Cmd::Positions).as_bytes());
     let mut items = Vec::new();
     let mut rest = &line[..];
     while let Some((item, used)) = rcb3::take_line_item(rest) {
@@ -188,7 +210,7 @@ fn rcb3_line_parser_takes_frames_and_resyncs() {
             },
             LineItem::Rejected { nack: true },
             LineItem::Command {
-                cmd: Rcb3Command::Positions,
+                cmd: Rcb3Cmd::Positions,
                 ack: false
             },
         ]

@@ -2,7 +2,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
-use bsproxy_proto::command::{BrainpackKind, CommandReplyKind};
+use bsproxy_proto::device::foot::FootReply;
+use bsproxy_proto::device::imu::ImuReply;
+use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
 
 fn hex(s: &str) -> Vec<u8> {
@@ -142,10 +144,7 @@ fn scan_handle_0() {
 
 #[test]
 fn foot_raw_handle_0() {
-    let command = DeviceCommand::Brainpack {
-        kind: BrainpackKind::Foot,
-        cmd: BrainpackCommand::Raw,
-    };
+    let command = DeviceCommand::Foot(FootCmd::Raw);
     check_request(
         "21 09 02 00 72",
         Some(DevType::Foot),
@@ -158,17 +157,17 @@ fn foot_raw_handle_0() {
     let values = [1, 2, 3, 4, 250, 251, 254, 255];
     check_response(
         "21 09 50 10 00 01 00 02 00 03 00 04 00 fa 00 fb 00 fe 00 ff",
-        ReplyKind::Command(CommandReplyKind::FootReadings),
-        Response::pass(Tid(9), Reply::Command(CommandReply::FootReadings(values))),
+        ReplyKind::Command(command),
+        Response::pass(
+            Tid(9),
+            Reply::Command(CommandReply::Foot(FootReply::Readings(values))),
+        ),
     );
 }
 
 #[test]
 fn imu_calibrate_with_orientation() {
-    let command = DeviceCommand::Brainpack {
-        kind: BrainpackKind::Imu,
-        cmd: BrainpackCommand::Calibrate(Some(Orientation::new(1).unwrap())),
-    };
+    let command = DeviceCommand::Imu(ImuCmd::Calibrate(Some(Orientation::new(1).unwrap())));
     check_request(
         "21 0e 03 01 63 01",
         Some(DevType::Imu),
@@ -180,14 +179,14 @@ fn imu_calibrate_with_orientation() {
     );
     check_response(
         "21 0e 50 00",
-        ReplyKind::Command(CommandReplyKind::Done),
-        Response::pass(Tid(0x0e), Reply::Command(CommandReply::Done)),
+        ReplyKind::Command(command),
+        Response::pass(Tid(0x0e), Reply::Command(CommandReply::Imu(ImuReply::Done))),
     );
 }
 
 #[test]
 fn rcb3_move_servo() {
-    let command = DeviceCommand::Rcb3(Rcb3Command::MoveServo {
+    let command = DeviceCommand::Rcb3(Rcb3Cmd::MoveServo {
         servo: ServoId::new(3).unwrap(),
         pos: ServoPos::new(16417).unwrap(),
         speed: ServoSpeed::new(50).unwrap(),
@@ -203,8 +202,11 @@ fn rcb3_move_servo() {
     );
     check_response(
         "21 11 50 00",
-        ReplyKind::Command(CommandReplyKind::Done),
-        Response::pass(Tid(0x11), Reply::Command(CommandReply::Done)),
+        ReplyKind::Command(command),
+        Response::pass(
+            Tid(0x11),
+            Reply::Command(CommandReply::Rcb3(Rcb3Reply::Done)),
+        ),
     );
 }
 

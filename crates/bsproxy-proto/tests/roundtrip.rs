@@ -2,7 +2,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
-use bsproxy_proto::command::{BrainpackKind, RCB3_SERVOS};
+use bsproxy_proto::device::foot::FootReply;
+use bsproxy_proto::device::ids_only::IdsOnlyType;
+use bsproxy_proto::device::imu::ImuReply;
+use bsproxy_proto::device::rcb3::{Rcb3Reply, SERVOS as RCB3_SERVOS};
 use bsproxy_proto::*;
 use proptest::collection::vec;
 use proptest::prelude::*;
@@ -61,18 +64,18 @@ fn line_settings() -> impl Strategy<Value = LineSettings> {
         )
 }
 
-fn rcb3_command() -> impl Strategy<Value = Rcb3Command> {
+fn rcb3_command() -> impl Strategy<Value = Rcb3Cmd> {
     prop_oneof![
-        Just(Rcb3Command::Version),
-        Just(Rcb3Command::Positions),
-        Just(Rcb3Command::Stop),
-        (0..=PlayIndex::MAX).prop_map(|i| Rcb3Command::Play(PlayIndex::new(i).unwrap())),
+        Just(Rcb3Cmd::Version),
+        Just(Rcb3Cmd::Positions),
+        Just(Rcb3Cmd::Stop),
+        (0..=PlayIndex::MAX).prop_map(|i| Rcb3Cmd::Play(PlayIndex::new(i).unwrap())),
         (
             0..=ServoId::MAX,
             ServoPos::MIN..=ServoPos::MAX,
             ServoSpeed::MIN..=ServoSpeed::MAX
         )
-            .prop_map(|(s, p, v)| Rcb3Command::MoveServo {
+            .prop_map(|(s, p, v)| Rcb3Cmd::MoveServo {
                 servo: ServoId::new(s).unwrap(),
                 pos: ServoPos::new(p).unwrap(),
                 speed: ServoSpeed::new(v).unwrap(),
@@ -82,48 +85,21 @@ fn rcb3_command() -> impl Strategy<Value = Rcb3Command> {
 
 /// A device command valid for the device type it comes with.
 fn device_command() -> impl Strategy<Value = (DevType, DeviceCommand)> {
-    let foot = proptest::sample::select(vec![
-        BrainpackCommand::GetIds,
-        BrainpackCommand::Calibrate(None),
-        BrainpackCommand::Raw,
-        BrainpackCommand::Calibrated,
-    ])
-    .prop_map(|cmd| {
-        (
-            DevType::Foot,
-            DeviceCommand::Brainpack {
-                kind: BrainpackKind::Foot,
-                cmd,
-            },
-        )
-    });
+    let foot = proptest::sample::select(FootCmd::ALL.to_vec())
+        .prop_map(|cmd| (DevType::Foot, DeviceCommand::Foot(cmd)));
     let imu = prop_oneof![
-        Just(BrainpackCommand::GetIds),
-        Just(BrainpackCommand::Raw),
-        Just(BrainpackCommand::Calibrated),
-        proptest::option::of(orientation()).prop_map(BrainpackCommand::Calibrate),
-        orientation().prop_map(BrainpackCommand::SetOrientation),
+        Just(ImuCmd::GetIds),
+        Just(ImuCmd::Raw),
+        Just(ImuCmd::Calibrated),
+        proptest::option::of(orientation()).prop_map(ImuCmd::Calibrate),
+        orientation().prop_map(ImuCmd::SetOrientation),
     ]
-    .prop_map(|cmd| {
-        (
-            DevType::Imu,
-            DeviceCommand::Brainpack {
-                kind: BrainpackKind::Imu,
-                cmd,
-            },
-        )
-    });
-    let ids = proptest::sample::select(vec![BrainpackKind::Hand, BrainpackKind::Compass]).prop_map(
-        |kind| {
-            (
-                kind.dev_type(),
-                DeviceCommand::Brainpack {
-                    kind,
-                    cmd: BrainpackCommand::GetIds,
-                },
-            )
-        },
-    );
+    .prop_map(|cmd| (DevType::Imu, DeviceCommand::Imu(cmd)));
+    let ids = proptest::sample::select(vec![
+        (DevType::Hand, IdsOnlyType::Hand),
+        (DevType::Compass, IdsOnlyType::Compass),
+    ])
+    .prop_map(|(dev, of)| (dev, DeviceCommand::IdsOnly(IdsOnlyCmd { of })));
     let rcb3 = rcb3_command().prop_map(|c| (DevType::Rcb3, DeviceCommand::Rcb3(c)));
     prop_oneof![foot, imu, ids, rcb3]
 }
@@ -201,8 +177,12 @@ fn request() -> impl Strategy<Value = (Request, Option<DevType>)> {
     ]
 }
 
-fn reply() -> impl Strategy<Value = Reply> {
-    prop_oneof![
+/// A pass reply with the kind its request expects.
+fn reply() -> impl Strategy<Value = (ReplyKind, Reply)> {
+    let ids =
+        (any::<u16>(), any::<u8>()).prop_map(|(dev_id, version)| DeviceIds { dev_id, version });
+    let command = |c: DeviceCommand, r: CommandReply| (ReplyKind::Command(c), Reply::Command(r));
+    let plain = prop_oneof![
         (0u8..=6).prop_map(|l| Reply::Log(LogLevel::new(l).unwrap())),
         ascii(200).prop_map(Reply::Version),
         vec(any::<u8>(), 0..=252).prop_map(Reply::Loopback),
@@ -214,19 +194,59 @@ fn reply() -> impl Strategy<Value = Reply> {
         vec(any::<u8>(), 0..=252).prop_map(Reply::Trans),
         Just(Reply::Ioctl),
         vec(addr(), 0..=112).prop_map(Reply::Scan),
-        (any::<u16>(), any::<u8>()).prop_map(|(dev_id, version)| Reply::Command(
-            CommandReply::Ids(DeviceIds { dev_id, version })
+    ]
+    .prop_map(|r| {
+        let kind = match &r {
+            Reply::Log(_) => ReplyKind::Log,
+            Reply::Version(_) => ReplyKind::Version,
+            Reply::Loopback(_) => ReplyKind::Loopback,
+            Reply::ProxyInfo(_) => ReplyKind::ProxyInfo,
+            Reply::Opened(_) => ReplyKind::Opened,
+            Reply::Closed(_) => ReplyKind::Closed,
+            Reply::Read(_) => ReplyKind::Read,
+            Reply::Written(_) => ReplyKind::Written,
+            Reply::Trans(_) => ReplyKind::Trans,
+            Reply::Ioctl => ReplyKind::Ioctl,
+            Reply::Scan(_) => ReplyKind::Scan,
+            Reply::Command(_) => unreachable!("only plain replies here"),
+        };
+        (kind, r)
+    });
+    prop_oneof![
+        plain,
+        ids.clone().prop_map(move |i| command(
+            DeviceCommand::Foot(FootCmd::GetIds),
+            CommandReply::Foot(FootReply::Ids(i))
         )),
-        Just(Reply::Command(CommandReply::Done)),
-        proptest::array::uniform8(0u16..=255)
-            .prop_map(|v| Reply::Command(CommandReply::FootReadings(v))),
-        proptest::array::uniform3(any::<u8>())
-            .prop_map(|v| Reply::Command(CommandReply::ImuReadings(v))),
-        ascii(64).prop_map(|t| Reply::Command(CommandReply::Rcb3Version(t))),
-        vec(1u16..=32767, RCB3_SERVOS).prop_map(|v| {
+        ids.prop_map(move |i| command(
+            DeviceCommand::IdsOnly(IdsOnlyCmd {
+                of: IdsOnlyType::Compass
+            }),
+            CommandReply::IdsOnly(i)
+        )),
+        Just(command(
+            DeviceCommand::Imu(ImuCmd::Calibrate(None)),
+            CommandReply::Imu(ImuReply::Done)
+        )),
+        proptest::array::uniform8(0u16..=255).prop_map(move |v| command(
+            DeviceCommand::Foot(FootCmd::Raw),
+            CommandReply::Foot(FootReply::Readings(v))
+        )),
+        proptest::array::uniform3(any::<u8>()).prop_map(move |v| command(
+            DeviceCommand::Imu(ImuCmd::Calibrated),
+            CommandReply::Imu(ImuReply::Readings(v))
+        )),
+        ascii(64).prop_map(move |t| command(
+            DeviceCommand::Rcb3(Rcb3Cmd::Version),
+            CommandReply::Rcb3(Rcb3Reply::Version(t))
+        )),
+        vec(1u16..=32767, RCB3_SERVOS).prop_map(move |v| {
             let mut positions = [0u16; RCB3_SERVOS];
             positions.copy_from_slice(&v);
-            Reply::Command(CommandReply::Rcb3Positions(positions))
+            command(
+                DeviceCommand::Rcb3(Rcb3Cmd::Positions),
+                CommandReply::Rcb3(Rcb3Reply::Positions(positions)),
+            )
         }),
     ]
 }
@@ -247,14 +267,14 @@ proptest! {
     }
 
     #[test]
-    fn every_pass_response_round_trips(reply in reply(), tid in any::<u8>()) {
+    fn every_pass_response_round_trips((kind, reply) in reply(), tid in any::<u8>()) {
         let response = Response::pass(Tid(tid), reply.clone());
         let mut bytes = Vec::new();
         response.encode(&mut bytes).unwrap();
         prop_assert!(bytes.len() <= limits::MAX_MESSAGE);
         let frame = decode_response_frame(&bytes).unwrap().unwrap();
         prop_assert_eq!(frame.wire_len(), bytes.len());
-        let decoded = Response::decode(&frame, reply.kind()).unwrap();
+        let decoded = Response::decode(&frame, kind).unwrap();
         prop_assert_eq!(decoded, response);
     }
 

@@ -2,21 +2,35 @@
 //! free number first, reused once closed. Dropping the table (the connection ending, however it
 //! ends) releases every device it held.
 
+use std::sync::Arc;
+
 use bsproxy_proto::{DevType, Handle, I2cAddr};
 
-use crate::device::DeviceHandle;
+use crate::device::{I2cHandle, SerialHandle};
+
+/// What a handle reaches.
+#[derive(Debug, Clone)]
+pub enum Device {
+    /// A bus: the whole bus (generic I2C, addressed per request) or one device's address.
+    I2c {
+        /// The bus's actor.
+        bus: I2cHandle,
+        /// The address given at open (BrainPack types), or `None` for the whole bus.
+        addr: Option<I2cAddr>,
+    },
+    /// A tty.
+    Serial(SerialHandle),
+}
 
 /// One open handle.
 #[derive(Debug, Clone)]
 pub struct OpenHandle {
     /// What it was opened as.
     pub dev_type: DevType,
-    /// Its address (BrainPack types).
-    pub addr: Option<I2cAddr>,
     /// The name it was opened with.
-    pub name: String,
-    /// The resource's actor.
-    pub device: DeviceHandle,
+    pub name: Arc<str>,
+    /// What it reaches.
+    pub device: Device,
 }
 
 /// The table.
@@ -78,11 +92,6 @@ impl HandleTable {
         self.slots
             .get(usize::from(handle.0))
             .and_then(Option::as_ref)
-    }
-
-    /// The type of an open handle.
-    pub fn dev_type(&self, handle: Handle) -> Option<DevType> {
-        self.get(handle).map(|h| h.dev_type)
     }
 
     /// Closes a handle, returning what it held.

@@ -4,8 +4,9 @@
 //! Layout:
 //! - [`server`]: [`run`], the accept loop (client limit, `--allow-from`), one task per
 //!   connection, graceful shutdown.
-//! - [`connection`]: one client's stream: framing, in-order service, timeouts.
-//! - [`dispatch`]: what each request does, against the connection's [`handles`].
+//! - [`connection`]: one client's stream: the [`reader`] takes frames off it, the
+//!   [`session`] answers each against the connection's [`handles`], in order.
+//! - [`error`]: why a request failed, typed until the fail text is built.
 //! - [`device`]: the registry of shared, reference-counted system resources, each owned by an
 //!   actor on its own thread, and the I2C and serial backends.
 //! - [`policy`], [`access`]: which device names may be opened and who may connect.
@@ -17,12 +18,14 @@ pub mod cli;
 pub mod config;
 pub mod connection;
 pub mod device;
-pub mod dispatch;
+pub mod error;
 pub mod handles;
 pub mod logging;
 pub mod notify;
 pub mod policy;
+pub mod reader;
 pub mod server;
+pub mod session;
 pub mod version;
 
 pub use config::{Config, DeviceSource};

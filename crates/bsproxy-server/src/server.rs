@@ -16,7 +16,7 @@ use tokio_util::task::TaskTracker;
 
 use crate::config::Config;
 use crate::connection;
-use crate::dispatch::Shared;
+use crate::session::Shared;
 
 /// How long a turned-away client gets to take its error frame.
 const REFUSAL_WRITE: Duration = Duration::from_secs(1);

@@ -9,9 +9,9 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
-use bsproxy_proto::command::BrainpackKind;
+use bsproxy_proto::device::ids_only::IdsOnlyType;
 
-use crate::i2c::{BrainpackDevice, Eeprom, SimBus};
+use crate::i2c::{Eeprom, SimBus, SimFoot, SimIdsOnly, SimImu};
 use crate::model::stance::Side;
 use crate::serial::{LoopbackPlug, PtyDevice, Rcb3Firmware, SerialFirmware};
 
@@ -68,21 +68,12 @@ fn lock<T: ?Sized>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 /// The bus with the BrainPack of SPEC §9 attached.
 pub fn brainpack_bus(epoch: Instant) -> SimBus {
     let bus = SimBus::new();
-    bus.attach(addr::LEFT_FOOT, BrainpackDevice::foot(Side::Left, epoch));
-    bus.attach(addr::RIGHT_FOOT, BrainpackDevice::foot(Side::Right, epoch));
-    bus.attach(addr::IMU, BrainpackDevice::imu(epoch));
-    bus.attach(
-        addr::LEFT_HAND,
-        BrainpackDevice::ids_only(BrainpackKind::Hand, epoch),
-    );
-    bus.attach(
-        addr::RIGHT_HAND,
-        BrainpackDevice::ids_only(BrainpackKind::Hand, epoch),
-    );
-    bus.attach(
-        addr::COMPASS,
-        BrainpackDevice::ids_only(BrainpackKind::Compass, epoch),
-    );
+    bus.attach(addr::LEFT_FOOT, SimFoot::new(Side::Left, epoch));
+    bus.attach(addr::RIGHT_FOOT, SimFoot::new(Side::Right, epoch));
+    bus.attach(addr::IMU, SimImu::new(epoch));
+    bus.attach(addr::LEFT_HAND, SimIdsOnly::new(IdsOnlyType::Hand));
+    bus.attach(addr::RIGHT_HAND, SimIdsOnly::new(IdsOnlyType::Hand));
+    bus.attach(addr::COMPASS, SimIdsOnly::new(IdsOnlyType::Compass));
     bus.attach(addr::EEPROM, Eeprom::default());
     bus
 }

@@ -4,9 +4,13 @@
 
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::brainpack;
-use bsproxy_proto::command::{BrainpackKind, CommandReply};
-use bsproxy_proto::BrainpackCommand;
+use bsproxy_proto::device::brainpack::BrainpackType;
+use bsproxy_proto::device::foot::FootReply;
+use bsproxy_proto::device::i2c::OnI2c;
+use bsproxy_proto::device::ids_only::IdsOnlyType;
+use bsproxy_proto::device::imu::ImuReply;
+use bsproxy_proto::device::I2cCommand;
+use bsproxy_proto::{CommandReply, FootCmd, IdsOnlyCmd, ImuCmd};
 use bsproxy_sim::model::stance::{self, Side};
 use bsproxy_sim::robot::{addr, brainpack_bus};
 use bsproxy_sim::{Fault, FaultTarget, SimBus};
@@ -16,27 +20,28 @@ fn bus() -> SimBus {
     brainpack_bus(Instant::now())
 }
 
-fn command(bus: &mut SimBus, at: u8, kind: BrainpackKind, cmd: BrainpackCommand) -> CommandReply {
-    let ex = brainpack::exchange(kind, cmd);
+/// Runs a command's host-side exchange on the bus, as the server does.
+fn command(bus: &mut SimBus, at: u8, cmd: I2cCommand) -> CommandReply {
+    let ex = cmd.exchange();
     let mut reply = vec![0u8; ex.read_len];
     if reply.is_empty() {
         bus.write(at, ex.write()).unwrap();
     } else {
         bus.write_read(at, ex.write(), &mut reply).unwrap();
     }
-    brainpack::parse_reply(kind, cmd, &reply).unwrap()
+    cmd.parse(&reply).unwrap()
 }
 
-fn foot(bus: &mut SimBus, at: u8, cmd: BrainpackCommand) -> [u16; 8] {
-    match command(bus, at, BrainpackKind::Foot, cmd) {
-        CommandReply::FootReadings(v) => v,
+fn foot(bus: &mut SimBus, at: u8, cmd: FootCmd) -> [u16; 8] {
+    match command(bus, at, I2cCommand::Foot(cmd)) {
+        CommandReply::Foot(FootReply::Readings(v)) => v,
         other => panic!("{other:?}"),
     }
 }
 
-fn imu(bus: &mut SimBus, cmd: BrainpackCommand) -> [u8; 3] {
-    match command(bus, addr::IMU, BrainpackKind::Imu, cmd) {
-        CommandReply::ImuReadings(v) => v,
+fn imu(bus: &mut SimBus, cmd: ImuCmd) -> [u8; 3] {
+    match command(bus, addr::IMU, I2cCommand::Imu(cmd)) {
+        CommandReply::Imu(ImuReply::Readings(v)) => v,
         other => panic!("{other:?}"),
     }
 }
@@ -44,25 +49,46 @@ fn imu(bus: &mut SimBus, cmd: BrainpackCommand) -> [u8; 3] {
 #[test]
 fn every_brainpack_device_reports_its_id() {
     let mut bus = bus();
-    for (at, kind) in [
-        (addr::LEFT_FOOT, BrainpackKind::Foot),
-        (addr::RIGHT_FOOT, BrainpackKind::Foot),
-        (addr::IMU, BrainpackKind::Imu),
-        (addr::LEFT_HAND, BrainpackKind::Hand),
-        (addr::RIGHT_HAND, BrainpackKind::Hand),
-        (addr::COMPASS, BrainpackKind::Compass),
+    let hand = I2cCommand::IdsOnly(IdsOnlyCmd {
+        of: IdsOnlyType::Hand,
+    });
+    let compass = I2cCommand::IdsOnly(IdsOnlyCmd {
+        of: IdsOnlyType::Compass,
+    });
+    for (at, cmd, kind) in [
+        (
+            addr::LEFT_FOOT,
+            I2cCommand::Foot(FootCmd::GetIds),
+            BrainpackType::Foot,
+        ),
+        (
+            addr::RIGHT_FOOT,
+            I2cCommand::Foot(FootCmd::GetIds),
+            BrainpackType::Foot,
+        ),
+        (
+            addr::IMU,
+            I2cCommand::Imu(ImuCmd::GetIds),
+            BrainpackType::Imu,
+        ),
+        (addr::LEFT_HAND, hand, BrainpackType::Hand),
+        (addr::RIGHT_HAND, hand, BrainpackType::Hand),
+        (addr::COMPASS, compass, BrainpackType::Compass),
     ] {
-        match command(&mut bus, at, kind, BrainpackCommand::GetIds) {
-            CommandReply::Ids(ids) => assert_eq!(ids.dev_id, kind.device_id()),
+        let ids = match command(&mut bus, at, cmd) {
+            CommandReply::Foot(FootReply::Ids(ids))
+            | CommandReply::Imu(ImuReply::Ids(ids))
+            | CommandReply::IdsOnly(ids) => ids,
             other => panic!("{other:?}"),
-        }
+        };
+        assert_eq!(ids.dev_id, kind.device_id());
     }
 }
 
 #[test]
 fn feet_read_a_live_load_in_range() {
     let mut bus = bus();
-    let first = foot(&mut bus, addr::LEFT_FOOT, BrainpackCommand::Raw);
+    let first = foot(&mut bus, addr::LEFT_FOOT, FootCmd::Raw);
     assert!(first.iter().all(|&v| v <= 255));
     assert!(
         first.iter().any(|&v| v > 20),
@@ -71,7 +97,7 @@ fn feet_read_a_live_load_in_range() {
     let mut changed = false;
     for _ in 0..20 {
         std::thread::sleep(Duration::from_millis(20));
-        changed |= foot(&mut bus, addr::LEFT_FOOT, BrainpackCommand::Raw) != first;
+        changed |= foot(&mut bus, addr::LEFT_FOOT, FootCmd::Raw) != first;
     }
     assert!(changed, "readings must be alive, not constant");
 }
@@ -91,7 +117,7 @@ fn stance_shifts_weight_between_the_feet() {
 #[test]
 fn calibrate_zeroes_the_calibrated_readings() {
     let mut bus = bus();
-    let before = foot(&mut bus, addr::RIGHT_FOOT, BrainpackCommand::Calibrated);
+    let before = foot(&mut bus, addr::RIGHT_FOOT, FootCmd::Calibrated);
     assert!(
         before.iter().any(|&v| v > 20),
         "uncalibrated reads the load: {before:?}"
@@ -99,10 +125,9 @@ fn calibrate_zeroes_the_calibrated_readings() {
     command(
         &mut bus,
         addr::RIGHT_FOOT,
-        BrainpackKind::Foot,
-        BrainpackCommand::Calibrate(None),
+        I2cCommand::Foot(FootCmd::Calibrate),
     );
-    let after = foot(&mut bus, addr::RIGHT_FOOT, BrainpackCommand::Calibrated);
+    let after = foot(&mut bus, addr::RIGHT_FOOT, FootCmd::Calibrated);
     assert!(
         after.iter().all(|&v| v <= 8),
         "calibrated right after calibrate: {after:?}"
@@ -113,7 +138,7 @@ fn calibrate_zeroes_the_calibrated_readings() {
 fn imu_reads_one_g_on_the_axis_the_orientation_says_is_down() {
     let mut bus = bus();
     let near = |v: u8, expected: i32| (i32::from(v) - expected).abs() <= 10;
-    let flat = imu(&mut bus, BrainpackCommand::Raw);
+    let flat = imu(&mut bus, ImuCmd::Raw);
     assert!(
         near(flat[2], 192) && near(flat[0], 128) && near(flat[1], 128),
         "{flat:?}"
@@ -129,10 +154,9 @@ fn imu_reads_one_g_on_the_axis_the_orientation_says_is_down() {
         command(
             &mut bus,
             addr::IMU,
-            BrainpackKind::Imu,
-            BrainpackCommand::SetOrientation(orientation),
+            I2cCommand::Imu(ImuCmd::SetOrientation(orientation)),
         );
-        let raw = imu(&mut bus, BrainpackCommand::Raw);
+        let raw = imu(&mut bus, ImuCmd::Raw);
         assert!(near(raw[axis], value), "orientation {o}: {raw:?}");
     }
 }
@@ -144,10 +168,9 @@ fn imu_calibrate_with_orientation_levels_the_reading() {
     command(
         &mut bus,
         addr::IMU,
-        BrainpackKind::Imu,
-        BrainpackCommand::Calibrate(Some(o)),
+        I2cCommand::Imu(ImuCmd::Calibrate(Some(o))),
     );
-    let cal = imu(&mut bus, BrainpackCommand::Calibrated);
+    let cal = imu(&mut bus, ImuCmd::Calibrated);
     let near = |v: u8, expected: i32| (i32::from(v) - expected).abs() <= 4;
     assert!(
         near(cal[0], 192) && near(cal[1], 128) && near(cal[2], 128),
@@ -291,9 +314,9 @@ fn fault_corrupt_next_reply_hits_once() {
     );
     let mut ids = [0u8; 3];
     bus.write_read(addr::LEFT_FOOT, b"i", &mut ids).unwrap();
-    assert!(brainpack::parse_reply(BrainpackKind::Foot, BrainpackCommand::GetIds, &ids).is_err());
+    assert!(FootCmd::GetIds.parse(&ids).is_err());
     bus.write_read(addr::LEFT_FOOT, b"i", &mut ids).unwrap();
-    assert!(brainpack::parse_reply(BrainpackKind::Foot, BrainpackCommand::GetIds, &ids).is_ok());
+    assert!(FootCmd::GetIds.parse(&ids).is_ok());
 }
 
 #[test]

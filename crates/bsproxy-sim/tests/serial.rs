@@ -7,9 +7,9 @@ use std::io::{Read, Write};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::command::CommandReply;
-use bsproxy_proto::rcb3;
-use bsproxy_proto::{PlayIndex, Rcb3Command, ServoId, ServoPos, ServoSpeed};
+use bsproxy_proto::device::rcb3;
+use bsproxy_proto::device::rcb3::Rcb3Reply;
+use bsproxy_proto::{PlayIndex, Rcb3Cmd, ServoId, ServoPos, ServoSpeed};
 use bsproxy_sim::serial::{LoopbackPlug, Rcb3Firmware, RCB3_VERSION_TEXT};
 use bsproxy_sim::{PtyDevice, SimRobot};
 use serialport::{SerialPort, TTYPort};
@@ -40,7 +40,7 @@ fn handshake(port: &mut TTYPort) {
     assert_eq!(read_exact(port, 1), vec![rcb3::HANDSHAKE]);
 }
 
-fn send(port: &mut TTYPort, cmd: Rcb3Command) -> Result<CommandReply, rcb3::Rcb3Error> {
+fn send(port: &mut TTYPort, cmd: Rcb3Cmd) -> Result<Rcb3Reply, rcb3::Rcb3Error> {
     handshake(port);
     port.write_all(rcb3::command_frame(cmd).as_bytes()).unwrap();
     let reply = read_exact(port, rcb3::reply_len(cmd));
@@ -48,8 +48,8 @@ fn send(port: &mut TTYPort, cmd: Rcb3Command) -> Result<CommandReply, rcb3::Rcb3
 }
 
 fn positions(port: &mut TTYPort) -> [u16; 24] {
-    match send(port, Rcb3Command::Positions).unwrap() {
-        CommandReply::Rcb3Positions(p) => p,
+    match send(port, Rcb3Cmd::Positions).unwrap() {
+        Rcb3Reply::Positions(p) => p,
         other => panic!("{other:?}"),
     }
 }
@@ -63,8 +63,8 @@ fn version_is_64_ascii_bytes_with_checksum() {
     let reply = read_exact(&mut port, 65);
     assert!(reply[..64].iter().all(u8::is_ascii));
     assert_eq!(reply[64], rcb3::checksum(&reply[..64]));
-    match rcb3::parse_reply(Rcb3Command::Version, &reply).unwrap() {
-        CommandReply::Rcb3Version(v) => assert_eq!(v.as_str(), RCB3_VERSION_TEXT),
+    match rcb3::parse_reply(Rcb3Cmd::Version, &reply).unwrap() {
+        Rcb3Reply::Version(v) => assert_eq!(v.as_str(), RCB3_VERSION_TEXT),
         other => panic!("{other:?}"),
     }
 }
@@ -87,12 +87,12 @@ fn positions_start_at_home_and_move_toward_a_target() {
         moving > home[0] && moving < 0x4400,
         "part way at speed 20: {moving}"
     );
-    let fast = Rcb3Command::MoveServo {
+    let fast = Rcb3Cmd::MoveServo {
         servo: ServoId::new(0).unwrap(),
         pos: ServoPos::new(0x4400).unwrap(),
         speed: ServoSpeed::new(127).unwrap(),
     };
-    assert_eq!(send(&mut port, fast), Ok(CommandReply::Done));
+    assert_eq!(send(&mut port, fast), Ok(Rcb3Reply::Done));
     // 1024 raw at 2000 raw/s (90 degrees in 0.15 s) takes about half a second.
     std::thread::sleep(Duration::from_millis(800));
     assert_eq!(positions(&mut port)[0], 0x4400);
@@ -103,12 +103,12 @@ fn play_changes_positions_and_stop_freezes_them() {
     let dev = rcb3_device();
     let mut port = open(&dev);
     let home = positions(&mut port);
-    let wave = Rcb3Command::Play(PlayIndex::new(2).unwrap());
-    assert_eq!(send(&mut port, wave), Ok(CommandReply::Done));
+    let wave = Rcb3Cmd::Play(PlayIndex::new(2).unwrap());
+    assert_eq!(send(&mut port, wave), Ok(Rcb3Reply::Done));
     std::thread::sleep(Duration::from_millis(200));
     let during = positions(&mut port);
     assert_ne!(during, home, "a playing motion moves servos");
-    assert_eq!(send(&mut port, Rcb3Command::Stop), Ok(CommandReply::Done));
+    assert_eq!(send(&mut port, Rcb3Cmd::Stop), Ok(Rcb3Reply::Done));
     let stopped = positions(&mut port);
     std::thread::sleep(Duration::from_millis(100));
     assert_eq!(
@@ -123,8 +123,8 @@ fn every_motion_index_is_accepted() {
     let dev = rcb3_device();
     let mut port = open(&dev);
     for i in 0..=84 {
-        let play = Rcb3Command::Play(PlayIndex::new(i).unwrap());
-        assert_eq!(send(&mut port, play), Ok(CommandReply::Done), "motion {i}");
+        let play = Rcb3Cmd::Play(PlayIndex::new(i).unwrap());
+        assert_eq!(send(&mut port, play), Ok(Rcb3Reply::Done), "motion {i}");
     }
 }
 
@@ -155,7 +155,7 @@ fn recovers_after_garbage_and_a_partial_frame() {
     port.clear(serialport::ClearBuffer::Input).unwrap();
     let p = positions(&mut port);
     assert!(p.iter().all(|&v| v > 0));
-    assert_eq!(send(&mut port, Rcb3Command::Stop), Ok(CommandReply::Done));
+    assert_eq!(send(&mut port, Rcb3Cmd::Stop), Ok(Rcb3Reply::Done));
 }
 
 #[test]
@@ -194,12 +194,12 @@ fn unplugged_tty_hangs_up_and_replug_keeps_the_board_state() {
         .timeout(Duration::from_millis(300))
         .open_native()
         .unwrap();
-    let target = Rcb3Command::MoveServo {
+    let target = Rcb3Cmd::MoveServo {
         servo: ServoId::new(5).unwrap(),
         pos: ServoPos::new(17000).unwrap(),
         speed: ServoSpeed::new(127).unwrap(),
     };
-    assert_eq!(send(&mut port, target), Ok(CommandReply::Done));
+    assert_eq!(send(&mut port, target), Ok(Rcb3Reply::Done));
     assert!(robot.unplug("/dev/ttyUSB0"));
     assert!(robot.tty_path("/dev/ttyUSB0").is_none());
     let mut buf = [0u8; 1];

@@ -1,7 +1,7 @@
 //! BrainPack feet and IMU.
 
 use bsproxy_client::{Client, Error, Imu};
-use bsproxy_proto::command::DeviceIds;
+use bsproxy_proto::DeviceIds;
 use serde_json::json;
 
 use crate::args::{FootAction, FootArgs, ImuAction, ImuArgs};
@@ -32,7 +32,7 @@ fn show_ids(out: &Output, ids: DeviceIds) {
 }
 
 pub async fn foot(client: &Client, out: &Output, args: FootArgs) -> Result<(), Error> {
-    let foot = client.open_foot(&args.bus, args.addr).await?;
+    let foot = bsproxy_client::Foot::open(client, &args.bus, args.addr).await?;
     let (bus, addr) = (args.bus.as_str(), args.addr);
     match args.action {
         FootAction::Raw | FootAction::Cooked => {
@@ -62,7 +62,7 @@ pub async fn foot(client: &Client, out: &Output, args: FootArgs) -> Result<(), E
 }
 
 pub async fn imu(client: &Client, out: &Output, args: ImuArgs) -> Result<(), Error> {
-    let imu = client.open_imu(&args.bus, args.addr).await?;
+    let imu = bsproxy_client::Imu::open(client, &args.bus, args.addr).await?;
     let (bus, addr) = (args.bus.as_str(), args.addr);
     match args.action {
         ImuAction::Raw | ImuAction::Cooked => {

@@ -7,7 +7,7 @@ use crate::args::I2cAction;
 use crate::output::{hex, Output};
 
 pub async fn scan(client: &Client, out: &Output, bus: &str) -> Result<(), Error> {
-    let handle = client.open_i2c_bus(bus).await?;
+    let handle = bsproxy_client::I2cBus::open(client, bus).await?;
     let found = handle.scan().await?;
     handle.close().await?;
     out.show(
@@ -27,17 +27,17 @@ pub async fn scan(client: &Client, out: &Output, bus: &str) -> Result<(), Error>
 pub async fn run(client: &Client, out: &Output, action: I2cAction) -> Result<(), Error> {
     match action {
         I2cAction::Read { target, len } => {
-            let bus = client.open_i2c_bus(&target.bus).await?;
+            let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
             let data = bus.read(target.addr, len).await?;
             out.show(|| hex(&data), || json!({ "bytes": data }));
         }
         I2cAction::Write { target, bytes } => {
-            let bus = client.open_i2c_bus(&target.bus).await?;
+            let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
             let n = bus.write(target.addr, &bytes).await?;
             out.show(|| format!("wrote {n} bytes"), || json!({ "written": n }));
         }
         I2cAction::Trans { target, len, bytes } => {
-            let bus = client.open_i2c_bus(&target.bus).await?;
+            let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
             let data = bus.write_read(target.addr, &bytes, len).await?;
             out.show(|| hex(&data), || json!({ "bytes": data }));
         }

@@ -8,7 +8,7 @@ use crate::args::{Rcb3Action, Rcb3Args};
 use crate::output::Output;
 
 pub async fn run(client: &Client, out: &Output, args: Rcb3Args) -> Result<(), Error> {
-    let rcb3 = client.open_rcb3(&args.tty).await?;
+    let rcb3 = bsproxy_client::Rcb3::open(client, &args.tty).await?;
     match args.action {
         Rcb3Action::Version => {
             let v = rcb3.version().await?;

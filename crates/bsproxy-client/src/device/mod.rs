@@ -1,20 +1,27 @@
-//! Typed device handles. Each wraps one open handle on the server; dropping it closes the
-//! handle (without waiting), `close` does so and waits for the answer.
+//! Typed device handles, one module per device type. Each opens on its own type
+//! (`Foot::open(&client, …)`), wraps one open handle on the server, and closes it when dropped
+//! (without waiting) or with `close` (waiting for the answer).
 
-mod brainpack;
+mod foot;
 mod i2c;
+mod ids_only;
+mod imu;
 mod rcb3;
 mod serial;
 
-pub use brainpack::{Foot, IdsDevice, Imu};
+pub use foot::Foot;
 pub use i2c::I2cBus;
+pub use ids_only::{Compass, Hand};
+pub use imu::Imu;
 pub use rcb3::{degrees_to_raw, raw_to_degrees, Rcb3};
 pub use serial::SerialPort;
 
-use bsproxy_proto::command::CommandReply;
-use bsproxy_proto::{DevType, DeviceCommand, Handle, I2cAddr, ReadLen, Reply, Request};
+use bsproxy_proto::response::{empty_body, handle_from_body, written_from_body};
+use bsproxy_proto::{
+    AsciiZ, DecodeError, DevType, DeviceCommand, Handle, I2cAddr, ReadLen, Request,
+};
 
-use crate::client::{unexpected, Client};
+use crate::client::Client;
 use crate::error::Error;
 
 /// An open handle: the shared part of every typed handle.
@@ -38,13 +45,27 @@ pub(crate) fn i2c_addr(addr: u8) -> Result<I2cAddr, Error> {
 }
 
 impl DeviceHandle {
-    pub(crate) fn new(client: Client, handle: Handle, dev_type: DevType) -> DeviceHandle {
-        DeviceHandle {
-            client,
+    /// Opens `name` as a `dev_type`, at `addr` for the BrainPack types.
+    pub(crate) async fn open(
+        client: &Client,
+        dev_type: DevType,
+        addr: Option<u8>,
+        name: &str,
+    ) -> Result<DeviceHandle, Error> {
+        let addr = addr.map(i2c_addr).transpose()?;
+        let name = AsciiZ::new("device name", name).map_err(|e| Error::Invalid(e.to_string()))?;
+        let request = Request::DevOpen {
+            dev_type,
+            addr,
+            name,
+        };
+        let handle = client.call(request, handle_from_body).await?;
+        Ok(DeviceHandle {
+            client: client.clone(),
             handle,
             dev_type,
             open: true,
-        }
+        })
     }
 
     /// The handle number on the server.
@@ -57,50 +78,37 @@ impl DeviceHandle {
         self.dev_type
     }
 
+    /// The client it was opened through.
+    pub fn client(&self) -> &Client {
+        &self.client
+    }
+
     /// Closes the handle and waits for the server's answer.
     pub async fn close(mut self) -> Result<(), Error> {
         self.open = false;
-        match self
-            .client
-            .request(Request::DevClose {
-                handle: self.handle,
-            })
-            .await?
-        {
-            Reply::Closed(_) => Ok(()),
-            other => Err(unexpected(&other)),
-        }
+        let request = Request::DevClose {
+            handle: self.handle,
+        };
+        self.client.call(request, handle_from_body).await.map(drop)
     }
 
     pub(crate) async fn read(&self, addr: Option<I2cAddr>, len: usize) -> Result<Vec<u8>, Error> {
-        let rlen = read_len(len)?;
-        match self
-            .client
-            .request(Request::DevRead {
-                handle: self.handle,
-                addr,
-                rlen,
-            })
-            .await?
-        {
-            Reply::Read(data) => Ok(data),
-            other => Err(unexpected(&other)),
-        }
+        let request = Request::DevRead {
+            handle: self.handle,
+            addr,
+            rlen: read_len(len)?,
+        };
+        self.client.call(request, |body| Ok(body.to_vec())).await
     }
 
     pub(crate) async fn write(&self, addr: Option<I2cAddr>, data: &[u8]) -> Result<usize, Error> {
-        match self
-            .client
-            .request(Request::DevWrite {
-                handle: self.handle,
-                addr,
-                data: data.to_vec(),
-            })
-            .await?
-        {
-            Reply::Written(n) => Ok(usize::from(n)),
-            other => Err(unexpected(&other)),
-        }
+        let request = Request::DevWrite {
+            handle: self.handle,
+            addr,
+            data: data.to_vec(),
+        };
+        let written = self.client.call(request, written_from_body).await?;
+        Ok(usize::from(written))
     }
 
     pub(crate) async fn transaction(
@@ -109,38 +117,31 @@ impl DeviceHandle {
         data: &[u8],
         len: usize,
     ) -> Result<Vec<u8>, Error> {
-        let rlen = read_len(len)?;
-        match self
-            .client
-            .request(Request::DevTrans {
-                handle: self.handle,
-                addr,
-                rlen,
-                data: data.to_vec(),
-            })
-            .await?
-        {
-            Reply::Trans(data) => Ok(data),
-            other => Err(unexpected(&other)),
-        }
+        let request = Request::DevTrans {
+            handle: self.handle,
+            addr,
+            rlen: read_len(len)?,
+            data: data.to_vec(),
+        };
+        self.client.call(request, |body| Ok(body.to_vec())).await
     }
 
-    pub(crate) async fn command(&self, command: DeviceCommand) -> Result<CommandReply, Error> {
-        match self
-            .client
-            .request(Request::DevCmd {
-                handle: self.handle,
-                command,
-            })
-            .await?
-        {
-            Reply::Command(reply) => Ok(reply),
-            other => Err(unexpected(&other)),
-        }
+    /// A device command whose pass body `decode` reads.
+    pub(crate) async fn command<T>(
+        &self,
+        command: DeviceCommand,
+        decode: impl FnOnce(&[u8]) -> Result<T, DecodeError>,
+    ) -> Result<T, Error> {
+        let request = Request::DevCmd {
+            handle: self.handle,
+            command,
+        };
+        self.client.call(request, decode).await
     }
 
-    pub(crate) fn client(&self) -> &Client {
-        &self.client
+    /// A device command that returns nothing.
+    pub(crate) async fn command_done(&self, command: DeviceCommand) -> Result<(), Error> {
+        self.command(command, empty_body).await
     }
 }
 
@@ -152,9 +153,4 @@ impl Drop for DeviceHandle {
             });
         }
     }
-}
-
-/// Turns a command reply of the wrong shape into a protocol error.
-pub(crate) fn wrong_reply(reply: &CommandReply) -> Error {
-    Error::Protocol(format!("unexpected device reply {reply:?}"))
 }

@@ -1,10 +1,11 @@
 //! The RCB-3 servo controller: version, positions, moves, motions, stop, and the conversions
 //! between degrees and raw positions (centre 16384, 300 raw per 90 degrees).
 
-use bsproxy_proto::command::{CommandReply, RCB3_SERVOS};
-use bsproxy_proto::{DeviceCommand, PlayIndex, Rcb3Command, ServoId, ServoPos, ServoSpeed};
+use bsproxy_proto::device::rcb3::{self, Positions, Rcb3Cmd};
+use bsproxy_proto::{DevType, DeviceCommand, PlayIndex, RangeError, ServoId, ServoPos, ServoSpeed};
 
-use super::{wrong_reply, DeviceHandle};
+use super::DeviceHandle;
+use crate::client::Client;
 use crate::error::Error;
 
 /// Raw units per degree.
@@ -32,7 +33,7 @@ pub fn raw_to_degrees(raw: u16) -> f64 {
     (f64::from(raw) - f64::from(ServoPos::CENTER)) / RAW_PER_DEGREE
 }
 
-fn invalid(e: bsproxy_proto::DecodeError) -> Error {
+fn invalid(e: RangeError) -> Error {
     Error::Invalid(e.to_string())
 }
 
@@ -40,51 +41,57 @@ fn invalid(e: bsproxy_proto::DecodeError) -> Error {
 ///
 /// ```no_run
 /// # async fn demo(robot: bsproxy_client::Client) -> Result<(), bsproxy_client::Error> {
-/// let rcb3 = robot.open_rcb3("/dev/ttyUSB0").await?;
+/// let rcb3 = bsproxy_client::Rcb3::open(&robot, "/dev/ttyUSB0").await?;
 /// rcb3.move_servo_degrees(3, -20.0, 100).await?;
 /// rcb3.play(0).await?; // motion 0: home, standing
 /// let degrees = rcb3.positions_degrees().await?;
 /// # let _ = degrees; Ok(()) }
 /// ```
 #[derive(Debug)]
-pub struct Rcb3(pub(crate) DeviceHandle);
+pub struct Rcb3(DeviceHandle);
 
 impl Rcb3 {
-    async fn run(&self, cmd: Rcb3Command) -> Result<CommandReply, Error> {
-        self.0.command(DeviceCommand::Rcb3(cmd)).await
+    /// Opens the RCB-3 on `tty`.
+    pub async fn open(client: &Client, tty: &str) -> Result<Rcb3, Error> {
+        Ok(Rcb3(
+            DeviceHandle::open(client, DevType::Rcb3, None, tty).await?,
+        ))
     }
 
-    async fn done(&self, cmd: Rcb3Command) -> Result<(), Error> {
-        match self.run(cmd).await? {
-            CommandReply::Done => Ok(()),
-            other => Err(wrong_reply(&other)),
-        }
+    async fn done(&self, cmd: Rcb3Cmd) -> Result<(), Error> {
+        self.0.command_done(DeviceCommand::Rcb3(cmd)).await
     }
 
     /// The board's version text.
     pub async fn version(&self) -> Result<String, Error> {
-        match self.run(Rcb3Command::Version).await? {
-            CommandReply::Rcb3Version(text) => Ok(text.as_str().to_string()),
-            other => Err(wrong_reply(&other)),
-        }
+        let text = self
+            .0
+            .command(
+                DeviceCommand::Rcb3(Rcb3Cmd::Version),
+                rcb3::version_from_body,
+            )
+            .await?;
+        Ok(text.as_str().to_string())
     }
 
     /// All 24 raw positions.
-    pub async fn positions(&self) -> Result<[u16; RCB3_SERVOS], Error> {
-        match self.run(Rcb3Command::Positions).await? {
-            CommandReply::Rcb3Positions(p) => Ok(p),
-            other => Err(wrong_reply(&other)),
-        }
+    pub async fn positions(&self) -> Result<Positions, Error> {
+        self.0
+            .command(
+                DeviceCommand::Rcb3(Rcb3Cmd::Positions),
+                rcb3::positions_from_body,
+            )
+            .await
     }
 
     /// All 24 positions in degrees off centre.
-    pub async fn positions_degrees(&self) -> Result<[f64; RCB3_SERVOS], Error> {
+    pub async fn positions_degrees(&self) -> Result<[f64; rcb3::SERVOS], Error> {
         Ok(self.positions().await?.map(raw_to_degrees))
     }
 
     /// Moves servo 0..23 to a raw position at speed 1 (slowest) ..127 (fastest).
     pub async fn move_servo(&self, servo: u8, pos: u16, speed: u8) -> Result<(), Error> {
-        self.done(Rcb3Command::MoveServo {
+        self.done(Rcb3Cmd::MoveServo {
             servo: ServoId::new(servo).map_err(invalid)?,
             pos: ServoPos::new(pos).map_err(invalid)?,
             speed: ServoSpeed::new(speed).map_err(invalid)?,
@@ -105,13 +112,13 @@ impl Rcb3 {
 
     /// Plays motion or scenario 0..84 from the board's EEPROM.
     pub async fn play(&self, index: u8) -> Result<(), Error> {
-        self.done(Rcb3Command::Play(PlayIndex::new(index).map_err(invalid)?))
+        self.done(Rcb3Cmd::Play(PlayIndex::new(index).map_err(invalid)?))
             .await
     }
 
     /// Stops every servo.
     pub async fn stop(&self) -> Result<(), Error> {
-        self.done(Rcb3Command::Stop).await
+        self.done(Rcb3Cmd::Stop).await
     }
 
     /// The underlying handle.

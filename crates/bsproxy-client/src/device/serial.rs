@@ -1,9 +1,10 @@
 //! A serial port: raw reads and writes, write-then-read, and line settings.
 
-use bsproxy_proto::{LineSettings, Reply, Request};
+use bsproxy_proto::response::empty_body;
+use bsproxy_proto::{DevType, LineSettings, Request};
 
 use super::DeviceHandle;
-use crate::client::unexpected;
+use crate::client::Client;
 use crate::error::Error;
 
 /// An open serial port.
@@ -11,15 +12,22 @@ use crate::error::Error;
 /// ```no_run
 /// # async fn demo(robot: bsproxy_client::Client) -> Result<(), bsproxy_client::Error> {
 /// use bsproxy_client::proto::LineSettings;
-/// let port = robot.open_serial("/dev/ttyS0").await?;
+/// let port = bsproxy_client::SerialPort::open(&robot, "/dev/ttyS0").await?;
 /// port.configure(LineSettings::RCB3).await?; // 115200 8N1
 /// let answer = port.transaction(b"AT\r", 16).await?;
 /// # let _ = answer; Ok(()) }
 /// ```
 #[derive(Debug)]
-pub struct SerialPort(pub(crate) DeviceHandle);
+pub struct SerialPort(DeviceHandle);
 
 impl SerialPort {
+    /// Opens a serial port (generic RS-232), e.g. `/dev/ttyUSB0`.
+    pub async fn open(client: &Client, tty: &str) -> Result<SerialPort, Error> {
+        Ok(SerialPort(
+            DeviceHandle::open(client, DevType::GenericSerial, None, tty).await?,
+        ))
+    }
+
     /// Up to `len` bytes (at most 252): what has arrived when they are in or the server's read
     /// timeout has passed (possibly none).
     pub async fn read(&self, len: usize) -> Result<Vec<u8>, Error> {
@@ -38,18 +46,11 @@ impl SerialPort {
 
     /// Sets the line.
     pub async fn configure(&self, settings: LineSettings) -> Result<(), Error> {
-        match self
-            .0
-            .client()
-            .request(Request::DevIoctl {
-                handle: self.0.handle(),
-                settings,
-            })
-            .await?
-        {
-            Reply::Ioctl => Ok(()),
-            other => Err(unexpected(&other)),
-        }
+        let request = Request::DevIoctl {
+            handle: self.0.handle(),
+            settings,
+        };
+        self.0.client().call(request, empty_body).await
     }
 
     /// The underlying handle.

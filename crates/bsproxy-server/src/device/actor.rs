@@ -1,104 +1,96 @@
 //! The actor that owns one system resource: a dedicated thread, a bounded queue of jobs, a
-//! oneshot reply per job. The resource is opened on the first job and reopened after a broken
-//! link; the actor ends, closing it, when the last [`DeviceHandle`] is dropped. Every job has a
-//! deadline: a job whose caller has given up is skipped, not run late.
+//! typed oneshot reply per job (Alice Ryhl's actor pattern). The resource is opened on the
+//! first job and reopened after a broken link; the actor ends, closing it, when the last
+//! [`DeviceHandle`] is dropped. Every job has a deadline: a job whose caller has given up is
+//! skipped, not run late.
 
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::LineSettings;
-use bsproxy_sim::{SimBus, SimRobot};
 use tokio::sync::oneshot;
 
-use super::error::DeviceError;
-use super::i2c::{self, HalBus, I2cBus};
-use super::ops::{DeviceOp, DeviceReply};
-use super::serial::{self, SerialLine, SerialTiming};
+use super::error::{DeviceError, Timeout};
 
-/// How a resource is (re)opened.
-#[derive(Clone)]
-pub enum Opener {
-    /// A Linux I2C bus.
-    LinuxI2c(std::path::PathBuf),
-    /// A tty.
-    Tty(std::path::PathBuf),
-    /// The simulated robot's bus.
-    SimBus(SimBus),
-    /// A simulated robot's tty, by its name: the pty behind it may change when replugged.
-    SimTty(Arc<SimRobot>, &'static str),
+/// A kind of resource an actor owns: how to (re)open it, and what an open one is.
+pub trait Endpoint: Send + 'static {
+    /// The open resource: a bus or a line.
+    type Link: Send + 'static;
+    /// The name in logs and error texts.
+    fn name(&self) -> &str;
+    /// Opens the resource.
+    fn open(&self) -> Result<Self::Link, DeviceError>;
 }
 
-impl std::fmt::Debug for Opener {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Opener::LinuxI2c(p) => write!(f, "LinuxI2c({})", p.display()),
-            Opener::Tty(p) => write!(f, "Tty({})", p.display()),
-            Opener::SimBus(_) => f.write_str("SimBus"),
-            Opener::SimTty(_, name) => write!(f, "SimTty({name})"),
+/// One queued operation, with its typed reply sender inside.
+trait Job<E: Endpoint>: Send {
+    /// Whether the caller has given up.
+    fn abandoned(&self) -> bool;
+    /// Runs the operation; returns whether the link broke.
+    fn run(self: Box<Self>, link: &mut E::Link, endpoint: &mut E, deadline: Instant) -> bool;
+    /// Answers without running (the resource could not be opened).
+    fn fail(self: Box<Self>, error: DeviceError);
+}
+
+struct Typed<F, T> {
+    work: F,
+    reply: oneshot::Sender<Result<T, DeviceError>>,
+}
+
+impl<E, F, T> Job<E> for Typed<F, T>
+where
+    E: Endpoint,
+    F: FnOnce(&mut E::Link, &mut E, Instant) -> Result<T, DeviceError> + Send,
+    T: Send,
+{
+    fn abandoned(&self) -> bool {
+        self.reply.is_closed()
+    }
+
+    fn run(self: Box<Self>, link: &mut E::Link, endpoint: &mut E, deadline: Instant) -> bool {
+        let result = (self.work)(link, endpoint, deadline);
+        let broke = match &result {
+            Err(e) if e.is_link_failure() => {
+                tracing::warn!(device = endpoint.name(), error = %e, "link failed; will reopen on the next request");
+                true
+            }
+            _ => false,
+        };
+        // The caller may have timed out meanwhile; nothing more to do then.
+        let _ = self.reply.send(result);
+        broke
+    }
+
+    fn fail(self: Box<Self>, error: DeviceError) {
+        let _ = self.reply.send(Err(error));
+    }
+}
+
+struct Queued<E: Endpoint> {
+    job: Box<dyn Job<E>>,
+    deadline: Instant,
+}
+
+struct Shared<E: Endpoint> {
+    name: String,
+    tx: SyncSender<Queued<E>>,
+}
+
+/// A reference to a running actor; clones share it, and the actor ends with the last one.
+pub struct DeviceHandle<E: Endpoint> {
+    shared: Arc<Shared<E>>,
+}
+
+impl<E: Endpoint> Clone for DeviceHandle<E> {
+    fn clone(&self) -> Self {
+        DeviceHandle {
+            shared: Arc::clone(&self.shared),
         }
     }
 }
 
-enum Resource {
-    I2c(Box<dyn I2cBus>),
-    Serial(Box<dyn SerialLine>),
-}
-
-impl Opener {
-    fn open(&self, name: &str, settings: &LineSettings) -> Result<Resource, DeviceError> {
-        let link = |source: std::io::Error| DeviceError::Link {
-            resource: name.to_string(),
-            source,
-        };
-        Ok(match self {
-            Opener::LinuxI2c(path) => Resource::I2c(i2c::open_linux(path).map_err(link)?),
-            Opener::Tty(path) => Resource::Serial(serial::open_tty(path, settings).map_err(link)?),
-            Opener::SimBus(bus) => Resource::I2c(Box::new(HalBus(bus.clone()))),
-            Opener::SimTty(robot, tty) => {
-                let path = robot.tty_path(tty).ok_or_else(|| {
-                    link(std::io::Error::new(
-                        std::io::ErrorKind::NotFound,
-                        "the simulated tty is unplugged",
-                    ))
-                })?;
-                Resource::Serial(serial::open_tty(&path, settings).map_err(link)?)
-            }
-        })
-    }
-}
-
-/// What a job's caller gets back.
-pub type JobResult = Result<DeviceReply, DeviceError>;
-
-struct Job {
-    op: DeviceOp,
-    deadline: Instant,
-    reply: oneshot::Sender<JobResult>,
-}
-
-/// The settings an actor runs with.
-#[derive(Debug, Clone, Copy)]
-pub struct ActorConfig {
-    /// Jobs that may wait in the queue.
-    pub queue: usize,
-    /// Serial read timing.
-    pub timing: SerialTiming,
-}
-
-struct Shared {
-    name: String,
-    tx: SyncSender<Job>,
-}
-
-/// A reference to a running actor; clones share it, and the actor ends with the last one.
-#[derive(Clone)]
-pub struct DeviceHandle {
-    shared: Arc<Shared>,
-}
-
-impl std::fmt::Debug for DeviceHandle {
+impl<E: Endpoint> std::fmt::Debug for DeviceHandle<E> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("DeviceHandle")
             .field("name", &self.shared.name)
@@ -107,27 +99,25 @@ impl std::fmt::Debug for DeviceHandle {
 }
 
 /// A weak reference, for the registry.
-#[derive(Clone)]
-pub(crate) struct WeakHandle(std::sync::Weak<Shared>);
+pub(crate) struct WeakHandle<E: Endpoint>(std::sync::Weak<Shared<E>>);
 
-impl WeakHandle {
-    pub(crate) fn upgrade(&self) -> Option<DeviceHandle> {
+impl<E: Endpoint> WeakHandle<E> {
+    pub(crate) fn upgrade(&self) -> Option<DeviceHandle<E>> {
         self.0.upgrade().map(|shared| DeviceHandle { shared })
     }
 }
 
-impl DeviceHandle {
-    /// Starts an actor for a resource. `previous` is the thread of an earlier actor for the
-    /// same resource: the new one waits for it, so the resource is closed before it reopens.
+impl<E: Endpoint> DeviceHandle<E> {
+    /// Starts an actor for a resource with room for `queue` jobs. `previous` is the thread of
+    /// an earlier actor for the same resource: the new one waits for it, so the resource is
+    /// closed before it reopens.
     pub(crate) fn spawn(
-        name: &str,
-        opener: Opener,
-        settings: LineSettings,
-        config: ActorConfig,
+        endpoint: E,
+        queue: usize,
         previous: Option<JoinHandle<()>>,
-    ) -> std::io::Result<(DeviceHandle, JoinHandle<()>)> {
-        let (tx, rx) = mpsc::sync_channel(config.queue.max(1));
-        let thread_name = name.to_string();
+    ) -> std::io::Result<(DeviceHandle<E>, JoinHandle<()>)> {
+        let (tx, rx) = mpsc::sync_channel(queue.max(1));
+        let name = endpoint.name().to_string();
         let thread = std::thread::Builder::new()
             .name(format!("device {name}"))
             .spawn(move || {
@@ -135,39 +125,39 @@ impl DeviceHandle {
                     // A panic there was reported already; the resource is released either way.
                     let _ = previous.join();
                 }
-                serve(&thread_name, opener, settings, config.timing, rx);
+                serve(endpoint, rx);
             })?;
         let handle = DeviceHandle {
-            shared: Arc::new(Shared {
-                name: name.to_string(),
-                tx,
-            }),
+            shared: Arc::new(Shared { name, tx }),
         };
         Ok((handle, thread))
     }
 
-    pub(crate) fn downgrade(&self) -> WeakHandle {
+    pub(crate) fn downgrade(&self) -> WeakHandle<E> {
         WeakHandle(Arc::downgrade(&self.shared))
     }
 
-    /// Runs an operation with a deadline `timeout` from now.
-    pub async fn call(&self, op: DeviceOp, timeout: Duration) -> JobResult {
+    /// The resource's name.
+    pub fn name(&self) -> &str {
+        &self.shared.name
+    }
+
+    /// Runs `work` on the device thread with the open resource, within `timeout` from now.
+    pub async fn call<T, F>(&self, timeout: Duration, work: F) -> Result<T, DeviceError>
+    where
+        F: FnOnce(&mut E::Link, &mut E, Instant) -> Result<T, DeviceError> + Send + 'static,
+        T: Send + 'static,
+    {
         let deadline = Instant::now() + timeout;
         let (reply, rx) = oneshot::channel();
-        let job = Job {
-            op,
+        let job = Queued {
+            job: Box::new(Typed { work, reply }),
             deadline,
-            reply,
         };
         match self.shared.tx.try_send(job) {
             Ok(()) => {}
             Err(TrySendError::Full(_)) => return Err(DeviceError::Busy(self.shared.name.clone())),
-            Err(TrySendError::Disconnected(_)) => {
-                return Err(DeviceError::Link {
-                    resource: self.shared.name.clone(),
-                    source: std::io::Error::other("device thread has stopped"),
-                })
-            }
+            Err(TrySendError::Disconnected(_)) => return Err(self.stopped()),
         }
         // A fresh timer per call, on purpose: registering one that is due before any other
         // wakes the network thread parked in the I/O driver, and that thread is then awake
@@ -175,16 +165,19 @@ impl DeviceHandle {
         // (BENCHMARKS.md, third round).
         match tokio::time::timeout(timeout, rx).await {
             Ok(Ok(result)) => result,
-            Ok(Err(_)) => Err(DeviceError::Link {
+            Ok(Err(_)) => Err(self.stopped()),
+            Err(_) => Err(DeviceError::Timeout(Timeout::Operation {
                 resource: self.shared.name.clone(),
-                source: std::io::Error::other("device thread has stopped"),
-            }),
-            Err(_) => Err(DeviceError::Timeout(format!(
-                "{} did not complete within {} ms",
-                self.shared.name,
-                timeout.as_millis()
-            ))),
+                after: timeout,
+            })),
         }
+    }
+
+    fn stopped(&self) -> DeviceError {
+        DeviceError::link(
+            &self.shared.name,
+            std::io::Error::other("device thread has stopped"),
+        )
     }
 }
 
@@ -194,7 +187,7 @@ impl DeviceHandle {
 const LINGER: Duration = Duration::from_micros(50);
 
 /// The next job, or `None` once every handle is gone.
-fn next_job(rx: &Receiver<Job>) -> Option<Job> {
+fn next_job<T>(rx: &Receiver<T>) -> Option<T> {
     let until = Instant::now() + LINGER;
     loop {
         match rx.try_recv() {
@@ -206,48 +199,30 @@ fn next_job(rx: &Receiver<Job>) -> Option<Job> {
     }
 }
 
-fn serve(
-    name: &str,
-    opener: Opener,
-    mut settings: LineSettings,
-    timing: SerialTiming,
-    rx: Receiver<Job>,
-) {
-    let mut resource: Option<Resource> = None;
+fn serve<E: Endpoint>(mut endpoint: E, rx: Receiver<Queued<E>>) {
+    let mut link: Option<E::Link> = None;
     // Ends when every handle is gone: that is the reference count.
-    while let Some(job) = next_job(&rx) {
-        if job.reply.is_closed() || Instant::now() >= job.deadline {
+    while let Some(Queued { job, deadline }) = next_job(&rx) {
+        if job.abandoned() || Instant::now() >= deadline {
             continue;
         }
-        if resource.is_none() {
-            match opener.open(name, &settings) {
-                Ok(r) => {
-                    tracing::debug!(device = name, "opened");
-                    resource = Some(r);
+        let open = match link.take() {
+            Some(open) => open,
+            None => match endpoint.open() {
+                Ok(open) => {
+                    tracing::debug!(device = endpoint.name(), "opened");
+                    open
                 }
                 Err(e) => {
-                    let _ = job.reply.send(Err(e));
+                    job.fail(e);
                     continue;
                 }
-            }
-        }
-        let result = match resource.as_mut() {
-            Some(Resource::I2c(bus)) => i2c::execute(bus.as_mut(), name, &job.op, job.deadline),
-            Some(Resource::Serial(line)) => serial::execute(line.as_mut(), name, &job.op, timing),
-            None => continue,
+            },
         };
-        if let (DeviceOp::SerialConfigure(s), Ok(_)) = (&job.op, &result) {
-            // Kept so a reopen after a hangup restores the line.
-            settings = *s;
+        let mut open = open;
+        if !job.run(&mut open, &mut endpoint, deadline) {
+            link = Some(open);
         }
-        if let Err(e) = &result {
-            if e.is_link_failure() {
-                tracing::warn!(device = name, error = %e, "link failed; will reopen on the next request");
-                resource = None;
-            }
-        }
-        // The caller may have timed out meanwhile; nothing more to do then.
-        let _ = job.reply.send(result);
     }
-    tracing::debug!(device = name, "closed");
+    tracing::debug!(device = endpoint.name(), "closed");
 }

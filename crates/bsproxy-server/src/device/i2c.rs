@@ -1,23 +1,26 @@
 //! The I2C side: a small synchronous bus trait, an adapter for any embedded-hal 1.0 `I2c` (the
 //! Linux `/dev/i2c-N` through linux-embedded-hal, whose transactions are one `I2C_RDWR`, and the
-//! simulator's bus), and what each operation does on a bus.
+//! simulator's bus) that keeps the bus's `ErrorKind`, and the typed operations of an I2C actor.
 
-use std::time::Instant;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
-use bsproxy_proto::brainpack;
-use bsproxy_proto::I2cAddr;
+use bsproxy_proto::device::i2c::{BusFault, OnI2c};
+use bsproxy_proto::device::I2cCommand;
+use bsproxy_proto::{CommandReply, DevType, I2cAddr, ReadLen};
+use bsproxy_sim::SimBus;
 use embedded_hal::i2c::{Error as _, ErrorKind, Operation};
 
-use super::error::DeviceError;
-use super::ops::{DeviceOp, DeviceReply};
+use super::actor::{DeviceHandle, Endpoint};
+use super::error::{DeviceError, Timeout};
 
 /// Why a transfer failed, as the bus reports it.
 #[derive(Debug)]
-pub enum BusError {
-    /// No acknowledge (address or data).
-    Nack,
-    /// Anything else: the link is in trouble.
-    Io(std::io::Error),
+pub struct BusError {
+    /// embedded-hal's classification.
+    pub kind: ErrorKind,
+    /// The driver's own words.
+    pub detail: String,
 }
 
 /// An I2C bus: one combined transaction at a time, atomic on the wire.
@@ -36,17 +39,69 @@ where
     T::Error: std::fmt::Display,
 {
     fn transaction(&mut self, addr: u8, ops: &mut [Operation<'_>]) -> Result<(), BusError> {
-        self.0.transaction(addr, ops).map_err(|e| match e.kind() {
-            ErrorKind::NoAcknowledge(_) => BusError::Nack,
-            _ => BusError::Io(std::io::Error::other(e.to_string())),
+        self.0.transaction(addr, ops).map_err(|e| BusError {
+            kind: e.kind(),
+            detail: e.to_string(),
         })
     }
 }
 
-/// Opens a Linux I2C bus.
-pub fn open_linux(path: &std::path::Path) -> std::io::Result<Box<dyn I2cBus>> {
-    let dev = linux_embedded_hal::I2cdev::new(path).map_err(std::io::Error::other)?;
-    Ok(Box::new(HalBus(dev)))
+/// Where an I2C bus comes from.
+#[derive(Debug, Clone)]
+pub enum I2cOpener {
+    /// A Linux `/dev/i2c-N`, by its canonical path.
+    Linux(PathBuf),
+    /// The simulated robot's bus.
+    Sim(SimBus),
+}
+
+/// An I2C bus as an actor owns it.
+#[derive(Debug)]
+pub struct I2cEndpoint {
+    name: String,
+    opener: I2cOpener,
+}
+
+impl I2cEndpoint {
+    /// The bus `name`, opened through `opener`.
+    pub fn new(name: &str, opener: I2cOpener) -> I2cEndpoint {
+        I2cEndpoint {
+            name: name.to_string(),
+            opener,
+        }
+    }
+}
+
+impl Endpoint for I2cEndpoint {
+    type Link = Box<dyn I2cBus>;
+
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn open(&self) -> Result<Box<dyn I2cBus>, DeviceError> {
+        Ok(match &self.opener {
+            I2cOpener::Linux(path) => {
+                let dev = linux_embedded_hal::I2cdev::new(path)
+                    .map_err(|e| DeviceError::link(&self.name, std::io::Error::other(e)))?;
+                Box::new(HalBus(dev))
+            }
+            I2cOpener::Sim(bus) => Box::new(HalBus(bus.clone())),
+        })
+    }
+}
+
+/// The actor of an I2C bus.
+pub type I2cHandle = DeviceHandle<I2cEndpoint>;
+
+fn fault(kind: ErrorKind) -> Option<BusFault> {
+    match kind {
+        ErrorKind::NoAcknowledge(_) => Some(BusFault::NoAcknowledge),
+        ErrorKind::ArbitrationLoss => Some(BusFault::ArbitrationLoss),
+        ErrorKind::Bus => Some(BusFault::Bus),
+        ErrorKind::Overrun => Some(BusFault::Overrun),
+        _ => None,
+    }
 }
 
 fn run(
@@ -55,103 +110,150 @@ fn run(
     addr: I2cAddr,
     ops: &mut [Operation<'_>],
 ) -> Result<(), DeviceError> {
-    bus.transaction(addr.get(), ops).map_err(|e| match e {
-        BusError::Nack => DeviceError::Nack { addr: addr.get() },
-        BusError::Io(source) => DeviceError::Link {
-            resource: name.to_string(),
-            source,
-        },
-    })
+    bus.transaction(addr.get(), ops)
+        .map_err(|e| match fault(e.kind) {
+            Some(fault) => DeviceError::Bus { addr, fault },
+            // What embedded-hal cannot name is taken as the adapter in trouble.
+            None => DeviceError::link(name, std::io::Error::other(e.detail)),
+        })
 }
 
-/// Carries out an I2C operation. `deadline` bounds the scan, which is many transfers.
-pub fn execute(
+/// A write then a read as one transaction; either may be empty.
+fn write_read(
     bus: &mut dyn I2cBus,
     name: &str,
-    op: &DeviceOp,
-    deadline: Instant,
-) -> Result<DeviceReply, DeviceError> {
-    match op {
-        DeviceOp::Ensure => Ok(DeviceReply::Done),
-        DeviceOp::I2cProbe(addr) => {
-            run(bus, name, *addr, &mut [Operation::Write(&[])])?;
-            Ok(DeviceReply::Done)
+    addr: I2cAddr,
+    data: &[u8],
+    buf: &mut [u8],
+) -> Result<(), DeviceError> {
+    match (data.is_empty(), buf.is_empty()) {
+        (true, true) => Ok(()),
+        (false, true) => run(bus, name, addr, &mut [Operation::Write(data)]),
+        (true, false) => run(bus, name, addr, &mut [Operation::Read(buf)]),
+        (false, false) => run(
+            bus,
+            name,
+            addr,
+            &mut [Operation::Write(data), Operation::Read(buf)],
+        ),
+    }
+}
+
+fn is_nack(e: &DeviceError) -> bool {
+    matches!(
+        e,
+        DeviceError::Bus {
+            fault: BusFault::NoAcknowledge,
+            ..
         }
-        DeviceOp::I2cRead { addr, len } => {
-            let mut buf = vec![0u8; len.len()];
-            if !buf.is_empty() {
-                run(bus, name, *addr, &mut [Operation::Read(&mut buf)])?;
+    )
+}
+
+impl I2cHandle {
+    /// Whether a device acknowledges `addr` (a zero-length write).
+    pub async fn probe(&self, timeout: Duration, addr: I2cAddr) -> Result<bool, DeviceError> {
+        self.call(timeout, move |bus, ep, _| {
+            match run(bus.as_mut(), ep.name(), addr, &mut [Operation::Write(&[])]) {
+                Ok(()) => Ok(true),
+                Err(e) if is_nack(&e) => Ok(false),
+                Err(e) => Err(e),
             }
-            Ok(DeviceReply::Bytes(buf))
-        }
-        DeviceOp::I2cWrite { addr, data } => {
-            run(bus, name, *addr, &mut [Operation::Write(data)])?;
-            Ok(DeviceReply::Written(data.len()))
-        }
-        DeviceOp::I2cTrans { addr, data, len } => {
+        })
+        .await
+    }
+
+    /// Opens the bus if it is not open.
+    pub async fn ensure_open(&self, timeout: Duration) -> Result<(), DeviceError> {
+        self.call(timeout, |_, _, _| Ok(())).await
+    }
+
+    /// A raw read of `len` bytes.
+    pub async fn read(
+        &self,
+        timeout: Duration,
+        addr: I2cAddr,
+        len: ReadLen,
+    ) -> Result<Vec<u8>, DeviceError> {
+        self.transaction(timeout, addr, Vec::new(), len).await
+    }
+
+    /// A raw write; returns the bytes written.
+    pub async fn write(
+        &self,
+        timeout: Duration,
+        addr: I2cAddr,
+        data: Vec<u8>,
+    ) -> Result<usize, DeviceError> {
+        self.call(timeout, move |bus, ep, _| {
+            run(
+                bus.as_mut(),
+                ep.name(),
+                addr,
+                &mut [Operation::Write(&data)],
+            )?;
+            Ok(data.len())
+        })
+        .await
+    }
+
+    /// A combined write-then-read, one transaction with a repeated start.
+    pub async fn transaction(
+        &self,
+        timeout: Duration,
+        addr: I2cAddr,
+        data: Vec<u8>,
+        len: ReadLen,
+    ) -> Result<Vec<u8>, DeviceError> {
+        self.call(timeout, move |bus, ep, _| {
             let mut buf = vec![0u8; len.len()];
-            match (data.is_empty(), buf.is_empty()) {
-                (true, true) => {}
-                (false, true) => run(bus, name, *addr, &mut [Operation::Write(data)])?,
-                (true, false) => run(bus, name, *addr, &mut [Operation::Read(&mut buf)])?,
-                (false, false) => run(
-                    bus,
-                    name,
-                    *addr,
-                    &mut [Operation::Write(data), Operation::Read(&mut buf)],
-                )?,
-            }
-            Ok(DeviceReply::Bytes(buf))
-        }
-        DeviceOp::I2cScan => {
+            write_read(bus.as_mut(), ep.name(), addr, &data, &mut buf)?;
+            Ok(buf)
+        })
+        .await
+    }
+
+    /// The addresses 0x08..0x77 that acknowledge, within the deadline.
+    pub async fn scan(&self, timeout: Duration) -> Result<Vec<I2cAddr>, DeviceError> {
+        self.call(timeout, |bus, ep, deadline| {
             let mut found = Vec::new();
             for addr in I2cAddr::scan_range() {
                 if Instant::now() > deadline {
-                    return Err(DeviceError::Timeout(format!(
-                        "scan of {name} stopped at 0x{:02x}",
-                        addr.get()
-                    )));
+                    return Err(DeviceError::Timeout(Timeout::Scan {
+                        resource: ep.name().to_string(),
+                        at: addr,
+                    }));
                 }
-                match run(bus, name, addr, &mut [Operation::Write(&[])]) {
+                match run(bus.as_mut(), ep.name(), addr, &mut [Operation::Write(&[])]) {
                     Ok(()) => found.push(addr),
-                    Err(DeviceError::Nack { .. }) => {}
+                    Err(e) if is_nack(&e) => {}
                     Err(e) => return Err(e),
                 }
             }
-            Ok(DeviceReply::Scan(found))
-        }
-        DeviceOp::Brainpack { addr, kind, cmd } => {
-            let exchange = brainpack::exchange(*kind, *cmd);
-            let mut reply = vec![0u8; exchange.read_len];
-            if reply.is_empty() {
-                run(bus, name, *addr, &mut [Operation::Write(exchange.write())])?;
-            } else {
-                run(
-                    bus,
-                    name,
-                    *addr,
-                    &mut [
-                        Operation::Write(exchange.write()),
-                        Operation::Read(&mut reply),
-                    ],
-                )?;
-            }
-            brainpack::parse_reply(*kind, *cmd, &reply)
-                .map(DeviceReply::Command)
-                .map_err(|e| {
-                    DeviceError::Refused(format!(
-                        "{} at 0x{:02x}: {e}",
-                        kind.dev_type(),
-                        addr.get()
-                    ))
-                })
-        }
-        DeviceOp::SerialRead { .. }
-        | DeviceOp::SerialWrite { .. }
-        | DeviceOp::SerialTrans { .. }
-        | DeviceOp::SerialConfigure(_)
-        | DeviceOp::Rcb3(_) => Err(DeviceError::Unsupported(format!(
-            "{name} is an I2C bus, not a serial port"
-        ))),
+            Ok(found)
+        })
+        .await
+    }
+
+    /// A device command of a `dev` at `addr`, through its firmware exchange.
+    pub async fn command(
+        &self,
+        timeout: Duration,
+        dev: DevType,
+        addr: I2cAddr,
+        command: I2cCommand,
+    ) -> Result<CommandReply, DeviceError> {
+        self.call(timeout, move |bus, ep, _| {
+            let exchange = command.exchange();
+            let mut reply = [0u8; MAX_REPLY];
+            let read = reply.get_mut(..exchange.read_len).unwrap_or_default();
+            write_read(bus.as_mut(), ep.name(), addr, exchange.write(), read)?;
+            command
+                .parse(read)
+                .map_err(|source| DeviceError::I2cFirmware { dev, addr, source })
+        })
+        .await
     }
 }
+
+/// The longest reply a device command reads: what a response body could carry.
+const MAX_REPLY: usize = bsproxy_proto::limits::MAX_READ_LEN;

@@ -2,20 +2,19 @@
 //! found through the [`registry`] by its canonical key, shared and reference counted across
 //! clients, and closed when the last handle to it goes.
 //!
-//! - [`ops`]: the operations a request turns into, and their results.
+//! - [`actor`]: the thread that owns a resource, with its queue, deadlines and typed replies.
+//! - [`i2c`], [`serial`]: the two kinds of resource and their typed operations.
 //! - [`error`]: device errors, keeping a refusal apart from a broken link.
-//! - [`i2c`], [`serial`]: the backends and what each operation does on them.
-//! - [`actor`]: the thread that owns a resource, with its queue and deadlines.
 //! - [`registry`]: the shared table of open resources.
 
 pub mod actor;
 pub mod error;
 pub mod i2c;
-pub mod ops;
 pub mod registry;
 pub mod serial;
 
 pub use actor::DeviceHandle;
 pub use error::DeviceError;
-pub use ops::{DeviceOp, DeviceReply};
+pub use i2c::I2cHandle;
 pub use registry::{Registry, ResourceKey};
+pub use serial::SerialHandle;

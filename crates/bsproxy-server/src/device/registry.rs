@@ -3,15 +3,14 @@
 //! registry holds only weak references; the handles in the connections' tables hold the
 //! resource open.
 
+use std::any::Any;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::LineSettings;
-
-use super::actor::{ActorConfig, DeviceHandle, Opener, WeakHandle};
+use super::actor::{DeviceHandle, Endpoint, WeakHandle};
 
 /// The identity of a system resource.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -26,15 +25,39 @@ pub enum ResourceKey {
     SimTty(&'static str),
 }
 
+/// An actor's weak handle with its type erased, so buses and ttys share one table.
+trait Weak: Send {
+    fn alive(&self) -> bool;
+    fn as_any(&self) -> &dyn Any;
+}
+
+impl<E: Endpoint> Weak for WeakHandle<E> {
+    fn alive(&self) -> bool {
+        self.upgrade().is_some()
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
 struct Entry {
-    handle: WeakHandle,
+    handle: Box<dyn Weak>,
     thread: Option<JoinHandle<()>>,
+}
+
+impl Entry {
+    fn upgrade<E: Endpoint>(&self) -> Option<DeviceHandle<E>> {
+        self.handle
+            .as_any()
+            .downcast_ref::<WeakHandle<E>>()
+            .and_then(WeakHandle::upgrade)
+    }
 }
 
 /// The registry.
 pub struct Registry {
     entries: Mutex<HashMap<ResourceKey, Entry>>,
-    config: ActorConfig,
+    queue: usize,
 }
 
 impl std::fmt::Debug for Registry {
@@ -50,37 +73,33 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 }
 
 impl Registry {
-    /// An empty registry whose actors run with `config`.
-    pub fn new(config: ActorConfig) -> Registry {
+    /// An empty registry whose actors queue up to `queue` jobs each.
+    pub fn new(queue: usize) -> Registry {
         Registry {
             entries: Mutex::new(HashMap::new()),
-            config,
+            queue,
         }
     }
 
-    /// The actor for a resource, started if none is running. `settings` are the line settings
-    /// a new serial actor opens with.
-    pub fn handle(
+    /// The actor for a resource, started on `endpoint()` if none is running.
+    pub fn handle<E: Endpoint>(
         &self,
         key: ResourceKey,
-        name: &str,
-        opener: Opener,
-        settings: LineSettings,
-    ) -> std::io::Result<DeviceHandle> {
+        endpoint: impl FnOnce() -> E,
+    ) -> std::io::Result<DeviceHandle<E>> {
         let mut entries = lock(&self.entries);
-        if let Some(handle) = entries.get(&key).and_then(|e| e.handle.upgrade()) {
+        if let Some(handle) = entries.get(&key).and_then(Entry::upgrade::<E>) {
             return Ok(handle);
         }
         // Forget actors that have finished; a stopping one is handed to its successor.
-        entries.retain(|_, e| {
-            e.handle.upgrade().is_some() || e.thread.as_ref().is_some_and(|t| !t.is_finished())
-        });
+        entries
+            .retain(|_, e| e.handle.alive() || e.thread.as_ref().is_some_and(|t| !t.is_finished()));
         let previous = entries.get_mut(&key).and_then(|e| e.thread.take());
-        let (handle, thread) = DeviceHandle::spawn(name, opener, settings, self.config, previous)?;
+        let (handle, thread) = DeviceHandle::spawn(endpoint(), self.queue, previous)?;
         entries.insert(
             key,
             Entry {
-                handle: handle.downgrade(),
+                handle: Box::new(handle.downgrade()),
                 thread: Some(thread),
             },
         );
@@ -91,7 +110,7 @@ impl Registry {
     pub fn open_count(&self) -> usize {
         lock(&self.entries)
             .values()
-            .filter(|e| e.handle.upgrade().is_some())
+            .filter(|e| e.handle.alive())
             .count()
     }
 

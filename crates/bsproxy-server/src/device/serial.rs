@@ -1,17 +1,21 @@
 //! The serial side: a small synchronous line trait, its implementation on a tty through the
-//! `serialport` crate (exclusive open, as for `/dev/ttyUSB0`), and what each operation does on
-//! a line, the RCB-3 exchange of SPEC §7.5 included.
+//! `serialport` crate (exclusive open, as for `/dev/ttyUSB0`), and the typed operations of a
+//! serial actor, device commands (the RCB-3's) run by their exchange of bsproxy-proto.
 
 use std::io::{self, Read, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use bsproxy_proto::device::serial::{OnSerial, SerialExchange};
+use bsproxy_proto::device::SerialCommand;
 use bsproxy_proto::line::{DataBits, LineSettings, Parity, StopBits};
-use bsproxy_proto::{rcb3, Rcb3Command};
+use bsproxy_proto::{CommandReply, ReadLen};
+use bsproxy_sim::SimRobot;
 use serialport::{ClearBuffer, FlowControl, SerialPort, TTYPort};
 
-use super::error::DeviceError;
-use super::ops::{DeviceOp, DeviceReply};
+use super::actor::{DeviceHandle, Endpoint};
+use super::error::{DeviceError, Timeout};
 
 /// How long a write may take before the line counts as stuck.
 const WRITE_TIMEOUT: Duration = Duration::from_secs(1);
@@ -32,16 +36,19 @@ pub trait SerialLine: Send {
 #[derive(Debug)]
 pub struct TtyLine(TTYPort);
 
-fn flow_control(settings: &LineSettings) -> io::Result<FlowControl> {
+fn flow_control(settings: &LineSettings) -> Result<FlowControl, &'static str> {
     match (settings.xonxoff, settings.rtscts) {
         (false, false) => Ok(FlowControl::None),
         (true, false) => Ok(FlowControl::Software),
         (false, true) => Ok(FlowControl::Hardware),
-        (true, true) => Err(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            "xonxoff and rtscts cannot both be on: a tty does one flow control at a time",
-        )),
+        (true, true) => {
+            Err("xonxoff and rtscts cannot both be on: a tty does one flow control at a time")
+        }
     }
+}
+
+fn flow_control_io(settings: &LineSettings) -> io::Result<FlowControl> {
+    flow_control(settings).map_err(|reason| io::Error::new(io::ErrorKind::InvalidInput, reason))
 }
 
 fn data_bits(bits: DataBits) -> serialport::DataBits {
@@ -78,7 +85,7 @@ pub fn open_tty(path: &Path, settings: &LineSettings) -> io::Result<Box<dyn Seri
         .data_bits(data_bits(settings.data_bits))
         .parity(parity(settings.parity))
         .stop_bits(stop_bits(settings.stop_bits))
-        .flow_control(flow_control(settings)?)
+        .flow_control(flow_control_io(settings)?)
         .timeout(WRITE_TIMEOUT)
         .open_native()
         .map_err(to_io)?;
@@ -127,7 +134,7 @@ impl SerialLine for TtyLine {
             .set_stop_bits(stop_bits(settings.stop_bits))
             .map_err(to_io)?;
         self.0
-            .set_flow_control(flow_control(settings)?)
+            .set_flow_control(flow_control_io(settings)?)
             .map_err(to_io)
     }
 
@@ -136,130 +143,219 @@ impl SerialLine for TtyLine {
     }
 }
 
-/// What a serial operation needs besides the line.
-#[derive(Debug, Clone, Copy)]
-pub struct SerialTiming {
-    /// How long a raw read waits for `rlen` bytes.
-    pub read_timeout: Duration,
+/// Where a tty comes from.
+#[derive(Debug, Clone)]
+pub enum TtyOpener {
+    /// A real tty, by its canonical path.
+    Path(PathBuf),
+    /// A simulated robot's tty, by its name: the pty behind it may change when replugged.
+    Sim(Arc<SimRobot>, &'static str),
 }
 
-/// Carries out a serial operation on a line.
-pub fn execute(
-    line: &mut dyn SerialLine,
-    name: &str,
-    op: &DeviceOp,
-    timing: SerialTiming,
-) -> Result<DeviceReply, DeviceError> {
-    let link = |source: io::Error| DeviceError::Link {
-        resource: name.to_string(),
-        source,
-    };
-    match op {
-        DeviceOp::Ensure => Ok(DeviceReply::Done),
-        DeviceOp::SerialRead { len } => read_within(line, len.len(), timing)
-            .map(DeviceReply::Bytes)
-            .map_err(link),
-        DeviceOp::SerialWrite { data } => {
-            line.write_all(data).map_err(link)?;
-            Ok(DeviceReply::Written(data.len()))
+/// A tty as an actor owns it: where it comes from, and the line settings it (re)opens with.
+#[derive(Debug)]
+pub struct SerialEndpoint {
+    name: String,
+    opener: TtyOpener,
+    settings: LineSettings,
+    read_timeout: Duration,
+}
+
+impl SerialEndpoint {
+    /// The tty `name`, opened through `opener` with `settings`; raw reads wait `read_timeout`.
+    pub fn new(
+        name: &str,
+        opener: TtyOpener,
+        settings: LineSettings,
+        read_timeout: Duration,
+    ) -> SerialEndpoint {
+        SerialEndpoint {
+            name: name.to_string(),
+            opener,
+            settings,
+            read_timeout,
         }
-        DeviceOp::SerialTrans { data, len } => {
-            line.write_all(data).map_err(link)?;
-            read_within(line, len.len(), timing)
-                .map(DeviceReply::Bytes)
-                .map_err(link)
-        }
-        DeviceOp::SerialConfigure(settings) => match line.configure(settings) {
-            Ok(()) => Ok(DeviceReply::Done),
-            Err(e) if e.kind() == io::ErrorKind::InvalidInput => {
-                Err(DeviceError::Unsupported(format!("{name}: {e}")))
-            }
-            Err(e) => Err(link(e)),
-        },
-        DeviceOp::Rcb3(cmd) => rcb3_exchange(line, name, *cmd).map(DeviceReply::Command),
-        DeviceOp::I2cProbe(_)
-        | DeviceOp::I2cRead { .. }
-        | DeviceOp::I2cWrite { .. }
-        | DeviceOp::I2cTrans { .. }
-        | DeviceOp::I2cScan
-        | DeviceOp::Brainpack { .. } => Err(DeviceError::Unsupported(format!(
-            "{name} is a serial port, not an I2C bus"
-        ))),
     }
 }
 
-/// A raw read: up to `len` bytes, what has arrived when they are in or the read timeout passes.
-fn read_within(line: &mut dyn SerialLine, len: usize, timing: SerialTiming) -> io::Result<Vec<u8>> {
+impl Endpoint for SerialEndpoint {
+    type Link = Box<dyn SerialLine>;
+
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn open(&self) -> Result<Box<dyn SerialLine>, DeviceError> {
+        let link = |source| DeviceError::link(&self.name, source);
+        match &self.opener {
+            TtyOpener::Path(path) => open_tty(path, &self.settings).map_err(link),
+            TtyOpener::Sim(robot, tty) => {
+                let path = robot.tty_path(tty).ok_or_else(|| {
+                    link(io::Error::new(
+                        io::ErrorKind::NotFound,
+                        "the simulated tty is unplugged",
+                    ))
+                })?;
+                open_tty(&path, &self.settings).map_err(link)
+            }
+        }
+    }
+}
+
+/// The actor of a tty.
+pub type SerialHandle = DeviceHandle<SerialEndpoint>;
+
+/// A raw read: up to `len` bytes, what has arrived when they are in or `wait` passes.
+fn read_within(line: &mut dyn SerialLine, len: usize, wait: Duration) -> io::Result<Vec<u8>> {
     let mut buf = vec![0u8; len];
-    let n = line.read_until(&mut buf, Instant::now() + timing.read_timeout)?;
+    let n = line.read_until(&mut buf, Instant::now() + wait)?;
     buf.truncate(n);
     Ok(buf)
 }
 
-enum HandshakeError {
-    Link(io::Error),
-    Failed(DeviceError),
-}
-
-/// Tries of the handshake: a board holding a partial frame (garbage a client wrote) swallows
-/// the first handshake byte into it; by the time the echo has not come it has dropped that
-/// frame after 50 ms of silence, so a second try gets through.
-const HANDSHAKE_TRIES: usize = 2;
-
-/// Clears stale input, writes the handshake byte and checks its echo.
-fn handshake(line: &mut dyn SerialLine, name: &str) -> Result<(), HandshakeError> {
-    let ack_wait = Duration::from_millis(rcb3::ACK_TIMEOUT_MS);
-    for _ in 0..HANDSHAKE_TRIES {
-        line.clear_input().map_err(HandshakeError::Link)?;
-        line.write_all(&[rcb3::HANDSHAKE])
-            .map_err(HandshakeError::Link)?;
-        let mut echo = [0u8; 1];
-        let got = line
-            .read_until(&mut echo, Instant::now() + ack_wait)
-            .map_err(HandshakeError::Link)?;
-        if got == 1 {
-            return rcb3::check_handshake(echo.first().copied().unwrap_or_default()).map_err(|e| {
-                HandshakeError::Failed(DeviceError::Refused(format!("{e} (handshake)")))
-            });
-        }
+impl SerialHandle {
+    /// Opens the tty if it is not open.
+    pub async fn ensure_open(&self, timeout: Duration) -> Result<(), DeviceError> {
+        self.call(timeout, |_, _, _| Ok(())).await
     }
-    Err(HandshakeError::Failed(DeviceError::Timeout(format!(
-        "RCB-3 on {name} did not echo the handshake within {} ms ({HANDSHAKE_TRIES} tries)",
-        rcb3::ACK_TIMEOUT_MS
-    ))))
+
+    /// Up to `len` bytes within the read timeout.
+    pub async fn read(&self, timeout: Duration, len: ReadLen) -> Result<Vec<u8>, DeviceError> {
+        self.call(timeout, move |line, ep, _| {
+            read_within(line.as_mut(), len.len(), ep.read_timeout)
+                .map_err(|e| DeviceError::link(&ep.name, e))
+        })
+        .await
+    }
+
+    /// Writes every byte; returns how many.
+    pub async fn write(&self, timeout: Duration, data: Vec<u8>) -> Result<usize, DeviceError> {
+        self.call(timeout, move |line, ep, _| {
+            line.write_all(&data)
+                .map_err(|e| DeviceError::link(&ep.name, e))?;
+            Ok(data.len())
+        })
+        .await
+    }
+
+    /// Writes, then reads up to `len` bytes, with no other client's I/O between.
+    pub async fn transaction(
+        &self,
+        timeout: Duration,
+        data: Vec<u8>,
+        len: ReadLen,
+    ) -> Result<Vec<u8>, DeviceError> {
+        self.call(timeout, move |line, ep, _| {
+            let link = |e| DeviceError::link(&ep.name, e);
+            line.write_all(&data).map_err(link)?;
+            read_within(line.as_mut(), len.len(), ep.read_timeout).map_err(link)
+        })
+        .await
+    }
+
+    /// Sets the line; the settings are kept so a reopen after a hang-up restores them.
+    pub async fn configure(
+        &self,
+        timeout: Duration,
+        settings: LineSettings,
+    ) -> Result<(), DeviceError> {
+        self.call(timeout, move |line, ep, _| {
+            flow_control(&settings).map_err(|reason| DeviceError::LineSettings {
+                resource: ep.name.clone(),
+                reason,
+            })?;
+            line.configure(&settings)
+                .map_err(|e| DeviceError::link(&ep.name, e))?;
+            ep.settings = settings;
+            Ok(())
+        })
+        .await
+    }
+
+    /// A device command through its exchange: stale input cleared, handshake, frame, reply.
+    pub async fn command(
+        &self,
+        timeout: Duration,
+        command: SerialCommand,
+    ) -> Result<CommandReply, DeviceError> {
+        self.call(timeout, move |line, ep, _| {
+            exchange(line.as_mut(), &ep.name, &command)
+        })
+        .await
+    }
 }
 
-/// One RCB-3 command: clear stale input, handshake, frame, reply (SPEC §7.5).
-fn rcb3_exchange(
+/// Clears stale input, writes the handshake byte and checks its echo, retrying on silence.
+fn handshake(
     line: &mut dyn SerialLine,
     name: &str,
-    cmd: Rcb3Command,
-) -> Result<bsproxy_proto::CommandReply, DeviceError> {
-    let link = |source: io::Error| DeviceError::Link {
-        resource: name.to_string(),
-        source,
+    exchange: &SerialExchange,
+) -> Result<(), DeviceError> {
+    let Some(handshake) = exchange.handshake else {
+        return line.clear_input().map_err(|e| DeviceError::link(name, e));
     };
-    handshake(line, name).map_err(|e| match e {
-        HandshakeError::Link(source) => link(source),
-        HandshakeError::Failed(e) => e,
-    })?;
-    line.write_all(rcb3::command_frame(cmd).as_bytes())
-        .map_err(link)?;
-    let expected = rcb3::reply_len(cmd);
-    let mut reply = vec![0u8; expected];
-    let wait = Duration::from_millis(rcb3::reply_timeout_ms(cmd));
+    let link = |e| DeviceError::link(name, e);
+    let wait = Duration::from_millis(handshake.wait_ms);
+    for _ in 0..handshake.tries {
+        line.clear_input().map_err(link)?;
+        line.write_all(&[handshake.byte]).map_err(link)?;
+        let mut echo = [0u8; 1];
+        if line
+            .read_until(&mut echo, Instant::now() + wait)
+            .map_err(link)?
+            == 1
+        {
+            let [got] = echo;
+            return if got == handshake.byte {
+                Ok(())
+            } else {
+                Err(DeviceError::Handshake {
+                    device: exchange.device,
+                    expected: handshake.byte,
+                    got,
+                })
+            };
+        }
+    }
+    Err(DeviceError::Timeout(Timeout::Handshake {
+        device: exchange.device,
+        resource: name.to_string(),
+        wait_ms: handshake.wait_ms,
+        tries: handshake.tries,
+    }))
+}
+
+/// One device command over the line (SPEC §7.5 for the RCB-3).
+fn exchange(
+    line: &mut dyn SerialLine,
+    name: &str,
+    command: &SerialCommand,
+) -> Result<CommandReply, DeviceError> {
+    let plan = command.exchange();
+    handshake(line, name, &plan)?;
+    line.write_all(plan.frame())
+        .map_err(|e| DeviceError::link(name, e))?;
+    let mut reply = vec![0u8; plan.reply_len];
     let got = line
-        .read_until(&mut reply, Instant::now() + wait)
-        .map_err(link)?;
-    // A lone NACK answers a query whose frame the board rejected.
-    if got == 1 && reply.first() == Some(&rcb3::NACK) {
-        return Err(DeviceError::Refused(rcb3::Rcb3Error::Nack.to_string()));
+        .read_until(
+            &mut reply,
+            Instant::now() + Duration::from_millis(plan.reply_wait_ms),
+        )
+        .map_err(|e| DeviceError::link(name, e))?;
+    let arrived = reply.get(..got).unwrap_or_default();
+    if got < plan.reply_len {
+        return Err(match command.refusal(arrived) {
+            Some(source) => DeviceError::SerialFirmware { source },
+            None => DeviceError::Timeout(Timeout::Reply {
+                device: plan.device,
+                resource: name.to_string(),
+                got,
+                expected: plan.reply_len,
+                wait_ms: plan.reply_wait_ms,
+            }),
+        });
     }
-    if got < expected {
-        return Err(DeviceError::Timeout(format!(
-            "RCB-3 on {name} sent {got} of {expected} reply bytes within {} ms",
-            wait.as_millis()
-        )));
-    }
-    rcb3::parse_reply(cmd, &reply).map_err(|e| DeviceError::Refused(e.to_string()))
+    command
+        .parse(&reply)
+        .map_err(|source| DeviceError::SerialFirmware { source })
 }

@@ -2,7 +2,7 @@
 //! home (stand); 1..9 are hand-made gestures; the rest are generated variations of arm and leg
 //! swings, so that every index plays something that moves.
 
-use bsproxy_proto::command::RCB3_SERVOS;
+use bsproxy_proto::device::rcb3::SERVOS as RCB3_SERVOS;
 
 /// Servo ports of a KHR-2 as wired to its RCB-3 (ports 17..23 are unused on a KHR-2).
 pub mod port {

@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::command::RCB3_SERVOS;
+use bsproxy_proto::device::rcb3::SERVOS as RCB3_SERVOS;
 use bsproxy_proto::{PlayIndex, ServoId, ServoPos, ServoSpeed};
 
 use super::motion::{self, Keyframe};

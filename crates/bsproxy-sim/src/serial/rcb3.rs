@@ -4,8 +4,8 @@
 
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::rcb3::{self, LineItem};
-use bsproxy_proto::Rcb3Command;
+use bsproxy_proto::device::rcb3::{self, LineItem};
+use bsproxy_proto::Rcb3Cmd;
 
 use super::firmware::SerialFirmware;
 use crate::model::servo::Servos;
@@ -36,20 +36,20 @@ impl Rcb3Firmware {
         self.servos.positions(now)
     }
 
-    fn execute(&mut self, cmd: Rcb3Command, now: Instant, out: &mut Vec<u8>) {
+    fn execute(&mut self, cmd: Rcb3Cmd, now: Instant, out: &mut Vec<u8>) {
         match cmd {
-            Rcb3Command::Version => {
+            Rcb3Cmd::Version => {
                 out.extend_from_slice(&rcb3::encode_version_reply(RCB3_VERSION_TEXT))
             }
-            Rcb3Command::Positions => {
+            Rcb3Cmd::Positions => {
                 let positions = self.servos.positions(now);
                 out.extend_from_slice(&rcb3::encode_positions_reply(&positions));
             }
-            Rcb3Command::MoveServo { servo, pos, speed } => {
+            Rcb3Cmd::MoveServo { servo, pos, speed } => {
                 self.servos.move_servo(now, servo, pos, speed)
             }
-            Rcb3Command::Play(index) => self.servos.play(now, index),
-            Rcb3Command::Stop => self.servos.stop(now),
+            Rcb3Cmd::Play(index) => self.servos.play(now, index),
+            Rcb3Cmd::Stop => self.servos.stop(now),
         }
     }
 }

@@ -1,15 +1,25 @@
-//! The RCB-3 serial protocol (SPEC §7.5), for both ends of the line: the host builds command
-//! frames and checks replies; the device side (the simulator's firmware) takes frames off the
-//! line, resynchronising after garbage, and builds replies.
+//! The RCB-3 servo controller (SPEC §7.5): its commands and replies, their DevCmd codec, and the
+//! serial protocol for both ends of the line: the host builds command frames and checks
+//! replies; the device side (the simulator's firmware) takes frames off the line,
+//! resynchronising after garbage, and builds replies.
 //!
 //! A frame is `cmd, option, params…, sum` with `sum` the byte sum mod 256 of all before it; the
 //! version and positions queries carry no option byte. Before every command the host writes
 //! [`HANDSHAKE`] and the board echoes it.
 
-use crate::command::{CommandReply, Rcb3CmdId, Rcb3Command, RCB3_SERVOS};
+use bytes::BufMut;
+
+use crate::cursor::{u16_array, Cursor};
+use crate::device::serial::{Handshake, OnSerial, SerialExchange};
+use crate::device::{Commands, FirmwareError};
+use crate::error::DecodeError;
+use crate::ids::DevType;
 use crate::text::AsciiZ;
 use crate::values::{PlayIndex, ServoId, ServoPos, ServoSpeed};
+use crate::wire::wire_enum;
 
+/// Number of servos an RCB-3 drives.
+pub const SERVOS: usize = 24;
 /// The byte the host sends before every command; the board echoes it.
 pub const HANDSHAKE: u8 = 0x0D;
 /// Acknowledge.
@@ -23,7 +33,7 @@ pub const VERSION_TEXT_LEN: usize = 64;
 /// Bytes of a version reply: text then checksum.
 pub const VERSION_REPLY_LEN: usize = VERSION_TEXT_LEN + 1;
 /// Bytes of a positions reply: 24 × (high, low) then checksum.
-pub const POSITIONS_REPLY_LEN: usize = RCB3_SERVOS * 2 + 1;
+pub const POSITIONS_REPLY_LEN: usize = SERVOS * 2 + 1;
 /// The longest command frame (move servo).
 pub const MAX_FRAME_LEN: usize = 7;
 /// How long the board waits on a partial frame before dropping it \[decided\], in milliseconds.
@@ -32,6 +42,176 @@ pub const INTERFRAME_TIMEOUT_MS: u64 = 50;
 pub const ACK_TIMEOUT_MS: u64 = 100;
 /// How long a host allows for the 49- and 65-byte replies, in milliseconds.
 pub const LONG_REPLY_TIMEOUT_MS: u64 = 400;
+/// Tries of the handshake: a board holding a partial frame (garbage a client wrote) swallows
+/// the first handshake byte into it; by the time the echo has not come it has dropped that
+/// frame after 50 ms of silence, so a second try gets through.
+pub const HANDSHAKE_TRIES: usize = 2;
+/// The device's name in error texts.
+const DEVICE: &str = "RCB-3";
+
+/// All 24 raw positions.
+pub type Positions = [u16; SERVOS];
+
+wire_enum! {
+    /// The RCB-3's command ids, in spec order; the same bytes start the serial frames.
+    pub enum Rcb3CmdId {
+        /// 0xFF: get version.
+        Version = 0xFF => "get version",
+        /// 0xF0: get servo positions.
+        Positions = 0xF0 => "get servo positions",
+        /// 0xFE: move one servo.
+        MoveServo = 0xFE => "move servo",
+        /// 0xF4: play a motion or scenario from EEPROM.
+        Play = 0xF4 => "play",
+        /// 0xF3: stop all servos.
+        Stop = 0xF3 => "stop",
+    }
+}
+
+/// An RCB-3 command with its typed arguments (TCP order: servo, position, speed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Rcb3Cmd {
+    /// The firmware version text.
+    Version,
+    /// All 24 servo positions.
+    Positions,
+    /// Move one servo.
+    MoveServo {
+        /// The servo port.
+        servo: ServoId,
+        /// The target position.
+        pos: ServoPos,
+        /// The speed.
+        speed: ServoSpeed,
+    },
+    /// Play a motion or scenario.
+    Play(PlayIndex),
+    /// Stop all servos.
+    Stop,
+}
+
+/// What a pass response to an RCB-3 command carries.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Rcb3Reply {
+    /// The version text.
+    Version(AsciiZ),
+    /// The 24 raw positions.
+    Positions(Positions),
+    /// Carried out: nothing to return.
+    Done,
+}
+
+impl Rcb3Cmd {
+    /// The command id byte.
+    pub fn id(self) -> Rcb3CmdId {
+        match self {
+            Rcb3Cmd::Version => Rcb3CmdId::Version,
+            Rcb3Cmd::Positions => Rcb3CmdId::Positions,
+            Rcb3Cmd::MoveServo { .. } => Rcb3CmdId::MoveServo,
+            Rcb3Cmd::Play(_) => Rcb3CmdId::Play,
+            Rcb3Cmd::Stop => Rcb3CmdId::Stop,
+        }
+    }
+}
+
+/// Decodes a version reply body.
+pub fn version_from_body(body: &[u8]) -> Result<AsciiZ, DecodeError> {
+    let mut cur = Cursor::new(body);
+    let text = AsciiZ::from_bytes("version", cur.zstr("version")?)?;
+    cur.finish()?;
+    Ok(text)
+}
+
+/// Decodes a positions reply body.
+pub fn positions_from_body(body: &[u8]) -> Result<Positions, DecodeError> {
+    let mut cur = Cursor::new(body);
+    let positions = u16_array(&mut cur, "servo position")?;
+    cur.finish()?;
+    Ok(positions)
+}
+
+impl Commands for Rcb3Cmd {
+    type Reply = Rcb3Reply;
+
+    fn decode(byte: u8, cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
+        let id = Rcb3CmdId::from_byte(byte).ok_or(DecodeError::UnknownCommand {
+            dev,
+            cmd: byte,
+            allowed: Rcb3CmdId::BYTES,
+        })?;
+        Ok(match id {
+            Rcb3CmdId::Version => Rcb3Cmd::Version,
+            Rcb3CmdId::Positions => Rcb3Cmd::Positions,
+            Rcb3CmdId::MoveServo => Rcb3Cmd::MoveServo {
+                servo: ServoId::new(cur.u8("servo")?)?,
+                pos: ServoPos::new(cur.u16("servo position")?)?,
+                speed: ServoSpeed::new(cur.u8("speed")?)?,
+            },
+            Rcb3CmdId::Play => Rcb3Cmd::Play(PlayIndex::new(cur.u8("play index")?)?),
+            Rcb3CmdId::Stop => Rcb3Cmd::Stop,
+        })
+    }
+
+    fn put(&self, out: &mut impl BufMut) {
+        out.put_u8(self.id().byte());
+        match *self {
+            Rcb3Cmd::MoveServo { servo, pos, speed } => {
+                out.put_u8(servo.get());
+                out.put_u16(pos.get());
+                out.put_u8(speed.get());
+            }
+            Rcb3Cmd::Play(index) => out.put_u8(index.get()),
+            Rcb3Cmd::Version | Rcb3Cmd::Positions | Rcb3Cmd::Stop => {}
+        }
+    }
+
+    fn decode_reply(&self, cur: &mut Cursor<'_>) -> Result<Rcb3Reply, DecodeError> {
+        Ok(match self {
+            Rcb3Cmd::Version => {
+                Rcb3Reply::Version(AsciiZ::from_bytes("version", cur.zstr("version")?)?)
+            }
+            Rcb3Cmd::Positions => Rcb3Reply::Positions(u16_array(cur, "servo position")?),
+            Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => Rcb3Reply::Done,
+        })
+    }
+
+    fn put_reply(reply: &Rcb3Reply, out: &mut impl BufMut) {
+        match reply {
+            Rcb3Reply::Version(text) => text.put(out),
+            Rcb3Reply::Positions(values) => values.iter().for_each(|&v| out.put_u16(v)),
+            Rcb3Reply::Done => {}
+        }
+    }
+}
+
+impl OnSerial for Rcb3Cmd {
+    type Reply = Rcb3Reply;
+
+    fn exchange(&self) -> SerialExchange {
+        let handshake = Handshake {
+            byte: HANDSHAKE,
+            wait_ms: ACK_TIMEOUT_MS,
+            tries: HANDSHAKE_TRIES,
+        };
+        let frame = command_frame(*self);
+        SerialExchange::new(
+            DEVICE,
+            Some(handshake),
+            frame.as_bytes(),
+            reply_len(*self),
+            reply_timeout_ms(*self),
+        )
+    }
+
+    fn parse(&self, reply: &[u8]) -> Result<Rcb3Reply, FirmwareError> {
+        Ok(parse_reply(*self, reply)?)
+    }
+
+    fn refusal(&self, partial: &[u8]) -> Option<FirmwareError> {
+        // A lone NACK answers a query whose frame the board rejected.
+        (partial == [NACK]).then_some(FirmwareError::Rcb3(Rcb3Error::Nack))
+    }
+}
 
 /// The sum of `bytes` mod 256.
 pub fn checksum(bytes: &[u8]) -> u8 {
@@ -100,31 +280,31 @@ impl CommandFrame {
 }
 
 /// The frame for a command; commands without a data reply ask for an ACK.
-pub fn command_frame(cmd: Rcb3Command) -> CommandFrame {
-    let id = cmd.id() as u8;
+pub fn command_frame(cmd: Rcb3Cmd) -> CommandFrame {
+    let id = cmd.id().byte();
     match cmd {
-        Rcb3Command::Version | Rcb3Command::Positions => CommandFrame::new(&[id]),
-        Rcb3Command::MoveServo { servo, pos, speed } => {
+        Rcb3Cmd::Version | Rcb3Cmd::Positions => CommandFrame::new(&[id]),
+        Rcb3Cmd::MoveServo { servo, pos, speed } => {
             let [hi, lo] = pos.get().to_be_bytes();
             // The line order is speed before position, unlike the TCP order.
             CommandFrame::new(&[id, OPT_ACK, servo.get(), speed.get(), hi, lo])
         }
-        Rcb3Command::Play(index) => CommandFrame::new(&[id, OPT_ACK, index.get()]),
-        Rcb3Command::Stop => CommandFrame::new(&[id, OPT_ACK]),
+        Rcb3Cmd::Play(index) => CommandFrame::new(&[id, OPT_ACK, index.get()]),
+        Rcb3Cmd::Stop => CommandFrame::new(&[id, OPT_ACK]),
     }
 }
 
 /// How many bytes the board sends back for a command.
-pub fn reply_len(cmd: Rcb3Command) -> usize {
+pub fn reply_len(cmd: Rcb3Cmd) -> usize {
     match cmd {
-        Rcb3Command::Version => VERSION_REPLY_LEN,
-        Rcb3Command::Positions => POSITIONS_REPLY_LEN,
-        Rcb3Command::MoveServo { .. } | Rcb3Command::Play(_) | Rcb3Command::Stop => 1,
+        Rcb3Cmd::Version => VERSION_REPLY_LEN,
+        Rcb3Cmd::Positions => POSITIONS_REPLY_LEN,
+        Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => 1,
     }
 }
 
 /// How long a host allows for the reply to a command, in milliseconds.
-pub fn reply_timeout_ms(cmd: Rcb3Command) -> u64 {
+pub fn reply_timeout_ms(cmd: Rcb3Cmd) -> u64 {
     match reply_len(cmd) {
         1 => ACK_TIMEOUT_MS,
         _ => LONG_REPLY_TIMEOUT_MS,
@@ -144,7 +324,7 @@ pub fn check_handshake(echo: u8) -> Result<(), Rcb3Error> {
 }
 
 /// Parses the board's reply to `cmd`.
-pub fn parse_reply(cmd: Rcb3Command, bytes: &[u8]) -> Result<CommandReply, Rcb3Error> {
+pub fn parse_reply(cmd: Rcb3Cmd, bytes: &[u8]) -> Result<Rcb3Reply, Rcb3Error> {
     let expected = reply_len(cmd);
     if bytes.len() < expected {
         return Err(Rcb3Error::Short {
@@ -153,7 +333,7 @@ pub fn parse_reply(cmd: Rcb3Command, bytes: &[u8]) -> Result<CommandReply, Rcb3E
         });
     }
     match cmd {
-        Rcb3Command::Version => {
+        Rcb3Cmd::Version => {
             let (text, _) = checked(bytes, VERSION_TEXT_LEN)?;
             if let Some(&bad) = text.iter().find(|b| !b.is_ascii()) {
                 return Err(Rcb3Error::VersionText(bad));
@@ -163,21 +343,21 @@ pub fn parse_reply(cmd: Rcb3Command, bytes: &[u8]) -> Result<CommandReply, Rcb3E
                 &trimmed.iter().map(|&b| char::from(b)).collect::<String>(),
                 VERSION_TEXT_LEN,
             );
-            Ok(CommandReply::Rcb3Version(version))
+            Ok(Rcb3Reply::Version(version))
         }
-        Rcb3Command::Positions => {
-            let (data, _) = checked(bytes, RCB3_SERVOS * 2)?;
-            let mut positions = [0u16; RCB3_SERVOS];
+        Rcb3Cmd::Positions => {
+            let (data, _) = checked(bytes, SERVOS * 2)?;
+            let mut positions = [0u16; SERVOS];
             for (pos, pair) in positions.iter_mut().zip(data.chunks_exact(2)) {
                 if let [hi, lo] = *pair {
                     *pos = u16::from_be_bytes([hi, lo]);
                 }
             }
-            Ok(CommandReply::Rcb3Positions(positions))
+            Ok(Rcb3Reply::Positions(positions))
         }
-        Rcb3Command::MoveServo { .. } | Rcb3Command::Play(_) | Rcb3Command::Stop => {
+        Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => {
             match bytes.first().copied() {
-                Some(ACK) => Ok(CommandReply::Done),
+                Some(ACK) => Ok(Rcb3Reply::Done),
                 Some(NACK) => Err(Rcb3Error::Nack),
                 Some(got) => Err(Rcb3Error::Unexpected { expected: ACK, got }),
                 None => Err(Rcb3Error::Short { expected, got: 0 }),
@@ -224,12 +404,12 @@ pub fn encode_version_reply(text: &str) -> [u8; VERSION_REPLY_LEN] {
 }
 
 /// Device side: the positions reply.
-pub fn encode_positions_reply(positions: &[u16; RCB3_SERVOS]) -> [u8; POSITIONS_REPLY_LEN] {
+pub fn encode_positions_reply(positions: &[u16; SERVOS]) -> [u8; POSITIONS_REPLY_LEN] {
     let mut out = [0u8; POSITIONS_REPLY_LEN];
     for (pair, pos) in out.chunks_exact_mut(2).zip(positions) {
         pair.copy_from_slice(&pos.to_be_bytes());
     }
-    let sum = checksum(out.get(..RCB3_SERVOS * 2).unwrap_or_default());
+    let sum = checksum(out.get(..SERVOS * 2).unwrap_or_default());
     if let Some(slot) = out.last_mut() {
         *slot = sum;
     }
@@ -244,7 +424,7 @@ pub enum LineItem {
     /// A whole, valid command; `ack` says whether the host asked for an ACK.
     Command {
         /// The command.
-        cmd: Rcb3Command,
+        cmd: Rcb3Cmd,
         /// Whether to answer ACK.
         ack: bool,
     },
@@ -283,22 +463,20 @@ pub fn take_line_item(buf: &[u8]) -> Option<(LineItem, usize)> {
         return Some((LineItem::Rejected { nack }, len));
     }
     let cmd = match (id, body) {
-        (Rcb3CmdId::Version, _) => Some(Rcb3Command::Version),
-        (Rcb3CmdId::Positions, _) => Some(Rcb3Command::Positions),
+        (Rcb3CmdId::Version, _) => Some(Rcb3Cmd::Version),
+        (Rcb3CmdId::Positions, _) => Some(Rcb3Cmd::Positions),
         (Rcb3CmdId::MoveServo, &[_, _, servo, speed, hi, lo]) => {
             match (
                 ServoId::new(servo),
                 ServoPos::new(u16::from_be_bytes([hi, lo])),
                 ServoSpeed::new(speed),
             ) {
-                (Ok(servo), Ok(pos), Ok(speed)) => {
-                    Some(Rcb3Command::MoveServo { servo, pos, speed })
-                }
+                (Ok(servo), Ok(pos), Ok(speed)) => Some(Rcb3Cmd::MoveServo { servo, pos, speed }),
                 _ => None,
             }
         }
-        (Rcb3CmdId::Play, &[_, _, index]) => PlayIndex::new(index).ok().map(Rcb3Command::Play),
-        (Rcb3CmdId::Stop, _) => Some(Rcb3Command::Stop),
+        (Rcb3CmdId::Play, &[_, _, index]) => PlayIndex::new(index).ok().map(Rcb3Cmd::Play),
+        (Rcb3CmdId::Stop, _) => Some(Rcb3Cmd::Stop),
         _ => None,
     };
     Some(match cmd {

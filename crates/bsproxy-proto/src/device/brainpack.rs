@@ -1,0 +1,184 @@
+//! What every BrainPack device shares (SPEC §7.4, decided by this project): the type table with
+//! its device ids, the get-ids command both ways, and the firmware's errors. Each command is
+//! one combined transaction: write `[cmd_id, params…]`, then read the reply.
+
+use bytes::BufMut;
+
+use crate::cursor::Cursor;
+use crate::device::i2c::I2cExchange;
+use crate::error::DecodeError;
+use crate::ids::DevType;
+
+/// Bytes of an ids reply: `dev_id` u16 then `version` u8.
+pub const IDS_LEN: usize = 3;
+/// The command byte of get ids, the same on every BrainPack type.
+pub const GET_IDS: u8 = b'i';
+
+/// The BrainPack types: the I2C device types that sit at an address given at open.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BrainpackType {
+    /// A foot-pressure sensor.
+    Foot,
+    /// An accelerometer.
+    Imu,
+    /// A hand (ids only).
+    Hand,
+    /// A compass (ids only).
+    Compass,
+}
+
+impl BrainpackType {
+    /// The BrainPack type of a device type, if it is one.
+    pub fn of(dev: DevType) -> Option<BrainpackType> {
+        match dev {
+            DevType::Foot => Some(BrainpackType::Foot),
+            DevType::Imu => Some(BrainpackType::Imu),
+            DevType::Hand => Some(BrainpackType::Hand),
+            DevType::Compass => Some(BrainpackType::Compass),
+            DevType::GenericI2c | DevType::GenericSerial | DevType::Rcb3 => None,
+        }
+    }
+
+    /// The device type.
+    pub fn dev_type(self) -> DevType {
+        match self {
+            BrainpackType::Foot => DevType::Foot,
+            BrainpackType::Imu => DevType::Imu,
+            BrainpackType::Hand => DevType::Hand,
+            BrainpackType::Compass => DevType::Compass,
+        }
+    }
+
+    /// The device id its firmware reports.
+    pub fn device_id(self) -> u16 {
+        match self {
+            BrainpackType::Foot => 0x4246,
+            BrainpackType::Imu => 0x4249,
+            BrainpackType::Hand => 0x4248,
+            BrainpackType::Compass => 0x4243,
+        }
+    }
+}
+
+/// A device's id and firmware version.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct DeviceIds {
+    /// The device id, e.g. 0x4246 for a foot.
+    pub dev_id: u16,
+    /// The firmware version.
+    pub version: u8,
+}
+
+impl DeviceIds {
+    /// Decodes an ids reply body (DevCmd `'i'`).
+    pub fn from_body(body: &[u8]) -> Result<DeviceIds, DecodeError> {
+        let mut cur = Cursor::new(body);
+        let ids = DeviceIds::decode(&mut cur)?;
+        cur.finish()?;
+        Ok(ids)
+    }
+
+    pub(crate) fn decode(cur: &mut Cursor<'_>) -> Result<DeviceIds, DecodeError> {
+        Ok(DeviceIds {
+            dev_id: cur.u16("device id")?,
+            version: cur.u8("version")?,
+        })
+    }
+
+    pub(crate) fn put(&self, out: &mut impl BufMut) {
+        out.put_u16(self.dev_id);
+        out.put_u8(self.version);
+    }
+}
+
+/// Why a firmware exchange went wrong.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum BrainpackError {
+    /// The reply had the wrong length.
+    #[error("device replied {got} bytes, expected {expected}")]
+    ReplyLength {
+        /// Bytes expected.
+        expected: usize,
+        /// Bytes received.
+        got: usize,
+    },
+    /// The device is not the type the handle was opened as.
+    #[error("device reports id 0x{got:04x}, expected 0x{expected:04x} ({kind:?}): wrong device type at this address or a corrupt reply")]
+    WrongDeviceId {
+        /// The type the handle was opened as.
+        kind: BrainpackType,
+        /// Its id.
+        expected: u16,
+        /// The id received.
+        got: u16,
+    },
+    /// A foot reading above 255: the reply is corrupt.
+    #[error("foot sensor {index} reads {value}, over {max}: corrupt reply")]
+    FootReadingRange {
+        /// Which sensor.
+        index: usize,
+        /// Its value.
+        value: u16,
+        /// The largest reading.
+        max: u16,
+    },
+    /// A written command the firmware does not know (device side).
+    #[error("command 0x{0:02x} is not understood by this device")]
+    UnknownCommand(u8),
+    /// A written command with the wrong parameters (device side).
+    #[error("command 0x{cmd:02x} has bad parameters")]
+    BadParameters {
+        /// The command byte.
+        cmd: u8,
+    },
+}
+
+/// The reply, if it has exactly `N` bytes.
+pub(crate) fn exact<const N: usize>(bytes: &[u8]) -> Result<&[u8; N], BrainpackError> {
+    bytes.try_into().map_err(|_| BrainpackError::ReplyLength {
+        expected: N,
+        got: bytes.len(),
+    })
+}
+
+/// Host side: the get-ids exchange.
+pub(crate) fn ids_exchange() -> I2cExchange {
+    I2cExchange::new(&[GET_IDS], IDS_LEN)
+}
+
+/// Host side: an ids reply from a device that must be of type `kind`.
+pub(crate) fn parse_ids(kind: BrainpackType, bytes: &[u8]) -> Result<DeviceIds, BrainpackError> {
+    let &[hi, lo, version] = exact::<IDS_LEN>(bytes)?;
+    let dev_id = u16::from_be_bytes([hi, lo]);
+    if dev_id != kind.device_id() {
+        return Err(BrainpackError::WrongDeviceId {
+            kind,
+            expected: kind.device_id(),
+            got: dev_id,
+        });
+    }
+    Ok(DeviceIds { dev_id, version })
+}
+
+/// Device side: the bytes of an ids reply.
+pub fn encode_ids(kind: BrainpackType, version: u8) -> [u8; IDS_LEN] {
+    let [hi, lo] = kind.device_id().to_be_bytes();
+    [hi, lo, version]
+}
+
+/// Device side: a written command's byte and parameters, or an error for an empty write.
+pub(crate) fn split_written(written: &[u8]) -> Result<(u8, &[u8]), BrainpackError> {
+    written
+        .split_first()
+        .map(|(&b, rest)| (b, rest))
+        .ok_or(BrainpackError::UnknownCommand(0))
+}
+
+/// Device side: a command that takes no parameters.
+pub(crate) fn no_params<T>(cmd: T, byte: u8, params: &[u8]) -> Result<T, BrainpackError> {
+    if params.is_empty() {
+        Ok(cmd)
+    } else {
+        Err(BrainpackError::BadParameters { cmd: byte })
+    }
+}

@@ -1,0 +1,109 @@
+//! The I2C side every I2C device type shares (SPEC §6, §7.4): the generic I2C type's scan, the
+//! faults a bus reports with the fail texts both ends agree on, and the shape of a device
+//! command carried as one combined transaction at the device's address.
+
+use std::fmt;
+
+use crate::device::FirmwareError;
+
+/// The longest write of a device command's exchange.
+pub const MAX_EXCHANGE_WRITE: usize = 4;
+
+/// One device command on the bus: write these bytes, then read `read_len` back (0: write
+/// only), as one combined transaction with a repeated start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct I2cExchange {
+    write: [u8; MAX_EXCHANGE_WRITE],
+    write_len: usize,
+    /// Bytes to read after the write.
+    pub read_len: usize,
+}
+
+impl I2cExchange {
+    /// An exchange writing `bytes` (at most [`MAX_EXCHANGE_WRITE`]; more are dropped).
+    pub fn new(bytes: &[u8], read_len: usize) -> I2cExchange {
+        let mut write = [0u8; MAX_EXCHANGE_WRITE];
+        let write_len = bytes.len().min(MAX_EXCHANGE_WRITE);
+        for (slot, &b) in write.iter_mut().zip(bytes) {
+            *slot = b;
+        }
+        I2cExchange {
+            write,
+            write_len,
+            read_len,
+        }
+    }
+
+    /// The bytes to write.
+    pub fn write(&self) -> &[u8] {
+        self.write.get(..self.write_len).unwrap_or_default()
+    }
+}
+
+/// A device command that runs as one I2C exchange at the handle's address (host side).
+pub trait OnI2c {
+    /// What a pass carries.
+    type Reply;
+    /// The transaction that carries the command.
+    fn exchange(&self) -> I2cExchange;
+    /// Parses what the device sent back.
+    fn parse(&self, read: &[u8]) -> Result<Self::Reply, FirmwareError>;
+}
+
+/// What a bus reports when a transfer fails, kept apart to the wire (embedded-hal's
+/// `ErrorKind`, without the catch-all).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BusFault {
+    /// Nothing acknowledged: the address, or a data byte.
+    NoAcknowledge,
+    /// Another master won the bus.
+    ArbitrationLoss,
+    /// A misplaced start or stop: the bus is in trouble.
+    Bus,
+    /// The controller could not keep up.
+    Overrun,
+}
+
+/// The start of a NACK's fail text, which clients recognise (SPEC §3.1).
+const NACK_TEXT: &str = "no acknowledge from i2c address";
+
+impl BusFault {
+    /// The fail text for this fault at `addr`.
+    pub fn text(self, addr: u8) -> FaultText {
+        FaultText { fault: self, addr }
+    }
+
+    /// The fault a fail text reports, if it is one of these texts.
+    pub fn from_text(text: &str) -> Option<BusFault> {
+        [
+            BusFault::NoAcknowledge,
+            BusFault::ArbitrationLoss,
+            BusFault::Bus,
+            BusFault::Overrun,
+        ]
+        .into_iter()
+        .find(|f| text.starts_with(f.prefix()))
+    }
+
+    fn prefix(self) -> &'static str {
+        match self {
+            BusFault::NoAcknowledge => NACK_TEXT,
+            BusFault::ArbitrationLoss => "arbitration lost at i2c address",
+            BusFault::Bus => "i2c bus error at address",
+            BusFault::Overrun => "i2c overrun at address",
+        }
+    }
+}
+
+/// A bus fault's fail text: `no acknowledge from i2c address 0x10`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultText {
+    fault: BusFault,
+    addr: u8,
+}
+
+impl fmt::Display for FaultText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} 0x{:02x}", self.fault.prefix(), self.addr)
+    }
+}
