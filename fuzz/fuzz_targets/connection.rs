@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use bsproxy_proto::{decode_response_frame, PassFail, ReplyKind, Response};
 use bsproxy_server::connection::{serve, Ending};
-use bsproxy_server::dispatch::Shared;
+use bsproxy_server::session::Shared;
 use bsproxy_server::{Config, DeviceSource};
 use bsproxy_sim::SimRobot;
 use libfuzzer_sys::fuzz_target;

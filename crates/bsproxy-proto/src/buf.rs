@@ -1,5 +1,5 @@
 //! Where encoders write. Bodies go into any [`BufMut`]; a whole frame goes into a [`FrameBuf`]
-//! (a `Vec<u8>` or a `BytesMut`), which [`put_frame`] can patch with the body's length once the
+//! (a `Vec<u8>` or a `BytesMut`), which the frame encoder patches with the body's length once the
 //! body is written.
 
 use bytes::{BufMut, BytesMut};

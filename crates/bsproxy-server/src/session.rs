@@ -92,13 +92,10 @@ impl Session {
 
     async fn serve(&mut self, frame: &RequestFrame<'_>) -> Result<Reply, RequestError> {
         // The one lookup: the handle's type decides how the body decodes, and its device serves it.
-        let open = frame
-            .device_handle()
-            .and_then(|h| self.handles.get(h))
-            .cloned();
-        let request = Request::decode(frame, |_| open.as_ref().map(|o| o.dev_type))?;
+        let open = frame.device_handle().and_then(|h| self.handles.get(h));
+        let request = Request::decode(frame, |_| open.map(|o| o.dev_type))?;
         let timeout = self.timeout();
-        let target = |handle| open.clone().ok_or(RequestError::HandleNotOpen(handle));
+        let target = |handle| open.ok_or(RequestError::HandleNotOpen(handle));
         Ok(match request {
             Request::Log { level } => {
                 logging::set_level(level);
@@ -121,16 +118,16 @@ impl Session {
                 tracing::info!(peer = %self.peer, %handle, device = %open.name, "closed");
                 Reply::Closed(handle)
             }
-            Request::DevRead { handle, addr, rlen } => Reply::Read(match target(handle)?.device {
+            Request::DevRead { handle, addr, rlen } => Reply::Read(match &target(handle)?.device {
                 Device::I2c { bus, addr: fixed } => {
-                    bus.read(timeout, address(fixed, addr)?, rlen).await?
+                    bus.read(timeout, address(*fixed, addr)?, rlen).await?
                 }
                 Device::Serial(tty) => tty.read(timeout, rlen).await?,
             }),
             Request::DevWrite { handle, addr, data } => {
-                let written = match target(handle)?.device {
+                let written = match &target(handle)?.device {
                     Device::I2c { bus, addr: fixed } => {
-                        bus.write(timeout, address(fixed, addr)?, data).await?
+                        bus.write(timeout, address(*fixed, addr)?, data).await?
                     }
                     Device::Serial(tty) => tty.write(timeout, data).await?,
                 };
@@ -141,16 +138,16 @@ impl Session {
                 addr,
                 rlen,
                 data,
-            } => Reply::Trans(match target(handle)?.device {
+            } => Reply::Trans(match &target(handle)?.device {
                 Device::I2c { bus, addr: fixed } => {
-                    bus.transaction(timeout, address(fixed, addr)?, data, rlen)
+                    bus.transaction(timeout, address(*fixed, addr)?, data, rlen)
                         .await?
                 }
                 Device::Serial(tty) => tty.transaction(timeout, data, rlen).await?,
             }),
             Request::DevIoctl { handle, settings } => {
                 let open = target(handle)?;
-                match open.device {
+                match &open.device {
                     Device::Serial(tty) => {
                         tty.configure(timeout, settings).await?;
                         Reply::Ioctl
@@ -162,16 +159,16 @@ impl Session {
             }
             Request::DevScan { handle } => {
                 let open = target(handle)?;
-                match open.device {
+                match &open.device {
                     Device::I2c { bus, .. } => Reply::Scan(bus.scan(timeout).await?),
                     Device::Serial(_) => return Err(not_supported(MsgId::DevScan, open.dev_type)),
                 }
             }
             Request::DevCmd { handle, command } => {
                 let open = target(handle)?;
-                Reply::Command(match (open.device, command.route()) {
+                Reply::Command(match (&open.device, command.route()) {
                     (Device::I2c { bus, addr: fixed }, Route::I2c(command)) => {
-                        let addr = address(fixed, None)?;
+                        let addr = address(*fixed, None)?;
                         bus.command(timeout, open.dev_type, addr, command).await?
                     }
                     (Device::Serial(tty), Route::Serial(command)) => {

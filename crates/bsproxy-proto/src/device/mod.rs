@@ -1,6 +1,6 @@
 //! The device types, one module each: its commands (DevCmd, SPEC §7), its replies, their DevCmd
 //! body codec, and both sides of its firmware exchange (host side for the server, device side
-//! for the simulator). The [`devices!`] list below registers each type's commands; everything
+//! for the simulator). The `devices!` list below registers each type's commands; everything
 //! that dispatches on a command is generated from it.
 //!
 //! - [`i2c`], [`serial`]: what every type of a class shares: the shape of an exchange, the
