@@ -84,6 +84,8 @@ pub struct Daemon {
     pub addr: SocketAddr,
     /// The process.
     pub child: Child,
+    /// Its stderr, line by line.
+    lines: std::sync::mpsc::Receiver<String>,
 }
 
 /// Where the `bsproxy` binary is: `$BSPROXY_BIN`, or next to this test binary's directory
@@ -125,22 +127,56 @@ impl Daemon {
         }
         let mut child = command.spawn().unwrap();
         let mut reader = BufReader::new(child.stderr.take().unwrap());
+        // Debug lines may come first; the listen line names the address.
         let mut line = String::new();
-        reader.read_line(&mut line).unwrap();
+        while !line.contains("listening on") {
+            line.clear();
+            assert!(
+                reader.read_line(&mut line).unwrap() > 0,
+                "the daemon exited"
+            );
+        }
         let addr = line
             .split_whitespace()
             .skip_while(|w| *w != "on")
             .nth(1)
             .and_then(|a| a.trim_end_matches([',', ';']).parse().ok())
             .unwrap_or_else(|| panic!("no listen address in {line:?}"));
-        // Keep draining stderr so the daemon never blocks on a full pipe.
+        // Keep draining stderr so the daemon never blocks on a full pipe; tests may watch it.
+        let (tx, lines) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
-            let mut sink = String::new();
-            while reader.read_line(&mut sink).is_ok_and(|n| n > 0) {
-                sink.clear();
+            let mut line = String::new();
+            while reader.read_line(&mut line).is_ok_and(|n| n > 0) {
+                let _ = tx.send(std::mem::take(&mut line));
             }
         });
-        Daemon { addr, child }
+        Daemon { addr, child, lines }
+    }
+
+    /// Waits up to [`ANSWER_WAIT`] for a stderr line containing `text`; returns it.
+    pub fn wait_for_line(&self, text: &str) -> Option<String> {
+        self.lines_until(text).and_then(|mut lines| lines.pop())
+    }
+
+    /// The stderr lines up to and including the first containing `text`, or `None` if none
+    /// comes within [`ANSWER_WAIT`].
+    pub fn lines_until(&self, text: &str) -> Option<Vec<String>> {
+        let deadline = std::time::Instant::now() + ANSWER_WAIT;
+        let mut seen = Vec::new();
+        loop {
+            let left = deadline.checked_duration_since(std::time::Instant::now())?;
+            let line = self.lines.recv_timeout(left).ok()?;
+            let found = line.contains(text);
+            seen.push(line);
+            if found {
+                return Some(seen);
+            }
+        }
+    }
+
+    /// Drops the stderr lines seen so far.
+    pub fn skip_lines(&self) {
+        while self.lines.try_recv().is_ok() {}
     }
 
     /// Sends SIGTERM.

@@ -1,19 +1,24 @@
 //! Feeds arbitrary bytes through the server's side of the protocol: the request frame decoder,
-//! skipping bad frames as the server does, and the body decoder under every handle type.
-//! Checks that nothing panics, consumption is exact and bounded, and good requests re-encode.
+//! skipping bad frames as the server does, and the body decoder under the handle type the
+//! input's first byte names (so every device decoder, the generic I2C address byte and the
+//! not-open path are all reached). Checks that nothing panics, consumption is exact and bounded,
+//! and good requests re-encode to themselves.
 #![no_main]
 
 use bsproxy_proto::{decode_request_frame, DevType, Request, Response, Tid};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let mut rest = data;
+    let Some((&selector, mut rest)) = data.split_first() else {
+        return;
+    };
+    // 0 and 8..: no handle open; 1..7: a handle of that type.
+    let handle_type = DevType::from_byte(selector % 9);
     while !rest.is_empty() {
         match decode_request_frame(rest) {
             Ok(Some(frame)) => {
                 let len = frame.wire_len();
                 assert!(len <= rest.len() && len <= 256);
-                let handle_type = DevType::from_byte(rest.first().copied().unwrap_or(0) % 8);
                 match Request::decode(&frame, |_| handle_type) {
                     Ok(request) => {
                         let mut out = Vec::new();

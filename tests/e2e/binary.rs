@@ -1,8 +1,6 @@
 //! The real `bsproxy --sim` binary: every frame of SPEC §8 byte-exact, and SIGTERM with
 //! requests in flight.
 
-use std::time::Duration;
-
 use bsproxy_e2e::{hex, Conn, Daemon};
 
 #[tokio::test]
@@ -76,9 +74,10 @@ async fn spec_section_8_frames_byte_exact() {
     );
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_finishes_the_request_in_flight_and_exits_0() {
-    let mut daemon = Daemon::start(&[]);
+    // Frame dumps show when the daemon has taken the request; reads wait 1.5 s.
+    let mut daemon = Daemon::start(&["--log-level", "6", "--serial-read-timeout-ms", "1500"]);
     let mut c = Conn::connect(daemon.addr).await;
     let open = c
         .exchange(&hex("6f 00 0c 06 2f 64 65 76 2f 74 74 79 53 30 00"))
@@ -86,8 +85,18 @@ async fn sigterm_finishes_the_request_in_flight_and_exits_0() {
     assert_eq!(&open[..4], &hex("6f 00 50 01")[..]);
     // A serial read of 10 bytes from a silent loopback plug waits out the read timeout.
     c.send_raw(&hex("72 01 02 00 0a")).await;
-    tokio::time::sleep(Duration::from_millis(20)).await;
+    assert!(
+        daemon.wait_for_line("rx 72 01 02 00 0a").is_some(),
+        "the daemon took the read"
+    );
+    // In service, not answered: nothing has come back yet.
+    let mut byte = [0u8; 1];
+    assert!(
+        matches!(c.stream.try_read(&mut byte), Err(e) if e.kind() == std::io::ErrorKind::WouldBlock),
+        "the answer came before SIGTERM"
+    );
     daemon.terminate();
+    assert!(daemon.wait_for_line("SIGTERM").is_some());
     let answer = c.recv_frame().await;
     assert_eq!(
         &answer[..3],
@@ -100,6 +109,36 @@ async fn sigterm_finishes_the_request_in_flight_and_exits_0() {
         .unwrap()
         .unwrap();
     assert!(status.success(), "exit status {status:?}");
+}
+
+/// The log level is the process's: tested on the real binary, whose process nothing else
+/// shares, and seen in what it writes.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn log_sets_the_runtime_level_and_clamps_above_6() {
+    let daemon = Daemon::start(&["--log-level", "3"]);
+    let mut c = Conn::connect(daemon.addr).await;
+    assert_eq!(c.exchange(&hex("6c 01 01 04")).await, hex("6c 01 50 01 04"));
+    // Above 6 is clamped to 6, and 6 dumps every frame.
+    assert_eq!(c.exchange(&hex("6c 02 01 63")).await, hex("6c 02 50 01 06"));
+    c.exchange(&hex("76 03 00")).await;
+    assert!(
+        daemon.wait_for_line("rx 76 03 00").is_some(),
+        "level 6 dumps the frames"
+    );
+    // Back to 1 (errors only): a new connection is no longer logged.
+    assert_eq!(c.exchange(&hex("6c 04 01 01")).await, hex("6c 04 50 01 01"));
+    daemon.skip_lines();
+    let mut other = Conn::connect(daemon.addr).await;
+    other.exchange(&hex("76 00 00")).await;
+    drop(other);
+    // Back at 6, a frame dump marks the end: nothing of level 3 came before it.
+    assert_eq!(c.exchange(&hex("6c 05 01 06")).await, hex("6c 05 50 01 06"));
+    c.exchange(&hex("76 06 00")).await;
+    let lines = daemon.lines_until("rx 76 06 00").expect("level 6 again");
+    assert!(
+        !lines.iter().any(|l| l.contains(": connected")),
+        "a connection was logged at level 1: {lines:?}"
+    );
 }
 
 /// The daemon's threads named `name`, from /proc.

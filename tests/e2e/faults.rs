@@ -28,10 +28,16 @@ async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
         .robot
         .bus()
         .inject(FaultTarget::Bus, Fault::Stall(Duration::MAX));
+    let bus = server.robot.bus();
     let stalled = tokio::spawn(async move {
         let text = a.fail(&foot_raw(foot)).await;
         (a, text)
     });
+    let held = bus.clone();
+    let reached = tokio::task::spawn_blocking(move || {
+        held.wait_for(Duration::from_secs(10), |p| p.stalled == 1)
+    });
+    assert!(reached.await.unwrap(), "the foot read is held in the stall");
     // While the bus hangs, the RCB-3 and plain messages go on.
     for _ in 0..3 {
         assert!(matches!(
@@ -39,6 +45,11 @@ async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
             Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(_)))
         ));
         b.pass(&Request::Version).await;
+        assert_eq!(
+            bus.progress().stalled,
+            1,
+            "served while the stall was pending"
+        );
     }
     let (mut a, text) = stalled.await.unwrap();
     assert!(text.starts_with("timeout: "), "{text}");
@@ -80,15 +91,28 @@ async fn a_device_reply_that_comes_after_its_timeout_is_never_sent() {
     }
     let second = conn.recv_frame().await;
     assert_eq!(second[..2], [MsgId::Version.byte(), 2]);
-    // The bus comes back and the stalled job finishes: its result is dropped.
-    server.robot.bus().clear_all();
-    let mut byte = [0u8; 1];
-    let late = tokio::time::timeout(
-        Duration::from_millis(500),
-        tokio::io::AsyncReadExt::read(&mut conn.stream, &mut byte),
-    )
-    .await;
-    assert!(late.is_err(), "a late reply was sent: {late:?} {byte:?}");
+    // The bus comes back and the stalled transfer completes on the device thread.
+    let bus = server.robot.bus();
+    let done = bus.progress().completed;
+    bus.clear_all();
+    let finished = tokio::task::spawn_blocking(move || {
+        bus.wait_for(Duration::from_secs(10), |p| p.completed > done)
+    });
+    assert!(finished.await.unwrap(), "the stalled transfer finished");
+    // Its result is dropped: the next frame on the wire answers the next request, a message
+    // and tid the late reply (a device command, tid 1) does not have.
+    let mut next = Vec::new();
+    Request::Loopback {
+        data: b"after".to_vec(),
+    }
+    .encode(Tid(3), &mut next)
+    .unwrap();
+    let answer = conn.exchange(&next).await;
+    assert_eq!(
+        answer[..3],
+        [MsgId::Loopback.byte(), 3, b'P'],
+        "{answer:02x?}"
+    );
     assert!(matches!(
         conn.pass(&foot_raw(foot)).await,
         Reply::Command(CommandReply::Foot(FootReply::Readings(_)))

@@ -1,7 +1,7 @@
 //! Every server message of SPEC §4, and open/close, on the simulator.
 
 use bsproxy_e2e::{hex, name, Server};
-use bsproxy_proto::{DevType, Handle, LogLevel, Reply, Request};
+use bsproxy_proto::{DevType, Handle, Reply, Request};
 
 #[tokio::test]
 async fn version_proxy_info_and_loopback() {
@@ -36,24 +36,6 @@ async fn loopback_of_253_bytes_is_a_fail_response() {
     let answer = c.exchange(&frame).await;
     assert_eq!(&answer[..3], &[0x62, 0x05, b'F']);
     assert_eq!(&answer[4..], b"loopback body 253 exceeds 252\0");
-    server.stop().await;
-}
-
-#[tokio::test]
-async fn log_sets_and_reports_the_level_clamping_above_6() {
-    let server = Server::start().await;
-    let mut c = server.connect().await;
-    assert_eq!(c.exchange(&hex("6c 01 01 04")).await, hex("6c 01 50 01 04"));
-    assert_eq!(
-        bsproxy_server::logging::level().get(),
-        4,
-        "the real runtime level"
-    );
-    assert_eq!(c.exchange(&hex("6c 02 01 63")).await, hex("6c 02 50 01 06"));
-    c.pass(&Request::Log {
-        level: LogLevel::clamped(3),
-    })
-    .await;
     server.stop().await;
 }
 

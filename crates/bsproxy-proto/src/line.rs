@@ -5,73 +5,41 @@ use bytes::BufMut;
 use crate::cursor::Cursor;
 use crate::error::DecodeError;
 use crate::values::RangeError;
+use crate::wire::wire_enum;
 
-/// Data bits per character, 5..8.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum DataBits {
-    /// 5 bits.
-    Five = 5,
-    /// 6 bits.
-    Six = 6,
-    /// 7 bits.
-    Seven = 7,
-    /// 8 bits.
-    Eight = 8,
-}
-
-/// Parity, sent as `'N'`, `'E'` or `'O'`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Parity {
-    /// `'N'`.
-    None = b'N' as isize,
-    /// `'E'`.
-    Even = b'E' as isize,
-    /// `'O'`.
-    Odd = b'O' as isize,
-}
-
-/// Stop bits, 1 or 2.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum StopBits {
-    /// 1 stop bit.
-    One = 1,
-    /// 2 stop bits.
-    Two = 2,
-}
-
-impl DataBits {
-    /// The value for a count of bits, 5..8.
-    pub fn from_count(bits: u8) -> Option<DataBits> {
-        match bits {
-            5 => Some(DataBits::Five),
-            6 => Some(DataBits::Six),
-            7 => Some(DataBits::Seven),
-            8 => Some(DataBits::Eight),
-            _ => None,
-        }
+wire_enum! {
+    /// Data bits per character, 5..8; the byte is the count.
+    pub enum DataBits {
+        /// 5 bits.
+        Five = 5 => "5 data bits",
+        /// 6 bits.
+        Six = 6 => "6 data bits",
+        /// 7 bits.
+        Seven = 7 => "7 data bits",
+        /// 8 bits.
+        Eight = 8 => "8 data bits",
     }
 }
 
-impl Parity {
-    /// The value for its wire character, `N`, `E` or `O`.
-    pub fn from_byte(byte: u8) -> Option<Parity> {
-        match byte {
-            b'N' => Some(Parity::None),
-            b'E' => Some(Parity::Even),
-            b'O' => Some(Parity::Odd),
-            _ => None,
-        }
+wire_enum! {
+    /// Parity, sent as `'N'`, `'E'` or `'O'`.
+    pub enum Parity {
+        /// `'N'`.
+        None = b'N' => "no parity",
+        /// `'E'`.
+        Even = b'E' => "even parity",
+        /// `'O'`.
+        Odd = b'O' => "odd parity",
     }
 }
 
-impl StopBits {
-    /// The value for a count of stop bits, 1 or 2.
-    pub fn from_count(bits: u8) -> Option<StopBits> {
-        match bits {
-            1 => Some(StopBits::One),
-            2 => Some(StopBits::Two),
-            _ => None,
-        }
+wire_enum! {
+    /// Stop bits, 1 or 2; the byte is the count.
+    pub enum StopBits {
+        /// 1 stop bit.
+        One = 1 => "1 stop bit",
+        /// 2 stop bits.
+        Two = 2 => "2 stop bits",
     }
 }
 
@@ -140,7 +108,7 @@ impl LineSettings {
             }));
         }
         let bits = cur.u8("byte size")?;
-        let data_bits = DataBits::from_count(bits).ok_or(DecodeError::OutOfRange(RangeError {
+        let data_bits = DataBits::from_byte(bits).ok_or(DecodeError::OutOfRange(RangeError {
             field: "byte size",
             value: u32::from(bits),
             min: 5,
@@ -149,7 +117,7 @@ impl LineSettings {
         let byte = cur.u8("parity")?;
         let parity = Parity::from_byte(byte).ok_or(DecodeError::BadParity { byte })?;
         let stops = cur.u8("stop bits")?;
-        let stop_bits = StopBits::from_count(stops).ok_or(DecodeError::OutOfRange(RangeError {
+        let stop_bits = StopBits::from_byte(stops).ok_or(DecodeError::OutOfRange(RangeError {
             field: "stop bits",
             value: u32::from(stops),
             min: 1,
@@ -178,9 +146,9 @@ impl LineSettings {
             Err(_) => out.put_u32(self.baud),
         }
         out.put_slice(&[
-            self.data_bits as u8,
-            self.parity as u8,
-            self.stop_bits as u8,
+            self.data_bits.byte(),
+            self.parity.byte(),
+            self.stop_bits.byte(),
             u8::from(self.xonxoff),
             u8::from(self.rtscts),
             RESERVED,

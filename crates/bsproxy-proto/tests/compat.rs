@@ -47,10 +47,15 @@ fn generic_i2c_open_with_address_2f_is_still_an_address() {
     // 0x2f is '/': a name "//x" is read as a name, as the rule says (byte 1 is '/').
     let mut bytes = vec![0x6f, 0x00, 0x05, 0x01];
     bytes.extend_from_slice(b"//x\0");
-    assert!(matches!(
+    // Read as an address, the name would be "/x"; as a name it is all of "//x".
+    assert_eq!(
         decode(&bytes, None),
-        Ok(Request::DevOpen { addr: None, .. })
-    ));
+        Ok(Request::DevOpen {
+            dev_type: DevType::GenericI2c,
+            addr: None,
+            name: name("//x")
+        })
+    );
 }
 
 #[test]

@@ -111,6 +111,65 @@ fn response_body_over_252_is_invalid() {
     assert!(matches!(err, FrameError::BodyTooLong { blen: 253, .. }));
 }
 
+/// A request frame with a known message id, a body of any bytes, and a `blen` that matches.
+fn request_frame() -> impl Strategy<Value = Vec<u8>> {
+    let msg = proptest::sample::select(MsgId::ALL.to_vec());
+    (
+        msg,
+        any::<u8>(),
+        vec(any::<u8>(), 0..=limits::MAX_REQUEST_BODY),
+    )
+        .prop_map(|(msg, tid, body)| {
+            let mut frame = vec![msg.byte(), tid, body.len() as u8];
+            frame.extend(body);
+            frame
+        })
+}
+
+/// A response frame with a known message id and pass/fail byte, and a body of any bytes.
+fn response_frame() -> impl Strategy<Value = Vec<u8>> {
+    let msg = proptest::sample::select(MsgId::ALL.to_vec());
+    let pf = proptest::sample::select(PassFail::ALL.to_vec());
+    // Short bodies most of the time: that is where the typed replies are.
+    let body = prop_oneof![
+        3 => vec(any::<u8>(), 0..=20),
+        1 => vec(any::<u8>(), 0..=limits::MAX_RESPONSE_BODY),
+    ];
+    (msg, any::<u8>(), pf, body).prop_map(|(msg, tid, pf, body)| {
+        let mut frame = vec![msg.byte(), tid, pf.byte(), body.len() as u8];
+        frame.extend(body);
+        frame
+    })
+}
+
+/// Every shape of pass body, device commands of every type included.
+fn reply_kinds() -> Vec<ReplyKind> {
+    use bsproxy_proto::device::ids_only::IdsOnlyType;
+    let mut kinds = vec![
+        ReplyKind::Log,
+        ReplyKind::Version,
+        ReplyKind::Loopback,
+        ReplyKind::ProxyInfo,
+        ReplyKind::Opened,
+        ReplyKind::Closed,
+        ReplyKind::Read,
+        ReplyKind::Written,
+        ReplyKind::Trans,
+        ReplyKind::Ioctl,
+        ReplyKind::Scan,
+    ];
+    let commands = FootCmd::ALL
+        .iter()
+        .map(|&c| DeviceCommand::Foot(c))
+        .chain([ImuCmd::GetIds, ImuCmd::Raw, ImuCmd::Calibrate(None)].map(DeviceCommand::Imu))
+        .chain([DeviceCommand::IdsOnly(IdsOnlyCmd {
+            of: IdsOnlyType::Hand,
+        })])
+        .chain([Rcb3Cmd::Version, Rcb3Cmd::Positions, Rcb3Cmd::Stop].map(DeviceCommand::Rcb3));
+    kinds.extend(commands.map(ReplyKind::Command));
+    kinds
+}
+
 fn sample_stream() -> Vec<u8> {
     let mut stream = Vec::new();
     let requests = [
@@ -145,21 +204,54 @@ proptest! {
             Ok(Some(frame)) => {
                 prop_assert!(frame.wire_len() <= bytes.len());
                 prop_assert!(frame.wire_len() <= limits::MAX_MESSAGE);
-                // Any decode outcome is fine; it must not panic.
-                let _ = Request::decode(&frame, |h| DevType::from_byte(h.0 % 8));
             }
             Ok(None) => prop_assert!(bytes.len() < limits::MAX_MESSAGE),
             Err(e) => prop_assert!(e.skip() >= limits::REQUEST_HEADER),
         }
         match decode_response_frame(&bytes) {
-            Ok(Some(frame)) => {
-                prop_assert!(frame.wire_len() <= bytes.len());
-                for kind in [ReplyKind::Scan, ReplyKind::Version, ReplyKind::ProxyInfo] {
-                    let _ = Response::decode(&frame, kind);
-                }
-            }
+            Ok(Some(frame)) => prop_assert!(frame.wire_len() <= bytes.len()),
             Ok(None) => prop_assert!(bytes.len() < limits::MAX_MESSAGE),
             Err(e) => prop_assert!(e.skip() >= limits::RESPONSE_HEADER),
+        }
+    }
+
+    /// Valid headers with arbitrary bodies, so the body decoder runs on every case: under
+    /// every handle type (or none open), a decoded request re-encodes to the same bytes, and a
+    /// refused one becomes a fail response that fits.
+    #[test]
+    fn every_request_body_is_decoded_or_refused_cleanly(
+        frame in request_frame(),
+        dev in proptest::option::of(proptest::sample::select(DevType::ALL.to_vec())),
+    ) {
+        let parsed = decode_request_frame(&frame).unwrap().unwrap();
+        prop_assert_eq!(parsed.wire_len(), frame.len());
+        match Request::decode(&parsed, |_| dev) {
+            Ok(request) => {
+                let mut again = Vec::new();
+                request.encode(parsed.tid, &mut again).unwrap();
+                let reparsed = decode_request_frame(&again).unwrap().unwrap();
+                prop_assert_eq!(Request::decode(&reparsed, |_| dev), Ok(request));
+            }
+            Err(e) => {
+                let mut out = Vec::new();
+                Response::fail(parsed.msg, parsed.tid, &e.to_string()).encode(&mut out).unwrap();
+                prop_assert!(out.len() <= limits::MAX_MESSAGE);
+            }
+        }
+    }
+
+    /// Valid response headers with arbitrary bodies, decoded as every reply shape a client can
+    /// expect: whatever decodes re-encodes to exactly the bytes it came from.
+    #[test]
+    fn every_response_body_decodes_to_what_it_encodes(frame in response_frame()) {
+        let parsed = decode_response_frame(&frame).unwrap().unwrap();
+        prop_assert_eq!(parsed.wire_len(), frame.len());
+        for kind in reply_kinds() {
+            if let Ok(response) = Response::decode(&parsed, kind) {
+                let mut again = Vec::new();
+                response.encode(&mut again).unwrap();
+                prop_assert_eq!(&again, &frame, "as {:?}", kind);
+            }
         }
     }
 

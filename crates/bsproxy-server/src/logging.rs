@@ -9,8 +9,9 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::Mutex;
 
 use bsproxy_proto::LogLevel;
+use tracing::subscriber::Interest;
 use tracing::{Level, Metadata};
-use tracing_subscriber::filter::filter_fn;
+use tracing_subscriber::layer::{Context, Filter};
 use tracing_subscriber::prelude::*;
 
 /// The tracing target of the per-frame hex dumps, shown only at level 6.
@@ -50,9 +51,24 @@ fn enabled(meta: &Metadata<'_>) -> bool {
     level >= needed
 }
 
+/// The level in force as a tracing filter. Every event asks it (`Interest::sometimes`): a
+/// callsite's interest is never cached, because the level changes while the daemon runs.
+#[derive(Debug, Clone, Copy)]
+struct RuntimeLevel;
+
+impl<S> Filter<S> for RuntimeLevel {
+    fn enabled(&self, meta: &Metadata<'_>, _: &Context<'_, S>) -> bool {
+        enabled(meta)
+    }
+
+    fn callsite_enabled(&self, _: &'static Metadata<'static>) -> Interest {
+        Interest::sometimes()
+    }
+}
+
 /// Installs the global subscriber: stderr, or `file` (appended) if given.
 pub fn init(file: Option<&Path>) -> io::Result<()> {
-    let filter = filter_fn(enabled);
+    let filter = RuntimeLevel;
     let result = match file {
         Some(path) => {
             let file = OpenOptions::new().create(true).append(true).open(path)?;

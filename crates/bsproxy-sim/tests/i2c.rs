@@ -298,11 +298,19 @@ fn fault_stall_forever_ends_when_cleared() {
     let bus = bus();
     bus.inject(FaultTarget::Bus, Fault::Stall(Duration::MAX));
     let mut stalled = bus.clone();
+    let before = bus.progress().completed;
     let worker = std::thread::spawn(move || stalled.write(addr::IMU, b"i"));
-    std::thread::sleep(Duration::from_millis(100));
+    assert!(
+        bus.wait_for(Duration::from_secs(10), |p| p.stalled == 1),
+        "the transfer reaches the stall"
+    );
+    // A stall for ever: however long we look, it stays held.
+    assert!(!bus.wait_for(Duration::from_millis(100), |p| p.completed > before));
     assert!(!worker.is_finished(), "a stalled bus holds the transfer");
     bus.clear(FaultTarget::Bus);
     assert!(worker.join().unwrap().is_ok());
+    assert_eq!(bus.progress().completed, before + 1);
+    assert_eq!(bus.progress().stalled, 0);
 }
 
 #[test]

@@ -206,15 +206,23 @@ fn unplugged_tty_hangs_up_and_replug_keeps_the_board_state() {
     let gone = port
         .write_all(&[rcb3::HANDSHAKE])
         .and_then(|_| port.read(&mut buf));
-    assert!(
-        gone.is_err() || gone.is_ok_and(|n| n == 0),
-        "a hung-up tty does not answer"
-    );
+    // A hang-up is end of file or an I/O error, never a read that merely timed out.
+    match gone {
+        Ok(0) => {}
+        Err(e) if e.kind() != std::io::ErrorKind::TimedOut => {}
+        other => panic!("a hung-up tty must say so: {other:?}"),
+    }
     let new_path = robot.replug("/dev/ttyUSB0").unwrap().unwrap();
     let mut port = serialport::new(new_path.to_string_lossy(), 115_200)
         .timeout(Duration::from_millis(500))
         .open_native()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    assert_eq!(positions(&mut port)[5], 17000);
+    // The board kept its target across the replug: servo 5 gets there.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while positions(&mut port)[5] != 17000 {
+        assert!(
+            Instant::now() < deadline,
+            "servo 5 never reached its target"
+        );
+    }
 }

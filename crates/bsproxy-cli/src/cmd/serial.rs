@@ -19,13 +19,13 @@ fn settings(
     xonxoff: bool,
     rtscts: bool,
 ) -> Result<LineSettings, Error> {
-    let data_bits = DataBits::from_count(bits)
+    let data_bits = DataBits::from_byte(bits)
         .ok_or_else(|| Error::Invalid(format!("--bits {bits}: use 5..8")))?;
     let parity = u8::try_from(parity.to_ascii_uppercase())
         .ok()
         .and_then(Parity::from_byte)
         .ok_or_else(|| Error::Invalid(format!("--parity {parity}: use N, E or O")))?;
-    let stop_bits = StopBits::from_count(stop)
+    let stop_bits = StopBits::from_byte(stop)
         .ok_or_else(|| Error::Invalid(format!("--stop {stop}: use 1 or 2")))?;
     if baud == 0 {
         return Err(Error::Invalid("--baud must be positive".into()));

@@ -42,6 +42,18 @@ struct Shared {
     faults: Mutex<HashMap<FaultTarget, Faults>>,
     /// Woken when faults are cleared, so a stall can end early.
     faults_changed: Condvar,
+    /// What tests can wait on: transfers completed, transfers held in a stall now.
+    progress: Mutex<Progress>,
+    progress_changed: Condvar,
+}
+
+/// Counts a test synchronises on instead of sleeping.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Progress {
+    /// Transactions that have finished (passed or failed) since the bus was made.
+    pub completed: u64,
+    /// Transactions waiting in a stall right now.
+    pub stalled: usize,
 }
 
 /// A handle to the simulated bus; clones share the bus.
@@ -78,6 +90,8 @@ impl SimBus {
                 devices: Mutex::new(BTreeMap::new()),
                 faults: Mutex::new(HashMap::new()),
                 faults_changed: Condvar::new(),
+                progress: Mutex::new(Progress::default()),
+                progress_changed: Condvar::new(),
             }),
         }
     }
@@ -111,6 +125,34 @@ impl SimBus {
     pub fn clear_all(&self) {
         lock(&self.shared.faults).clear();
         self.shared.faults_changed.notify_all();
+    }
+
+    /// The counts now.
+    pub fn progress(&self) -> Progress {
+        *lock(&self.shared.progress)
+    }
+
+    /// Waits until `until` holds of the counts, or `limit` passes; returns whether it held.
+    pub fn wait_for(&self, limit: Duration, until: impl Fn(&Progress) -> bool) -> bool {
+        let deadline = Instant::now() + limit;
+        let mut progress = lock(&self.shared.progress);
+        while !until(&progress) {
+            let Some(left) = deadline.checked_duration_since(Instant::now()) else {
+                return false;
+            };
+            progress = self
+                .shared
+                .progress_changed
+                .wait_timeout(progress, left)
+                .unwrap_or_else(|poisoned| poisoned.into_inner())
+                .0;
+        }
+        true
+    }
+
+    fn update(&self, change: impl FnOnce(&mut Progress)) {
+        change(&mut lock(&self.shared.progress));
+        self.shared.progress_changed.notify_all();
     }
 
     fn faults_for(&self, addr: u8) -> Faults {
@@ -184,8 +226,23 @@ impl I2c for SimBus {
         let mut devices = lock(&self.shared.devices);
         let faults = self.faults_for(address);
         if let Some(duration) = faults.stall {
+            self.update(|p| p.stalled += 1);
             self.stall(address, duration);
+            self.update(|p| p.stalled -= 1);
         }
+        let result = self.run(&mut devices, address, operations);
+        self.update(|p| p.completed += 1);
+        result
+    }
+}
+
+impl SimBus {
+    fn run(
+        &self,
+        devices: &mut Devices,
+        address: u8,
+        operations: &mut [Operation<'_>],
+    ) -> Result<(), SimI2cError> {
         let faults = self.faults_for(address);
         let device = match devices.get_mut(&address) {
             Some(device) if !faults.vanished && !faults.nack => device,

@@ -10,7 +10,7 @@ mod ids_only;
 mod imu;
 mod reply;
 
-pub use bus::{SimBus, SimI2cError};
+pub use bus::{Progress, SimBus, SimI2cError};
 pub use device::{DataNack, SimDevice};
 pub use eeprom::Eeprom;
 pub use fault::{Fault, FaultTarget};
