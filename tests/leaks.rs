@@ -24,6 +24,28 @@ fn threads() -> usize {
         .unwrap()
 }
 
+/// Device threads (named `device <name>`) alive now.
+fn device_threads() -> usize {
+    std::fs::read_dir("/proc/self/task")
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|t| {
+            std::fs::read_to_string(t.path().join("comm")).is_ok_and(|c| c.starts_with("device "))
+        })
+        .count()
+}
+
+/// Waits until every device thread has ended (each closes its resource as it goes).
+async fn devices_closed() -> bool {
+    for _ in 0..200 {
+        if device_threads() == 0 {
+            return true;
+        }
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    false
+}
+
 const CYCLES: usize = 10_000;
 const WORKERS: usize = 8;
 
@@ -36,7 +58,8 @@ async fn ten_thousand_connect_disconnect_cycles_leak_nothing() {
         c.open(DevType::GenericSerial, None, "/dev/ttyS0").await;
         c.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
     }
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    // The baseline is taken once the warm-up's devices have closed, not after a guess.
+    assert!(devices_closed().await, "the warm-up's device threads end");
     let (fds_before, threads_before) = (fds(), threads());
     let mut workers = Vec::new();
     for w in 0..WORKERS {
@@ -66,14 +89,16 @@ async fn ten_thousand_connect_disconnect_cycles_leak_nothing() {
     for w in workers {
         w.await.unwrap();
     }
-    // Connections end and device threads close asynchronously: let them settle.
+    // Connections end and device threads close asynchronously: wait for the last device
+    // thread to end, then every count is back exactly where it was.
+    assert!(devices_closed().await, "device threads end");
     let mut settled = false;
     for _ in 0..100 {
-        if fds() <= fds_before && threads() <= threads_before {
+        if fds() == fds_before && threads() == threads_before {
             settled = true;
             break;
         }
-        tokio::time::sleep(Duration::from_millis(50)).await;
+        tokio::time::sleep(Duration::from_millis(20)).await;
     }
     assert!(
         settled,

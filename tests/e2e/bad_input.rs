@@ -19,7 +19,7 @@ async fn answered(c: &mut Conn, bad: &[u8], msg: u8, tid: u8, text: &str) {
     );
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn malformed_requests_get_fail_responses_that_name_the_problem() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -86,7 +86,7 @@ async fn malformed_requests_get_fail_responses_that_name_the_problem() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn oversized_declared_body_is_skipped_by_its_length() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -99,7 +99,7 @@ async fn oversized_declared_body_is_skipped_by_its_length() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stalled_partial_frame_is_cut_off_and_others_are_served() {
     let server = Server::start_with(|c| c.frame_timeout = Duration::from_millis(300)).await;
     let mut staller = server.connect().await;
@@ -119,7 +119,7 @@ async fn stalled_partial_frame_is_cut_off_and_others_are_served() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_stream_of_garbage_never_hurts_other_clients() {
     let server = Server::start().await;
     let mut victim = server.connect().await;
@@ -162,7 +162,7 @@ async fn a_stream_of_garbage_never_hurts_other_clients() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn idle_timeout_disconnects_an_idle_client() {
     let server = Server::start_with(|c| c.idle_timeout = Some(Duration::from_millis(200))).await;
     let mut c = server.connect().await;
@@ -171,7 +171,7 @@ async fn idle_timeout_disconnects_an_idle_client() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn disallowed_peer_is_refused_at_accept() {
     let server = Server::start_with(|c| {
         c.allow_from = bsproxy_server::access::AllowFrom::new(vec!["10.0.0.0/8".parse().unwrap()])

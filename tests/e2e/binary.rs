@@ -3,7 +3,7 @@
 
 use bsproxy_e2e::{hex, Conn, Daemon};
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn spec_section_8_frames_byte_exact() {
     let daemon = Daemon::start(&[]);
     let mut c = Conn::connect(daemon.addr).await;
@@ -153,7 +153,7 @@ fn threads_named(daemon: &Daemon, name: &str) -> usize {
         .count()
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn workers_sets_the_number_of_network_threads() {
     let cores = std::thread::available_parallelism().unwrap().get();
     for (args, expected) in [

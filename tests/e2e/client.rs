@@ -9,7 +9,7 @@ use bsproxy_e2e::Server;
 use bsproxy_proto::{DevType, LineSettings, LogLevel, MsgId};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn server_calls() {
     let server = Server::start().await;
     let client = Client::connect(server.addr).await.unwrap();
@@ -27,7 +27,7 @@ async fn server_calls() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn device_calls() {
     let server = Server::start().await;
     let client = Client::connect(server.addr).await.unwrap();
@@ -114,7 +114,7 @@ async fn device_calls() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn refusals_carry_the_servers_reason() {
     let server = Server::start().await;
     let client = Client::connect(server.addr).await.unwrap();
@@ -135,7 +135,7 @@ async fn refusals_carry_the_servers_reason() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn dropping_a_handle_closes_it_on_the_server() {
     let server = Server::start().await;
     let client = Client::connect(server.addr).await.unwrap();
@@ -152,7 +152,7 @@ async fn dropping_a_handle_closes_it_on_the_server() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn many_tasks_pipeline_on_one_connection() {
     let server = Server::start_with(|c| c.max_clients = 4).await;
     let client = Client::connect(server.addr).await.unwrap();
@@ -181,7 +181,7 @@ async fn many_tasks_pipeline_on_one_connection() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_server_that_never_answers_times_out() {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
@@ -213,7 +213,7 @@ async fn answering(answer: &'static [u8]) -> std::net::SocketAddr {
     addr
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_server_that_answers_garbage_is_a_protocol_error() {
     let addr = answering(&[0x76, 0x00, b'X', 0x00]).await;
     let client = Client::connect(addr).await.unwrap();
@@ -226,7 +226,7 @@ async fn a_server_that_answers_garbage_is_a_protocol_error() {
     assert!(client.version().await.unwrap_err().is_link_failure());
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_response_with_the_wrong_tid_is_a_protocol_error() {
     let addr = answering(&[0x76, 0x09, b'P', 0x01, 0x00]).await;
     let client = Client::connect(addr).await.unwrap();
@@ -237,7 +237,7 @@ async fn a_response_with_the_wrong_tid_is_a_protocol_error() {
     );
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn unreachable_server_names_the_address() {
     let addr = {
         let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();

@@ -17,7 +17,7 @@ fn rlen(n: u8) -> ReadLen {
     ReadLen::new(n).unwrap()
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn generic_i2c_read_write_transaction_on_the_eeprom() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -73,7 +73,7 @@ async fn generic_i2c_read_write_transaction_on_the_eeprom() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn foot_commands_and_raw_io_at_its_own_address() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -131,7 +131,7 @@ async fn foot_commands_and_raw_io_at_its_own_address() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn imu_commands() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -178,7 +178,7 @@ async fn imu_commands() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn hand_and_compass_answer_ids_only() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -201,7 +201,7 @@ async fn hand_and_compass_answer_ids_only() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn rcb3_commands_and_raw_serial_io() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -268,7 +268,7 @@ async fn rcb3_commands_and_raw_serial_io() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn serial_loopback_read_write_transaction_ioctl() {
     let server = Server::start().await;
     let mut c = server.connect().await;

@@ -17,7 +17,7 @@ fn positions(handle: Handle) -> Request {
     rcb3(handle, Rcb3Cmd::Positions)
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
     let server = Server::start_with(|c| c.device_timeout = Duration::from_millis(400)).await;
     let mut a = server.connect().await;
@@ -68,7 +68,7 @@ async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_device_reply_that_comes_after_its_timeout_is_never_sent() {
     let server = Server::start_with(|c| c.device_timeout = Duration::from_millis(300)).await;
     let mut conn = server.connect().await;
@@ -120,7 +120,7 @@ async fn a_device_reply_that_comes_after_its_timeout_is_never_sent() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn nack_and_corrupt_reply_are_refusals_not_broken_links() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -144,7 +144,7 @@ async fn nack_and_corrupt_reply_are_refusals_not_broken_links() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn vanished_tty_fails_with_the_os_error_and_recovers_without_reopening() {
     let server = Server::start().await;
     let mut c = server.connect().await;

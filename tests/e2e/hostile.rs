@@ -7,7 +7,7 @@ use bsproxy_e2e::{hex, Conn, Server};
 use bsproxy_proto::*;
 use tokio::io::AsyncWriteExt;
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn slowloris_is_cut_off_however_slowly_it_trickles() {
     let server = Server::start_with(|c| c.frame_timeout = Duration::from_millis(500)).await;
     let mut slow = server.connect().await;
@@ -40,7 +40,7 @@ async fn slowloris_is_cut_off_however_slowly_it_trickles() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_pipelining_client_whose_frames_straddle_reads_is_not_cut_off() {
     let server = Server::start_with(|c| c.frame_timeout = Duration::from_millis(300)).await;
     let mut c = server.connect().await;
@@ -74,7 +74,7 @@ async fn a_pipelining_client_whose_frames_straddle_reads_is_not_cut_off() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_never_reads_is_cut_off_and_others_are_served() {
     let server = Server::start_with(|c| c.write_timeout = Duration::from_millis(500)).await;
     let mut other = server.connect().await;

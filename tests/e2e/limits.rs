@@ -5,7 +5,7 @@ use std::time::Duration;
 use bsproxy_e2e::{Conn, Server};
 use bsproxy_proto::*;
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn over_the_client_limit_gets_the_error_frame_and_is_closed() {
     let server = Server::start_with(|c| c.max_clients = 2).await;
     let mut a = server.connect().await;
@@ -38,7 +38,7 @@ async fn over_the_client_limit_gets_the_error_frame_and_is_closed() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn handle_limit_per_connection() {
     let server = Server::start_with(|c| c.max_handles = 2).await;
     let mut c = server.connect().await;

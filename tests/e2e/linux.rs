@@ -25,7 +25,7 @@ async fn linux_server(patterns: &[&str]) -> (std::net::SocketAddr, CancellationT
     (addr, shutdown)
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_real_tty_serves_an_rcb3() {
     let board = PtyDevice::spawn(
         Arc::new(Mutex::new(Rcb3Firmware::new(Instant::now()))),
@@ -45,7 +45,7 @@ async fn a_real_tty_serves_an_rcb3() {
     shutdown.cancel();
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn real_device_errors_carry_the_os_error() {
     let (addr, shutdown) = linux_server(&["/dev/i2c-*", "/dev/null", "/tmp/*"]).await;
     let mut c = Conn::connect(addr).await;

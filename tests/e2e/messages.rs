@@ -3,7 +3,7 @@
 use bsproxy_e2e::{hex, name, Server};
 use bsproxy_proto::{DevType, Handle, Reply, Request};
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn version_proxy_info_and_loopback() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -27,7 +27,7 @@ async fn version_proxy_info_and_loopback() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn loopback_of_253_bytes_is_a_fail_response() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -39,7 +39,7 @@ async fn loopback_of_253_bytes_is_a_fail_response() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bodies_on_messages_that_take_none_fail() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -50,7 +50,7 @@ async fn bodies_on_messages_that_take_none_fail() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn open_every_device_type_and_close() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -80,7 +80,7 @@ async fn open_every_device_type_and_close() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn generic_i2c_open_with_the_old_address_layout() {
     let server = Server::start().await;
     let mut c = server.connect().await;
@@ -90,7 +90,7 @@ async fn generic_i2c_open_with_the_old_address_layout() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn open_refusals_name_the_problem() {
     let server = Server::start().await;
     let mut c = server.connect().await;

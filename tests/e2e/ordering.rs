@@ -8,7 +8,7 @@ use bsproxy_proto::device::imu::ImuReply;
 use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
     let server = Server::start().await;
     let mut conn = server.connect().await;
@@ -72,7 +72,7 @@ async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
 
 /// The 2007 client reads each response with one `recv(256)` [compat]: every response, whoever
 /// writes it, must arrive whole in one read.
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_2007_client_reading_each_response_with_one_recv_stays_in_sync() {
     let server = Server::start().await;
     let mut conn = server.connect().await;

@@ -23,7 +23,7 @@ async fn eventually_free(server: &Server, name: &str) -> bool {
     false
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_clients_share_one_bus_under_its_two_names() {
     let server = Server::start().await;
     let mut a = server.connect().await;
@@ -59,7 +59,7 @@ async fn two_clients_share_one_bus_under_its_two_names() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn tty_is_shared_then_released_when_the_last_handle_closes() {
     let server = Server::start().await;
     let mut a = server.connect().await;
@@ -71,7 +71,14 @@ async fn tty_is_shared_then_released_when_the_last_handle_closes() {
         "the server holds the tty"
     );
     a.pass(&Request::DevClose { handle: ha }).await;
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    // b's handle still reaches the open tty: the loopback plug echoes through it.
+    let echo = Request::DevTrans {
+        handle: hb,
+        addr: None,
+        rlen: ReadLen::new(1).unwrap(),
+        data: b"x".to_vec(),
+    };
+    assert_eq!(b.pass(&echo).await, Reply::Trans(b"x".to_vec()));
     assert!(!tty_is_free(&server, "/dev/ttyS0"), "b still holds it");
     b.pass(&Request::DevClose { handle: hb }).await;
     assert!(
@@ -81,23 +88,26 @@ async fn tty_is_shared_then_released_when_the_last_handle_closes() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn disconnect_releases_every_handle() {
     let server = Server::start().await;
     let mut a = server.connect().await;
     a.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
     a.open(DevType::GenericSerial, None, "/dev/ttyS0").await;
+    assert!(!tty_is_free(&server, "/dev/ttyUSB0"), "held while open");
+    assert!(!tty_is_free(&server, "/dev/ttyS0"), "held while open");
     drop(a);
     assert!(eventually_free(&server, "/dev/ttyUSB0").await);
     assert!(eventually_free(&server, "/dev/ttyS0").await);
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn disconnect_mid_request_releases_handles() {
     let server = Server::start().await;
     let mut a = server.connect().await;
     let h = a.open(DevType::GenericSerial, None, "/dev/ttyS0").await;
+    assert!(!tty_is_free(&server, "/dev/ttyS0"), "held while open");
     // A read that waits out the serial timeout, and the client gone before the answer.
     a.send_raw(&[0x72, 0x01, 0x02, h.0, 0x20]).await;
     drop(a);
@@ -108,7 +118,7 @@ async fn disconnect_mid_request_releases_handles() {
     server.stop().await;
 }
 
-#[tokio::test]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pipelined_writes_and_a_close_of_the_same_handle() {
     // The original server deadlocked on this. Here the requests are served in order: the
     // writes pass, the close passes, and what follows the close fails as not open.

@@ -123,6 +123,20 @@ fn rcb3_positions_and_moves() {
         d.json(&["rcb3", "move", "4", "-12.5", "--speed", "100"])["ok"],
         true
     );
+    // The servo gets there: the board's positions show it.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    loop {
+        let degrees = d.json(&["rcb3", "positions"])["degrees"][4]
+            .as_f64()
+            .unwrap();
+        if (degrees + 12.5).abs() < 0.5 {
+            break;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "servo 4 at {degrees}, not -12.5"
+        );
+    }
     assert!(stdout(&d.cli(&["rcb3", "positions"])).contains("servo  4:"));
     assert!(stdout(&d.cli(&["rcb3", "positions", "--raw"])).contains("servo  0: "));
     assert_eq!(d.json(&["rcb3", "play", "3"])["ok"], true);
@@ -153,8 +167,15 @@ fn ping_reports_min_avg_p99() {
         "{text}"
     );
     let j = d.json(&["ping", "--count", "5", "--size", "100"]);
-    assert_eq!(j["count"], 5);
-    assert!(j["min_us"].as_f64().unwrap() <= j["p99_us"].as_f64().unwrap());
+    assert_eq!(
+        (j["count"].as_u64(), j["size"].as_u64()),
+        (Some(5), Some(100))
+    );
+    let us = |k: &str| j[k].as_f64().unwrap();
+    let (min, avg, p99, max) = (us("min_us"), us("avg_us"), us("p99_us"), us("max_us"));
+    assert!(min > 0.0 && min <= avg && avg <= max, "{j}");
+    // The nearest-rank 99th percentile of 5 samples is the 5th, the largest.
+    assert_eq!(p99, max, "{j}");
 }
 
 #[test]
@@ -189,10 +210,32 @@ fn errors_are_one_line_and_nonzero() {
 #[test]
 fn server_address_from_the_environment() {
     let d = Daemon::start();
-    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
-        .env("BSPROXY_SERVER", d.addr.to_string())
-        .arg("version")
-        .output()
-        .unwrap();
+    let ping = |server: &str| {
+        Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+            .env("BSPROXY_SERVER", server)
+            .args(["ping", "--count", "1"])
+            .output()
+            .unwrap()
+    };
+    // The answer names the server it came from: the daemon on its port 0 address.
+    let out = ping(&d.addr.to_string());
     assert!(out.status.success());
+    assert!(
+        stdout(&out).contains(&d.addr.to_string()),
+        "{}",
+        stdout(&out)
+    );
+    // A dead address from the environment is the one tried.
+    let dead = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .to_string();
+    let out = ping(&dead);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains(&dead),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -140,12 +140,18 @@ fn level_6_hex_dumps_every_frame() {
             .spawn()
             .unwrap(),
     );
-    let mut stderr = BufReader::new(child.0.stderr.take().unwrap());
-    let mut line = String::new();
-    while !line.contains("listening on") {
-        line.clear();
-        stderr.read_line(&mut line).unwrap();
-    }
+    // Stderr is read on its own thread, so a daemon that never dumps fails the test in time
+    // instead of hanging it.
+    let lines = lines_of(child.0.stderr.take().unwrap());
+    let wait = std::time::Duration::from_secs(10);
+    let next_with = |text: &str| loop {
+        match lines.recv_timeout(wait) {
+            Ok(line) if line.contains(text) => return line,
+            Ok(_) => {}
+            Err(e) => panic!("no line with {text:?}: {e}"),
+        }
+    };
+    let line = next_with("listening on");
     let addr: std::net::SocketAddr = line
         .split("listening on ")
         .nth(1)
@@ -154,20 +160,24 @@ fn level_6_hex_dumps_every_frame() {
         .parse()
         .unwrap();
     let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(wait)).unwrap();
     std::io::Write::write_all(&mut s, &[0x62, 0x07, 0x02, 0xbe, 0xef]).unwrap();
     let mut answer = [0u8; 6];
     std::io::Read::read_exact(&mut s, &mut answer).unwrap();
-    let mut seen = String::new();
-    for _ in 0..50 {
-        line.clear();
-        if stderr.read_line(&mut line).unwrap() == 0 {
-            break;
+    next_with("rx 62 07 02 be ef");
+    next_with("tx 62 07 50 02 be ef");
+}
+
+/// The lines of a child's stream, as they come, on a thread of their own.
+fn lines_of(stream: impl std::io::Read + Send + 'static) -> std::sync::mpsc::Receiver<String> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stream).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
         }
-        seen.push_str(&line);
-        if seen.contains("tx 62 07 50 02 be ef") {
-            break;
-        }
-    }
-    assert!(seen.contains("rx 62 07 02 be ef"), "{seen}");
-    assert!(seen.contains("tx 62 07 50 02 be ef"), "{seen}");
+    });
+    rx
 }
