@@ -227,19 +227,26 @@ async fn rcb3_commands_and_raw_serial_io() {
         c.pass(&rcb3(h, mv)).await,
         Reply::Command(CommandReply::Rcb3(Rcb3Reply::Done))
     );
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    assert_eq!(
-        positions(c.pass(&rcb3(h, Rcb3Cmd::Positions)).await)[3],
-        target
-    );
+    // The board's positions report the servo arriving (at its commanded speed).
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while positions(c.pass(&rcb3(h, Rcb3Cmd::Positions)).await)[3] != target {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "servo 3 never arrived"
+        );
+    }
     let play = Rcb3Cmd::Play(PlayIndex::new(5).unwrap());
     assert_eq!(
         c.pass(&rcb3(h, play)).await,
         Reply::Command(CommandReply::Rcb3(Rcb3Reply::Done))
     );
-    tokio::time::sleep(Duration::from_millis(150)).await;
-    let during = positions(c.pass(&rcb3(h, Rcb3Cmd::Positions)).await);
-    assert_ne!(during[1], home[1], "motion 5 raises the arms");
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while positions(c.pass(&rcb3(h, Rcb3Cmd::Positions)).await)[1] == home[1] {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "motion 5 raises the arms"
+        );
+    }
     assert_eq!(
         c.pass(&rcb3(h, Rcb3Cmd::Stop)).await,
         Reply::Command(CommandReply::Rcb3(Rcb3Reply::Done))

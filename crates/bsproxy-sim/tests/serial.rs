@@ -14,6 +14,18 @@ use bsproxy_sim::serial::{LoopbackPlug, Rcb3Firmware, RCB3_VERSION_TEXT};
 use bsproxy_sim::{PtyDevice, SimRobot};
 use serialport::{SerialPort, TTYPort};
 
+/// Polls `check` until it gives a value, for at most 10 s: the board's own report is the
+/// event (a servo moves at its commanded speed; no fixed sleep is long enough everywhere).
+fn until<T>(mut check: impl FnMut() -> Option<T>) -> T {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(value) = check() {
+            return value;
+        }
+        assert!(Instant::now() < deadline, "the board never got there");
+    }
+}
+
 fn open(dev: &PtyDevice) -> TTYPort {
     serialport::new(dev.path().to_string_lossy(), 115_200)
         .timeout(Duration::from_millis(500))
@@ -81,8 +93,7 @@ fn positions_start_at_home_and_move_toward_a_target() {
     port.write_all(&frame).unwrap();
     port.write_all(&[rcb3::checksum(&frame)]).unwrap();
     assert_eq!(read_exact(&mut port, 1), vec![rcb3::ACK]);
-    std::thread::sleep(Duration::from_millis(150));
-    let moving = positions(&mut port)[0];
+    let moving = until(|| Some(positions(&mut port)[0]).filter(|&p| p != home[0]));
     assert!(
         moving > home[0] && moving < 0x4400,
         "part way at speed 20: {moving}"
@@ -94,8 +105,7 @@ fn positions_start_at_home_and_move_toward_a_target() {
     };
     assert_eq!(send(&mut port, fast), Ok(Rcb3Reply::Done));
     // 1024 raw at 2000 raw/s (90 degrees in 0.15 s) takes about half a second.
-    std::thread::sleep(Duration::from_millis(800));
-    assert_eq!(positions(&mut port)[0], 0x4400);
+    until(|| (positions(&mut port)[0] == 0x4400).then_some(()));
 }
 
 #[test]
@@ -105,11 +115,10 @@ fn play_changes_positions_and_stop_freezes_them() {
     let home = positions(&mut port);
     let wave = Rcb3Cmd::Play(PlayIndex::new(2).unwrap());
     assert_eq!(send(&mut port, wave), Ok(Rcb3Reply::Done));
-    std::thread::sleep(Duration::from_millis(200));
-    let during = positions(&mut port);
-    assert_ne!(during, home, "a playing motion moves servos");
+    until(|| (positions(&mut port) != home).then_some(()));
     assert_eq!(send(&mut port, Rcb3Cmd::Stop), Ok(Rcb3Reply::Done));
     let stopped = positions(&mut port);
+    // Standing still is seen over a window: a playing motion would move within it.
     std::thread::sleep(Duration::from_millis(100));
     assert_eq!(
         positions(&mut port),
