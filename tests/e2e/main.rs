@@ -10,6 +10,7 @@ mod devices;
 mod faults;
 mod hostile;
 mod limits;
+mod lines;
 mod linux;
 mod messages;
 mod ordering;

@@ -1,7 +1,7 @@
 //! Every server message of SPEC §4, and open/close, on the simulator.
 
 use bsproxy_e2e::{hex, name, Server};
-use bsproxy_proto::{DevType, Handle, Reply, Request};
+use bsproxy_proto::{AsciiZ, DevType, Handle, I2cAddr, Reply, Request};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn version_proxy_info_and_loopback() {
@@ -126,5 +126,48 @@ async fn open_refusals_name_the_problem() {
     );
     let text = c.fail(&open(DevType::Foot, Some(0x33), "/dev/i2c-0")).await;
     assert_eq!(text, "no BrainPack foot answers at 0x33 on /dev/i2c-0");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_brainpack_device_opens_only_as_what_it_says_it_is() {
+    let server = Server::start().await;
+    let mut c = server.connect().await;
+    let open = |dev_type, addr| Request::DevOpen {
+        dev_type,
+        addr: I2cAddr::new(addr).ok(),
+        name: AsciiZ::new("n", "/dev/i2c-0").unwrap(),
+    };
+    assert_eq!(
+        c.fail(&open(DevType::Imu, 0x10)).await,
+        "0x10 on /dev/i2c-0 answers as a BrainPack foot (0x4246), not a BrainPack IMU"
+    );
+    assert_eq!(
+        c.fail(&open(DevType::Foot, 0x71)).await,
+        "0x71 on /dev/i2c-0 answers as a BrainPack IMU (0x4249), not a BrainPack foot"
+    );
+    assert_eq!(
+        c.fail(&open(DevType::Compass, 0x20)).await,
+        "0x20 on /dev/i2c-0 answers as a BrainPack hand (0x4248), not a BrainPack compass"
+    );
+    // The EEPROM acknowledges, but what it sends back is no BrainPack's id.
+    let text = c.fail(&open(DevType::Hand, 0x50)).await;
+    assert!(
+        text.starts_with("0x50 on /dev/i2c-0 answers as device id 0x"),
+        "{text}"
+    );
+    assert!(
+        text.ends_with("which is no BrainPack type, not a BrainPack hand"),
+        "{text}"
+    );
+    // Each opens as what it is.
+    for (dev_type, addr) in [
+        (DevType::Foot, 0x10),
+        (DevType::Imu, 0x71),
+        (DevType::Hand, 0x21),
+        (DevType::Compass, 0x1e),
+    ] {
+        c.pass(&open(dev_type, addr)).await;
+    }
     server.stop().await;
 }

@@ -190,6 +190,14 @@ fn errors_are_one_line_and_nonzero() {
         "{err}"
     );
 
+    let out = d.cli(&["imu", "--addr", "0x10", "raw"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(
+        err.trim_end(),
+        "bsproxy-cli: server refused open: 0x10 on /dev/i2c-0 answers as a BrainPack foot (0x4246), not a BrainPack IMU"
+    );
+
     let dead = {
         let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
         l.local_addr().unwrap()

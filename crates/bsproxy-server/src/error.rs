@@ -1,7 +1,8 @@
 //! Why a request failed, typed until the fail response is built: the `Display` of each case is
 //! the text the client reads.
 
-use bsproxy_proto::{DecodeError, DevType, Handle, I2cAddr};
+use bsproxy_proto::device::brainpack::{BrainpackError, BrainpackType};
+use bsproxy_proto::{DecodeError, DevType, DeviceIds, Handle, I2cAddr, LineSettings};
 
 use crate::device::DeviceError;
 use crate::policy::PolicyError;
@@ -55,6 +56,49 @@ pub enum RequestError {
         /// The bus.
         name: String,
     },
+    /// Something else answers at a BrainPack device's address.
+    #[error("0x{:02x} on {name} answers as {}, not a {dev}", addr.get(), Answered(*ids))]
+    WrongDevice {
+        /// The type asked for.
+        dev: DevType,
+        /// Its address.
+        addr: I2cAddr,
+        /// The bus.
+        name: String,
+        /// What answered.
+        ids: DeviceIds,
+    },
+    /// Something answers at the address, but not with an ids reply.
+    #[error("0x{:02x} on {name} does not answer get ids as a {dev} would: {source}", addr.get())]
+    NotIdentified {
+        /// The type asked for.
+        dev: DevType,
+        /// Its address.
+        addr: I2cAddr,
+        /// The bus.
+        name: String,
+        /// What was wrong with the answer.
+        source: BrainpackError,
+    },
+    /// A tty is open with the other protocol.
+    #[error("device '{name}' is open as a {in_use} by another client; it cannot be opened as a {wanted} at the same time")]
+    LineInUse {
+        /// The tty.
+        name: String,
+        /// What it is open as.
+        in_use: DevType,
+        /// What was asked.
+        wanted: DevType,
+    },
+    /// An ioctl that would change the RCB-3's line.
+    #[error(
+        "the RCB-3's line is 115200 8N1 without flow control and stays so; this ioctl asks for {}",
+        Line(asked)
+    )]
+    Rcb3Line {
+        /// What was asked.
+        asked: LineSettings,
+    },
     /// The device operation failed.
     #[error(transparent)]
     Device(#[from] DeviceError),
@@ -91,4 +135,42 @@ pub enum SimNameError {
         /// The robot's ttys.
         ttys: String,
     },
+}
+
+/// What answered an ids request: a BrainPack type by its id, or an id none has.
+struct Answered(DeviceIds);
+
+impl std::fmt::Display for Answered {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let id = self.0.dev_id;
+        match BrainpackType::from_device_id(id) {
+            Some(t) => write!(f, "a {} (0x{id:04x})", t.dev_type()),
+            None => write!(f, "device id 0x{id:04x}, which is no BrainPack type"),
+        }
+    }
+}
+
+/// Line settings as people write them: `9600 8E2 xonxoff`.
+struct Line<'a>(&'a LineSettings);
+
+impl std::fmt::Display for Line<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = self.0;
+        let parity = char::from(s.parity.byte());
+        write!(
+            f,
+            "{} {}{}{}",
+            s.baud,
+            s.data_bits.byte(),
+            parity,
+            s.stop_bits.byte()
+        )?;
+        if s.xonxoff {
+            f.write_str(" xonxoff")?;
+        }
+        if s.rtscts {
+            f.write_str(" rtscts")?;
+        }
+        Ok(())
+    }
 }

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use bsproxy_proto::device::brainpack::BrainpackType;
-use bsproxy_proto::device::{serial as generic_serial, Route};
+use bsproxy_proto::device::Route;
 use bsproxy_proto::{
     AsciiZ, DecodeError, DevClass, DevType, I2cAddr, LineSettings, MsgId, Reply, Request,
     RequestFrame, Response,
@@ -16,7 +16,7 @@ use bsproxy_sim::SimRobot;
 
 use crate::config::{Config, DeviceSource};
 use crate::device::i2c::{I2cEndpoint, I2cOpener};
-use crate::device::serial::{SerialEndpoint, TtyOpener};
+use crate::device::serial::{LineUse, SerialEndpoint, TtyOpener};
 use crate::device::{Registry, ResourceKey};
 use crate::error::{RequestError, SimNameError};
 use crate::handles::{Device, HandleTable, OpenHandle};
@@ -148,6 +148,12 @@ impl Session {
             Request::DevIoctl { handle, settings } => {
                 let open = target(handle)?;
                 match &open.device {
+                    // The board's line is fixed: repeating it is fine, changing it is not.
+                    Device::Serial(_)
+                        if open.dev_type == DevType::Rcb3 && settings != LineSettings::RCB3 =>
+                    {
+                        return Err(RequestError::Rcb3Line { asked: settings })
+                    }
                     Device::Serial(tty) => {
                         tty.configure(timeout, settings).await?;
                         Reply::Ioctl
@@ -211,29 +217,27 @@ impl Session {
                     .handle(key, || I2cEndpoint::new(name, opener))
                     .map_err(spawn)?;
                 bus.ensure_open(timeout).await.map_err(failed)?;
-                if let (Some(addr), Some(_)) = (addr, BrainpackType::of(dev_type)) {
-                    if !bus.probe(timeout, addr).await.map_err(failed)? {
-                        return Err(RequestError::Absent {
-                            dev: dev_type,
-                            addr,
-                            name: name.to_string(),
-                        });
-                    }
+                if let (Some(addr), Some(kind)) = (addr, BrainpackType::of(dev_type)) {
+                    check_identity(&bus, timeout, dev_type, kind, addr, name).await?;
                 }
                 Device::I2c { bus, addr }
             }
             Resolved::Tty(key, opener) => {
-                let settings = match dev_type {
-                    DevType::Rcb3 => LineSettings::RCB3,
-                    _ => generic_serial::GENERIC_DEFAULT,
-                };
+                let wanted = LineUse::of(dev_type);
                 let read_timeout = self.shared.config.serial_read_timeout;
                 let tty = registry
                     .handle(key, || {
-                        SerialEndpoint::new(name, opener, settings, read_timeout)
+                        SerialEndpoint::new(name, opener, wanted, read_timeout)
                     })
                     .map_err(spawn)?;
-                tty.ensure_open(timeout).await.map_err(failed)?;
+                if tty.used_as() != wanted {
+                    return Err(RequestError::LineInUse {
+                        name: name.to_string(),
+                        in_use: tty.used_as().dev_type(),
+                        wanted: dev_type,
+                    });
+                }
+                tty.open_fresh(timeout).await.map_err(failed)?;
                 Device::Serial(tty)
             }
         };
@@ -296,6 +300,35 @@ fn resolve_sim(
             name,
             buses: bsproxy_sim::robot::I2C_BUS_NAMES.join(", "),
             ttys: SimRobot::tty_names().join(", "),
+        }),
+    }
+}
+
+/// A BrainPack device is what it is opened as: it answers get ids with its type's id.
+async fn check_identity(
+    bus: &crate::device::I2cHandle,
+    timeout: Duration,
+    dev: DevType,
+    kind: BrainpackType,
+    addr: I2cAddr,
+    name: &str,
+) -> Result<(), RequestError> {
+    let name = name.to_string();
+    match bus.identify(timeout, addr).await {
+        Err(source) => Err(RequestError::Open { name, source }),
+        Ok(None) => Err(RequestError::Absent { dev, addr, name }),
+        Ok(Some(Err(source))) => Err(RequestError::NotIdentified {
+            dev,
+            addr,
+            name,
+            source,
+        }),
+        Ok(Some(Ok(ids))) if ids.dev_id == kind.device_id() => Ok(()),
+        Ok(Some(Ok(ids))) => Err(RequestError::WrongDevice {
+            dev,
+            addr,
+            name,
+            ids,
         }),
     }
 }

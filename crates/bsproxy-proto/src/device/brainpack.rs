@@ -49,6 +49,18 @@ impl BrainpackType {
         }
     }
 
+    /// The type whose firmware reports `id`, if any.
+    pub fn from_device_id(id: u16) -> Option<BrainpackType> {
+        [
+            BrainpackType::Foot,
+            BrainpackType::Imu,
+            BrainpackType::Hand,
+            BrainpackType::Compass,
+        ]
+        .into_iter()
+        .find(|t| t.device_id() == id)
+    }
+
     /// The device id its firmware reports.
     pub fn device_id(self) -> u16 {
         match self {
@@ -141,23 +153,31 @@ pub(crate) fn exact<const N: usize>(bytes: &[u8]) -> Result<&[u8; N], BrainpackE
     })
 }
 
-/// Host side: the get-ids exchange.
-pub(crate) fn ids_exchange() -> I2cExchange {
+/// Host side: the get-ids exchange, the same for every BrainPack type.
+pub fn ids_exchange() -> I2cExchange {
     I2cExchange::new(&[GET_IDS], IDS_LEN)
+}
+
+/// Host side: an ids reply, whatever type sent it (to tell what answers at an address).
+pub fn parse_any_ids(bytes: &[u8]) -> Result<DeviceIds, BrainpackError> {
+    let &[hi, lo, version] = exact::<IDS_LEN>(bytes)?;
+    Ok(DeviceIds {
+        dev_id: u16::from_be_bytes([hi, lo]),
+        version,
+    })
 }
 
 /// Host side: an ids reply from a device that must be of type `kind`.
 pub(crate) fn parse_ids(kind: BrainpackType, bytes: &[u8]) -> Result<DeviceIds, BrainpackError> {
-    let &[hi, lo, version] = exact::<IDS_LEN>(bytes)?;
-    let dev_id = u16::from_be_bytes([hi, lo]);
-    if dev_id != kind.device_id() {
+    let ids = parse_any_ids(bytes)?;
+    if ids.dev_id != kind.device_id() {
         return Err(BrainpackError::WrongDeviceId {
             kind,
             expected: kind.device_id(),
-            got: dev_id,
+            got: ids.dev_id,
         });
     }
-    Ok(DeviceIds { dev_id, version })
+    Ok(ids)
 }
 
 /// Device side: the bytes of an ids reply.

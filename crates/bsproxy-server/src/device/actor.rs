@@ -17,6 +17,11 @@ use super::error::{DeviceError, Timeout};
 pub trait Endpoint: Send + 'static {
     /// The open resource: a bus or a line.
     type Link: Send + 'static;
+    /// What the resource is used as, fixed for the actor's life (a tty is an RCB-3's line or
+    /// a raw port, never both at once).
+    type Use: Copy + PartialEq + Send + Sync + 'static;
+    /// This endpoint's use.
+    fn used_as(&self) -> Self::Use;
     /// The name in logs and error texts.
     fn name(&self) -> &str;
     /// Opens the resource.
@@ -74,6 +79,7 @@ struct Queued<E: Endpoint> {
 
 struct Shared<E: Endpoint> {
     name: String,
+    used_as: E::Use,
     tx: SyncSender<Queued<E>>,
 }
 
@@ -118,6 +124,7 @@ impl<E: Endpoint> DeviceHandle<E> {
     ) -> std::io::Result<(DeviceHandle<E>, JoinHandle<()>)> {
         let (tx, rx) = mpsc::sync_channel(queue.max(1));
         let name = endpoint.name().to_string();
+        let used_as = endpoint.used_as();
         let thread = std::thread::Builder::new()
             .name(format!("device {name}"))
             .spawn(move || {
@@ -128,7 +135,7 @@ impl<E: Endpoint> DeviceHandle<E> {
                 serve(endpoint, rx);
             })?;
         let handle = DeviceHandle {
-            shared: Arc::new(Shared { name, tx }),
+            shared: Arc::new(Shared { name, used_as, tx }),
         };
         Ok((handle, thread))
     }
@@ -140,6 +147,11 @@ impl<E: Endpoint> DeviceHandle<E> {
     /// The resource's name.
     pub fn name(&self) -> &str {
         &self.shared.name
+    }
+
+    /// What the resource is used as.
+    pub fn used_as(&self) -> E::Use {
+        self.shared.used_as
     }
 
     /// Runs `work` on the device thread with the open resource, within `timeout` from now.

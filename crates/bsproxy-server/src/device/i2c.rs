@@ -5,9 +5,10 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use bsproxy_proto::device::brainpack::{self, BrainpackError};
 use bsproxy_proto::device::i2c::{BusFault, OnI2c};
 use bsproxy_proto::device::I2cCommand;
-use bsproxy_proto::{CommandReply, DevType, I2cAddr, ReadLen};
+use bsproxy_proto::{CommandReply, DevType, DeviceIds, I2cAddr, ReadLen};
 use bsproxy_sim::SimBus;
 use embedded_hal::i2c::{Error as _, ErrorKind, Operation};
 
@@ -74,6 +75,10 @@ impl I2cEndpoint {
 
 impl Endpoint for I2cEndpoint {
     type Link = Box<dyn I2cBus>;
+    /// Every I2C type shares a bus.
+    type Use = ();
+
+    fn used_as(&self) {}
 
     fn name(&self) -> &str {
         &self.name
@@ -150,12 +155,19 @@ fn is_nack(e: &DeviceError) -> bool {
 }
 
 impl I2cHandle {
-    /// Whether a device acknowledges `addr` (a zero-length write).
-    pub async fn probe(&self, timeout: Duration, addr: I2cAddr) -> Result<bool, DeviceError> {
+    /// What a BrainPack-style device at `addr` says it is (get ids), or `None` if nothing
+    /// acknowledges there.
+    pub async fn identify(
+        &self,
+        timeout: Duration,
+        addr: I2cAddr,
+    ) -> Result<Option<Result<DeviceIds, BrainpackError>>, DeviceError> {
         self.call(timeout, move |bus, ep, _| {
-            match run(bus.as_mut(), ep.name(), addr, &mut [Operation::Write(&[])]) {
-                Ok(()) => Ok(true),
-                Err(e) if is_nack(&e) => Ok(false),
+            let exchange = brainpack::ids_exchange();
+            let mut reply = [0u8; brainpack::IDS_LEN];
+            match write_read(bus.as_mut(), ep.name(), addr, exchange.write(), &mut reply) {
+                Ok(()) => Ok(Some(brainpack::parse_any_ids(&reply))),
+                Err(e) if is_nack(&e) => Ok(None),
                 Err(e) => Err(e),
             }
         })

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use bsproxy_proto::device::serial::{OnSerial, SerialExchange};
 use bsproxy_proto::device::SerialCommand;
 use bsproxy_proto::line::{DataBits, LineSettings, Parity, StopBits};
-use bsproxy_proto::{CommandReply, ReadLen};
+use bsproxy_proto::{CommandReply, DevType, ReadLen};
 use bsproxy_sim::SimRobot;
 use serialport::{ClearBuffer, FlowControl, SerialPort, TTYPort};
 
@@ -152,27 +152,64 @@ pub enum TtyOpener {
     Sim(Arc<SimRobot>, &'static str),
 }
 
+/// What a tty is used as: one protocol per line, across all clients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineUse {
+    /// An RCB-3's line (115200 8N1, its handshake and frames).
+    Rcb3,
+    /// A raw RS-232 port.
+    Raw,
+}
+
+impl LineUse {
+    /// What a device type uses a tty as.
+    pub fn of(dev: DevType) -> LineUse {
+        match dev {
+            DevType::Rcb3 => LineUse::Rcb3,
+            _ => LineUse::Raw,
+        }
+    }
+
+    /// The device type in texts.
+    pub fn dev_type(self) -> DevType {
+        match self {
+            LineUse::Rcb3 => DevType::Rcb3,
+            LineUse::Raw => DevType::GenericSerial,
+        }
+    }
+
+    /// The line a tty opens with: the RCB-3's, or 9600 8N1 until a client sets it.
+    pub fn settings(self) -> LineSettings {
+        match self {
+            LineUse::Rcb3 => LineSettings::RCB3,
+            LineUse::Raw => bsproxy_proto::device::serial::GENERIC_DEFAULT,
+        }
+    }
+}
+
 /// A tty as an actor owns it: where it comes from, and the line settings it (re)opens with.
 #[derive(Debug)]
 pub struct SerialEndpoint {
     name: String,
     opener: TtyOpener,
+    used_as: LineUse,
     settings: LineSettings,
     read_timeout: Duration,
 }
 
 impl SerialEndpoint {
-    /// The tty `name`, opened through `opener` with `settings`; raw reads wait `read_timeout`.
+    /// The tty `name`, opened through `opener` for `used_as`; raw reads wait `read_timeout`.
     pub fn new(
         name: &str,
         opener: TtyOpener,
-        settings: LineSettings,
+        used_as: LineUse,
         read_timeout: Duration,
     ) -> SerialEndpoint {
         SerialEndpoint {
             name: name.to_string(),
             opener,
-            settings,
+            used_as,
+            settings: used_as.settings(),
             read_timeout,
         }
     }
@@ -180,6 +217,11 @@ impl SerialEndpoint {
 
 impl Endpoint for SerialEndpoint {
     type Link = Box<dyn SerialLine>;
+    type Use = LineUse;
+
+    fn used_as(&self) -> LineUse {
+        self.used_as
+    }
 
     fn name(&self) -> &str {
         &self.name
@@ -214,9 +256,14 @@ fn read_within(line: &mut dyn SerialLine, len: usize, wait: Duration) -> io::Res
 }
 
 impl SerialHandle {
-    /// Opens the tty if it is not open.
-    pub async fn ensure_open(&self, timeout: Duration) -> Result<(), DeviceError> {
-        self.call(timeout, |_, _, _| Ok(())).await
+    /// Opens the tty if it is not open, and drops the input waiting on it: what arrived
+    /// before a client opened the tty is not that client's.
+    pub async fn open_fresh(&self, timeout: Duration) -> Result<(), DeviceError> {
+        self.call(timeout, |line, ep, _| {
+            line.clear_input()
+                .map_err(|e| DeviceError::link(&ep.name, e))
+        })
+        .await
     }
 
     /// Up to `len` bytes within the read timeout.
@@ -296,6 +343,7 @@ fn handshake(
     };
     let link = |e| DeviceError::link(name, e);
     let wait = Duration::from_millis(handshake.wait_ms);
+    let mut wrong: Option<u8> = None;
     for _ in 0..handshake.tries {
         line.clear_input().map_err(link)?;
         line.write_all(&[handshake.byte]).map_err(link)?;
@@ -306,23 +354,27 @@ fn handshake(
             == 1
         {
             let [got] = echo;
-            return if got == handshake.byte {
-                Ok(())
-            } else {
-                Err(DeviceError::Handshake {
-                    device: exchange.device,
-                    expected: handshake.byte,
-                    got,
-                })
-            };
+            if got == handshake.byte {
+                return Ok(());
+            }
+            // A NACK or a stray byte (garbage another client left on the line): the next try
+            // clears input and starts over.
+            wrong = Some(got);
         }
     }
-    Err(DeviceError::Timeout(Timeout::Handshake {
-        device: exchange.device,
-        resource: name.to_string(),
-        wait_ms: handshake.wait_ms,
-        tries: handshake.tries,
-    }))
+    Err(match wrong {
+        Some(got) => DeviceError::Handshake {
+            device: exchange.device,
+            expected: handshake.byte,
+            got,
+        },
+        None => DeviceError::Timeout(Timeout::Handshake {
+            device: exchange.device,
+            resource: name.to_string(),
+            wait_ms: handshake.wait_ms,
+            tries: handshake.tries,
+        }),
+    })
 }
 
 /// One device command over the line (SPEC §7.5 for the RCB-3).
