@@ -14,4 +14,5 @@ mod lines;
 mod linux;
 mod messages;
 mod ordering;
+mod servos;
 mod sharing;

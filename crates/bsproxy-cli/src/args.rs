@@ -197,6 +197,9 @@ pub enum Rcb3Action {
     Play { index: u8 },
     /// Stop every servo.
     Stop,
+    /// The servo limits moves are checked against (the KHR-2's table; the daemon enforces its
+    /// own configured one as well).
+    Limits,
 }
 
 #[derive(Debug, ClapArgs)]

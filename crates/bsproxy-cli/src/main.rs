@@ -42,8 +42,17 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         connect_timeout: Duration::from_millis(args.timeout_ms),
         request_timeout: Duration::from_millis(args.timeout_ms),
     };
-    let client = Client::connect_with(args.server.clone(), config).await?;
     let out = output::Output::new(args.json);
+    if let Command::Rcb3(args::Rcb3Args {
+        action: args::Rcb3Action::Limits,
+        ..
+    }) = &args.command
+    {
+        // A table of this program's, not a question for the server.
+        cmd::rcb3::limits(&out);
+        return Ok(());
+    }
+    let client = Client::connect_with(args.server.clone(), config).await?;
     match args.command {
         Command::Version => cmd::server::version(&client, &out).await,
         Command::Info => cmd::server::info(&client, &out).await,

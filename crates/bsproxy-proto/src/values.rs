@@ -58,6 +58,10 @@ macro_rules! ranged {
             pub const MIN: $int = $min;
             /// The largest allowed value.
             pub const MAX: $int = $max;
+            /// The smallest value, as the type.
+            pub const LOWEST: $name = $name($min);
+            /// The largest value, as the type.
+            pub const HIGHEST: $name = $name($max);
 
             /// The value, if it is in range.
             pub fn new(value: $int) -> Result<Self, RangeError> {

@@ -6,7 +6,8 @@ use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use bsproxy_proto::LogLevel;
+use bsproxy_proto::device::servo_limits::{ServoLimits, ServoRange};
+use bsproxy_proto::{LogLevel, ServoId};
 use clap::Parser;
 use ipnet::IpNet;
 use serde::Deserialize;
@@ -100,6 +101,8 @@ struct FileConfig {
     device_timeout_ms: Option<u64>,
     serial_read_timeout_ms: Option<u64>,
     workers: Option<NonZeroUsize>,
+    /// Per-servo overrides of the KHR-2 limits: `"3" = [-45.0, 90.0]` (degrees).
+    servo_limits: Option<std::collections::BTreeMap<String, [f64; 2]>>,
 }
 
 /// A setting that cannot be used.
@@ -163,6 +166,34 @@ fn seconds(what: &str, secs: f64) -> Result<Duration, SettingsError> {
                 "{what} must be a positive number of seconds, not {secs}"
             ))
         })
+}
+
+/// The KHR-2 limits with the file's overrides.
+fn servo_limits(
+    overrides: &std::collections::BTreeMap<String, [f64; 2]>,
+) -> Result<ServoLimits, SettingsError> {
+    let mut limits = ServoLimits::khr2();
+    for (servo, &[min, max]) in overrides {
+        let id = servo
+            .parse::<u8>()
+            .ok()
+            .and_then(|n| ServoId::new(n).ok())
+            .ok_or_else(|| {
+                SettingsError::Invalid(format!(
+                    "servo-limits: '{servo}' is not a servo (0..{})",
+                    ServoId::MAX
+                ))
+            })?;
+        let range = ServoRange::degrees(min, max).ok_or_else(|| {
+            SettingsError::Invalid(format!(
+                "servo-limits.{servo}: [{min}, {max}] is not a range: the minimum first, both \
+                 inside {}",
+                ServoRange::FULL
+            ))
+        })?;
+        limits.set(id, range);
+    }
+    Ok(limits)
 }
 
 impl Settings {
@@ -247,6 +278,9 @@ impl Settings {
         if let Some(ms) = args.serial_read_timeout_ms.or(file.serial_read_timeout_ms) {
             config.serial_read_timeout = Duration::from_millis(ms);
         }
+        if let Some(overrides) = &file.servo_limits {
+            config.servo_limits = servo_limits(overrides)?;
+        }
         Ok(Settings {
             listen,
             sim: args.sim || file.sim.unwrap_or(false),
@@ -308,6 +342,39 @@ mod tests {
         assert_eq!(s.config.max_clients, 9);
         assert_eq!(s.log_level.get(), 1);
         assert_eq!(s.workers.map(NonZeroUsize::get), Some(3));
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn servo_limits_from_the_file_override_the_khr2_table() {
+        let path =
+            std::env::temp_dir().join(format!("bsproxy-cli-servos-{}.toml", std::process::id()));
+        std::fs::write(&path, "servo-limits = { \"3\" = [-45.0, 10.5] }\n").unwrap();
+        let s = resolve(&["--config", path.to_str().unwrap()]).unwrap();
+        let range = |n| s.config.servo_limits.range(ServoId::new(n).unwrap());
+        assert_eq!(range(3).to_string(), "-45.0..+10.5 deg");
+        assert_eq!(
+            range(4),
+            ServoLimits::khr2().range(ServoId::new(4).unwrap())
+        );
+        for (bad, says) in [
+            (
+                "servo-limits = { \"24\" = [0.0, 1.0] }\n",
+                "'24' is not a servo (0..23)",
+            ),
+            (
+                "servo-limits = { \"2\" = [10.0, -10.0] }\n",
+                "servo-limits.2: [10, -10]",
+            ),
+            (
+                "servo-limits = { \"2\" = [0.0, 6000.0] }\n",
+                "inside -4915.2..+4914.9 deg",
+            ),
+        ] {
+            std::fs::write(&path, bad).unwrap();
+            let err = resolve(&["--config", path.to_str().unwrap()]).unwrap_err();
+            assert!(err.to_string().contains(says), "{err}");
+        }
         std::fs::remove_file(&path).unwrap();
     }
 

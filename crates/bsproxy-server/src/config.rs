@@ -4,6 +4,7 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+use bsproxy_proto::device::servo_limits::ServoLimits;
 use bsproxy_sim::SimRobot;
 
 use crate::access::AllowFrom;
@@ -63,6 +64,8 @@ pub struct Config {
     pub device_timeout: Duration,
     /// How long a raw serial read waits for `rlen` bytes.
     pub serial_read_timeout: Duration,
+    /// How far each RCB-3 servo may be moved.
+    pub servo_limits: ServoLimits,
     /// Where devices come from.
     pub devices: DeviceSource,
 }
@@ -80,6 +83,7 @@ impl Config {
             write_timeout: DEFAULT_WRITE_TIMEOUT,
             device_timeout: DEFAULT_DEVICE_TIMEOUT,
             serial_read_timeout: DEFAULT_SERIAL_READ_TIMEOUT,
+            servo_limits: ServoLimits::khr2(),
             devices,
         }
     }

@@ -2,6 +2,7 @@
 //! the text the client reads.
 
 use bsproxy_proto::device::brainpack::{BrainpackError, BrainpackType};
+use bsproxy_proto::device::servo_limits::OutOfLimits;
 use bsproxy_proto::{DecodeError, DevType, DeviceIds, Handle, I2cAddr, LineSettings};
 
 use crate::device::DeviceError;
@@ -99,6 +100,9 @@ pub enum RequestError {
         /// What was asked.
         asked: LineSettings,
     },
+    /// A move outside the servo's limits.
+    #[error(transparent)]
+    Limits(#[from] OutOfLimits),
     /// The device operation failed.
     #[error(transparent)]
     Device(#[from] DeviceError),

@@ -9,8 +9,8 @@ use std::time::Duration;
 use bsproxy_proto::device::brainpack::BrainpackType;
 use bsproxy_proto::device::Route;
 use bsproxy_proto::{
-    AsciiZ, DecodeError, DevClass, DevType, I2cAddr, LineSettings, MsgId, Reply, Request,
-    RequestFrame, Response,
+    AsciiZ, DecodeError, DevClass, DevType, DeviceCommand, I2cAddr, LineSettings, MsgId, Rcb3Cmd,
+    Reply, Request, RequestFrame, Response,
 };
 use bsproxy_sim::SimRobot;
 
@@ -172,6 +172,9 @@ impl Session {
             }
             Request::DevCmd { handle, command } => {
                 let open = target(handle)?;
+                if let DeviceCommand::Rcb3(Rcb3Cmd::MoveServo { servo, pos, .. }) = command {
+                    self.shared.config.servo_limits.check(servo, pos)?;
+                }
                 Reply::Command(match (&open.device, command.route()) {
                     (Device::I2c { bus, addr: fixed }, Route::I2c(command)) => {
                         let addr = address(*fixed, None)?;

@@ -89,23 +89,31 @@ fn positions_start_at_home_and_move_toward_a_target() {
     assert!(home.iter().all(|&p| (1..=32767).contains(&p)));
     // Byte-exact move frame: FE opt port speed posH posL sum.
     handshake(&mut port);
-    let frame = [0xfe, 0x01, 0x00, 20, 0x44, 0x00];
+    let frame = [0xfe, 0x01, 0x00, 20, 0x41, 0x00];
     port.write_all(&frame).unwrap();
     port.write_all(&[rcb3::checksum(&frame)]).unwrap();
     assert_eq!(read_exact(&mut port, 1), vec![rcb3::ACK]);
     let moving = until(|| Some(positions(&mut port)[0]).filter(|&p| p != home[0]));
     assert!(
-        moving > home[0] && moving < 0x4400,
+        moving > home[0] && moving < 0x4100,
         "part way at speed 20: {moving}"
     );
     let fast = Rcb3Cmd::MoveServo {
         servo: ServoId::new(0).unwrap(),
-        pos: ServoPos::new(0x4400).unwrap(),
+        pos: ServoPos::new(0x4100).unwrap(),
         speed: ServoSpeed::new(127).unwrap(),
     };
     assert_eq!(send(&mut port, fast), Ok(Rcb3Reply::Done));
-    // 1024 raw at 2000 raw/s (90 degrees in 0.15 s) takes about half a second.
-    until(|| (positions(&mut port)[0] == 0x4400).then_some(()));
+    // 256 raw at 2000 raw/s (90 degrees in 0.15 s) takes about an eighth of a second.
+    until(|| (positions(&mut port)[0] == 0x4100).then_some(()));
+    // Past its travel (135 degrees, 450 raw either side of centre) a servo stops at its stop.
+    let past = Rcb3Cmd::MoveServo {
+        servo: ServoId::new(0).unwrap(),
+        pos: ServoPos::new(0x4400).unwrap(),
+        speed: ServoSpeed::new(127).unwrap(),
+    };
+    assert_eq!(send(&mut port, past), Ok(Rcb3Reply::Done));
+    until(|| (positions(&mut port)[0] == 16384 + 450).then_some(()));
 }
 
 #[test]
@@ -205,7 +213,7 @@ fn unplugged_tty_hangs_up_and_replug_keeps_the_board_state() {
         .unwrap();
     let target = Rcb3Cmd::MoveServo {
         servo: ServoId::new(5).unwrap(),
-        pos: ServoPos::new(17000).unwrap(),
+        pos: ServoPos::new(16700).unwrap(),
         speed: ServoSpeed::new(127).unwrap(),
     };
     assert_eq!(send(&mut port, target), Ok(Rcb3Reply::Done));
@@ -228,7 +236,7 @@ fn unplugged_tty_hangs_up_and_replug_keeps_the_board_state() {
         .unwrap();
     // The board kept its target across the replug: servo 5 gets there.
     let deadline = Instant::now() + Duration::from_secs(5);
-    while positions(&mut port)[5] != 17000 {
+    while positions(&mut port)[5] != 16700 {
         assert!(
             Instant::now() < deadline,
             "servo 5 never reached its target"

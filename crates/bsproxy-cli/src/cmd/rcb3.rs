@@ -2,14 +2,44 @@
 
 use bsproxy_client::device::raw_to_degrees;
 use bsproxy_client::{Client, Error};
+use bsproxy_proto::device::servo_limits::{ServoLimits, KHR2_JOINTS};
 use serde_json::json;
 
 use crate::args::{Rcb3Action, Rcb3Args};
 use crate::output::Output;
 
+/// The limits table, without a server.
+pub fn limits(out: &Output) {
+    let limits = ServoLimits::khr2();
+    out.show(
+        || {
+            limits
+                .iter()
+                .map(|(servo, range)| {
+                    let joint = KHR2_JOINTS
+                        .get(usize::from(servo.get()))
+                        .copied()
+                        .unwrap_or("");
+                    format!("servo {:2} {joint:<17} {range}", servo.get())
+                })
+                .collect::<Vec<_>>()
+                .join("\n")
+        },
+        || {
+            json!({ "limits": limits.iter().map(|(servo, range)| json!({
+                "servo": servo.get(),
+                "joint": KHR2_JOINTS.get(usize::from(servo.get())).copied().unwrap_or(""),
+                "min_deg": range.min_degrees(),
+                "max_deg": range.max_degrees(),
+            })).collect::<Vec<_>>() })
+        },
+    );
+}
+
 pub async fn run(client: &Client, out: &Output, args: Rcb3Args) -> Result<(), Error> {
     let rcb3 = bsproxy_client::Rcb3::open(client, &args.tty).await?;
     match args.action {
+        Rcb3Action::Limits => limits(out),
         Rcb3Action::Version => {
             let v = rcb3.version().await?;
             out.show(|| v.clone(), || json!({ "version": v }));

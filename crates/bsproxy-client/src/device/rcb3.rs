@@ -2,14 +2,12 @@
 //! between degrees and raw positions (centre 16384, 300 raw per 90 degrees).
 
 use bsproxy_proto::device::rcb3::{self, Positions, Rcb3Cmd};
+use bsproxy_proto::device::servo_limits::{self, ServoLimits, ServoRange};
 use bsproxy_proto::{DevType, DeviceCommand, PlayIndex, RangeError, ServoId, ServoPos, ServoSpeed};
 
 use super::DeviceHandle;
 use crate::client::Client;
 use crate::error::Error;
-
-/// Raw units per degree.
-const RAW_PER_DEGREE: f64 = ServoPos::PER_90_DEGREES as f64 / 90.0;
 
 /// Degrees off centre to a raw position, or an error outside 1..32767.
 ///
@@ -19,19 +17,15 @@ const RAW_PER_DEGREE: f64 = ServoPos::PER_90_DEGREES as f64 / 90.0;
 /// assert_eq!(raw_to_degrees(16384), 0.0);
 /// ```
 pub fn degrees_to_raw(degrees: f64) -> Result<ServoPos, Error> {
-    let raw = (f64::from(ServoPos::CENTER) + degrees * RAW_PER_DEGREE).round();
-    if !(f64::from(ServoPos::MIN)..=f64::from(ServoPos::MAX)).contains(&raw) {
-        return Err(Error::Invalid(format!(
-            "{degrees} degrees is outside the servo range"
-        )));
-    }
-    ServoPos::new(raw as u16).map_err(|e| Error::Invalid(e.to_string()))
+    servo_limits::degrees_to_raw(degrees).ok_or_else(|| {
+        Error::Invalid(format!(
+            "{degrees} degrees is outside the board's positions {}",
+            ServoRange::FULL
+        ))
+    })
 }
 
-/// A raw position to degrees off centre.
-pub fn raw_to_degrees(raw: u16) -> f64 {
-    (f64::from(raw) - f64::from(ServoPos::CENTER)) / RAW_PER_DEGREE
-}
+pub use servo_limits::raw_to_degrees;
 
 fn invalid(e: RangeError) -> Error {
     Error::Invalid(e.to_string())
@@ -47,25 +41,42 @@ fn invalid(e: RangeError) -> Error {
 /// let degrees = rcb3.positions_degrees().await?;
 /// # let _ = degrees; Ok(()) }
 /// ```
+///
+/// Moves are checked against servo limits before they are sent (the KHR-2's table unless
+/// [`Rcb3::set_limits`] says otherwise); the daemon checks its own configured table too.
 #[derive(Debug)]
-pub struct Rcb3(DeviceHandle);
+pub struct Rcb3 {
+    handle: DeviceHandle,
+    limits: ServoLimits,
+}
 
 impl Rcb3 {
     /// Opens the RCB-3 on `tty`.
     pub async fn open(client: &Client, tty: &str) -> Result<Rcb3, Error> {
-        Ok(Rcb3(
-            DeviceHandle::open(client, DevType::Rcb3, None, tty).await?,
-        ))
+        Ok(Rcb3 {
+            handle: DeviceHandle::open(client, DevType::Rcb3, None, tty).await?,
+            limits: ServoLimits::khr2(),
+        })
+    }
+
+    /// The limits moves are checked against.
+    pub fn limits(&self) -> &ServoLimits {
+        &self.limits
+    }
+
+    /// Checks moves against `limits` from now on.
+    pub fn set_limits(&mut self, limits: ServoLimits) {
+        self.limits = limits;
     }
 
     async fn done(&self, cmd: Rcb3Cmd) -> Result<(), Error> {
-        self.0.command_done(DeviceCommand::Rcb3(cmd)).await
+        self.handle.command_done(DeviceCommand::Rcb3(cmd)).await
     }
 
     /// The board's version text.
     pub async fn version(&self) -> Result<String, Error> {
         let text = self
-            .0
+            .handle
             .command(
                 DeviceCommand::Rcb3(Rcb3Cmd::Version),
                 rcb3::version_from_body,
@@ -76,7 +87,7 @@ impl Rcb3 {
 
     /// All 24 raw positions.
     pub async fn positions(&self) -> Result<Positions, Error> {
-        self.0
+        self.handle
             .command(
                 DeviceCommand::Rcb3(Rcb3Cmd::Positions),
                 rcb3::positions_from_body,
@@ -91,9 +102,16 @@ impl Rcb3 {
 
     /// Moves servo 0..23 to a raw position at speed 1 (slowest) ..127 (fastest).
     pub async fn move_servo(&self, servo: u8, pos: u16, speed: u8) -> Result<(), Error> {
+        let (servo, pos) = (
+            ServoId::new(servo).map_err(invalid)?,
+            ServoPos::new(pos).map_err(invalid)?,
+        );
+        self.limits
+            .check(servo, pos)
+            .map_err(|e| Error::Invalid(e.to_string()))?;
         self.done(Rcb3Cmd::MoveServo {
-            servo: ServoId::new(servo).map_err(invalid)?,
-            pos: ServoPos::new(pos).map_err(invalid)?,
+            servo,
+            pos,
             speed: ServoSpeed::new(speed).map_err(invalid)?,
         })
         .await
@@ -123,12 +141,12 @@ impl Rcb3 {
 
     /// The underlying handle.
     pub fn handle(&self) -> &DeviceHandle {
-        &self.0
+        &self.handle
     }
 
     /// Closes the handle.
     pub async fn close(self) -> Result<(), Error> {
-        self.0.close().await
+        self.handle.close().await
     }
 }
 

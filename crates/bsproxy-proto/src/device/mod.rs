@@ -7,6 +7,7 @@
 //!   generic types' defaults, the bus faults and their texts.
 //! - [`brainpack`]: what the BrainPack types share (device ids, get ids).
 //! - [`foot`], [`imu`], [`ids_only`] (hand and compass), [`rcb3`]: the types with commands.
+//! - [`servo_limits`]: how far each RCB-3 servo may be commanded.
 
 pub mod brainpack;
 pub mod foot;
@@ -15,6 +16,7 @@ pub mod ids_only;
 pub mod imu;
 pub mod rcb3;
 pub mod serial;
+pub mod servo_limits;
 
 use bytes::BufMut;
 

@@ -9,6 +9,17 @@ use bsproxy_proto::{PlayIndex, ServoId, ServoPos, ServoSpeed};
 
 use super::motion::{self, Keyframe};
 
+/// How far a KRS-788HV servo turns either side of centre: 135 degrees, 450 raw. A command
+/// past it drives the servo to its stop and no further.
+pub const TRAVEL_RAW: f64 = 450.0;
+/// The centre position.
+const CENTER: f64 = ServoPos::CENTER as f64;
+
+/// Where a servo commanded to `raw` ends up: at most its travel from centre.
+fn reachable(raw: f64) -> f64 {
+    raw.clamp(CENTER - TRAVEL_RAW, CENTER + TRAVEL_RAW)
+}
+
 /// Raw units per second at speed 127: 90 degrees (300 raw) in 0.15 s.
 const TOP_RATE: f64 = 300.0 / 0.15;
 const TOP_SPEED: f64 = 127.0;
@@ -64,7 +75,7 @@ impl Servos {
                     for ((target, rate), pos) in
                         self.target.iter_mut().zip(&mut self.rate).zip(frame.pose)
                     {
-                        *target = f64::from(pos);
+                        *target = reachable(f64::from(pos));
                         *rate = self::rate(frame.speed);
                     }
                 }
@@ -94,7 +105,7 @@ impl Servos {
         self.playing = None;
         let i = usize::from(servo.get());
         if let (Some(target), Some(r)) = (self.target.get_mut(i), self.rate.get_mut(i)) {
-            *target = f64::from(pos.get());
+            *target = reachable(f64::from(pos.get()));
             *r = rate(speed.get());
         }
     }

@@ -1,0 +1,206 @@
+//! The travel each RCB-3 servo may be commanded to, in degrees off centre (SPEC §7.5's scale:
+//! centre 16384, 300 raw per 90 degrees), with the KHR-2's table as the default. The server
+//! refuses a move outside it and the client checks before sending, with the same text.
+
+use std::fmt;
+
+use crate::device::rcb3::SERVOS;
+use crate::values::{ServoId, ServoPos};
+
+/// Raw units per degree.
+pub const RAW_PER_DEGREE: f64 = ServoPos::PER_90_DEGREES as f64 / 90.0;
+
+/// Degrees off centre to a raw position, or `None` outside 1..32767.
+pub fn degrees_to_raw(degrees: f64) -> Option<ServoPos> {
+    let raw = (f64::from(ServoPos::CENTER) + degrees * RAW_PER_DEGREE).round();
+    if !(f64::from(ServoPos::MIN)..=f64::from(ServoPos::MAX)).contains(&raw) {
+        return None;
+    }
+    ServoPos::new(raw as u16).ok()
+}
+
+/// A raw position to degrees off centre.
+pub fn raw_to_degrees(raw: u16) -> f64 {
+    (f64::from(raw) - f64::from(ServoPos::CENTER)) / RAW_PER_DEGREE
+}
+
+/// The KHR-2's joints by RCB-3 port; ports 17..23 carry no servo on a KHR-2.
+pub const KHR2_JOINTS: [&str; SERVOS] = [
+    "head",
+    "left shoulder",
+    "left arm",
+    "left elbow",
+    "right shoulder",
+    "right arm",
+    "right elbow",
+    "left hip roll",
+    "left hip",
+    "left knee",
+    "left ankle",
+    "left ankle roll",
+    "right hip roll",
+    "right hip",
+    "right knee",
+    "right ankle",
+    "right ankle roll",
+    "port 17",
+    "port 18",
+    "port 19",
+    "port 20",
+    "port 21",
+    "port 22",
+    "port 23",
+];
+
+/// The KHR-2's default limits \[decided\], degrees off centre: inside the servos' ±135° travel,
+/// the knees bending one way (mirrored left and right), the roll joints narrow.
+const KHR2_DEGREES: [(f64, f64); SERVOS] = [
+    (-90.0, 90.0),
+    (-135.0, 135.0),
+    (-90.0, 90.0),
+    (-90.0, 90.0),
+    (-135.0, 135.0),
+    (-90.0, 90.0),
+    (-90.0, 90.0),
+    (-30.0, 30.0),
+    (-90.0, 90.0),
+    (-10.0, 130.0),
+    (-60.0, 60.0),
+    (-30.0, 30.0),
+    (-30.0, 30.0),
+    (-90.0, 90.0),
+    (-130.0, 10.0),
+    (-60.0, 60.0),
+    (-30.0, 30.0),
+    (-90.0, 90.0),
+    (-90.0, 90.0),
+    (-90.0, 90.0),
+    (-90.0, 90.0),
+    (-90.0, 90.0),
+    (-90.0, 90.0),
+    (-90.0, 90.0),
+];
+
+/// One servo's allowed travel, in tenths of a degree off centre (so a range reads back as
+/// it was written).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ServoRange {
+    /// The lowest angle, in tenths of a degree.
+    pub min: i32,
+    /// The highest angle, in tenths of a degree.
+    pub max: i32,
+}
+
+/// An angle in tenths of a degree.
+fn tenths(degrees: f64) -> i32 {
+    (degrees * 10.0).round() as i32
+}
+
+impl ServoRange {
+    /// Every position the board takes: raw 1 to 32767.
+    pub const FULL: ServoRange = ServoRange {
+        min: -49152,
+        max: 49149,
+    };
+
+    /// The range between two angles in degrees, if `min <= max` and both are positions.
+    pub fn degrees(min: f64, max: f64) -> Option<ServoRange> {
+        if !(min.is_finite() && max.is_finite()) {
+            return None;
+        }
+        let (min, max) = (tenths(min), tenths(max));
+        let full = ServoRange::FULL;
+        (full.min <= min && min <= max && max <= full.max).then_some(ServoRange { min, max })
+    }
+
+    /// Whether `pos` is inside.
+    pub fn contains(&self, pos: ServoPos) -> bool {
+        let at = raw_to_degrees(pos.get()) * 10.0;
+        f64::from(self.min) <= at + 1e-9 && at - 1e-9 <= f64::from(self.max)
+    }
+
+    /// The lowest angle in degrees.
+    pub fn min_degrees(&self) -> f64 {
+        f64::from(self.min) / 10.0
+    }
+
+    /// The highest angle in degrees.
+    pub fn max_degrees(&self) -> f64 {
+        f64::from(self.max) / 10.0
+    }
+}
+
+impl fmt::Display for ServoRange {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{:+.1}..{:+.1} deg",
+            self.min_degrees(),
+            self.max_degrees()
+        )
+    }
+}
+
+/// A move outside a servo's limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("servo {servo} to {:+.1} deg is outside its limits {range}", raw_to_degrees(pos.get()))]
+pub struct OutOfLimits {
+    /// The servo.
+    pub servo: ServoId,
+    /// Where it was told to go.
+    pub pos: ServoPos,
+    /// What it may do.
+    pub range: ServoRange,
+}
+
+/// Every servo's limits.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct ServoLimits([ServoRange; SERVOS]);
+
+impl ServoLimits {
+    /// The KHR-2's default table.
+    pub fn khr2() -> ServoLimits {
+        ServoLimits(
+            KHR2_DEGREES
+                .map(|(min, max)| ServoRange::degrees(min, max).unwrap_or(ServoRange::FULL)),
+        )
+    }
+
+    /// A servo's range.
+    pub fn range(&self, servo: ServoId) -> ServoRange {
+        self.0
+            .get(usize::from(servo.get()))
+            .copied()
+            .unwrap_or(ServoRange::FULL)
+    }
+
+    /// Sets a servo's range.
+    pub fn set(&mut self, servo: ServoId, range: ServoRange) {
+        if let Some(slot) = self.0.get_mut(usize::from(servo.get())) {
+            *slot = range;
+        }
+    }
+
+    /// Whether `servo` may be moved to `pos`.
+    pub fn check(&self, servo: ServoId, pos: ServoPos) -> Result<(), OutOfLimits> {
+        let range = self.range(servo);
+        if range.contains(pos) {
+            Ok(())
+        } else {
+            Err(OutOfLimits { servo, pos, range })
+        }
+    }
+
+    /// Every servo with its range.
+    pub fn iter(&self) -> impl Iterator<Item = (ServoId, ServoRange)> + '_ {
+        (0..=ServoId::MAX)
+            .filter_map(|n| ServoId::new(n).ok())
+            .zip(self.0.iter().copied())
+    }
+}
+
+impl Default for ServoLimits {
+    fn default() -> Self {
+        ServoLimits::khr2()
+    }
+}

@@ -1,0 +1,75 @@
+//! Servo limits: the daemon refuses a move outside a servo's range and the client refuses it
+//! before sending, with the same text; the simulated board stops a servo at its travel.
+
+use std::time::{Duration, Instant};
+
+use bsproxy_e2e::{rcb3, Server};
+use bsproxy_proto::device::rcb3::Rcb3Reply;
+use bsproxy_proto::device::servo_limits::{degrees_to_raw, ServoLimits, ServoRange};
+use bsproxy_proto::*;
+
+fn move_to(handle: Handle, servo: u8, degrees: f64) -> Request {
+    rcb3(
+        handle,
+        Rcb3Cmd::MoveServo {
+            servo: ServoId::new(servo).unwrap(),
+            pos: degrees_to_raw(degrees).unwrap(),
+            speed: ServoSpeed::new(127).unwrap(),
+        },
+    )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_move_outside_the_limits_is_refused_by_daemon_and_client_alike() {
+    let server = Server::start().await;
+    let mut c = server.connect().await;
+    let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let text = "servo 3 to +900.0 deg is outside its limits -90.0..+90.0 deg";
+    assert_eq!(c.fail(&move_to(h, 3, 900.0)).await, text);
+    // The left knee bends one way only.
+    assert_eq!(
+        c.fail(&move_to(h, 9, -45.0)).await,
+        "servo 9 to -45.0 deg is outside its limits -10.0..+130.0 deg"
+    );
+    c.pass(&move_to(h, 3, 45.0)).await;
+
+    let client = bsproxy_client::Client::connect(server.addr).await.unwrap();
+    let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
+        .await
+        .unwrap();
+    let err = board.move_servo_degrees(3, 900.0, 60).await.unwrap_err();
+    assert_eq!(err, bsproxy_client::Error::Invalid(text.to_string()));
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_board_stops_a_servo_at_its_travel() {
+    // Limits opened up to the board's whole range, to see what an unchecked move would do.
+    let server = Server::start_with(|c| {
+        let mut limits = ServoLimits::khr2();
+        limits.set(ServoId::new(0).unwrap(), ServoRange::FULL);
+        c.servo_limits = limits;
+    })
+    .await;
+    let mut c = server.connect().await;
+    let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    assert_eq!(
+        c.pass(&move_to(h, 0, 150.0)).await,
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Done))
+    );
+    let stop = 16384 + 450;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(p))) =
+            c.pass(&rcb3(h, Rcb3Cmd::Positions)).await
+        else {
+            panic!("positions")
+        };
+        if p[0] == stop {
+            break;
+        }
+        assert!(p[0] < stop, "past its stop: {}", p[0]);
+        assert!(Instant::now() < deadline, "servo 0 at {}", p[0]);
+    }
+    server.stop().await;
+}
