@@ -7,6 +7,7 @@ mod bad_input;
 mod binary;
 mod client;
 mod devices;
+mod failsafe;
 mod faults;
 mod hostile;
 mod limits;

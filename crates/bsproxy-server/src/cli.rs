@@ -7,13 +7,14 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use bsproxy_proto::device::servo_limits::{ServoLimits, ServoRange};
-use bsproxy_proto::{LogLevel, ServoId};
+use bsproxy_proto::{LogLevel, PlayIndex, ServoId};
 use clap::Parser;
 use ipnet::IpNet;
 use serde::Deserialize;
 
 use crate::access::AllowFrom;
 use crate::config::{self, Config, DeviceSource, HANDLE_SPACE};
+use crate::failsafe::{Action, FailsafeConfig};
 use crate::logging::DEFAULT_LEVEL;
 use crate::policy::{DevicePolicy, DEFAULT_ALLOW};
 
@@ -103,6 +104,51 @@ struct FileConfig {
     workers: Option<NonZeroUsize>,
     /// Per-servo overrides of the KHR-2 limits: `"3" = [-45.0, 90.0]` (degrees).
     servo_limits: Option<std::collections::BTreeMap<String, [f64; 2]>>,
+    /// RCB-3 failsafes by tty: `"/dev/ttyUSB0" = { timeout-ms = 500, action = "stop" }`.
+    failsafe: Option<std::collections::BTreeMap<String, FileFailsafe>>,
+}
+
+/// One tty's failsafe in the file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+struct FileFailsafe {
+    timeout_ms: u64,
+    action: String,
+}
+
+/// The shortest and longest failsafe timeouts, in milliseconds.
+const FAILSAFE_TIMEOUT_MS: std::ops::RangeInclusive<u64> = 20..=60_000;
+
+fn failsafe(tty: &str, file: &FileFailsafe) -> Result<FailsafeConfig, SettingsError> {
+    let invalid = |what: String| SettingsError::Invalid(format!("failsafe.\"{tty}\": {what}"));
+    if !FAILSAFE_TIMEOUT_MS.contains(&file.timeout_ms) {
+        return Err(invalid(format!(
+            "timeout-ms {} is outside {}..{}",
+            file.timeout_ms,
+            FAILSAFE_TIMEOUT_MS.start(),
+            FAILSAFE_TIMEOUT_MS.end()
+        )));
+    }
+    let words: Vec<&str> = file.action.split_whitespace().collect();
+    let action = match words.as_slice() {
+        ["stop"] => Action::Stop,
+        ["play", n] => n
+            .parse::<u8>()
+            .ok()
+            .and_then(|n| PlayIndex::new(n).ok())
+            .map(Action::Play)
+            .ok_or_else(|| invalid(format!("'play {n}': the motion is 0..{}", PlayIndex::MAX)))?,
+        _ => {
+            return Err(invalid(format!(
+                "action '{}' is neither \"stop\" nor \"play N\"",
+                file.action
+            )))
+        }
+    };
+    Ok(FailsafeConfig {
+        timeout: Duration::from_millis(file.timeout_ms),
+        action,
+    })
 }
 
 /// A setting that cannot be used.
@@ -281,6 +327,9 @@ impl Settings {
         if let Some(overrides) = &file.servo_limits {
             config.servo_limits = servo_limits(overrides)?;
         }
+        for (tty, entry) in file.failsafe.iter().flatten() {
+            config.failsafe.insert(tty.clone(), failsafe(tty, entry)?);
+        }
         Ok(Settings {
             listen,
             sim: args.sim || file.sim.unwrap_or(false),
@@ -374,6 +423,38 @@ mod tests {
             std::fs::write(&path, bad).unwrap();
             let err = resolve(&["--config", path.to_str().unwrap()]).unwrap_err();
             assert!(err.to_string().contains(says), "{err}");
+        }
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn failsafes_from_the_file() {
+        let path =
+            std::env::temp_dir().join(format!("bsproxy-cli-failsafe-{}.toml", std::process::id()));
+        let write = |text: &str| std::fs::write(&path, text).unwrap();
+        let load = || resolve(&["--config", path.to_str().unwrap()]);
+        write("failsafe = { \"/dev/ttyUSB0\" = { timeout-ms = 300, action = \"play 4\" } }\n");
+        let s = load().unwrap();
+        let f = s.config.failsafe["/dev/ttyUSB0"];
+        assert_eq!(f.timeout, Duration::from_millis(300));
+        assert_eq!(f.action, Action::Play(PlayIndex::new(4).unwrap()));
+        for (bad, says) in [
+            (
+                "{ timeout-ms = 5, action = \"stop\" }",
+                "timeout-ms 5 is outside 20..60000",
+            ),
+            (
+                "{ timeout-ms = 500, action = \"halt\" }",
+                "action 'halt' is neither",
+            ),
+            (
+                "{ timeout-ms = 500, action = \"play 99\" }",
+                "'play 99': the motion is 0..84",
+            ),
+        ] {
+            write(&format!("failsafe = {{ \"/dev/ttyUSB0\" = {bad} }}\n"));
+            let err = load().unwrap_err().to_string();
+            assert!(err.contains(says), "{err}");
         }
         std::fs::remove_file(&path).unwrap();
     }

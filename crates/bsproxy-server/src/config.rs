@@ -1,6 +1,7 @@
 //! The daemon's runtime settings, as [`run`](crate::run) takes them, with the defaults of the
 //! daemon issue. The command line and the TOML file are turned into this by [`cli`](crate::cli).
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -8,6 +9,7 @@ use bsproxy_proto::device::servo_limits::ServoLimits;
 use bsproxy_sim::SimRobot;
 
 use crate::access::AllowFrom;
+use crate::failsafe::FailsafeConfig;
 use crate::policy::DevicePolicy;
 
 /// Default `--max-clients`.
@@ -66,6 +68,8 @@ pub struct Config {
     pub serial_read_timeout: Duration,
     /// How far each RCB-3 servo may be moved.
     pub servo_limits: ServoLimits,
+    /// The RCB-3 failsafes, by the tty name clients open (off where none is given).
+    pub failsafe: BTreeMap<String, FailsafeConfig>,
     /// Where devices come from.
     pub devices: DeviceSource,
 }
@@ -84,6 +88,7 @@ impl Config {
             device_timeout: DEFAULT_DEVICE_TIMEOUT,
             serial_read_timeout: DEFAULT_SERIAL_READ_TIMEOUT,
             servo_limits: ServoLimits::khr2(),
+            failsafe: BTreeMap::new(),
             devices,
         }
     }

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use bsproxy_proto::{DevType, Handle, I2cAddr};
 
 use crate::device::{I2cHandle, SerialHandle};
+use crate::failsafe::Failsafe;
 
 /// What a handle reaches.
 #[derive(Debug, Clone)]
@@ -31,6 +32,8 @@ pub struct OpenHandle {
     pub name: Arc<str>,
     /// What it reaches.
     pub device: Device,
+    /// The failsafe of the RCB-3 it reaches, if its tty has one.
+    pub failsafe: Option<Arc<Failsafe>>,
 }
 
 /// The table.

@@ -7,6 +7,7 @@
 //! - [`connection`]: one client's stream: the [`reader`] takes frames off it, the
 //!   [`session`] answers each against the connection's [`handles`], in order.
 //! - [`error`]: why a request failed, typed until the fail text is built.
+//! - [`failsafe`]: an RCB-3's lease, and the action run when its controller goes away.
 //! - [`device`]: the registry of shared, reference-counted system resources, each owned by an
 //!   actor on its own thread, and the I2C and serial backends.
 //! - [`policy`], [`access`]: which device names may be opened and who may connect.
@@ -19,6 +20,7 @@ pub mod config;
 pub mod connection;
 pub mod device;
 pub mod error;
+pub mod failsafe;
 pub mod handles;
 pub mod logging;
 pub mod notify;

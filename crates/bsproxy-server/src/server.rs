@@ -65,6 +65,14 @@ pub async fn run(
     shutdown.cancelled().await;
     tracker.close();
     tracker.wait().await;
+    // Each failsafe whose controller just went runs its action before the devices close.
+    shared.tasks.close();
+    if tokio::time::timeout(DEVICE_CLOSE_WAIT, shared.tasks.wait())
+        .await
+        .is_err()
+    {
+        tracing::warn!("a failsafe action did not finish in time");
+    }
     tracing::info!("all connections closed; closing devices");
     let closed = tokio::task::spawn_blocking(move || shared.registry.join_all(DEVICE_CLOSE_WAIT))
         .await

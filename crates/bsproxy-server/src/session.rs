@@ -2,8 +2,9 @@
 //! state every connection shares. A frame is decoded once, its handle looked up once, and every
 //! failure is a typed [`RequestError`] until it becomes the fail response's text.
 
+use std::collections::HashMap;
 use std::net::SocketAddr;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, Weak};
 use std::time::Duration;
 
 use bsproxy_proto::device::brainpack::BrainpackType;
@@ -13,12 +14,14 @@ use bsproxy_proto::{
     Reply, Request, RequestFrame, Response,
 };
 use bsproxy_sim::SimRobot;
+use tokio_util::task::TaskTracker;
 
 use crate::config::{Config, DeviceSource};
 use crate::device::i2c::{I2cEndpoint, I2cOpener};
 use crate::device::serial::{LineUse, SerialEndpoint, TtyOpener};
-use crate::device::{Registry, ResourceKey};
+use crate::device::{Registry, ResourceKey, SerialHandle};
 use crate::error::{RequestError, SimNameError};
+use crate::failsafe::{ConnLife, Failsafe};
 use crate::handles::{Device, HandleTable, OpenHandle};
 use crate::{logging, version};
 
@@ -31,6 +34,10 @@ pub struct Shared {
     pub registry: Registry,
     /// The version reply, built once.
     pub version: AsciiZ,
+    /// The RCB-3 failsafes in use, by resource.
+    failsafes: Mutex<HashMap<ResourceKey, Weak<Failsafe>>>,
+    /// Failsafe watches: shutdown waits for them, so a stopping daemon stops the robot.
+    pub tasks: TaskTracker,
 }
 
 impl Shared {
@@ -45,8 +52,29 @@ impl Shared {
                 &version::version_text(),
                 bsproxy_proto::limits::MAX_FAIL_TEXT,
             ),
+            failsafes: Mutex::new(HashMap::new()),
+            tasks: TaskTracker::new(),
             config,
         }
+    }
+
+    /// The failsafe of the RCB-3 on `tty`, if its name has one configured.
+    fn failsafe(&self, key: &ResourceKey, name: &str, tty: &SerialHandle) -> Option<Arc<Failsafe>> {
+        let config = *self.config.failsafe.get(name)?;
+        let mut all = self.failsafes.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(existing) = all.get(key).and_then(Weak::upgrade) {
+            return Some(existing);
+        }
+        all.retain(|_, f| f.strong_count() > 0);
+        let failsafe = Failsafe::new(
+            name,
+            config,
+            tty.clone(),
+            self.config.device_timeout,
+            self.tasks.clone(),
+        );
+        all.insert(key.clone(), Arc::downgrade(&failsafe));
+        Some(failsafe)
     }
 }
 
@@ -56,6 +84,14 @@ pub struct Session {
     shared: Arc<Shared>,
     handles: HandleTable,
     peer: SocketAddr,
+    life: Arc<ConnLife>,
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        // However the connection ended: a failsafe lease it holds lapses now.
+        self.life.end();
+    }
 }
 
 /// Where a device name leads.
@@ -72,11 +108,13 @@ impl Session {
             shared,
             handles,
             peer,
+            life: ConnLife::new(peer),
         }
     }
 
     /// Answers one frame.
     pub async fn answer(&mut self, frame: &RequestFrame<'_>) -> Response {
+        self.life.touch();
         match self.serve(frame).await {
             Ok(reply) => Response::pass(frame.tid, reply),
             Err(e) => {
@@ -175,6 +213,11 @@ impl Session {
                 if let DeviceCommand::Rcb3(Rcb3Cmd::MoveServo { servo, pos, .. }) = command {
                     self.shared.config.servo_limits.check(servo, pos)?;
                 }
+                if let (Some(failsafe), DeviceCommand::Rcb3(cmd)) = (&open.failsafe, command) {
+                    if commands_the_board(cmd) {
+                        failsafe.take(&self.life);
+                    }
+                }
                 Reply::Command(match (&open.device, command.route()) {
                     (Device::I2c { bus, addr: fixed }, Route::I2c(command)) => {
                         let addr = address(*fixed, None)?;
@@ -214,6 +257,7 @@ impl Session {
             name: name.to_string(),
             source,
         };
+        let mut failsafe = None;
         let device = match self.resolve(dev_type, name)? {
             Resolved::I2c(key, opener) => {
                 let bus = registry
@@ -229,7 +273,7 @@ impl Session {
                 let wanted = LineUse::of(dev_type);
                 let read_timeout = self.shared.config.serial_read_timeout;
                 let tty = registry
-                    .handle(key, || {
+                    .handle(key.clone(), || {
                         SerialEndpoint::new(name, opener, wanted, read_timeout)
                     })
                     .map_err(spawn)?;
@@ -241,6 +285,9 @@ impl Session {
                     });
                 }
                 tty.open_fresh(timeout).await.map_err(failed)?;
+                if wanted == LineUse::Rcb3 {
+                    failsafe = self.shared.failsafe(&key, name, &tty);
+                }
                 Device::Serial(tty)
             }
         };
@@ -248,6 +295,7 @@ impl Session {
             dev_type,
             name: Arc::from(name),
             device,
+            failsafe,
         };
         let handle = self
             .handles
@@ -304,6 +352,14 @@ fn resolve_sim(
             buses: bsproxy_sim::robot::I2C_BUS_NAMES.join(", "),
             ttys: SimRobot::tty_names().join(", "),
         }),
+    }
+}
+
+/// Whether a command moves the board (and so takes its failsafe lease).
+fn commands_the_board(cmd: Rcb3Cmd) -> bool {
+    match cmd {
+        Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => true,
+        Rcb3Cmd::Version | Rcb3Cmd::Positions => false,
     }
 }
 

@@ -1,0 +1,161 @@
+//! The RCB-3 failsafe: when the client that moved the board goes away, mid-move, the daemon
+//! stops the servos within the configured time (plus 100 ms), seen from another client.
+
+use std::time::{Duration, Instant};
+
+use bsproxy_e2e::{rcb3, Conn, Server};
+use bsproxy_proto::device::rcb3::Rcb3Reply;
+use bsproxy_proto::*;
+use bsproxy_server::failsafe::{Action, FailsafeConfig};
+
+const TIMEOUT: Duration = Duration::from_millis(300);
+const SLACK: Duration = Duration::from_millis(100);
+/// Servo 3 (left elbow) goes from 0 to +90 degrees at speed 10: about two seconds.
+const SERVO: usize = 3;
+const TARGET: u16 = 16384 + 300;
+
+async fn with_failsafe() -> Server {
+    Server::start_with(|c| {
+        c.failsafe.insert(
+            "/dev/ttyUSB0".into(),
+            FailsafeConfig {
+                timeout: TIMEOUT,
+                action: Action::Stop,
+            },
+        );
+    })
+    .await
+}
+
+fn slow_move() -> Rcb3Cmd {
+    Rcb3Cmd::MoveServo {
+        servo: ServoId::new(SERVO as u8).unwrap(),
+        pos: ServoPos::new(TARGET).unwrap(),
+        speed: ServoSpeed::new(10).unwrap(),
+    }
+}
+
+async fn position(observer: &mut Conn, h: Handle) -> u16 {
+    match observer.pass(&rcb3(h, Rcb3Cmd::Positions)).await {
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(p))) => p[SERVO],
+        other => panic!("{other:?}"),
+    }
+}
+
+/// Polls until the servo holds still for 200 ms; returns when it first showed its final
+/// position, and that position.
+async fn stopped_at(observer: &mut Conn, h: Handle) -> (Instant, u16) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut since = (Instant::now(), position(observer, h).await);
+    loop {
+        let now = Instant::now();
+        let p = position(observer, h).await;
+        if p != since.1 {
+            since = (now, p);
+        } else if now.duration_since(since.0) >= Duration::from_millis(200) {
+            return since;
+        }
+        assert!(now < deadline, "the servo never held still");
+    }
+}
+
+/// Waits until the servo is seen moving.
+async fn moving(observer: &mut Conn, h: Handle) {
+    let first = position(observer, h).await;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while position(observer, h).await == first {
+        assert!(Instant::now() < deadline, "the servo never moved");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_controller_reset_mid_move_stops_the_servos() {
+    let server = with_failsafe().await;
+    let mut observer = server.connect().await;
+    let o = observer.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let mut controller = server.connect().await;
+    let c = controller.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    controller.pass(&rcb3(c, slow_move())).await;
+    moving(&mut observer, o).await;
+    // The controller's link breaks: a reset, not a goodbye.
+    controller.stream.set_zero_linger().unwrap();
+    drop(controller);
+    let gone = Instant::now();
+    let (at, pos) = stopped_at(&mut observer, o).await;
+    assert!(pos < TARGET, "stopped short of the target: {pos}");
+    assert!(
+        at.duration_since(gone) <= TIMEOUT + SLACK,
+        "stopped {:?} after the reset",
+        at.duration_since(gone)
+    );
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_silent_controller_is_stopped_after_the_timeout() {
+    let server = with_failsafe().await;
+    let mut observer = server.connect().await;
+    let o = observer.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let mut controller = server.connect().await;
+    let c = controller.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    controller.pass(&rcb3(c, slow_move())).await;
+    let last_word = Instant::now();
+    let (at, pos) = stopped_at(&mut observer, o).await;
+    assert!(pos < TARGET, "stopped short of the target: {pos}");
+    let after = at.duration_since(last_word);
+    assert!(
+        after <= TIMEOUT + SLACK,
+        "stopped {after:?} after its last request"
+    );
+    // Not before: the holder had until the timeout.
+    assert!(
+        after >= TIMEOUT - SLACK,
+        "stopped early, {after:?} after its last request"
+    );
+    // The controller is still connected, and can move the board again.
+    controller.pass(&rcb3(c, slow_move())).await;
+    drop(controller);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn without_a_failsafe_the_move_plays_on() {
+    let server = Server::start().await;
+    let mut observer = server.connect().await;
+    let o = observer.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let mut controller = server.connect().await;
+    let c = controller.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    controller.pass(&rcb3(c, slow_move())).await;
+    moving(&mut observer, o).await;
+    controller.stream.set_zero_linger().unwrap();
+    drop(controller);
+    let (_, pos) = stopped_at(&mut observer, o).await;
+    assert_eq!(
+        pos, TARGET,
+        "with no failsafe the servo carries on to its target"
+    );
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn another_client_takes_the_lease_by_commanding() {
+    let server = with_failsafe().await;
+    let mut first = server.connect().await;
+    let f = first.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    first.pass(&rcb3(f, slow_move())).await;
+    // The second client commands the board: the lease is its now.
+    let mut second = server.connect().await;
+    let s = second.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    second.pass(&rcb3(s, slow_move())).await;
+    // The first goes away: it no longer holds the lease, so nothing stops; the second keeps
+    // talking, so its lease holds, and the servo arrives.
+    drop(first);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while position(&mut second, s).await != TARGET {
+        assert!(
+            Instant::now() < deadline,
+            "stopped although the holder was alive"
+        );
+    }
+    server.stop().await;
+}
