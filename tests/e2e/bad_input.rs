@@ -178,6 +178,13 @@ async fn disallowed_peer_is_refused_at_accept() {
     })
     .await;
     let mut c = server.connect().await;
+    // An 'e' frame says why, then the connection closes.
+    let frame = c.recv_frame().await;
+    assert_eq!(&frame[..3], &[b'e', 0, b'F']);
+    assert_eq!(
+        &frame[4..],
+        b"this address (127.0.0.1) may not connect (--allow-from)\0"
+    );
     assert!(c.closed().await, "127.0.0.1 is not in 10.0.0.0/8");
     server.stop().await;
 }

@@ -2,14 +2,14 @@
 
 use clap::{Args as ClapArgs, Parser, Subcommand};
 
-use crate::parse::{parse_addr, parse_byte, parse_level};
+use crate::parse::{parse_addr, parse_bus, parse_byte, parse_level};
 use bsproxy_proto::LogLevel;
 
 /// Diagnostics for a robot served by bsproxy.
 #[derive(Debug, Parser)]
-#[command(name = "bsproxy-cli", version, about)]
+#[command(name = "bsproxy-cli", version, about, after_help = crate::exit::HELP)]
 pub struct Args {
-    /// The bsproxy server.
+    /// The bsproxy server: host[:port], port 9195 if none is given.
     #[arg(
         long,
         global = true,
@@ -35,6 +35,7 @@ pub enum Command {
     Info,
     /// Set the server's diagnostics level (0..6 or off, error, diag1..diag5).
     LogLevel {
+        /// The level: 0..6 or off, error, diag1..diag5.
         #[arg(value_parser = parse_level)]
         level: LogLevel,
     },
@@ -49,7 +50,8 @@ pub enum Command {
     },
     /// List the I2C addresses that acknowledge on a bus.
     Scan {
-        /// The bus, e.g. /dev/i2c-0.
+        /// The bus: a number as i2cdetect takes it (0 is /dev/i2c-0) or a device path.
+        #[arg(value_parser = parse_bus)]
         bus: String,
     },
     /// Raw I2C transfers.
@@ -69,8 +71,8 @@ pub enum Command {
 
 #[derive(Debug, Clone, ClapArgs)]
 pub struct I2cTarget {
-    /// The bus.
-    #[arg(long, default_value = "/dev/i2c-0")]
+    /// The bus: a number (0 is /dev/i2c-0) or a device path.
+    #[arg(long, default_value = "/dev/i2c-0", value_parser = parse_bus)]
     pub bus: String,
     /// The 7-bit address (0x03..0x77, hex with 0x or decimal).
     #[arg(long, value_parser = parse_addr)]
@@ -83,7 +85,7 @@ pub enum I2cAction {
     Read {
         #[command(flatten)]
         target: I2cTarget,
-        /// Bytes to read.
+        /// Bytes to read, 0..252.
         #[arg(long)]
         len: usize,
     },
@@ -91,6 +93,7 @@ pub enum I2cAction {
     Write {
         #[command(flatten)]
         target: I2cTarget,
+        /// The bytes, each 0x-hex or decimal.
         #[arg(value_parser = parse_byte, required = true)]
         bytes: Vec<u8>,
     },
@@ -98,9 +101,10 @@ pub enum I2cAction {
     Trans {
         #[command(flatten)]
         target: I2cTarget,
-        /// Bytes to read.
+        /// Bytes to read, 0..252.
         #[arg(long)]
         len: usize,
+        /// The bytes to write first, each 0x-hex or decimal.
         #[arg(value_parser = parse_byte)]
         bytes: Vec<u8>,
     },
@@ -108,8 +112,8 @@ pub enum I2cAction {
 
 #[derive(Debug, ClapArgs)]
 pub struct FootArgs {
-    /// The bus.
-    #[arg(long, global = true, default_value = "/dev/i2c-0")]
+    /// The bus: a number (0 is /dev/i2c-0) or a device path.
+    #[arg(long, global = true, default_value = "/dev/i2c-0", value_parser = parse_bus)]
     pub bus: String,
     /// The foot's address (left 0x10, right 0x11 on the KHR-2).
     #[arg(long, global = true, value_parser = parse_addr, default_value = "0x10")]
@@ -132,8 +136,8 @@ pub enum FootAction {
 
 #[derive(Debug, ClapArgs)]
 pub struct ImuArgs {
-    /// The bus.
-    #[arg(long, global = true, default_value = "/dev/i2c-0")]
+    /// The bus: a number (0 is /dev/i2c-0) or a device path.
+    #[arg(long, global = true, default_value = "/dev/i2c-0", value_parser = parse_bus)]
     pub bus: String,
     /// The IMU's address.
     #[arg(long, global = true, value_parser = parse_addr, default_value = "0x71")]
@@ -193,8 +197,11 @@ pub enum Rcb3Action {
         #[arg(long, default_value_t = 60)]
         speed: u8,
     },
-    /// Play motion 0..84 from the board's EEPROM.
-    Play { index: u8 },
+    /// Play motion 0..84 from the board's EEPROM (not position-checked: the board holds it).
+    Play {
+        /// The motion, 0..84.
+        index: u8,
+    },
     /// Stop every servo.
     Stop,
     /// The servo limits moves are checked against (the KHR-2's table; the daemon enforces its
@@ -215,12 +222,14 @@ pub struct SerialArgs {
 pub enum SerialAction {
     /// Read up to LEN bytes (what arrives within the server's read timeout).
     Read {
+        /// Bytes to read at most, 0..252.
         #[arg(long, default_value_t = 252)]
         len: usize,
     },
     /// Write bytes (each 0x-hex or decimal) or --text.
     Write {
-        #[arg(value_parser = parse_byte)]
+        /// The bytes, each 0x-hex or decimal (or --text).
+        #[arg(value_parser = parse_byte, required_unless_present = "text")]
         bytes: Vec<u8>,
         /// Text to write instead of bytes.
         #[arg(long, conflicts_with = "bytes")]
@@ -228,8 +237,10 @@ pub enum SerialAction {
     },
     /// Write, then read up to LEN bytes.
     Trans {
+        /// Bytes to read at most, 0..252.
         #[arg(long, default_value_t = 252)]
         len: usize,
+        /// The bytes to write first, each 0x-hex or decimal (or --text).
         #[arg(value_parser = parse_byte)]
         bytes: Vec<u8>,
         /// Text to write instead of bytes.
@@ -238,6 +249,7 @@ pub enum SerialAction {
     },
     /// Set the line.
     Config {
+        /// Baud rate, e.g. 9600 or 115200.
         #[arg(long)]
         baud: u32,
         /// Data bits 5..8.
@@ -260,8 +272,8 @@ pub enum SerialAction {
 
 #[derive(Debug, Clone, ClapArgs)]
 pub struct WatchArgs {
-    /// The BrainPack's bus.
-    #[arg(long, default_value = "/dev/i2c-0")]
+    /// The BrainPack's bus: a number (0 is /dev/i2c-0) or a device path.
+    #[arg(long, default_value = "/dev/i2c-0", value_parser = parse_bus)]
     pub bus: String,
     /// The RCB-3's tty.
     #[arg(long, default_value = "/dev/ttyUSB0")]

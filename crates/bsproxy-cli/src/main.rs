@@ -3,6 +3,7 @@
 
 mod args;
 mod cmd;
+mod exit;
 mod output;
 mod parse;
 mod watch;
@@ -32,7 +33,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("bsproxy-cli: {e}");
-            ExitCode::FAILURE
+            exit::status(&e)
         }
     }
 }
@@ -52,13 +53,14 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         cmd::rcb3::limits(&out);
         return Ok(());
     }
-    let client = Client::connect_with(args.server.clone(), config).await?;
+    let server = parse::server_address(&args.server);
+    let client = Client::connect_with(server.clone(), config).await?;
     match args.command {
         Command::Version => cmd::server::version(&client, &out).await,
         Command::Info => cmd::server::info(&client, &out).await,
         Command::LogLevel { level } => cmd::server::log_level(&client, &out, level).await,
         Command::Ping { count, size } => {
-            cmd::server::ping(&client, &out, &args.server, count, size).await
+            cmd::server::ping(&client, &out, &server, count, size).await
         }
         Command::Scan { bus } => cmd::i2c::scan(&client, &out, &bus).await,
         Command::I2c(action) => cmd::i2c::run(&client, &out, action).await,

@@ -23,6 +23,42 @@ pub fn parse_addr(text: &str) -> Result<u8, String> {
         .map_err(|_| format!("address {text} is outside 0x03..0x77"))
 }
 
+/// The server to talk to: a host without a port means port 9195, and an empty value (an
+/// empty `BSPROXY_SERVER`) means the default, as unset would.
+pub fn server_address(text: &str) -> String {
+    let port = bsproxy_proto::limits::DEFAULT_PORT;
+    let text = text.trim();
+    if text.is_empty() {
+        return format!("127.0.0.1:{port}");
+    }
+    if text.parse::<std::net::SocketAddr>().is_ok() {
+        return text.to_string();
+    }
+    if let Ok(ip) = text.parse::<std::net::IpAddr>() {
+        return std::net::SocketAddr::new(ip, port).to_string();
+    }
+    if text.starts_with('[') && text.ends_with(']') {
+        return format!("{text}:{port}");
+    }
+    match text.rsplit_once(':') {
+        Some((_, p)) if p.parse::<u16>().is_ok() => text.to_string(),
+        _ => format!("{text}:{port}"),
+    }
+}
+
+/// An I2C bus: a name, or a bus number as i2cdetect takes it (`0` is `/dev/i2c-0`).
+pub fn parse_bus(text: &str) -> Result<String, String> {
+    if !text.is_empty() && text.bytes().all(|b| b.is_ascii_digit()) {
+        Ok(format!("/dev/i2c-{text}"))
+    } else if text.starts_with('/') {
+        Ok(text.to_string())
+    } else {
+        Err(format!(
+            "'{text}' is neither a bus number (0 for /dev/i2c-0) nor a device path"
+        ))
+    }
+}
+
 /// A log level by number or name.
 pub fn parse_level(text: &str) -> Result<LogLevel, String> {
     LogLevel::parse(text)
@@ -42,5 +78,20 @@ mod tests {
         assert_eq!(parse_addr("0x10"), Ok(0x10));
         assert!(parse_addr("0x78").is_err());
         assert_eq!(parse_level("diag3").map(|l| l.get()), Ok(4));
+    }
+
+    #[test]
+    fn servers_and_buses_as_users_type_them() {
+        assert_eq!(server_address("127.0.0.1"), "127.0.0.1:9195");
+        assert_eq!(server_address("127.0.0.1:4000"), "127.0.0.1:4000");
+        assert_eq!(server_address("::1"), "[::1]:9195");
+        assert_eq!(server_address("[::1]"), "[::1]:9195");
+        assert_eq!(server_address("[::1]:7"), "[::1]:7");
+        assert_eq!(server_address("robot.local"), "robot.local:9195");
+        assert_eq!(server_address("robot.local:9"), "robot.local:9");
+        assert_eq!(server_address(""), "127.0.0.1:9195");
+        assert_eq!(parse_bus("0"), Ok("/dev/i2c-0".into()));
+        assert_eq!(parse_bus("/dev/i2c/0"), Ok("/dev/i2c/0".into()));
+        assert!(parse_bus("i2c0").is_err());
     }
 }

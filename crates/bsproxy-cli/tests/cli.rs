@@ -247,3 +247,120 @@ fn server_address_from_the_environment() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).trim_end().to_string()
+}
+
+#[test]
+fn exit_statuses_tell_what_went_wrong() {
+    let d = Daemon::start();
+    // 2: the arguments.
+    let out = d.cli(&["foot", "--addr", "0x99", "raw"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let out = d.cli(&["serial", "write"]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "no bytes to write: {}",
+        stderr(&out)
+    );
+    let out = d.cli(&["rcb3", "move", "3", "900"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    // 3: the server refused.
+    let out = d.cli(&["serial", "--tty", "/etc/passwd", "read"]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    // 5: the device did not acknowledge.
+    let out = d.cli(&["i2c", "read", "--addr", "0x42", "--len", "1"]);
+    assert_eq!(out.status.code(), Some(5), "{}", stderr(&out));
+    assert!(stderr(&out).contains("no acknowledge from i2c address 0x42"));
+    // 4: nobody there.
+    let dead = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+        .args(["--server", &dead.to_string(), "version"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
+    // And --help says so.
+    let help = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+        .arg("--help")
+        .output()
+        .unwrap();
+    assert!(stdout(&help).contains("3 refused by the server"));
+}
+
+#[test]
+fn a_full_server_is_a_refusal_not_a_protocol_violation() {
+    let d = Daemon::start_with(|c| c.max_clients = 1);
+    let hold = std::net::TcpStream::connect(d.addr).unwrap();
+    // The held connection is served: its answer comes.
+    std::io::Write::write_all(&mut &hold, &[0x76, 0, 0]).unwrap();
+    let mut head = [0u8; 3];
+    hold.set_read_timeout(Some(std::time::Duration::from_secs(10)))
+        .unwrap();
+    std::io::Read::read_exact(&mut &hold, &mut head).unwrap();
+    let out = d.cli(&["version"]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert_eq!(
+        stderr(&out),
+        "bsproxy-cli: the server refused the connection: server is full: 1 clients connected \
+         (--max-clients 1)"
+    );
+}
+
+#[test]
+fn users_habits_a_host_without_port_an_empty_variable_a_bus_number() {
+    let d = Daemon::start();
+    let cli = |server: Option<&str>, env: Option<&str>, args: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"));
+        if let Some(server) = server {
+            c.args(["--server", server]);
+        }
+        match env {
+            Some(v) => c.env("BSPROXY_SERVER", v),
+            None => c.env_remove("BSPROXY_SERVER"),
+        };
+        c.args(args).output().unwrap()
+    };
+    // Whether or not a daemon answers there, ping names the address it used.
+    let used = |out: &Output| format!("{} {}", stdout(out), stderr(out));
+    // A host alone means port 9195.
+    let out = cli(Some("127.0.0.1"), None, &["ping", "--count", "1"]);
+    assert!(used(&out).contains("127.0.0.1:9195"), "{}", used(&out));
+    // An empty variable is as if unset: the default address, not an empty one.
+    let out = cli(None, Some(""), &["ping", "--count", "1"]);
+    assert!(used(&out).contains("127.0.0.1:9195"), "{}", used(&out));
+    // `scan 0` is /dev/i2c-0, as i2cdetect -y 0 is.
+    let addr = d.addr.to_string();
+    let j: Value =
+        serde_json::from_slice(&cli(Some(&addr), None, &["--json", "scan", "0"]).stdout).unwrap();
+    assert_eq!(j["bus"], "/dev/i2c-0");
+    assert!(j["addresses"].as_array().unwrap().len() >= 7);
+}
+
+#[test]
+fn json_says_what_was_asked_and_rounds_what_was_measured() {
+    let d = Daemon::start();
+    let ids = d.json(&["foot", "--addr", "0x11", "ids"]);
+    assert_eq!(
+        (ids["bus"].as_str(), ids["addr"].as_u64()),
+        (Some("/dev/i2c-0"), Some(0x11))
+    );
+    assert_eq!(ids["dev_id"], 0x4246);
+    let read = d.json(&["i2c", "read", "--addr", "0x50", "--len", "2"]);
+    assert_eq!(read["addr"], 0x50);
+    let rcb3 = d.json(&["rcb3", "positions"]);
+    assert_eq!(rcb3["tty"], "/dev/ttyUSB0");
+    for d in rcb3["degrees"].as_array().unwrap() {
+        let v = d.as_f64().unwrap();
+        assert_eq!(v, (v * 10.0).round() / 10.0, "{v}");
+    }
+    let ping = d.json(&["ping", "--count", "3"]);
+    for key in ["min_us", "avg_us", "p99_us", "max_us"] {
+        let v = ping[key].as_f64().unwrap();
+        assert_eq!(v, (v * 10.0).round() / 10.0, "{key} {v}");
+    }
+}

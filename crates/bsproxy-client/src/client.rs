@@ -8,7 +8,7 @@ use tokio::net::{TcpStream, ToSocketAddrs};
 use tokio::sync::oneshot;
 
 use crate::codec::RawResponse;
-use crate::connection::{self, Command, Sender};
+use crate::connection::{self, Command, Ended, Sender};
 use crate::error::Error;
 
 /// Timeouts of a client.
@@ -61,6 +61,7 @@ pub struct ServerVersion {
 #[derive(Debug, Clone)]
 pub struct Client {
     tx: Sender,
+    ended: Ended,
     config: ClientConfig,
 }
 
@@ -98,10 +99,8 @@ impl Client {
                 })
             }
         };
-        Ok(Client {
-            tx: connection::spawn(stream),
-            config,
-        })
+        let (tx, ended) = connection::spawn(stream);
+        Ok(Client { tx, ended, config })
     }
 
     /// The timeouts in force.
@@ -112,6 +111,12 @@ impl Client {
     async fn exchange(&self, request: Request) -> Result<RawResponse, Error> {
         let (reply, rx) = oneshot::channel();
         let timeout = self.config.request_timeout;
+        let closed = || {
+            self.ended
+                .get()
+                .cloned()
+                .unwrap_or_else(|| Error::Link("the connection has closed".into()))
+        };
         let exchange = async {
             self.tx
                 .send(Command {
@@ -119,9 +124,8 @@ impl Client {
                     reply: Some(reply),
                 })
                 .await
-                .map_err(|_| Error::Link("the connection has closed".into()))?;
-            rx.await
-                .map_err(|_| Error::Link("the connection has closed".into()))?
+                .map_err(|_| closed())?;
+            rx.await.map_err(|_| closed())?
         };
         tokio::time::timeout(timeout, exchange)
             .await

@@ -3,6 +3,7 @@
 //! tid and message are checked). When the link breaks every waiting caller gets the error.
 
 use std::collections::VecDeque;
+use std::sync::{Arc, OnceLock};
 
 use bsproxy_proto::{MsgId, PassFail, Request, Tid};
 use futures_util::{SinkExt, StreamExt};
@@ -34,14 +35,18 @@ struct Pending {
 /// The sending side, held by every clone of a client.
 pub(crate) type Sender = mpsc::Sender<Command>;
 
+/// Why the connection ended, once it has: callers that come later learn the same.
+pub(crate) type Ended = Arc<OnceLock<Error>>;
+
 /// Starts the actor on a connected stream.
-pub(crate) fn spawn(stream: TcpStream) -> Sender {
+pub(crate) fn spawn(stream: TcpStream) -> (Sender, Ended) {
     let (tx, rx) = mpsc::channel(QUEUE);
-    tokio::spawn(run(stream, rx));
-    tx
+    let ended = Ended::default();
+    tokio::spawn(run(stream, rx, Arc::clone(&ended)));
+    (tx, ended)
 }
 
-async fn run(stream: TcpStream, mut rx: mpsc::Receiver<Command>) {
+async fn run(stream: TcpStream, mut rx: mpsc::Receiver<Command>, ended: Ended) {
     let _ = stream.set_nodelay(true);
     let (reader, writer) = stream.into_split();
     let mut responses = FramedRead::new(reader, ClientCodec);
@@ -87,6 +92,7 @@ async fn run(stream: TcpStream, mut rx: mpsc::Receiver<Command>) {
             }
         }
     };
+    let _ = ended.set(failure.clone());
     for p in pending.drain(..) {
         if let Some(reply) = p.reply {
             let _ = reply.send(Err(failure.clone()));
@@ -104,12 +110,10 @@ async fn run(stream: TcpStream, mut rx: mpsc::Receiver<Command>) {
 /// Hands a response frame to its caller.
 fn deliver(frame: RawResponse, pending: &mut VecDeque<Pending>) -> Result<(), Error> {
     if frame.msg == MsgId::Error {
-        // The server found our stream undecipherable: nothing after it can be trusted.
+        // This client sends nothing undecipherable, so an 'e' frame is the server turning the
+        // connection away (SPEC §1) and closing it.
         let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
-        return Err(Error::Protocol(format!(
-            "server answered with an error frame: {}",
-            String::from_utf8_lossy(body)
-        )));
+        return Err(Error::Rejected(String::from_utf8_lossy(body).into_owned()));
     }
     let Some(p) = pending.pop_front() else {
         return Err(Error::Protocol(format!(

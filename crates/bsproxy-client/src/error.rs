@@ -23,6 +23,10 @@ pub enum Error {
         /// The server's reason.
         text: String,
     },
+    /// The server turned the connection away, saying why (it is full, or this address may not
+    /// connect).
+    #[error("the server refused the connection: {0}")]
+    Rejected(String),
     /// The connection broke (or was closed by the server).
     #[error("connection to the server broke: {0}")]
     Link(String),
@@ -52,7 +56,7 @@ impl Error {
     pub fn is_link_failure(&self) -> bool {
         matches!(
             self,
-            Error::Link(_) | Error::Protocol(_) | Error::Connect { .. }
+            Error::Link(_) | Error::Protocol(_) | Error::Connect { .. } | Error::Rejected(_)
         )
     }
 }

@@ -2,7 +2,6 @@
 //! which overrides the defaults.
 
 use std::net::SocketAddr;
-use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -13,7 +12,7 @@ use ipnet::IpNet;
 use serde::Deserialize;
 
 use crate::access::AllowFrom;
-use crate::config::{self, Config, DeviceSource, HANDLE_SPACE};
+use crate::config::{Config, DeviceSource};
 use crate::failsafe::{Action, FailsafeConfig};
 use crate::logging::DEFAULT_LEVEL;
 use crate::policy::{DevicePolicy, DEFAULT_ALLOW};
@@ -23,53 +22,91 @@ pub const DEFAULT_LISTEN: &str = "127.0.0.1:9195";
 
 /// bsproxy: serves a robot's I2C buses and serial ports over the BotSense IP Proxy protocol.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(name = "bsproxy", version, about)]
 pub struct Args {
     /// A TOML file with any of the settings below (flags override it).
     #[arg(long, value_name = "PATH")]
     pub config: Option<PathBuf>,
-    /// Address to listen on; repeat for several (IPv4 and IPv6). Default 127.0.0.1:9195; use
-    /// 0.0.0.0:9195 or `[::]:9195` to accept remote clients.
+    /// Address to listen on; repeat for several (IPv4 and IPv6); 0.0.0.0:9195 or `[::]:9195`
+    /// accepts remote clients. [default: 127.0.0.1:9195]
     #[arg(long, value_name = "ADDR")]
     pub listen: Vec<SocketAddr>,
     /// Serve the simulated KHR-2 robot with its BrainPack instead of real devices.
     #[arg(long)]
     pub sim: bool,
-    /// Clients served at once.
+    /// Clients served at once, 1..4096. [default: 16]
     #[arg(long, value_name = "N")]
     pub max_clients: Option<usize>,
-    /// Open handles per client (at most 256).
+    /// Open handles per client, 1..256 (a handle is one byte). [default: 32]
     #[arg(long, value_name = "N")]
     pub max_handles: Option<usize>,
-    /// A device name pattern clients may open; repeat for several (replaces the default list).
+    /// A device name pattern clients may open; repeat for several (replaces the default list:
+    /// /dev/i2c-*, /dev/i2c/*, /dev/ttyUSB*, /dev/ttyACM*, /dev/ttyS*, /dev/serial/by-id/*,
+    /// /dev/robot*).
     #[arg(long, value_name = "GLOB")]
     pub allow_device: Vec<String>,
-    /// A network allowed to connect, e.g. 192.168.1.0/24; repeat for several (default: anyone
-    /// who can reach the listen address).
-    #[arg(long, value_name = "CIDR")]
+    /// A network allowed to connect, e.g. 192.168.1.0/24, or one address; repeat for several.
+    /// [default: anyone who can reach the listen address]
+    #[arg(long, value_name = "CIDR", value_parser = parse_net)]
     pub allow_from: Vec<IpNet>,
-    /// Diagnostics level: 0..6 or off, error, diag1..diag5 (default 3, diag2). 6 hex-dumps every frame.
+    /// Diagnostics level: 0..6 or off, error, diag1..diag5; 6 hex-dumps every frame.
+    /// [default: 3 (diag2)]
     #[arg(long, value_name = "LEVEL", value_parser = parse_level)]
     pub log_level: Option<LogLevel>,
-    /// Log to this file (appended) instead of stderr.
+    /// Log to this file (appended). [default: stderr]
     #[arg(long, value_name = "PATH")]
     pub log_file: Option<PathBuf>,
-    /// Seconds a partial request may stall before the client is cut off.
+    /// Seconds a partial request may stall before the client is cut off, 0.1..3600.
+    /// [default: 10]
     #[arg(long, value_name = "SECS")]
     pub frame_timeout: Option<f64>,
-    /// Seconds a client may stay idle between requests before it is disconnected (default: no limit).
+    /// Seconds a client may stay idle between requests before it is disconnected, 1..86400.
+    /// [default: no limit]
     #[arg(long, value_name = "SECS")]
     pub idle_timeout: Option<f64>,
-    /// Milliseconds a device operation may take before it fails with a timeout.
+    /// Milliseconds a device operation may take before it fails with a timeout, 10..60000.
+    /// [default: 2000]
     #[arg(long, value_name = "MS")]
     pub device_timeout_ms: Option<u64>,
-    /// Milliseconds a raw serial read waits for its bytes.
+    /// Milliseconds a raw serial read waits for its bytes, 0..10000. [default: 100]
     #[arg(long, value_name = "MS")]
     pub serial_read_timeout_ms: Option<u64>,
-    /// Threads serving the network (default: one per CPU core). Each device has its own
-    /// thread besides; fewer network threads leave more of a small computer to its controller.
+    /// Threads serving the network, 1..256. Each device has its own thread besides; fewer
+    /// network threads leave more of a small computer to its controller. [default: one per
+    /// CPU core]
     #[arg(long, value_name = "N")]
-    pub workers: Option<NonZeroUsize>,
+    pub workers: Option<usize>,
+}
+
+/// The range of each numeric setting.
+pub mod ranges {
+    use std::ops::RangeInclusive;
+
+    /// `--max-clients`.
+    pub const MAX_CLIENTS: RangeInclusive<usize> = 1..=4096;
+    /// `--max-handles`: a handle is one byte.
+    pub const MAX_HANDLES: RangeInclusive<usize> = 1..=256;
+    /// `--frame-timeout`, seconds.
+    pub const FRAME_TIMEOUT: RangeInclusive<f64> = 0.1..=3600.0;
+    /// `--idle-timeout`, seconds.
+    pub const IDLE_TIMEOUT: RangeInclusive<f64> = 1.0..=86400.0;
+    /// `--device-timeout-ms`.
+    pub const DEVICE_TIMEOUT_MS: RangeInclusive<u64> = 10..=60_000;
+    /// `--serial-read-timeout-ms`.
+    pub const SERIAL_READ_TIMEOUT_MS: RangeInclusive<u64> = 0..=10_000;
+    /// `--workers`.
+    pub const WORKERS: RangeInclusive<usize> = 1..=256;
+}
+
+/// A network, or one address as a network of one (`192.168.1.5` is `192.168.1.5/32`).
+pub fn parse_net(text: &str) -> Result<IpNet, String> {
+    text.parse::<IpNet>()
+        .or_else(|_| text.parse::<std::net::IpAddr>().map(IpNet::from))
+        .map_err(|_| {
+            format!(
+                "'{text}' is neither a network like 192.168.1.0/24 nor an address like 192.168.1.5"
+            )
+        })
 }
 
 fn parse_level(text: &str) -> Result<LogLevel, String> {
@@ -101,7 +138,7 @@ struct FileConfig {
     idle_timeout: Option<f64>,
     device_timeout_ms: Option<u64>,
     serial_read_timeout_ms: Option<u64>,
-    workers: Option<NonZeroUsize>,
+    workers: Option<usize>,
     /// Per-servo overrides of the KHR-2 limits: `"3" = [-45.0, 90.0]` (degrees).
     servo_limits: Option<std::collections::BTreeMap<String, [f64; 2]>>,
     /// RCB-3 failsafes by tty: `"/dev/ttyUSB0" = { timeout-ms = 500, action = "stop" }`.
@@ -187,7 +224,7 @@ pub struct Settings {
     /// The log file, if any.
     pub log_file: Option<PathBuf>,
     /// Network threads, if not one per core.
-    pub workers: Option<NonZeroUsize>,
+    pub workers: Option<usize>,
     /// The server configuration, devices left to the caller ([`DeviceSource::Linux`] here).
     pub config: Config,
 }
@@ -197,21 +234,65 @@ fn read_file(path: &Path) -> Result<FileConfig, SettingsError> {
         path: path.to_path_buf(),
         source,
     })?;
-    toml::from_str(&text).map_err(|e| SettingsError::Parse {
-        path: path.to_path_buf(),
-        message: e.message().to_string(),
+    toml::from_str(&text).map_err(|e| {
+        // One line: where (line, and the key there) and what.
+        let at = e.span().map(|span| {
+            let before = text.get(..span.start).unwrap_or_default();
+            let line = before.matches('\n').count() + 1;
+            let start = before.rfind('\n').map_or(0, |i| i + 1);
+            let key = text
+                .get(start..)
+                .and_then(|rest| rest.lines().next())
+                .and_then(|l| l.split_once('='))
+                .map(|(k, _)| k.trim().to_string())
+                .filter(|k| !k.is_empty() && !k.starts_with('['));
+            match key {
+                Some(key) => format!("line {line} ({key}): "),
+                None => format!("line {line}: "),
+            }
+        });
+        SettingsError::Parse {
+            path: path.to_path_buf(),
+            message: format!("{}{}", at.unwrap_or_default(), e.message().trim()),
+        }
     })
 }
 
-fn seconds(what: &str, secs: f64) -> Result<Duration, SettingsError> {
-    Duration::try_from_secs_f64(secs)
-        .ok()
-        .filter(|d| !d.is_zero())
-        .ok_or_else(|| {
-            SettingsError::Invalid(format!(
-                "{what} must be a positive number of seconds, not {secs}"
-            ))
-        })
+/// Where a setting came from, for its error text.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    Flag,
+    File(&'a Path),
+}
+
+/// The flag's value over the file's, with where it came from.
+fn pick<'a, T>(
+    flag: Option<T>,
+    file: Option<T>,
+    path: Option<&'a Path>,
+) -> Option<(T, Source<'a>)> {
+    match (flag, file, path) {
+        (Some(v), _, _) => Some((v, Source::Flag)),
+        (None, Some(v), Some(path)) => Some((v, Source::File(path))),
+        (None, Some(v), None) => Some((v, Source::Flag)),
+        (None, None, _) => None,
+    }
+}
+
+/// A value checked against its range; the error names the flag or the file's key.
+fn in_range<T: PartialOrd + std::fmt::Display>(
+    key: &str,
+    (value, from): (T, Source<'_>),
+    range: &std::ops::RangeInclusive<T>,
+) -> Result<T, SettingsError> {
+    if range.contains(&value) {
+        return Ok(value);
+    }
+    let (lo, hi) = (range.start(), range.end());
+    Err(SettingsError::Invalid(match from {
+        Source::Flag => format!("--{key} {value} is outside {lo}..{hi}"),
+        Source::File(path) => format!("{}: {key} = {value} is outside {lo}..{hi}", path.display()),
+    }))
 }
 
 /// The KHR-2 limits with the file's overrides.
@@ -249,6 +330,11 @@ impl Settings {
             Some(path) => read_file(path)?,
             None => FileConfig::default(),
         };
+        let path = args.config.as_deref();
+        let in_file = |what: String| match path {
+            Some(path) => SettingsError::Invalid(format!("{}: {what}", path.display())),
+            None => SettingsError::Invalid(what),
+        };
         let listen = if !args.listen.is_empty() {
             args.listen
         } else if let Some(listen) = file.listen.filter(|l| !l.is_empty()) {
@@ -261,32 +347,19 @@ impl Settings {
         let log_level = match (args.log_level, file.log_level) {
             (Some(level), _) => level,
             (None, Some(FileLevel::Number(n))) => {
-                LogLevel::new(n).map_err(|e| SettingsError::Invalid(format!("log-level: {e}")))?
+                LogLevel::new(n).map_err(|e| in_file(format!("log-level: {e}")))?
             }
             (None, Some(FileLevel::Name(name))) => {
-                parse_level(&name).map_err(SettingsError::Invalid)?
+                parse_level(&name).map_err(|e| in_file(format!("log-level: {e}")))?
             }
             (None, None) => LogLevel::clamped(DEFAULT_LEVEL),
         };
         let mut config = Config::new(DeviceSource::Linux);
-        config.max_clients = args
-            .max_clients
-            .or(file.max_clients)
-            .unwrap_or(config::DEFAULT_MAX_CLIENTS);
-        if config.max_clients == 0 {
-            return Err(SettingsError::Invalid(
-                "--max-clients must be at least 1".into(),
-            ));
+        if let Some(v) = pick(args.max_clients, file.max_clients, path) {
+            config.max_clients = in_range("max-clients", v, &ranges::MAX_CLIENTS)?;
         }
-        config.max_handles = args
-            .max_handles
-            .or(file.max_handles)
-            .unwrap_or(config::DEFAULT_MAX_HANDLES);
-        if !(1..=HANDLE_SPACE).contains(&config.max_handles) {
-            return Err(SettingsError::Invalid(format!(
-                "--max-handles must be 1..{HANDLE_SPACE} (a handle is one byte), not {}",
-                config.max_handles
-            )));
+        if let Some(v) = pick(args.max_handles, file.max_handles, path) {
+            config.max_handles = in_range("max-handles", v, &ranges::MAX_HANDLES)?;
         }
         let patterns = if !args.allow_device.is_empty() {
             args.allow_device
@@ -294,48 +367,53 @@ impl Settings {
             file.allow_device
                 .unwrap_or_else(|| DEFAULT_ALLOW.iter().map(|s| s.to_string()).collect())
         };
-        config.policy =
-            DevicePolicy::new(&patterns).map_err(|e| SettingsError::Invalid(e.to_string()))?;
+        config.policy = DevicePolicy::new(&patterns).map_err(|e| in_file(e.to_string()))?;
         let nets = if !args.allow_from.is_empty() {
             args.allow_from
         } else {
             file.allow_from
                 .unwrap_or_default()
                 .iter()
-                .map(|s| {
-                    s.parse::<IpNet>().map_err(|_| {
-                        SettingsError::Invalid(format!(
-                            "allow-from '{s}' is not a CIDR network like 192.168.1.0/24"
-                        ))
-                    })
-                })
+                .map(|s| parse_net(s).map_err(|e| in_file(format!("allow-from: {e}"))))
                 .collect::<Result<_, _>>()?
         };
         config.allow_from = AllowFrom::new(nets);
-        if let Some(secs) = args.frame_timeout.or(file.frame_timeout) {
-            config.frame_timeout = seconds("--frame-timeout", secs)?;
+        if let Some(v) = pick(args.frame_timeout, file.frame_timeout, path) {
+            let secs = in_range("frame-timeout", v, &ranges::FRAME_TIMEOUT)?;
+            config.frame_timeout = Duration::from_secs_f64(secs);
         }
-        if let Some(secs) = args.idle_timeout.or(file.idle_timeout) {
-            config.idle_timeout = Some(seconds("--idle-timeout", secs)?);
+        if let Some(v) = pick(args.idle_timeout, file.idle_timeout, path) {
+            let secs = in_range("idle-timeout", v, &ranges::IDLE_TIMEOUT)?;
+            config.idle_timeout = Some(Duration::from_secs_f64(secs));
         }
-        if let Some(ms) = args.device_timeout_ms.or(file.device_timeout_ms) {
-            config.device_timeout = Duration::from_millis(ms.max(1));
+        if let Some(v) = pick(args.device_timeout_ms, file.device_timeout_ms, path) {
+            let ms = in_range("device-timeout-ms", v, &ranges::DEVICE_TIMEOUT_MS)?;
+            config.device_timeout = Duration::from_millis(ms);
         }
-        if let Some(ms) = args.serial_read_timeout_ms.or(file.serial_read_timeout_ms) {
+        if let Some(v) = pick(
+            args.serial_read_timeout_ms,
+            file.serial_read_timeout_ms,
+            path,
+        ) {
+            let ms = in_range("serial-read-timeout-ms", v, &ranges::SERIAL_READ_TIMEOUT_MS)?;
             config.serial_read_timeout = Duration::from_millis(ms);
         }
+        let workers = pick(args.workers, file.workers, path)
+            .map(|v| in_range("workers", v, &ranges::WORKERS))
+            .transpose()?;
         if let Some(overrides) = &file.servo_limits {
-            config.servo_limits = servo_limits(overrides)?;
+            config.servo_limits = servo_limits(overrides).map_err(|e| in_file(e.to_string()))?;
         }
         for (tty, entry) in file.failsafe.iter().flatten() {
-            config.failsafe.insert(tty.clone(), failsafe(tty, entry)?);
+            let entry = failsafe(tty, entry).map_err(|e| in_file(e.to_string()))?;
+            config.failsafe.insert(tty.clone(), entry);
         }
         Ok(Settings {
             listen,
             sim: args.sim || file.sim.unwrap_or(false),
             log_level,
             log_file: args.log_file.or(file.log_file),
-            workers: args.workers.or(file.workers),
+            workers,
             config,
         })
     }
@@ -376,7 +454,7 @@ mod tests {
         assert_eq!(s.config.max_clients, 4);
         assert_eq!(s.log_level.get(), 5);
         assert!(s.sim);
-        assert_eq!(s.workers.map(NonZeroUsize::get), Some(1));
+        assert_eq!(s.workers, Some(1));
         let s = resolve(&[
             "--config",
             p,
@@ -390,7 +468,7 @@ mod tests {
         .unwrap();
         assert_eq!(s.config.max_clients, 9);
         assert_eq!(s.log_level.get(), 1);
-        assert_eq!(s.workers.map(NonZeroUsize::get), Some(3));
+        assert_eq!(s.workers, Some(3));
         std::fs::remove_file(&path).unwrap();
     }
 
@@ -461,21 +539,69 @@ mod tests {
 
     #[test]
     fn bad_values_are_clear_errors() {
-        assert!(resolve(&["--max-handles", "300"])
-            .unwrap_err()
-            .to_string()
-            .contains("1..256"));
-        assert!(resolve(&["--max-clients", "0"]).is_err());
-        assert!(Args::try_parse_from(["bsproxy", "--workers", "0"]).is_err());
+        let err = |argv: &[&str]| resolve(argv).unwrap_err().to_string();
+        assert_eq!(
+            err(&["--max-handles", "300"]),
+            "--max-handles 300 is outside 1..256"
+        );
+        assert_eq!(
+            err(&["--max-clients", "0"]),
+            "--max-clients 0 is outside 1..4096"
+        );
+        assert_eq!(
+            err(&["--max-clients", "100000000"]),
+            "--max-clients 100000000 is outside 1..4096"
+        );
+        assert_eq!(err(&["--workers", "0"]), "--workers 0 is outside 1..256");
+        assert_eq!(
+            err(&["--device-timeout-ms", "0"]),
+            "--device-timeout-ms 0 is outside 10..60000"
+        );
+        assert_eq!(
+            err(&["--frame-timeout", "0"]),
+            "--frame-timeout 0 is outside 0.1..3600"
+        );
         assert!(Args::try_parse_from(["bsproxy", "--log-level", "loud"]).is_err());
         let path =
             std::env::temp_dir().join(format!("bsproxy-cli-bad-{}.toml", std::process::id()));
-        std::fs::write(&path, "max-clientz = 3\n").unwrap();
-        let err = resolve(&["--config", path.to_str().unwrap()])
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("max-clientz"), "{err}");
+        let file = |text: &str| {
+            std::fs::write(&path, text).unwrap();
+            err(&["--config", path.to_str().unwrap()])
+        };
+        let p = path.display();
+        assert!(file("max-clientz = 3\n").contains("max-clientz"));
+        // The line and the key, on one line.
+        assert_eq!(
+            file("sim = true\nmax-clients = \"sixteen\"\n"),
+            format!("{p}: line 2 (max-clients): invalid type: string \"sixteen\", expected usize")
+        );
+        assert!(file("listen = [\"127.0.0.1:0\"\n").starts_with(&format!("{p}: line ")));
+        assert_eq!(
+            file("log-level = \"loud\"\n"),
+            format!(
+                "{p}: log-level: 'loud' is not a log level: use 0..6 or off, error, diag1..diag5"
+            )
+        );
+        assert_eq!(
+            file("max-handles = 0\n"),
+            format!("{p}: max-handles = 0 is outside 1..256")
+        );
+        assert_eq!(
+            file("allow-from = [\"192.168.1\"]\n"),
+            format!(
+                "{p}: allow-from: '192.168.1' is neither a network like 192.168.1.0/24 nor an \
+                 address like 192.168.1.5"
+            )
+        );
         std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn one_address_is_a_network_of_one() {
+        let s = resolve(&["--allow-from", "192.168.1.5", "--allow-from", "10.0.0.0/8"]).unwrap();
+        assert!(s.config.allow_from.permits("192.168.1.5".parse().unwrap()));
+        assert!(!s.config.allow_from.permits("192.168.1.6".parse().unwrap()));
+        assert!(s.config.allow_from.permits("10.1.2.3".parse().unwrap()));
     }
 
     #[test]
@@ -511,7 +637,7 @@ mod tests {
             assert_eq!(s.config.max_clients, 16, "{name}");
             assert_eq!(s.listen, vec!["0.0.0.0:9195".parse().unwrap()], "{name}");
             if name == "all" {
-                assert_eq!(s.workers.map(NonZeroUsize::get), Some(1));
+                assert_eq!(s.workers, Some(1));
                 assert_eq!(s.config.idle_timeout, Some(Duration::from_secs(300)));
                 assert!(s.log_file.is_some());
             }

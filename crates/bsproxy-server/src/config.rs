@@ -16,8 +16,6 @@ use crate::policy::DevicePolicy;
 pub const DEFAULT_MAX_CLIENTS: usize = 16;
 /// Default `--max-handles` per client.
 pub const DEFAULT_MAX_HANDLES: usize = 32;
-/// The most handles a connection can have: a handle is a `u8`.
-pub const HANDLE_SPACE: usize = 256;
 /// Default time a partial frame may stall before the peer is cut off.
 pub const DEFAULT_FRAME_TIMEOUT: Duration = Duration::from_secs(10);
 /// Default time a response may take to be written (a peer that never reads is cut off).

@@ -30,8 +30,38 @@ pub enum Ending {
     Idle,
     /// The peer did not read its responses.
     NotReading,
-    /// The socket failed.
+    /// The peer reset the connection or went away mid-write: how clients often leave.
+    PeerReset,
+    /// The socket failed otherwise.
     Error,
+}
+
+impl Ending {
+    /// The ending an I/O error means.
+    pub fn of(e: &std::io::Error) -> Ending {
+        use std::io::ErrorKind;
+        match e.kind() {
+            ErrorKind::ConnectionReset
+            | ErrorKind::ConnectionAborted
+            | ErrorKind::BrokenPipe
+            | ErrorKind::UnexpectedEof => Ending::PeerReset,
+            _ => Ending::Error,
+        }
+    }
+}
+
+impl std::fmt::Display for Ending {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Ending::PeerClosed => "the client closed the connection",
+            Ending::Shutdown => "the server is shutting down",
+            Ending::StalledFrame => "a request stalled half-sent",
+            Ending::Idle => "idle past the idle timeout",
+            Ending::NotReading => "the client did not read its responses",
+            Ending::PeerReset => "the client reset the connection",
+            Ending::Error => "the connection failed",
+        })
+    }
 }
 
 struct Writer<W> {
@@ -56,7 +86,7 @@ impl<W: AsyncWrite + Unpin> Writer<W> {
         }
         match tokio::time::timeout(self.timeout, self.half.write_all(&self.buf)).await {
             Ok(Ok(())) => Ok(()),
-            Ok(Err(_)) => Err(Ending::Error),
+            Ok(Err(e)) => Err(Ending::of(&e)),
             Err(_) => Err(Ending::NotReading),
         }
     }

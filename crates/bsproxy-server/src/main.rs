@@ -5,6 +5,7 @@ use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::sync::Arc;
 
+use bsproxy_proto::limits::DEFAULT_PORT;
 use bsproxy_server::cli::{Args, Settings};
 use bsproxy_server::{logging, notify, run, DeviceSource};
 use bsproxy_sim::SimRobot;
@@ -22,13 +23,18 @@ fn main() -> ExitCode {
     };
     logging::set_level(settings.log_level);
     if let Err(e) = logging::init(settings.log_file.as_deref()) {
-        eprintln!("bsproxy: cannot log to the file: {e}");
+        let to = settings
+            .log_file
+            .as_deref()
+            .map_or_else(|| "stderr".to_string(), |p| p.display().to_string());
+        eprintln!("bsproxy: cannot log to {to}: {e}");
         return ExitCode::FAILURE;
     }
+    let logs_to_stderr = settings.log_file.is_none();
     let mut builder = tokio::runtime::Builder::new_multi_thread();
     builder.enable_all().thread_name("bsproxy-net");
     if let Some(workers) = settings.workers {
-        builder.worker_threads(workers.get());
+        builder.worker_threads(workers);
     }
     let runtime = match builder.build() {
         Ok(rt) => rt,
@@ -40,7 +46,10 @@ fn main() -> ExitCode {
     match runtime.block_on(serve(settings)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            tracing::error!("{e}");
+            // Once: on stderr, which is also the log unless a file is.
+            if !logs_to_stderr {
+                tracing::error!("{e}");
+            }
             eprintln!("bsproxy: {e}");
             ExitCode::FAILURE
         }
@@ -70,10 +79,11 @@ async fn serve(mut settings: Settings) -> Result<(), String> {
     }
     let addrs: Vec<String> = bound.iter().map(ToString::to_string).collect();
     let local_only = bound.iter().all(|a| a.ip().is_loopback());
+    let port = bound.first().map_or(DEFAULT_PORT, SocketAddr::port);
     let hint = if local_only {
-        "; local clients only (use --listen 0.0.0.0:9195 to accept remote clients)"
+        format!("; local clients only (use --listen 0.0.0.0:{port} to accept remote clients)")
     } else {
-        ""
+        String::new()
     };
     let what = if settings.sim {
         " (simulated robot)"

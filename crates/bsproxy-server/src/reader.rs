@@ -136,7 +136,7 @@ impl<R: AsyncRead + Unpin> FrameReader<R> {
         match result {
             Some(Ok(0)) => Err(Ending::PeerClosed),
             Some(Ok(_)) => Ok(()),
-            Some(Err(_)) => Err(Ending::Error),
+            Some(Err(e)) => Err(Ending::of(&e)),
             None if partial => Err(Ending::StalledFrame),
             None => Err(Ending::Idle),
         }

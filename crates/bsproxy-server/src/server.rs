@@ -122,6 +122,11 @@ impl Accept {
     fn admit(&self, stream: TcpStream, peer: SocketAddr) {
         if !self.shared.config.allow_from.permits(peer.ip()) {
             tracing::info!(%peer, "refused: not in --allow-from");
+            let text = format!(
+                "this address ({}) may not connect (--allow-from)",
+                peer.ip()
+            );
+            self.turn_away(stream, text);
             return;
         }
         match Arc::clone(&self.clients).try_acquire_owned() {
@@ -134,30 +139,36 @@ impl Accept {
                     let _ = stream.set_nodelay(true);
                     let (reader, writer) = stream.into_split();
                     let ending = connection::serve(reader, writer, peer, shared, shutdown).await;
-                    tracing::info!(%peer, ?ending, "disconnected");
+                    tracing::info!(%peer, "disconnected: {ending}");
                     drop(permit);
                 });
             }
             Err(_) => {
-                let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {
-                    return;
-                };
                 let max = self.max_clients;
                 tracing::info!(%peer, "refused: client limit {max} reached");
-                self.tracker.spawn(async move {
-                    refuse(stream, max).await;
-                    drop(permit);
-                });
+                let text = format!("server is full: {max} clients connected (--max-clients {max})");
+                self.turn_away(stream, text);
             }
         }
     }
+
+    /// Answers a connection that will not be served with an `'e'` frame saying why (SPEC §1),
+    /// then closes it; past a few at once they are just closed.
+    fn turn_away(&self, stream: TcpStream, text: String) {
+        let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {
+            return;
+        };
+        self.tracker.spawn(async move {
+            refuse(stream, &text).await;
+            drop(permit);
+        });
+    }
 }
 
-/// Tells a client there is no room (SPEC §1) and closes.
-async fn refuse(mut stream: TcpStream, max: usize) {
-    let text = format!("server is full: {max} clients connected (--max-clients {max})");
+/// Sends the `'e'` frame and closes.
+async fn refuse(mut stream: TcpStream, text: &str) {
     let mut buf = Vec::new();
-    if Response::error_frame(&text).encode(&mut buf).is_ok() {
+    if Response::error_frame(text).encode(&mut buf).is_ok() {
         let _ = tokio::time::timeout(REFUSAL_WRITE, stream.write_all(&buf)).await;
     }
     let _ = stream.shutdown().await;

@@ -147,7 +147,13 @@ impl Session {
                 dev_type,
                 addr,
                 name,
-            } => Reply::Opened(self.open(dev_type, addr, name.as_str()).await?),
+            } => match self.open(dev_type, addr, name.as_str()).await {
+                Ok(handle) => Reply::Opened(handle),
+                Err(e) => {
+                    tracing::info!(peer = %self.peer, device = %name, %dev_type, error = %e, "open refused");
+                    return Err(e);
+                }
+            },
             Request::DevClose { handle } => {
                 let open = self
                     .handles

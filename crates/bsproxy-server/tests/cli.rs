@@ -45,7 +45,43 @@ fn bad_settings_exit_2_with_one_clear_line() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.contains("--max-handles must be 1..256"), "{err}");
+    assert_eq!(
+        err.trim_end(),
+        "bsproxy: --max-handles 999 is outside 1..256"
+    );
+}
+
+#[test]
+fn version_help_and_startup_errors_say_what_a_user_needs() {
+    let out = bsproxy().arg("--version").output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("bsproxy "));
+    let help = String::from_utf8(bsproxy().arg("--help").output().unwrap().stdout).unwrap();
+    for default in [
+        "[default: 16]",
+        "[default: 2000]",
+        "[default: 127.0.0.1:9195]",
+    ] {
+        assert!(help.contains(default), "{default} missing from --help");
+    }
+    // A log file that cannot be opened is named.
+    let out = bsproxy()
+        .args(["--sim", "--log-file", "/nonexistent-dir/bsproxy.log"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.starts_with("bsproxy: cannot log to /nonexistent-dir/bsproxy.log: "),
+        "{err}"
+    );
+    // An address in use: said once.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let out = bsproxy()
+        .args(["--sim", "--listen", &addr])
+        .output()
+        .unwrap();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.matches("cannot listen on").count(), 1, "{err}");
 }
 
 #[test]
@@ -57,14 +93,19 @@ fn sim_daemon_prints_one_line_saying_where_it_listens() {
             .spawn()
             .unwrap(),
     );
-    let mut line = String::new();
-    BufReader::new(child.0.stderr.take().unwrap())
-        .read_line(&mut line)
+    let lines = lines_of(child.0.stderr.take().unwrap());
+    let line = lines
+        .recv_timeout(std::time::Duration::from_secs(10))
         .unwrap();
     assert!(line.contains("listening on 127.0.0.1:"), "{line}");
+    let port = line
+        .split("listening on 127.0.0.1:")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .unwrap();
     assert!(
-        line.contains("--listen 0.0.0.0:9195"),
-        "says how to accept remote clients: {line}"
+        line.contains(&format!("--listen 0.0.0.0:{port} ")),
+        "says how to accept remote clients on its own port: {line}"
     );
 }
 

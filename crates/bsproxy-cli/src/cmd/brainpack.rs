@@ -32,8 +32,8 @@ fn show_ids(out: &Output, ids: DeviceIds) {
 }
 
 pub async fn foot(client: &Client, out: &Output, args: FootArgs) -> Result<(), Error> {
+    let out = &out.asked(json!({ "bus": args.bus, "addr": args.addr }));
     let foot = bsproxy_client::Foot::open(client, &args.bus, args.addr).await?;
-    let (bus, addr) = (args.bus.as_str(), args.addr);
     match args.action {
         FootAction::Raw | FootAction::Cooked => {
             let (kind, values) = match args.action {
@@ -49,7 +49,7 @@ pub async fn foot(client: &Client, out: &Output, args: FootArgs) -> Result<(), E
                         .collect::<Vec<_>>()
                         .join("\n")
                 },
-                || json!({ "bus": bus, "addr": addr, "kind": kind, "values": values }),
+                || json!({ "kind": kind, "values": values }),
             );
         }
         FootAction::Ids => show_ids(out, foot.ids().await?),
@@ -62,8 +62,8 @@ pub async fn foot(client: &Client, out: &Output, args: FootArgs) -> Result<(), E
 }
 
 pub async fn imu(client: &Client, out: &Output, args: ImuArgs) -> Result<(), Error> {
+    let out = &out.asked(json!({ "bus": args.bus, "addr": args.addr }));
     let imu = bsproxy_client::Imu::open(client, &args.bus, args.addr).await?;
-    let (bus, addr) = (args.bus.as_str(), args.addr);
     match args.action {
         ImuAction::Raw | ImuAction::Cooked => {
             let (kind, values) = match args.action {
@@ -78,7 +78,7 @@ pub async fn imu(client: &Client, out: &Output, args: ImuArgs) -> Result<(), Err
                         values[0], g[0], values[1], g[1], values[2], g[2]
                     )
                 },
-                || json!({ "bus": bus, "addr": addr, "kind": kind, "values": values, "g": g }),
+                || json!({ "kind": kind, "values": values, "g": g }),
             );
         }
         ImuAction::Ids => show_ids(out, imu.ids().await?),

@@ -25,6 +25,12 @@ pub async fn scan(client: &Client, out: &Output, bus: &str) -> Result<(), Error>
 }
 
 pub async fn run(client: &Client, out: &Output, action: I2cAction) -> Result<(), Error> {
+    let target = match &action {
+        I2cAction::Read { target, .. }
+        | I2cAction::Write { target, .. }
+        | I2cAction::Trans { target, .. } => target,
+    };
+    let out = &out.asked(json!({ "bus": target.bus, "addr": target.addr }));
     match action {
         I2cAction::Read { target, len } => {
             let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;

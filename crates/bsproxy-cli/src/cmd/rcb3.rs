@@ -6,7 +6,7 @@ use bsproxy_proto::device::servo_limits::{ServoLimits, KHR2_JOINTS};
 use serde_json::json;
 
 use crate::args::{Rcb3Action, Rcb3Args};
-use crate::output::Output;
+use crate::output::{tenth, Output};
 
 /// The limits table, without a server.
 pub fn limits(out: &Output) {
@@ -37,6 +37,7 @@ pub fn limits(out: &Output) {
 }
 
 pub async fn run(client: &Client, out: &Output, args: Rcb3Args) -> Result<(), Error> {
+    let out = &out.asked(json!({ "tty": args.tty }));
     let rcb3 = bsproxy_client::Rcb3::open(client, &args.tty).await?;
     match args.action {
         Rcb3Action::Limits => limits(out),
@@ -46,7 +47,7 @@ pub async fn run(client: &Client, out: &Output, args: Rcb3Args) -> Result<(), Er
         }
         Rcb3Action::Positions { raw } => {
             let positions = rcb3.positions().await?;
-            let degrees = positions.map(raw_to_degrees);
+            let degrees = positions.map(|raw| tenth(raw_to_degrees(raw)));
             out.show(
                 || {
                     positions
@@ -72,13 +73,15 @@ pub async fn run(client: &Client, out: &Output, args: Rcb3Args) -> Result<(), Er
             speed,
         } => {
             rcb3.move_servo_degrees(servo, degrees, speed).await?;
+            let out = out.asked(json!({ "servo": servo, "degrees": degrees, "speed": speed }));
             out.done(&format!(
                 "servo {servo} moving to {degrees:+.1} deg at speed {speed}"
             ));
         }
         Rcb3Action::Play { index } => {
             rcb3.play(index).await?;
-            out.done(&format!("playing motion {index}"));
+            out.asked(json!({ "motion": index }))
+                .done(&format!("playing motion {index}"));
         }
         Rcb3Action::Stop => {
             rcb3.stop().await?;

@@ -48,6 +48,7 @@ fn show_bytes(out: &Output, data: &[u8]) {
 }
 
 pub async fn run(client: &Client, out: &Output, args: SerialArgs) -> Result<(), Error> {
+    let out = &out.asked(json!({ "tty": args.tty }));
     let port = bsproxy_client::SerialPort::open(client, &args.tty).await?;
     match args.action {
         SerialAction::Read { len } => show_bytes(out, &port.read(len).await?),

@@ -6,7 +6,7 @@ use bsproxy_client::{Client, Error};
 use bsproxy_proto::LogLevel;
 use serde_json::json;
 
-use crate::output::Output;
+use crate::output::{tenth, Output};
 
 pub async fn version(client: &Client, out: &Output) -> Result<(), Error> {
     let v = client.version().await?;
@@ -46,8 +46,9 @@ pub async fn log_level(client: &Client, out: &Output, level: LogLevel) -> Result
     Ok(())
 }
 
+/// Microseconds, to the tenth the clock tells apart.
 fn micros(d: Duration) -> f64 {
-    d.as_secs_f64() * 1e6
+    tenth(d.as_secs_f64() * 1e6)
 }
 
 pub async fn ping(

@@ -16,6 +16,11 @@ pub struct Daemon {
 
 impl Daemon {
     pub fn start() -> Daemon {
+        Daemon::start_with(|_| {})
+    }
+
+    /// A daemon with an adjusted configuration.
+    pub fn start_with(adjust: impl FnOnce(&mut Config)) -> Daemon {
         let runtime = tokio::runtime::Runtime::new().unwrap();
         let robot = Arc::new(SimRobot::start(false).unwrap());
         let shutdown = CancellationToken::new();
@@ -23,11 +28,9 @@ impl Daemon {
             .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
             .unwrap();
         let addr = listener.local_addr().unwrap();
-        runtime.spawn(run(
-            vec![listener],
-            Config::new(DeviceSource::Sim(robot)),
-            shutdown.clone(),
-        ));
+        let mut config = Config::new(DeviceSource::Sim(robot));
+        adjust(&mut config);
+        runtime.spawn(run(vec![listener], config, shutdown.clone()));
         Daemon {
             addr,
             shutdown,

@@ -26,6 +26,9 @@ use crate::ids::{DevType, MsgId};
 use i2c::{I2cExchange, OnI2c};
 use serial::{OnSerial, SerialExchange};
 
+/// How the fail text of a device that did not answer in time begins, on both ends.
+pub const TIMEOUT_TEXT: &str = "timeout: ";
+
 /// What a device type's command enum implements: its DevCmd body codec and its reply's.
 pub(crate) trait Commands: Sized {
     /// What a pass response carries.

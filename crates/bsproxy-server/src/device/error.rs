@@ -54,7 +54,7 @@ pub enum DeviceError {
         source: io::Error,
     },
     /// The device did not answer in time.
-    #[error("timeout: {0}")]
+    #[error("{}{}", bsproxy_proto::device::TIMEOUT_TEXT, .0)]
     Timeout(Timeout),
     /// Too many operations are queued on this device.
     #[error("device {0} is busy: too many requests queued")]

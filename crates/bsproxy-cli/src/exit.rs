@@ -1,0 +1,39 @@
+//! The exit statuses, the same for every subcommand: what went wrong decides the status, so a
+//! script can tell a refusal from a fault.
+
+use std::process::ExitCode;
+
+use bsproxy_client::Error;
+use bsproxy_proto::device::i2c::BusFault;
+use bsproxy_proto::device::TIMEOUT_TEXT;
+
+/// The arguments are wrong (clap's own status for a bad command line too).
+pub const USAGE: u8 = 2;
+/// The server refused: the request (policy, limits, a handle not open) or the connection (full,
+/// this address not allowed).
+pub const REFUSED: u8 = 3;
+/// The server cannot be reached, or the link broke or timed out.
+pub const UNREACHABLE: u8 = 4;
+/// The device did not answer or acknowledge (a NACK, a bus fault, a device timeout).
+pub const DEVICE: u8 = 5;
+
+/// What `--help` says of the statuses.
+pub const HELP: &str = "Exit status: 0 done, 2 usage (bad arguments), 3 refused by the server, \
+                        4 server unreachable or link broken, 5 device error (no acknowledge, \
+                        bus fault, device timeout).";
+
+/// The status for an error.
+pub fn status(e: &Error) -> ExitCode {
+    ExitCode::from(match e {
+        Error::Invalid(_) => USAGE,
+        Error::Refused { text, .. }
+            if BusFault::from_text(text).is_some() || text.starts_with(TIMEOUT_TEXT) =>
+        {
+            DEVICE
+        }
+        Error::Refused { .. } | Error::Rejected(_) => REFUSED,
+        Error::Connect { .. } | Error::Link(_) | Error::Protocol(_) | Error::Timeout { .. } => {
+            UNREACHABLE
+        }
+    })
+}
