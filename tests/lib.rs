@@ -5,6 +5,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 #![allow(missing_debug_implementations)]
 
+/// The README's Rust examples, compiled as doc tests so they cannot go stale.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeExamples;
+
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -109,10 +114,16 @@ impl Daemon {
     /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` and reads its listen address. The
     /// daemon dies with the test process, however that ends.
     pub fn start(args: &[&str]) -> Daemon {
+        Daemon::start_on("127.0.0.1:0", args)
+    }
+
+    /// Starts `bsproxy --sim --listen LISTEN ARGS…` (an address a test got from port 0 before,
+    /// to restart a daemon where its clients know it).
+    pub fn start_on(listen: &str, args: &[&str]) -> Daemon {
         use std::os::unix::process::CommandExt;
         let mut command = Command::new(daemon_path());
         command
-            .args(["--sim", "--listen", "127.0.0.1:0"])
+            .args(["--sim", "--listen", listen])
             .args(args)
             .stderr(Stdio::piped());
         // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no parent memory.

@@ -193,6 +193,7 @@ async fn a_server_that_never_answers_times_out() {
     let config = ClientConfig {
         connect_timeout: Duration::from_secs(2),
         request_timeout: Duration::from_millis(200),
+        ..ClientConfig::default()
     };
     let client = Client::connect_with(addr, config).await.unwrap();
     let err = client.version().await.unwrap_err();
@@ -312,4 +313,69 @@ fn blocking_facade_and_remote_i2c_with_an_embedded_hal_driver() {
     drop(i2c);
     drop(client);
     runtime.block_on(server.stop());
+}
+
+/// A reconnecting client rides out a daemon restart: while the daemon is gone its calls fail
+/// at once with a link error, and once it is back the client reconnects on its own and its
+/// devices work again, reopened.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reconnecting_client_survives_a_daemon_restart() {
+    use bsproxy_client::{Backoff, ConnectionState, Foot, Rcb3};
+    let daemon = bsproxy_e2e::Daemon::start(&[]);
+    let addr = daemon.addr;
+    let config = ClientConfig {
+        request_timeout: Duration::from_secs(2),
+        reconnect: Some(Backoff {
+            initial: Duration::from_millis(20),
+            max: Duration::from_millis(200),
+        }),
+        ..ClientConfig::default()
+    };
+    let client = Client::connect_with(addr, config).await.unwrap();
+    let foot = Foot::open(&client, "/dev/i2c-0", 0x10).await.unwrap();
+    let rcb3 = Rcb3::open(&client, "/dev/ttyUSB0").await.unwrap();
+    foot.raw().await.unwrap();
+    rcb3.positions().await.unwrap();
+    let mut states = client.watch_state();
+
+    drop(daemon); // SIGKILL
+    states
+        .wait_for(|s| matches!(s, ConnectionState::Reconnecting { .. }))
+        .await
+        .unwrap();
+    let err = tokio::time::timeout(Duration::from_secs(5), foot.raw())
+        .await
+        .expect("a call on a broken link fails, it does not hang")
+        .unwrap_err();
+    assert!(err.is_link_failure(), "{err}");
+
+    let _again = bsproxy_e2e::Daemon::start_on(&addr.to_string(), &[]);
+    tokio::time::timeout(
+        Duration::from_secs(10),
+        states.wait_for(|s| *s == ConnectionState::Connected),
+    )
+    .await
+    .expect("reconnected")
+    .unwrap();
+    // The devices were reopened on the new daemon.
+    assert!(foot.raw().await.unwrap().iter().any(|&v| v > 0));
+    rcb3.positions().await.unwrap();
+    assert_eq!(client.state(), ConnectionState::Connected);
+}
+
+/// Without reconnecting, a broken client stays broken and says why.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_plain_client_stays_broken_with_the_cause() {
+    use bsproxy_client::ConnectionState;
+    let daemon = bsproxy_e2e::Daemon::start(&[]);
+    let client = Client::connect(daemon.addr).await.unwrap();
+    client.version().await.unwrap();
+    let mut states = client.watch_state();
+    drop(daemon);
+    states
+        .wait_for(|s| matches!(s, ConnectionState::Closed(_)))
+        .await
+        .unwrap();
+    let err = client.version().await.unwrap_err();
+    assert!(err.is_link_failure(), "{err}");
 }

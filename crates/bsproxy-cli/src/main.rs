@@ -42,6 +42,7 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
     let config = ClientConfig {
         connect_timeout: Duration::from_millis(args.timeout_ms),
         request_timeout: Duration::from_millis(args.timeout_ms),
+        ..ClientConfig::default()
     };
     let out = output::Output::new(args.json);
     if let Command::Rcb3(args::Rcb3Args {

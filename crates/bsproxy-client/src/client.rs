@@ -5,19 +5,21 @@ use std::time::Duration;
 
 use bsproxy_proto::{DecodeError, DevType, LogLevel, Request, Response, ResponseFrame};
 use tokio::net::{TcpStream, ToSocketAddrs};
-use tokio::sync::oneshot;
+use tokio::sync::{oneshot, watch};
 
-use crate::codec::RawResponse;
-use crate::connection::{self, Command, Ended, Sender};
+use crate::connection::{self, Answer, Ended, Job, Redial, Sender, Slot};
 use crate::error::Error;
 
-/// Timeouts of a client.
+/// Timeouts of a client, and whether it reconnects.
 #[derive(Debug, Clone, Copy)]
 pub struct ClientConfig {
     /// How long connecting may take.
     pub connect_timeout: Duration,
     /// How long any one request may take.
     pub request_timeout: Duration,
+    /// Reconnect after a broken link, with this backoff, reopening every device the client
+    /// had open (`None`: a broken client stays broken, every call failing with the cause).
+    pub reconnect: Option<Backoff>,
 }
 
 impl Default for ClientConfig {
@@ -25,8 +27,53 @@ impl Default for ClientConfig {
         ClientConfig {
             connect_timeout: Duration::from_secs(5),
             request_timeout: Duration::from_secs(5),
+            reconnect: None,
         }
     }
+}
+
+impl ClientConfig {
+    /// The defaults, reconnecting with the default backoff.
+    pub fn reconnecting() -> ClientConfig {
+        ClientConfig {
+            reconnect: Some(Backoff::default()),
+            ..ClientConfig::default()
+        }
+    }
+}
+
+/// How long a reconnecting client waits between tries: from `initial`, doubling to `max`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Backoff {
+    /// The first wait.
+    pub initial: Duration,
+    /// The longest wait.
+    pub max: Duration,
+}
+
+impl Default for Backoff {
+    fn default() -> Self {
+        Backoff {
+            initial: Duration::from_millis(100),
+            max: Duration::from_secs(5),
+        }
+    }
+}
+
+/// Where a client's connection stands.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ConnectionState {
+    /// Connected, every device open.
+    Connected,
+    /// The link broke; trying again (requests fail at once meanwhile).
+    Reconnecting {
+        /// Tries so far.
+        attempt: u32,
+        /// Why the last try, or the link, failed.
+        cause: Error,
+    },
+    /// Broken for good (no reconnecting): every call fails with this.
+    Closed(Error),
 }
 
 /// The server's version reply, split into its fields.
@@ -62,6 +109,7 @@ pub struct ServerVersion {
 pub struct Client {
     tx: Sender,
     ended: Ended,
+    states: watch::Receiver<ConnectionState>,
     config: ClientConfig,
 }
 
@@ -99,8 +147,28 @@ impl Client {
                 })
             }
         };
-        let (tx, ended) = connection::spawn(stream);
-        Ok(Client { tx, ended, config })
+        let redial = config.reconnect.map(|backoff| Redial {
+            addr: name,
+            backoff,
+            connect_timeout: config.connect_timeout,
+        });
+        let (tx, ended, states) = connection::spawn(stream, redial);
+        Ok(Client {
+            tx,
+            ended,
+            states,
+            config,
+        })
+    }
+
+    /// Where the connection stands now.
+    pub fn state(&self) -> ConnectionState {
+        self.states.borrow().clone()
+    }
+
+    /// The connection's state as it changes (`changed().await`, then `borrow()`).
+    pub fn watch_state(&self) -> watch::Receiver<ConnectionState> {
+        self.states.clone()
     }
 
     /// The timeouts in force.
@@ -108,7 +176,11 @@ impl Client {
         self.config
     }
 
-    async fn exchange(&self, request: Request) -> Result<RawResponse, Error> {
+    pub(crate) async fn exchange(
+        &self,
+        request: Request,
+        slot: Option<Slot>,
+    ) -> Result<Answer, Error> {
         let (reply, rx) = oneshot::channel();
         let timeout = self.config.request_timeout;
         let closed = || {
@@ -119,8 +191,9 @@ impl Client {
         };
         let exchange = async {
             self.tx
-                .send(Command {
+                .send(Job::Request {
                     request,
+                    slot,
                     reply: Some(reply),
                 })
                 .await
@@ -138,7 +211,7 @@ impl Client {
     /// Sends any request and waits for its response (pass or fail), decoded.
     pub async fn send(&self, request: Request) -> Result<Response, Error> {
         let kind = request.reply_kind();
-        let raw = self.exchange(request).await?;
+        let raw = self.exchange(request, None).await?.raw;
         let frame = ResponseFrame {
             msg: raw.msg,
             tid: raw.tid,
@@ -155,14 +228,26 @@ impl Client {
         request: Request,
         decode: impl FnOnce(&[u8]) -> Result<T, DecodeError>,
     ) -> Result<T, Error> {
-        let raw = self.exchange(request).await?;
+        let raw = self.exchange(request, None).await?.raw;
+        decode(raw.pass_body()?).map_err(bad_body(raw.msg))
+    }
+
+    /// [`Client::call`] for the device in `slot` (its handle is the server's current one).
+    pub(crate) async fn call_device<T>(
+        &self,
+        slot: Slot,
+        request: Request,
+        decode: impl FnOnce(&[u8]) -> Result<T, DecodeError>,
+    ) -> Result<T, Error> {
+        let raw = self.exchange(request, Some(slot)).await?.raw;
         decode(raw.pass_body()?).map_err(bad_body(raw.msg))
     }
 
     /// Queues a request whose answer nobody waits for (a close from `Drop`).
-    pub(crate) fn send_and_forget(&self, request: Request) {
-        let _ = self.tx.try_send(Command {
+    pub(crate) fn send_and_forget(&self, request: Request, slot: Slot) {
+        let _ = self.tx.try_send(Job::Request {
             request,
+            slot: Some(slot),
             reply: None,
         });
     }

@@ -1,142 +1,430 @@
 //! The connection actor: one task owns the socket, writes requests with fresh tids as callers
 //! send them, and matches each response frame to its request (the server answers in order; the
-//! tid and message are checked). When the link breaks every waiting caller gets the error.
+//! tid and message are checked). It keeps the table of the devices this client has open, by a
+//! slot that outlives the server's handle number, so that with reconnecting on, a broken link
+//! is re-established with backoff and every device reopened. Requests in flight when the link
+//! breaks get a typed link error, never a hang.
 
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, OnceLock};
+use std::time::Duration;
 
-use bsproxy_proto::{MsgId, PassFail, Request, Tid};
+use bsproxy_proto::response::handle_from_body;
+use bsproxy_proto::{Handle, MsgId, PassFail, Request, Tid};
 use futures_util::{SinkExt, StreamExt};
+use tokio::net::tcp::{OwnedReadHalf, OwnedWriteHalf};
 use tokio::net::TcpStream;
-use tokio::sync::{mpsc, oneshot};
+use tokio::sync::{mpsc, oneshot, watch};
 use tokio_util::codec::{FramedRead, FramedWrite};
 
+use crate::client::{Backoff, ConnectionState};
 use crate::codec::{ClientCodec, RawResponse};
 use crate::error::Error;
+use crate::keepalive;
 
 /// Requests in flight at once: one tid window, so every tid in flight is distinct.
 pub(crate) const MAX_IN_FLIGHT: usize = 256;
 /// Callers queued before `send` waits.
 const QUEUE: usize = 64;
 
-pub(crate) type ReplyTx = oneshot::Sender<Result<RawResponse, Error>>;
+/// A device's identity on this client: it stays when the server's handle number changes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) struct Slot(u64);
 
-pub(crate) struct Command {
-    pub(crate) request: Request,
-    pub(crate) reply: Option<ReplyTx>,
+/// What a caller gets back: the response, and the slot of a device it opened.
+#[derive(Debug)]
+pub(crate) struct Answer {
+    pub(crate) raw: RawResponse,
+    pub(crate) slot: Option<Slot>,
+}
+
+pub(crate) type ReplyTx = oneshot::Sender<Result<Answer, Error>>;
+
+/// What a caller asks of the actor.
+pub(crate) enum Job {
+    /// Any request; `slot` names the device a device request is for (its handle is filled in).
+    Request {
+        request: Request,
+        slot: Option<Slot>,
+        reply: Option<ReplyTx>,
+    },
+}
+
+/// The sending side, held by every clone of a client.
+pub(crate) type Sender = mpsc::Sender<Job>;
+
+/// Why the connection ended for good, once it has: callers that come later learn the same.
+pub(crate) type Ended = Arc<OnceLock<Error>>;
+
+/// How to connect again.
+pub(crate) struct Redial {
+    pub(crate) addr: String,
+    pub(crate) backoff: Backoff,
+    pub(crate) connect_timeout: Duration,
+}
+
+/// Starts the actor on a connected stream.
+pub(crate) fn spawn(
+    stream: TcpStream,
+    redial: Option<Redial>,
+) -> (Sender, Ended, watch::Receiver<ConnectionState>) {
+    let (tx, rx) = mpsc::channel(QUEUE);
+    let ended = Ended::default();
+    let (state, states) = watch::channel(ConnectionState::Connected);
+    let actor = Actor {
+        rx,
+        pending: VecDeque::new(),
+        slots: HashMap::new(),
+        next_slot: 0,
+        next_tid: Tid(0),
+        state,
+    };
+    tokio::spawn(actor.run(stream, redial, Arc::clone(&ended)));
+    (tx, ended, states)
+}
+
+/// A device this client has open.
+struct Opened {
+    /// The open request, to send again after a reconnect.
+    open: Request,
+    /// Its handle on the server now, or why it could not be reopened.
+    handle: Result<Handle, Error>,
+}
+
+/// What a response is for.
+enum Purpose {
+    /// A caller's request.
+    Plain,
+    /// An open: the request, filed with the new handle when it passes.
+    Open(Request),
+    /// A close: the slot to forget.
+    Close(Slot),
 }
 
 struct Pending {
     tid: Tid,
     msg: MsgId,
+    purpose: Purpose,
     reply: Option<ReplyTx>,
 }
 
-/// The sending side, held by every clone of a client.
-pub(crate) type Sender = mpsc::Sender<Command>;
-
-/// Why the connection ended, once it has: callers that come later learn the same.
-pub(crate) type Ended = Arc<OnceLock<Error>>;
-
-/// Starts the actor on a connected stream.
-pub(crate) fn spawn(stream: TcpStream) -> (Sender, Ended) {
-    let (tx, rx) = mpsc::channel(QUEUE);
-    let ended = Ended::default();
-    tokio::spawn(run(stream, rx, Arc::clone(&ended)));
-    (tx, ended)
+struct Actor {
+    rx: mpsc::Receiver<Job>,
+    pending: VecDeque<Pending>,
+    slots: HashMap<Slot, Opened>,
+    next_slot: u64,
+    next_tid: Tid,
+    state: watch::Sender<ConnectionState>,
 }
 
-async fn run(stream: TcpStream, mut rx: mpsc::Receiver<Command>, ended: Ended) {
+type Reader = FramedRead<OwnedReadHalf, ClientCodec>;
+type Writer = FramedWrite<OwnedWriteHalf, ClientCodec>;
+
+fn halves(stream: TcpStream) -> (Reader, Writer) {
     let _ = stream.set_nodelay(true);
+    keepalive::enable(&stream);
     let (reader, writer) = stream.into_split();
-    let mut responses = FramedRead::new(reader, ClientCodec);
-    let mut requests = FramedWrite::new(writer, ClientCodec);
-    let mut pending: VecDeque<Pending> = VecDeque::new();
-    let mut next_tid = Tid(0);
-    let failure: Error = loop {
-        tokio::select! {
-            command = rx.recv(), if pending.len() < MAX_IN_FLIGHT => {
-                let Some(Command { request, reply }) = command else {
-                    // Every client handle is gone: close the connection.
-                    break Error::Link("client closed".into());
-                };
-                let (tid, msg) = (next_tid, request.msg_id());
-                match requests.send((tid, request)).await {
-                    Ok(()) => {
-                        next_tid = tid.next();
-                        pending.push_back(Pending { tid, msg, reply });
-                    }
-                    // Too long to encode: only this caller is told.
-                    Err(e @ Error::Invalid(_)) => {
-                        if let Some(reply) = reply {
-                            let _ = reply.send(Err(e));
-                        }
-                    }
-                    Err(e) => {
-                        if let Some(reply) = reply {
-                            let _ = reply.send(Err(e.clone()));
-                        }
-                        break e;
-                    }
-                }
-            }
-            frame = responses.next() => {
-                let frame = match frame {
-                    Some(Ok(frame)) => frame,
-                    Some(Err(e)) => break e,
-                    None => break Error::Link("the server closed the connection".into()),
-                };
-                if let Err(e) = deliver(frame, &mut pending) {
-                    break e;
-                }
-            }
-        }
-    };
-    let _ = ended.set(failure.clone());
-    for p in pending.drain(..) {
-        if let Some(reply) = p.reply {
-            let _ = reply.send(Err(failure.clone()));
-        }
-    }
-    // Callers still queued learn the same.
-    rx.close();
-    while let Some(command) = rx.recv().await {
-        if let Some(reply) = command.reply {
-            let _ = reply.send(Err(failure.clone()));
-        }
-    }
+    (
+        FramedRead::new(reader, ClientCodec),
+        FramedWrite::new(writer, ClientCodec),
+    )
 }
 
-/// Hands a response frame to its caller.
-fn deliver(frame: RawResponse, pending: &mut VecDeque<Pending>) -> Result<(), Error> {
-    if frame.msg == MsgId::Error {
-        // This client sends nothing undecipherable, so an 'e' frame is the server turning the
-        // connection away (SPEC §1) and closing it.
-        let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
-        return Err(Error::Rejected(String::from_utf8_lossy(body).into_owned()));
-    }
-    let Some(p) = pending.pop_front() else {
-        return Err(Error::Protocol(format!(
-            "response tid {} with no request outstanding",
-            frame.tid
-        )));
-    };
-    if frame.tid != p.tid || frame.msg != p.msg {
-        let e = Error::Protocol(format!(
-            "expected the response to {} tid {}, got {} tid {}",
-            p.msg, p.tid, frame.msg, frame.tid
-        ));
-        // The caller whose answer went wrong learns why; the rest get the same.
-        if let Some(reply) = p.reply {
-            let _ = reply.send(Err(e.clone()));
+/// How a session on one connection ended.
+enum Stop {
+    /// Every client handle is gone.
+    Dropped,
+    /// The link failed.
+    Broken(Error),
+}
+
+impl Actor {
+    async fn run(mut self, stream: TcpStream, redial: Option<Redial>, ended: Ended) {
+        let mut link = halves(stream);
+        let failure = loop {
+            let cause = match self.serve(&mut link).await {
+                Stop::Dropped => return,
+                Stop::Broken(e) => e,
+            };
+            self.fail_pending(&cause);
+            let Some(redial) = &redial else { break cause };
+            match self.reconnect(redial, cause).await {
+                Some(new) => link = new,
+                None => return,
+            }
+        };
+        let _ = ended.set(failure.clone());
+        self.state
+            .send_replace(ConnectionState::Closed(failure.clone()));
+        // Callers still queued, and any that come, learn the same.
+        self.rx.close();
+        while let Some(Job::Request { reply, .. }) = self.rx.recv().await {
+            if let Some(reply) = reply {
+                let _ = reply.send(Err(failure.clone()));
+            }
         }
-        return Err(e);
     }
-    if let Some(reply) = p.reply {
-        // The caller may have timed out; its answer is dropped.
-        let _ = reply.send(Ok(frame));
+
+    fn fail_pending(&mut self, cause: &Error) {
+        for p in self.pending.drain(..) {
+            if let Some(reply) = p.reply {
+                let _ = reply.send(Err(cause.clone()));
+            }
+        }
     }
-    Ok(())
+
+    /// Serves callers on one connection until it breaks.
+    async fn serve(&mut self, (responses, requests): &mut (Reader, Writer)) -> Stop {
+        loop {
+            tokio::select! {
+                job = self.rx.recv(), if self.pending.len() < MAX_IN_FLIGHT => {
+                    let Some(Job::Request { request, slot, reply }) = job else {
+                        return Stop::Dropped;
+                    };
+                    if let Err(e) = self.send(requests, request, slot, reply).await {
+                        return Stop::Broken(e);
+                    }
+                }
+                frame = responses.next() => {
+                    let frame = match frame {
+                        Some(Ok(frame)) => frame,
+                        Some(Err(e)) => return Stop::Broken(e),
+                        None => return Stop::Broken(Error::Link("the server closed the connection".into())),
+                    };
+                    if let Err(e) = self.deliver(frame) {
+                        return Stop::Broken(e);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Writes one request; an error is the link's (the caller's own problems are answered).
+    async fn send(
+        &mut self,
+        requests: &mut Writer,
+        request: Request,
+        slot: Option<Slot>,
+        reply: Option<ReplyTx>,
+    ) -> Result<(), Error> {
+        let answer = |reply: Option<ReplyTx>, e: Error| {
+            if let Some(reply) = reply {
+                let _ = reply.send(Err(e));
+            }
+        };
+        let msg = request.msg_id();
+        let (request, purpose) = match slot {
+            Some(slot) => match self.slots.get(&slot).map(|o| o.handle.clone()) {
+                Some(Ok(handle)) => {
+                    let purpose = match msg {
+                        MsgId::DevClose => Purpose::Close(slot),
+                        _ => Purpose::Plain,
+                    };
+                    (request.with_handle(handle), purpose)
+                }
+                Some(Err(why)) => {
+                    answer(reply, why);
+                    return Ok(());
+                }
+                None => {
+                    answer(reply, Error::Link("the device is no longer open".into()));
+                    return Ok(());
+                }
+            },
+            None if msg == MsgId::DevOpen => {
+                let open = request.clone();
+                (request, Purpose::Open(open))
+            }
+            None => (request, Purpose::Plain),
+        };
+        let tid = self.next_tid;
+        match requests.send((tid, request)).await {
+            Ok(()) => {
+                self.next_tid = tid.next();
+                self.pending.push_back(Pending {
+                    tid,
+                    msg,
+                    purpose,
+                    reply,
+                });
+                Ok(())
+            }
+            // Too long to encode: only this caller is told.
+            Err(e @ Error::Invalid(_)) => {
+                answer(reply, e);
+                Ok(())
+            }
+            Err(e) => {
+                answer(reply, e.clone());
+                Err(e)
+            }
+        }
+    }
+
+    /// Hands a response frame to its caller.
+    fn deliver(&mut self, frame: RawResponse) -> Result<(), Error> {
+        if frame.msg == MsgId::Error {
+            // This client sends nothing undecipherable, so an 'e' frame is the server turning
+            // the connection away (SPEC §1) and closing it.
+            let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
+            return Err(Error::Rejected(String::from_utf8_lossy(body).into_owned()));
+        }
+        let Some(p) = self.pending.pop_front() else {
+            return Err(Error::Protocol(format!(
+                "response tid {} with no request outstanding",
+                frame.tid
+            )));
+        };
+        if frame.tid != p.tid || frame.msg != p.msg {
+            let e = Error::Protocol(format!(
+                "expected the response to {} tid {}, got {} tid {}",
+                p.msg, p.tid, frame.msg, frame.tid
+            ));
+            // The caller whose answer went wrong learns why; the rest get the same.
+            if let Some(reply) = p.reply {
+                let _ = reply.send(Err(e.clone()));
+            }
+            return Err(e);
+        }
+        let mut slot = None;
+        let passed = frame.pf == PassFail::Pass;
+        match p.purpose {
+            Purpose::Plain => {}
+            Purpose::Open(open) => {
+                if let (true, Ok(handle)) = (passed, handle_from_body(&frame.body)) {
+                    let new = Slot(self.next_slot);
+                    self.next_slot += 1;
+                    self.slots.insert(
+                        new,
+                        Opened {
+                            open,
+                            handle: Ok(handle),
+                        },
+                    );
+                    slot = Some(new);
+                }
+            }
+            Purpose::Close(closed) => {
+                if passed {
+                    self.slots.remove(&closed);
+                }
+            }
+        }
+        if let Some(reply) = p.reply {
+            // The caller may have timed out; its answer is dropped.
+            let _ = reply.send(Ok(Answer { raw: frame, slot }));
+        }
+        Ok(())
+    }
+
+    /// Connects again with backoff, answering callers meanwhile, and reopens every device.
+    /// `None` once every client handle is gone.
+    async fn reconnect(&mut self, redial: &Redial, cause: Error) -> Option<(Reader, Writer)> {
+        let mut delay = redial.backoff.initial;
+        let mut attempt = 0u32;
+        let mut cause = cause;
+        loop {
+            attempt += 1;
+            self.state.send_replace(ConnectionState::Reconnecting {
+                attempt,
+                cause: cause.clone(),
+            });
+            let wait = tokio::time::sleep(delay);
+            tokio::pin!(wait);
+            // While the link is down, callers are told at once rather than left waiting.
+            loop {
+                tokio::select! {
+                    _ = &mut wait => break,
+                    job = self.rx.recv() => match job {
+                        None => return None,
+                        Some(Job::Request { reply, .. }) => {
+                            if let Some(reply) = reply {
+                                let _ = reply.send(Err(Error::Link(format!(
+                                    "reconnecting to {} (attempt {attempt}): {cause}",
+                                    redial.addr
+                                ))));
+                            }
+                        }
+                    },
+                }
+            }
+            delay = (delay * 2).min(redial.backoff.max);
+            let connected =
+                tokio::time::timeout(redial.connect_timeout, TcpStream::connect(&redial.addr))
+                    .await;
+            let stream = match connected {
+                Ok(Ok(stream)) => stream,
+                Ok(Err(e)) => {
+                    cause = Error::Connect {
+                        addr: redial.addr.clone(),
+                        reason: e.to_string(),
+                    };
+                    continue;
+                }
+                Err(_) => {
+                    cause = Error::Connect {
+                        addr: redial.addr.clone(),
+                        reason: format!(
+                            "no answer within {} ms",
+                            redial.connect_timeout.as_millis()
+                        ),
+                    };
+                    continue;
+                }
+            };
+            let mut link = halves(stream);
+            match self.reopen(&mut link, redial.connect_timeout).await {
+                Ok(()) => {
+                    tracing::info!(addr = %redial.addr, attempt, "reconnected");
+                    self.state.send_replace(ConnectionState::Connected);
+                    return Some(link);
+                }
+                Err(e) => cause = e,
+            }
+        }
+    }
+
+    /// Sends every device's open again on a fresh connection, one at a time, and files the
+    /// new handles; a device the server now refuses keeps the refusal as its error.
+    async fn reopen(
+        &mut self,
+        (responses, requests): &mut (Reader, Writer),
+        wait: Duration,
+    ) -> Result<(), Error> {
+        let slots: Vec<Slot> = self.slots.keys().copied().collect();
+        for slot in slots {
+            let Some(open) = self.slots.get(&slot).map(|o| o.open.clone()) else {
+                continue;
+            };
+            let tid = self.next_tid;
+            self.next_tid = tid.next();
+            requests.send((tid, open)).await?;
+            let frame = match tokio::time::timeout(wait, responses.next()).await {
+                Ok(Some(Ok(frame))) => frame,
+                Ok(Some(Err(e))) => return Err(e),
+                Ok(None) => return Err(Error::Link("the server closed the connection".into())),
+                Err(_) => {
+                    return Err(Error::Timeout {
+                        what: "reopening a device",
+                        after: wait,
+                    })
+                }
+            };
+            if frame.msg == MsgId::Error {
+                let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
+                return Err(Error::Rejected(String::from_utf8_lossy(body).into_owned()));
+            }
+            let handle = match frame.pass_body() {
+                Ok(body) => handle_from_body(body)
+                    .map_err(|e| Error::Protocol(format!("open response: {e}"))),
+                Err(refused) => Err(refused),
+            };
+            if let Some(opened) = self.slots.get_mut(&slot) {
+                opened.handle = handle;
+            }
+        }
+        Ok(())
+    }
 }
 
 impl RawResponse {

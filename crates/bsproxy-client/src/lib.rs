@@ -32,9 +32,10 @@ mod codec;
 mod connection;
 pub mod device;
 mod error;
+mod keepalive;
 mod remote_i2c;
 
-pub use client::{Client, ClientConfig, ServerVersion};
+pub use client::{Backoff, Client, ClientConfig, ConnectionState, ServerVersion};
 pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
 pub use error::Error;
 pub use remote_i2c::{RemoteI2c, RemoteI2cError};

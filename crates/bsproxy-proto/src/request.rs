@@ -184,6 +184,26 @@ impl Request {
         }
     }
 
+    /// The same request for another handle (a client whose handle numbers changed when it
+    /// reopened its devices); requests that name no handle are unchanged.
+    pub fn with_handle(mut self, new: Handle) -> Request {
+        match &mut self {
+            Request::DevClose { handle }
+            | Request::DevRead { handle, .. }
+            | Request::DevWrite { handle, .. }
+            | Request::DevTrans { handle, .. }
+            | Request::DevIoctl { handle, .. }
+            | Request::DevScan { handle }
+            | Request::DevCmd { handle, .. } => *handle = new,
+            Request::Log { .. }
+            | Request::Version
+            | Request::Loopback { .. }
+            | Request::ProxyInfo
+            | Request::DevOpen { .. } => {}
+        }
+        self
+    }
+
     /// What a pass response to this request carries.
     pub fn reply_kind(&self) -> ReplyKind {
         match self {

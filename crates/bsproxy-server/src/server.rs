@@ -137,6 +137,7 @@ impl Accept {
                     tracing::info!(%peer, "connected");
                     // Responses are small and latency matters: no Nagle delay.
                     let _ = stream.set_nodelay(true);
+                    keepalive(&stream);
                     let (reader, writer) = stream.into_split();
                     let ending = connection::serve(reader, writer, peer, shared, shutdown).await;
                     tracing::info!(%peer, "disconnected: {ending}");
@@ -172,4 +173,16 @@ async fn refuse(mut stream: TcpStream, text: &str) {
         let _ = tokio::time::timeout(REFUSAL_WRITE, stream.write_all(&buf)).await;
     }
     let _ = stream.shutdown().await;
+}
+
+/// TCP keepalive, so a client that vanished (power cut, cable pulled) gives its slot back in
+/// about 25 s instead of never.
+fn keepalive(stream: &TcpStream) {
+    let probe = socket2::TcpKeepalive::new()
+        .with_time(Duration::from_secs(10))
+        .with_interval(Duration::from_secs(5))
+        .with_retries(3);
+    if let Err(e) = socket2::SockRef::from(stream).set_tcp_keepalive(&probe) {
+        tracing::debug!(error = %e, "cannot turn TCP keepalive on");
+    }
 }

@@ -49,7 +49,7 @@ impl I2cBus {
         let request = Request::DevScan {
             handle: self.0.handle(),
         };
-        let found = self.0.client().call(request, scan_from_body).await?;
+        let found = self.0.call(request, scan_from_body).await?;
         Ok(found.into_iter().map(|a| a.get()).collect())
     }
 

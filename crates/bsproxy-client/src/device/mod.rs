@@ -22,12 +22,14 @@ use bsproxy_proto::{
 };
 
 use crate::client::Client;
+use crate::connection::Slot;
 use crate::error::Error;
 
 /// An open handle: the shared part of every typed handle.
 #[derive(Debug)]
 pub struct DeviceHandle {
     client: Client,
+    slot: Slot,
     handle: Handle,
     dev_type: DevType,
     open: bool,
@@ -59,18 +61,34 @@ impl DeviceHandle {
             addr,
             name,
         };
-        let handle = client.call(request, handle_from_body).await?;
+        let answer = client.exchange(request, None).await?;
+        let handle = handle_from_body(answer.raw.pass_body()?)
+            .map_err(|e| Error::Protocol(format!("open response: {e}")))?;
+        let slot = answer
+            .slot
+            .ok_or_else(|| Error::Protocol("an open passed without a handle".into()))?;
         Ok(DeviceHandle {
             client: client.clone(),
+            slot,
             handle,
             dev_type,
             open: true,
         })
     }
 
-    /// The handle number on the server.
+    /// The handle number the server gave at open (a reconnected client's device may have
+    /// another now; requests always use the current one).
     pub fn handle(&self) -> Handle {
         self.handle
+    }
+
+    /// A request for this device, with its handle as the server numbers it now.
+    pub(crate) async fn call<T>(
+        &self,
+        request: Request,
+        decode: impl FnOnce(&[u8]) -> Result<T, DecodeError>,
+    ) -> Result<T, Error> {
+        self.client.call_device(self.slot, request, decode).await
     }
 
     /// What it was opened as.
@@ -89,7 +107,7 @@ impl DeviceHandle {
         let request = Request::DevClose {
             handle: self.handle,
         };
-        self.client.call(request, handle_from_body).await.map(drop)
+        self.call(request, handle_from_body).await.map(drop)
     }
 
     pub(crate) async fn read(&self, addr: Option<I2cAddr>, len: usize) -> Result<Vec<u8>, Error> {
@@ -98,7 +116,7 @@ impl DeviceHandle {
             addr,
             rlen: read_len(len)?,
         };
-        self.client.call(request, |body| Ok(body.to_vec())).await
+        self.call(request, |body| Ok(body.to_vec())).await
     }
 
     pub(crate) async fn write(&self, addr: Option<I2cAddr>, data: &[u8]) -> Result<usize, Error> {
@@ -107,7 +125,7 @@ impl DeviceHandle {
             addr,
             data: data.to_vec(),
         };
-        let written = self.client.call(request, written_from_body).await?;
+        let written = self.call(request, written_from_body).await?;
         Ok(usize::from(written))
     }
 
@@ -123,7 +141,7 @@ impl DeviceHandle {
             rlen: read_len(len)?,
             data: data.to_vec(),
         };
-        self.client.call(request, |body| Ok(body.to_vec())).await
+        self.call(request, |body| Ok(body.to_vec())).await
     }
 
     /// A device command whose pass body `decode` reads.
@@ -136,7 +154,7 @@ impl DeviceHandle {
             handle: self.handle,
             command,
         };
-        self.client.call(request, decode).await
+        self.call(request, decode).await
     }
 
     /// A device command that returns nothing.
@@ -148,9 +166,10 @@ impl DeviceHandle {
 impl Drop for DeviceHandle {
     fn drop(&mut self) {
         if self.open {
-            self.client.send_and_forget(Request::DevClose {
+            let close = Request::DevClose {
                 handle: self.handle,
-            });
+            };
+            self.client.send_and_forget(close, self.slot);
         }
     }
 }

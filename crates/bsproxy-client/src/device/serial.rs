@@ -50,7 +50,7 @@ impl SerialPort {
             handle: self.0.handle(),
             settings,
         };
-        self.0.client().call(request, empty_body).await
+        self.0.call(request, empty_body).await
     }
 
     /// The underlying handle.
