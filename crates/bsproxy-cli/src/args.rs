@@ -65,7 +65,8 @@ pub enum Command {
     Rcb3(Rcb3Args),
     /// A raw serial port.
     Serial(SerialArgs),
-    /// A live view of both feet, the IMU and the servos (q or Ctrl-C quits).
+    /// A live view of both feet, the IMU and the servos (q or Ctrl-C quits); with --json, one
+    /// object per refresh. Rides out a daemon restart.
     Watch(WatchArgs),
 }
 
@@ -278,7 +279,19 @@ pub struct WatchArgs {
     /// The RCB-3's tty.
     #[arg(long, default_value = "/dev/ttyUSB0")]
     pub tty: String,
-    /// Refreshes per second.
+    /// Refreshes per second, 0.2..100.
     #[arg(long, default_value_t = 10.0)]
     pub rate: f64,
+    /// The left foot's address.
+    #[arg(long, value_parser = parse_addr, default_value = "0x10")]
+    pub left: u8,
+    /// The right foot's address.
+    #[arg(long, value_parser = parse_addr, default_value = "0x11")]
+    pub right: u8,
+    /// The IMU's address.
+    #[arg(long, value_parser = parse_addr, default_value = "0x71")]
+    pub imu: u8,
+    /// Stop after this many refreshes (default: until q).
+    #[arg(long)]
+    pub count: Option<u64>,
 }

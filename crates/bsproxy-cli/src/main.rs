@@ -55,6 +55,14 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         return Ok(());
     }
     let server = parse::server_address(&args.server);
+    // The live view outlasts a daemon restart: its client reconnects.
+    let config = match args.command {
+        Command::Watch(_) => ClientConfig {
+            reconnect: Some(bsproxy_client::Backoff::default()),
+            ..config
+        },
+        _ => config,
+    };
     let client = Client::connect_with(server.clone(), config).await?;
     match args.command {
         Command::Version => cmd::server::version(&client, &out).await,
@@ -69,6 +77,6 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         Command::Imu(imu) => cmd::brainpack::imu(&client, &out, imu).await,
         Command::Rcb3(rcb3) => cmd::rcb3::run(&client, &out, rcb3).await,
         Command::Serial(serial) => cmd::serial::run(&client, &out, serial).await,
-        Command::Watch(watch) => watch::run(&client, watch).await,
+        Command::Watch(watch) => watch::run(&client, watch, args.json).await,
     }
 }

@@ -1,22 +1,29 @@
-//! `watch`: a live terminal view of both feet (pressure bars), the IMU and the 24 servos,
-//! refreshed at the polling rate; `q`, Esc or Ctrl-C leaves it with the terminal restored.
+//! `watch`: a live view of both feet (pressure bars), the IMU and the 24 servos, refreshed at
+//! the polling rate. In a terminal it draws a screen that fits 80×24 and narrows cleanly; with
+//! `--json` (terminal or pipe) it streams one JSON object per tick. It rides out a daemon
+//! restart: the client reconnects and reopens the devices, and the view says so meanwhile.
+//! `q`, Esc or Ctrl-C leaves the screen with the terminal restored.
 
 use std::fmt::Write as _;
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
 use bsproxy_client::device::raw_to_degrees;
-use bsproxy_client::{Client, Error, Foot, Imu, Rcb3};
+use bsproxy_client::{Client, ConnectionState, Error, Foot, Imu, Rcb3};
 use crossterm::event::{self, Event, KeyCode, KeyEvent, KeyModifiers};
 use crossterm::{cursor, execute, terminal};
+use serde_json::json;
 
 use crate::args::WatchArgs;
 use crate::cmd::brainpack::FOOT_SENSORS;
+use crate::output::tenth;
 
-const LEFT_FOOT: u8 = 0x10;
-const RIGHT_FOOT: u8 = 0x11;
-const IMU: u8 = 0x71;
-const BAR_WIDTH: usize = 24;
+/// The widest pressure bar.
+const BAR_WIDTH: usize = 20;
+/// A terminal this wide shows the feet side by side.
+const TWO_COLUMNS: usize = 80;
+/// Width of one foot's column: name, value, bar.
+const FOOT_COLUMN: usize = 13 + 1 + 3 + 1 + BAR_WIDTH;
 
 /// Puts the terminal back however the view ends.
 struct Screen;
@@ -44,23 +51,53 @@ impl Drop for Screen {
     }
 }
 
-fn bar(value: u16) -> String {
-    let filled = usize::from(value.min(255)) * BAR_WIDTH / 255;
-    format!("{}{}", "#".repeat(filled), ".".repeat(BAR_WIDTH - filled))
+fn bar(value: u16, width: usize) -> String {
+    let filled = usize::from(value.min(255)) * width / 255;
+    format!("{}{}", "#".repeat(filled), ".".repeat(width - filled))
 }
 
-fn foot_lines(title: &str, reading: &Result<[u16; 8], String>) -> Vec<String> {
-    let mut lines = vec![title.to_string()];
-    match reading {
-        Ok(values) => lines.extend(
-            FOOT_SENSORS
-                .iter()
-                .zip(values)
-                .map(|(name, v)| format!("{name:>13} {v:3} {}", bar(*v))),
-        ),
-        Err(e) => lines.push(format!("  unavailable: {e}")),
+/// The devices watched; each is opened again if it could not be (the robot was not up yet).
+struct Devices<'a> {
+    client: &'a Client,
+    args: &'a WatchArgs,
+    left: Result<Foot, String>,
+    right: Result<Foot, String>,
+    imu: Result<Imu, String>,
+    rcb3: Result<Rcb3, String>,
+}
+
+fn text<T>(result: Result<T, Error>) -> Result<T, String> {
+    result.map_err(|e| e.to_string())
+}
+
+impl<'a> Devices<'a> {
+    async fn open(client: &'a Client, args: &'a WatchArgs) -> Devices<'a> {
+        Devices {
+            left: text(Foot::open(client, &args.bus, args.left).await),
+            right: text(Foot::open(client, &args.bus, args.right).await),
+            imu: text(Imu::open(client, &args.bus, args.imu).await),
+            rcb3: text(Rcb3::open(client, &args.tty).await),
+            client,
+            args,
+        }
     }
-    lines
+
+    /// Opens again what failed to open.
+    async fn retry(&mut self) {
+        let (client, args) = (self.client, self.args);
+        if self.left.is_err() {
+            self.left = text(Foot::open(client, &args.bus, args.left).await);
+        }
+        if self.right.is_err() {
+            self.right = text(Foot::open(client, &args.bus, args.right).await);
+        }
+        if self.imu.is_err() {
+            self.imu = text(Imu::open(client, &args.bus, args.imu).await);
+        }
+        if self.rcb3.is_err() {
+            self.rcb3 = text(Rcb3::open(client, &args.tty).await);
+        }
+    }
 }
 
 /// One refresh of a device that may have failed to open.
@@ -77,65 +114,128 @@ where
     }
 }
 
-fn text<T>(result: Result<T, Error>) -> Result<T, String> {
-    result.map_err(|e| e.to_string())
-}
-
 struct Frame {
     left: Result<[u16; 8], String>,
     right: Result<[u16; 8], String>,
     imu: Result<[u8; 3], String>,
     servos: Result<[u16; 24], String>,
+    took: Duration,
+    link: ConnectionState,
 }
 
-fn render(args: &WatchArgs, frame: &Frame, took: Duration) -> String {
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        "bsproxy watch  {} {}  {:.0} Hz  (poll {:.1} ms)  q quits\r\n\r\n",
-        args.bus,
-        args.tty,
-        args.rate,
-        took.as_secs_f64() * 1e3
-    );
-    let left = foot_lines(&format!("left foot 0x{LEFT_FOOT:02x}"), &frame.left);
-    let right = foot_lines(&format!("right foot 0x{RIGHT_FOOT:02x}"), &frame.right);
-    for i in 0..left.len().max(right.len()) {
-        let l = left.get(i).map_or("", String::as_str);
-        let r = right.get(i).map_or("", String::as_str);
-        let _ = write!(s, "{l:<44}{r}\r\n");
+fn foot_lines(title: &str, reading: &Result<[u16; 8], String>, bar_width: usize) -> Vec<String> {
+    let mut lines = vec![title.to_string()];
+    match reading {
+        Ok(values) => lines.extend(FOOT_SENSORS.iter().zip(values).map(|(name, v)| {
+            let bar = if bar_width > 0 {
+                bar(*v, bar_width)
+            } else {
+                String::new()
+            };
+            format!("{name:>13} {v:3} {bar}")
+        })),
+        Err(e) => lines.push(format!("  unavailable: {e}")),
     }
-    s.push_str("\r\n");
-    match &frame.imu {
+    lines
+}
+
+fn link_line(link: &ConnectionState) -> Option<String> {
+    match link {
+        ConnectionState::Connected => None,
+        ConnectionState::Reconnecting { attempt, cause } => {
+            Some(format!("reconnecting (attempt {attempt}): {cause}"))
+        }
+        ConnectionState::Closed(e) => Some(format!("connection lost: {e}")),
+    }
+}
+
+/// The screen, laid out for a terminal `width` columns wide.
+fn render(args: &WatchArgs, frame: &Frame, width: usize) -> String {
+    let mut lines: Vec<String> = vec![
+        format!(
+            "bsproxy watch  {} {}  {:.0} Hz  poll {:.1} ms  q quits",
+            args.bus,
+            args.tty,
+            args.rate,
+            frame.took.as_secs_f64() * 1e3
+        ),
+        link_line(&frame.link).unwrap_or_default(),
+    ];
+    let left = format!("left foot 0x{:02x} (raw, 0..255)", args.left);
+    let right = format!("right foot 0x{:02x} (raw, 0..255)", args.right);
+    if width >= TWO_COLUMNS {
+        let l = foot_lines(&left, &frame.left, BAR_WIDTH);
+        let r = foot_lines(&right, &frame.right, BAR_WIDTH);
+        for i in 0..l.len().max(r.len()) {
+            let a = l.get(i).map_or("", String::as_str);
+            let b = r.get(i).map_or("", String::as_str);
+            lines.push(format!("{a:<w$}  {b}", w = FOOT_COLUMN));
+        }
+    } else {
+        // Narrower: the feet one above the other, the bars as wide as there is room.
+        let bars = width.saturating_sub(FOOT_COLUMN - BAR_WIDTH).min(BAR_WIDTH);
+        lines.extend(foot_lines(&left, &frame.left, bars));
+        lines.extend(foot_lines(&right, &frame.right, bars));
+    }
+    lines.push(match &frame.imu {
         Ok(v) => {
-            let _ = write!(
-                s,
-                "IMU 0x{IMU:02x}   x {:+.2} g   y {:+.2} g   z {:+.2} g\r\n",
-                Imu::to_g(v[0]),
-                Imu::to_g(v[1]),
-                Imu::to_g(v[2])
-            );
+            let g = v.map(Imu::to_g);
+            format!(
+                "IMU 0x{:02x}  x {:+.2} g  y {:+.2} g  z {:+.2} g",
+                args.imu, g[0], g[1], g[2]
+            )
         }
-        Err(e) => {
-            let _ = write!(s, "IMU 0x{IMU:02x}   unavailable: {e}\r\n");
-        }
-    }
-    s.push_str("\r\nservos (degrees off centre)\r\n");
+        Err(e) => format!("IMU 0x{:02x}  unavailable: {e}", args.imu),
+    });
+    lines.push("servos (degrees off centre)".into());
     match &frame.servos {
         Ok(p) => {
-            for row in p.chunks(6).enumerate() {
-                let (r, chunk) = row;
+            // Six to a row fit 80 columns; fewer when narrower.
+            let per_row = (width / 13).clamp(1, 6);
+            for (r, chunk) in p.chunks(per_row).enumerate() {
+                let mut row = String::new();
                 for (c, raw) in chunk.iter().enumerate() {
-                    let _ = write!(s, "{:3}:{:+7.1}  ", r * 6 + c, raw_to_degrees(*raw));
+                    let _ = write!(row, "{:3}:{:+7.1}  ", r * per_row + c, raw_to_degrees(*raw));
                 }
-                s.push_str("\r\n");
+                lines.push(row.trim_end().to_string());
             }
         }
-        Err(e) => {
-            let _ = write!(s, "  unavailable: {e}\r\n");
-        }
+        Err(e) => lines.push(format!("  unavailable: {e}")),
     }
-    s
+    // A line never wraps: cut at the width.
+    let mut out = String::new();
+    for line in lines {
+        let cut: String = line.chars().take(width.max(1)).collect();
+        out.push_str(&cut);
+        out.push_str("\r\n");
+    }
+    out
+}
+
+/// One tick as a JSON object, each reading with its unit.
+fn json_tick(args: &WatchArgs, frame: &Frame) -> serde_json::Value {
+    let reading = |r: &Result<serde_json::Value, String>| match r {
+        Ok(v) => v.clone(),
+        Err(e) => json!({ "error": e }),
+    };
+    let foot = |r: &Result<[u16; 8], String>| {
+        r.as_ref()
+            .map(|v| json!({ "raw": v }))
+            .map_err(Clone::clone)
+    };
+    json!({
+        "bus": args.bus,
+        "tty": args.tty,
+        "poll_ms": tenth(frame.took.as_secs_f64() * 1e3),
+        "link": link_line(&frame.link).unwrap_or_else(|| "connected".into()),
+        "left_foot": { "addr": args.left, "reading": reading(&foot(&frame.left)) },
+        "right_foot": { "addr": args.right, "reading": reading(&foot(&frame.right)) },
+        "imu": { "addr": args.imu, "reading": reading(&frame.imu.as_ref()
+            .map(|v| json!({ "raw": v, "g": v.map(Imu::to_g) })).map_err(Clone::clone)) },
+        "servos": reading(&frame.servos.as_ref()
+            .map(|p| json!({ "raw": p, "degrees": p.map(|r| tenth(raw_to_degrees(r))) }))
+            .map_err(Clone::clone)),
+    })
 }
 
 fn quit_key(key: KeyEvent) -> bool {
@@ -166,48 +266,121 @@ async fn wait_for_quit(limit: Duration) -> bool {
     .unwrap_or(true)
 }
 
-pub async fn run(client: &Client, args: WatchArgs) -> Result<(), Error> {
-    if !std::io::stdout().is_terminal() {
-        return Err(Error::Invalid("watch needs a terminal".into()));
+pub async fn run(client: &Client, args: WatchArgs, json: bool) -> Result<(), Error> {
+    if !json && !std::io::stdout().is_terminal() {
+        return Err(Error::Invalid(
+            "watch draws on a terminal; in a pipe, use --json for one object per tick".into(),
+        ));
     }
     if !(args.rate.is_finite() && args.rate > 0.0) {
         return Err(Error::Invalid("--rate must be a positive number".into()));
     }
     let period = Duration::from_secs_f64(1.0 / args.rate.clamp(0.2, 100.0));
-    let left = text(bsproxy_client::Foot::open(client, &args.bus, LEFT_FOOT).await);
-    let right = text(bsproxy_client::Foot::open(client, &args.bus, RIGHT_FOOT).await);
-    let imu = text(bsproxy_client::Imu::open(client, &args.bus, IMU).await);
-    let rcb3 = text(bsproxy_client::Rcb3::open(client, &args.tty).await);
-    let screen =
-        Screen::enter().map_err(|e| Error::Invalid(format!("cannot use the terminal: {e}")))?;
+    let mut devices = Devices::open(client, &args).await;
+    let screen = if json {
+        None
+    } else {
+        Some(Screen::enter().map_err(|e| Error::Invalid(format!("cannot use the terminal: {e}")))?)
+    };
+    let mut ticks = 0u64;
     loop {
         let start = Instant::now();
+        devices.retry().await;
         // The four reads are pipelined on the one connection.
-        let (l, r, i, p) = tokio::join!(
-            poll(&left, Foot::raw),
-            poll(&right, Foot::raw),
-            poll(&imu, Imu::raw),
-            poll(&rcb3, Rcb3::positions),
+        let (left, right, imu, servos) = tokio::join!(
+            poll(&devices.left, Foot::raw),
+            poll(&devices.right, Foot::raw),
+            poll(&devices.imu, Imu::raw),
+            poll(&devices.rcb3, Rcb3::positions),
         );
-        let took = start.elapsed();
         let frame = Frame {
-            left: l,
-            right: r,
-            imu: i,
-            servos: p,
+            left,
+            right,
+            imu,
+            servos,
+            took: start.elapsed(),
+            link: client.state(),
         };
         let mut stdout = std::io::stdout();
-        let _ = execute!(
-            stdout,
-            cursor::MoveTo(0, 0),
-            terminal::Clear(terminal::ClearType::All)
-        );
-        let _ = stdout.write_all(render(&args, &frame, took).as_bytes());
+        if json {
+            let _ = writeln!(stdout, "{}", json_tick(&args, &frame));
+        } else {
+            let width = terminal::size().map_or(TWO_COLUMNS, |(w, _)| usize::from(w));
+            let _ = execute!(
+                stdout,
+                cursor::MoveTo(0, 0),
+                terminal::Clear(terminal::ClearType::All)
+            );
+            let _ = stdout.write_all(render(&args, &frame, width).as_bytes());
+        }
         let _ = stdout.flush();
-        if wait_for_quit(period.saturating_sub(start.elapsed())).await {
+        ticks += 1;
+        if args.count.is_some_and(|n| ticks >= n) {
+            break;
+        }
+        let rest = period.saturating_sub(start.elapsed());
+        if json {
+            tokio::time::sleep(rest).await;
+        } else if wait_for_quit(rest).await {
             break;
         }
     }
     drop(screen);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+
+    use super::*;
+    use clap::Parser;
+
+    fn frame() -> Frame {
+        Frame {
+            left: Ok([255; 8]),
+            right: Ok([128; 8]),
+            imu: Ok([128, 128, 192]),
+            servos: Ok([16384 + 450; 24]),
+            took: Duration::from_micros(1234),
+            link: ConnectionState::Connected,
+        }
+    }
+
+    fn args() -> WatchArgs {
+        match crate::args::Args::parse_from(["bsproxy-cli", "watch"]).command {
+            crate::args::Command::Watch(w) => w,
+            _ => unreachable!("watch parses as watch"),
+        }
+    }
+
+    #[test]
+    fn the_screen_fits_80_by_24_and_narrows_without_wrapping() {
+        for width in [80usize, 60, 40, 20] {
+            let screen = render(&args(), &frame(), width);
+            let lines: Vec<&str> = screen.split("\r\n").filter(|l| !l.is_empty()).collect();
+            assert!(
+                lines.iter().all(|l| l.chars().count() <= width),
+                "{width} columns:\n{screen}"
+            );
+            if width == 80 {
+                assert!(lines.len() <= 24, "{} lines at 80 columns", lines.len());
+            }
+            if width >= 40 {
+                assert!(
+                    screen.contains("(raw, 0..255)") && screen.contains(" g"),
+                    "{screen}"
+                );
+                assert!(screen.contains("degrees off centre"));
+            }
+        }
+        let reconnecting = Frame {
+            link: ConnectionState::Reconnecting {
+                attempt: 3,
+                cause: Error::Link("gone".into()),
+            },
+            ..frame()
+        };
+        assert!(render(&args(), &reconnecting, 80).contains("reconnecting (attempt 3)"));
+    }
 }

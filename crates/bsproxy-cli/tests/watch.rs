@@ -82,7 +82,7 @@ fn watch_draws_live_readings_and_leaves_on_q_restoring_the_terminal() {
     let drawn = wait_for(&screen, |s| {
         s.contains("left foot 0x10")
             && s.contains("right foot 0x11")
-            && s.contains("IMU 0x71   x ")
+            && s.contains("IMU 0x71  x ")
             && s.contains(" 23:")
             && !s.contains("unavailable")
     });
@@ -112,4 +112,68 @@ fn watch_draws_live_readings_and_leaves_on_q_restoring_the_terminal() {
         left > last_frame,
         "the terminal was not restored after the last frame"
     );
+}
+
+/// In a pipe, `watch --json` streams one object per tick; when the daemon restarts it says it
+/// is reconnecting, then the readings come back.
+#[test]
+fn watch_json_streams_and_rides_out_a_daemon_restart() {
+    use std::io::BufRead;
+    let mut daemon = Daemon::start();
+    let mut child = Reap(
+        Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+            .args([
+                "--server",
+                &daemon.addr.to_string(),
+                "--json",
+                "watch",
+                "--rate",
+                "20",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let (tx, lines) = std::sync::mpsc::channel::<serde_json::Value>();
+    let stdout = child.0.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout).lines() {
+            let Ok(line) = line else { break };
+            let Ok(v) = serde_json::from_str(&line) else {
+                break;
+            };
+            if tx.send(v).is_err() {
+                break;
+            }
+        }
+    });
+    let next_until = |what: &dyn Fn(&serde_json::Value) -> bool| {
+        let deadline = Instant::now() + WAIT;
+        loop {
+            let left = deadline
+                .checked_duration_since(Instant::now())
+                .expect("in time");
+            let tick = lines.recv_timeout(left).expect("a tick");
+            if what(&tick) {
+                return tick;
+            }
+        }
+    };
+    let live = |t: &serde_json::Value| t["left_foot"]["reading"]["raw"].is_array();
+    let first = next_until(&live);
+    assert_eq!(first["bus"], "/dev/i2c-0");
+    assert_eq!(first["left_foot"]["addr"], 0x10);
+    assert!(first["imu"]["reading"]["g"].is_array());
+    assert_eq!(first["servos"]["degrees"].as_array().unwrap().len(), 24);
+    daemon.restart(|| {
+        let down = next_until(&|t| {
+            t["link"]
+                .as_str()
+                .is_some_and(|l| l.starts_with("reconnecting"))
+        });
+        assert!(down["left_foot"]["reading"]["error"].is_string());
+    });
+    let back = next_until(&|t| t["link"] == "connected" && live(t));
+    assert!(back["right_foot"]["reading"]["raw"].is_array());
 }

@@ -11,7 +11,9 @@ use tokio_util::sync::CancellationToken;
 pub struct Daemon {
     pub addr: SocketAddr,
     shutdown: CancellationToken,
-    _runtime: tokio::runtime::Runtime,
+    task: Option<tokio::task::JoinHandle<()>>,
+    robot: Arc<SimRobot>,
+    runtime: tokio::runtime::Runtime,
 }
 
 impl Daemon {
@@ -28,15 +30,42 @@ impl Daemon {
             .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
             .unwrap();
         let addr = listener.local_addr().unwrap();
-        let mut config = Config::new(DeviceSource::Sim(robot));
+        let mut config = Config::new(DeviceSource::Sim(Arc::clone(&robot)));
         adjust(&mut config);
-        runtime.spawn(run(vec![listener], config, shutdown.clone()));
+        let task = runtime.spawn(serve(listener, config, shutdown.clone()));
         Daemon {
             addr,
             shutdown,
-            _runtime: runtime,
+            task: Some(task),
+            robot,
+            runtime,
         }
     }
+
+    /// Stops the daemon (its clients see the link go), waits until it has, then starts it
+    /// again on the same address.
+    #[allow(dead_code)]
+    pub fn restart(&mut self, down_for: impl FnOnce()) {
+        self.shutdown.cancel();
+        if let Some(task) = self.task.take() {
+            self.runtime.block_on(task).unwrap();
+        }
+        down_for();
+        self.shutdown = CancellationToken::new();
+        let listener = self
+            .runtime
+            .block_on(tokio::net::TcpListener::bind(self.addr))
+            .unwrap();
+        let config = Config::new(DeviceSource::Sim(Arc::clone(&self.robot)));
+        self.task = Some(
+            self.runtime
+                .spawn(serve(listener, config, self.shutdown.clone())),
+        );
+    }
+}
+
+async fn serve(listener: tokio::net::TcpListener, config: Config, shutdown: CancellationToken) {
+    let _ = run(vec![listener], config, shutdown).await;
 }
 
 impl Drop for Daemon {
