@@ -169,3 +169,39 @@ async fn workers_sets_the_number_of_network_threads() {
         assert_eq!(threads_named(&daemon, "bsproxy-net"), expected, "{args:?}");
     }
 }
+
+/// `bsproxy --sim` takes the robot's time: a foot's raw readings (174 bits) hold the 100 kHz
+/// bus 1.74 ms, and an RCB-3 positions exchange (49 bytes back at 115200 8N1) over 4.25 ms. A
+/// lower bound the simulator's deadlines guarantee, so it cannot flake on a busy machine.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_simulated_robot_takes_the_robots_time() {
+    use std::time::{Duration, Instant};
+    let daemon = Daemon::start(&[]);
+    let mut c = Conn::connect(daemon.addr).await;
+    let foot = c
+        .exchange(&hex("6f 00 0d 02 10 2f 64 65 76 2f 69 32 63 2d 30 00"))
+        .await;
+    assert_eq!(&foot[..4], &hex("6f 00 50 01")[..]);
+    for _ in 0..10 {
+        let start = Instant::now();
+        let raw = c.exchange(&hex("21 01 02 00 72")).await;
+        assert_eq!(&raw[..4], &hex("21 01 50 10")[..]);
+        assert!(
+            start.elapsed() >= Duration::from_micros(1740),
+            "{:?}",
+            start.elapsed()
+        );
+    }
+    let rcb3 = c
+        .exchange(&hex("6f 02 0e 07 2f 64 65 76 2f 74 74 79 55 53 42 30 00"))
+        .await;
+    assert_eq!(&rcb3[..4], &hex("6f 02 50 01")[..]);
+    let start = Instant::now();
+    let positions = c.exchange(&hex("21 03 02 01 f0")).await;
+    assert_eq!(&positions[..4], &hex("21 03 50 30")[..]);
+    assert!(
+        start.elapsed() >= Duration::from_micros(4250),
+        "{:?}",
+        start.elapsed()
+    );
+}

@@ -114,12 +114,16 @@ impl Child {
         start(command, false)
     }
 
-    /// bsproxy on the simulated robot. It starts at the info level, which prints the listen
-    /// line; the load clients then lower it to errors only with a Log request, as a loaded
-    /// production daemon would run.
+    /// bsproxy on the simulated robot, answering at once unless `extra` sets `--sim-timing`
+    /// (the floor comparisons measure the proxy, not the bus). It starts at the info level,
+    /// which prints the listen line; the load clients then lower it to errors only with a Log
+    /// request, as a loaded production daemon would run.
     pub fn bsproxy(path: &Path, max_clients: usize, extra: &[String]) -> Result<Child, String> {
         let mut command = Command::new(path);
         command.args(["--sim", "--listen", "127.0.0.1:0", "--log-level", "3"]);
+        if !extra.iter().any(|a| a.starts_with("--sim-timing")) {
+            command.args(["--sim-timing", "instant"]);
+        }
         command.args(["--max-clients", &max_clients.to_string()]);
         command.args(extra);
         start(command, true)

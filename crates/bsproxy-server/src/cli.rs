@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use bsproxy_proto::device::servo_limits::{ServoLimits, ServoRange};
 use bsproxy_proto::{LogLevel, PlayIndex, ServoId};
+use bsproxy_sim::timing::{SimTiming, DEFAULT_I2C_CLOCK_HZ};
 use clap::Parser;
 use ipnet::IpNet;
 use serde::Deserialize;
@@ -34,6 +35,13 @@ pub struct Args {
     /// Serve the simulated KHR-2 robot with its BrainPack instead of real devices.
     #[arg(long)]
     pub sim: bool,
+    /// With --sim: `real` (the robot's timing: I2C bit times, serial characters at the line's
+    /// baud) or `instant` (every answer at once). [default: real]
+    #[arg(long, value_name = "HOW", value_parser = ["real", "instant"])]
+    pub sim_timing: Option<String>,
+    /// With --sim and real timing, the I2C bus clock in Hz, 1000..3400000. [default: 100000]
+    #[arg(long, value_name = "HZ")]
+    pub sim_i2c_clock: Option<u32>,
     /// Clients served at once, 1..4096. [default: 16]
     #[arg(long, value_name = "N")]
     pub max_clients: Option<usize>,
@@ -96,6 +104,8 @@ pub mod ranges {
     pub const SERIAL_READ_TIMEOUT_MS: RangeInclusive<u64> = 0..=10_000;
     /// `--workers`.
     pub const WORKERS: RangeInclusive<usize> = 1..=256;
+    /// `--sim-i2c-clock`, Hz: slow-mode I2C to high speed.
+    pub const SIM_I2C_CLOCK: RangeInclusive<u32> = 1000..=3_400_000;
 }
 
 /// A network, or one address as a network of one (`192.168.1.5` is `192.168.1.5/32`).
@@ -128,6 +138,8 @@ enum FileLevel {
 struct FileConfig {
     listen: Option<Vec<SocketAddr>>,
     sim: Option<bool>,
+    sim_timing: Option<String>,
+    sim_i2c_clock: Option<u32>,
     max_clients: Option<usize>,
     max_handles: Option<usize>,
     allow_device: Option<Vec<String>>,
@@ -219,6 +231,8 @@ pub struct Settings {
     pub listen: Vec<SocketAddr>,
     /// Serve the simulated robot.
     pub sim: bool,
+    /// The simulated robot's timing.
+    pub sim_timing: SimTiming,
     /// The log level at start.
     pub log_level: LogLevel,
     /// The log file, if any.
@@ -398,6 +412,21 @@ impl Settings {
             let ms = in_range("serial-read-timeout-ms", v, &ranges::SERIAL_READ_TIMEOUT_MS)?;
             config.serial_read_timeout = Duration::from_millis(ms);
         }
+        let clock = pick(args.sim_i2c_clock, file.sim_i2c_clock, path)
+            .map(|v| in_range("sim-i2c-clock", v, &ranges::SIM_I2C_CLOCK))
+            .transpose()?
+            .unwrap_or(DEFAULT_I2C_CLOCK_HZ);
+        let sim_timing = match args.sim_timing.as_deref().or(file.sim_timing.as_deref()) {
+            Some("instant") => SimTiming::Instant,
+            Some("real") | None => SimTiming::Real {
+                i2c_clock_hz: clock,
+            },
+            Some(other) => {
+                return Err(in_file(format!(
+                    "sim-timing '{other}' is neither \"real\" nor \"instant\""
+                )))
+            }
+        };
         let workers = pick(args.workers, file.workers, path)
             .map(|v| in_range("workers", v, &ranges::WORKERS))
             .transpose()?;
@@ -411,6 +440,7 @@ impl Settings {
         Ok(Settings {
             listen,
             sim: args.sim || file.sim.unwrap_or(false),
+            sim_timing,
             log_level,
             log_file: args.log_file.or(file.log_file),
             workers,

@@ -59,8 +59,8 @@ fn main() -> ExitCode {
 async fn serve(mut settings: Settings) -> Result<(), String> {
     if settings.sim {
         let trace = logging::frames_enabled();
-        let robot =
-            SimRobot::start(trace).map_err(|e| format!("cannot start the simulated robot: {e}"))?;
+        let robot = SimRobot::start_with(trace, settings.sim_timing)
+            .map_err(|e| format!("cannot start the simulated robot: {e}"))?;
         for (name, path) in robot.tty_paths() {
             if let Some(path) = path {
                 tracing::debug!("simulated {name} is {}", path.display());

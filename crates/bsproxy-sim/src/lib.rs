@@ -8,12 +8,15 @@
 //!   pseudo-terminal whose slave any program opens as a serial port.
 //! - [`model`]: what makes the values alive: the stance, the noise, the servo motion.
 //! - [`robot`]: the whole robot, with its device names.
+//! - [`timing`]: how long the devices take (the I2C bit times, the serial character times).
 
 pub mod i2c;
 pub mod model;
 pub mod robot;
 pub mod serial;
+pub mod timing;
 
 pub use i2c::{Fault, FaultTarget, SimBus, SimI2cError};
 pub use robot::SimRobot;
 pub use serial::{PtyDevice, SerialFirmware};
+pub use timing::SimTiming;

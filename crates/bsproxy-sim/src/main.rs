@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use bsproxy_sim::serial::{LoopbackPlug, Rcb3Firmware, SerialFirmware};
-use bsproxy_sim::PtyDevice;
+use bsproxy_sim::{PtyDevice, SimTiming};
 use clap::{Parser, ValueEnum};
 
 /// Serve a simulated serial device on a pseudo-terminal.
@@ -19,6 +19,18 @@ struct Args {
     /// Hex-dump every frame in and out on stderr.
     #[arg(long)]
     trace: bool,
+    /// `real`: the line paced at its baud and the board's processing time; `instant`: every
+    /// answer at once.
+    #[arg(long, value_enum, default_value = "real")]
+    timing: Timing,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Timing {
+    /// As the hardware would.
+    Real,
+    /// At once.
+    Instant,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -38,7 +50,11 @@ fn main() -> ExitCode {
         ),
         Device::Loopback => (Arc::new(Mutex::new(LoopbackPlug)), "loopback plug"),
     };
-    let device = match PtyDevice::spawn(firmware, args.trace) {
+    let timing = match args.timing {
+        Timing::Real => SimTiming::default(),
+        Timing::Instant => SimTiming::Instant,
+    };
+    let device = match PtyDevice::spawn_with(firmware, args.trace, timing) {
         Ok(device) => device,
         Err(e) => {
             eprintln!("bsproxy-sim: cannot create a pseudo-terminal: {e}");

@@ -14,6 +14,7 @@ use bsproxy_proto::device::ids_only::IdsOnlyType;
 use crate::i2c::{Eeprom, SimBus, SimFoot, SimIdsOnly, SimImu};
 use crate::model::stance::Side;
 use crate::serial::{LoopbackPlug, PtyDevice, Rcb3Firmware, SerialFirmware};
+use crate::timing::SimTiming;
 
 /// The names of the robot's one I2C bus.
 pub const I2C_BUS_NAMES: [&str; 2] = ["/dev/i2c/0", "/dev/i2c-0"];
@@ -50,6 +51,7 @@ pub struct SimRobot {
     bus: SimBus,
     ttys: Mutex<BTreeMap<&'static str, Tty>>,
     trace: bool,
+    timing: SimTiming,
 }
 
 impl std::fmt::Debug for SimRobot {
@@ -65,9 +67,14 @@ fn lock<T: ?Sized>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// The bus with the BrainPack of SPEC §9 attached.
+/// The bus with the BrainPack of SPEC §9 attached, answering at once.
 pub fn brainpack_bus(epoch: Instant) -> SimBus {
-    let bus = SimBus::new();
+    brainpack_bus_with(epoch, SimTiming::Instant)
+}
+
+/// The bus with the BrainPack of SPEC §9 attached, with the given timing.
+pub fn brainpack_bus_with(epoch: Instant, timing: SimTiming) -> SimBus {
+    let bus = SimBus::with_timing(timing);
     bus.attach(addr::LEFT_FOOT, SimFoot::new(Side::Left, epoch));
     bus.attach(addr::RIGHT_FOOT, SimFoot::new(Side::Right, epoch));
     bus.attach(addr::IMU, SimImu::new(epoch));
@@ -79,20 +86,26 @@ pub fn brainpack_bus(epoch: Instant) -> SimBus {
 }
 
 impl SimRobot {
-    /// Powers the robot on: the bus, and both ttys on fresh ptys.
+    /// Powers the robot on, answering at once: the bus, and both ttys on fresh ptys.
     pub fn start(trace: bool) -> io::Result<SimRobot> {
+        SimRobot::start_with(trace, SimTiming::Instant)
+    }
+
+    /// Powers the robot on with the given timing (see [`crate::timing`]).
+    pub fn start_with(trace: bool, timing: SimTiming) -> io::Result<SimRobot> {
         let now = Instant::now();
         let mut ttys: BTreeMap<&'static str, Tty> = BTreeMap::new();
         let rcb3: Arc<Mutex<dyn SerialFirmware>> = Arc::new(Mutex::new(Rcb3Firmware::new(now)));
         let plug: Arc<Mutex<dyn SerialFirmware>> = Arc::new(Mutex::new(LoopbackPlug));
         for (name, firmware) in [(RCB3_TTY, rcb3), (LOOPBACK_TTY, plug)] {
-            let device = Some(PtyDevice::spawn(Arc::clone(&firmware), trace)?);
+            let device = Some(PtyDevice::spawn_with(Arc::clone(&firmware), trace, timing)?);
             ttys.insert(name, Tty { firmware, device });
         }
         Ok(SimRobot {
-            bus: brainpack_bus(now),
+            bus: brainpack_bus_with(now, timing),
             ttys: Mutex::new(ttys),
             trace,
+            timing,
         })
     }
 
@@ -141,7 +154,11 @@ impl SimRobot {
             return Ok(None);
         };
         if tty.device.is_none() {
-            tty.device = Some(PtyDevice::spawn(Arc::clone(&tty.firmware), self.trace)?);
+            tty.device = Some(PtyDevice::spawn_with(
+                Arc::clone(&tty.firmware),
+                self.trace,
+                self.timing,
+            )?);
         }
         Ok(tty.device.as_ref().map(|d| d.path().to_path_buf()))
     }

@@ -9,6 +9,7 @@ use embedded_hal::i2c::{ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operatio
 
 use super::device::SimDevice;
 use super::fault::{Fault, FaultTarget, Faults};
+use crate::timing::{self, SimTiming};
 
 /// An error of the simulated bus, as embedded-hal classifies I2C errors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -45,6 +46,10 @@ struct Shared {
     /// What tests can wait on: transfers completed, transfers held in a stall now.
     progress: Mutex<Progress>,
     progress_changed: Condvar,
+    /// The bus clock, if transactions take their bit times.
+    clock_hz: Option<u32>,
+    /// When the last transaction leaves the bus, on the bus's own clock.
+    busy_until: Mutex<Instant>,
 }
 
 /// Counts a test synchronises on instead of sleeping.
@@ -83,8 +88,17 @@ impl Default for SimBus {
 }
 
 impl SimBus {
-    /// An empty bus.
+    /// An empty bus that answers at once.
     pub fn new() -> SimBus {
+        SimBus::with_timing(SimTiming::Instant)
+    }
+
+    /// An empty bus with the given timing.
+    pub fn with_timing(timing: SimTiming) -> SimBus {
+        let clock_hz = match timing {
+            SimTiming::Instant => None,
+            SimTiming::Real { i2c_clock_hz } => Some(i2c_clock_hz),
+        };
         SimBus {
             shared: Arc::new(Shared {
                 devices: Mutex::new(BTreeMap::new()),
@@ -92,6 +106,8 @@ impl SimBus {
                 faults_changed: Condvar::new(),
                 progress: Mutex::new(Progress::default()),
                 progress_changed: Condvar::new(),
+                clock_hz,
+                busy_until: Mutex::new(Instant::now()),
             }),
         }
     }
@@ -230,7 +246,20 @@ impl I2c for SimBus {
             self.stall(address, duration);
             self.update(|p| p.stalled -= 1);
         }
+        let bits = timing::i2c_bits(&timing::i2c_parts(operations));
         let result = self.run(&mut devices, address, operations);
+        if let Some(clock) = self.shared.clock_hz {
+            // Held for its bit time, from when the bus was free: a deadline, so a late wake-up
+            // does not push the next transaction back.
+            let end = {
+                let mut busy = lock(&self.shared.busy_until);
+                *busy = (*busy).max(Instant::now()) + timing::bit_time(bits, clock);
+                *busy
+            };
+            if let Some(left) = end.checked_duration_since(Instant::now()) {
+                std::thread::sleep(left);
+            }
+        }
         self.update(|p| p.completed += 1);
         result
     }

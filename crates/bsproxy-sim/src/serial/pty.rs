@@ -16,6 +16,7 @@ use nix::pty::openpty;
 use nix::sys::termios::{cfmakeraw, tcgetattr, tcsetattr, SetArg};
 
 use super::firmware::SerialFirmware;
+use crate::timing::{self, SimTiming};
 
 /// How often the serving thread looks at its stop flag.
 const POLL_MS: u16 = 20;
@@ -35,9 +36,21 @@ fn to_io(e: nix::Error) -> io::Error {
 }
 
 impl PtyDevice {
-    /// Creates a pty and serves `firmware` on it. With `trace`, every chunk in and out is
-    /// hex-dumped on stderr.
+    /// Creates a pty and serves `firmware` on it, answering at once. With `trace`, every chunk
+    /// in and out is hex-dumped on stderr.
     pub fn spawn<F>(firmware: Arc<Mutex<F>>, trace: bool) -> io::Result<PtyDevice>
+    where
+        F: SerialFirmware + ?Sized + 'static,
+    {
+        PtyDevice::spawn_with(firmware, trace, SimTiming::Instant)
+    }
+
+    /// [`PtyDevice::spawn`] with the line paced as `timing` says.
+    pub fn spawn_with<F>(
+        firmware: Arc<Mutex<F>>,
+        trace: bool,
+        timing: SimTiming,
+    ) -> io::Result<PtyDevice>
     where
         F: SerialFirmware + ?Sized + 'static,
     {
@@ -60,7 +73,7 @@ impl PtyDevice {
             let name = lock(&firmware).name();
             std::thread::Builder::new()
                 .name(format!("sim-{name}"))
-                .spawn(move || serve(pty.master, pty.slave, firmware, stop, trace))?
+                .spawn(move || serve(pty.master, pty.slave, firmware, stop, trace, timing))?
         };
         Ok(PtyDevice {
             path,
@@ -102,16 +115,20 @@ fn lock<F: ?Sized>(m: &Mutex<F>) -> std::sync::MutexGuard<'_, F> {
 /// host has the tty open.
 fn serve<F>(
     master: OwnedFd,
-    _slave: OwnedFd,
+    slave: OwnedFd,
     firmware: Arc<Mutex<F>>,
     stop: Arc<AtomicBool>,
     trace: bool,
+    timing: SimTiming,
 ) where
     F: SerialFirmware + ?Sized,
 {
     let name = lock(&firmware).name();
     let mut buf = [0u8; READ_CHUNK];
     let mut out = Vec::new();
+    // When the last character in, and out, finishes on the line: deadlines on the line's clock.
+    let mut rx_done = Instant::now();
+    let mut tx_done = Instant::now();
     while !stop.load(Ordering::Relaxed) {
         let mut fds = [PollFd::new(master.as_fd(), PollFlags::POLLIN)];
         match poll(&mut fds, PollTimeout::from(POLL_MS)) {
@@ -129,14 +146,89 @@ fn serve<F>(
         if trace {
             eprintln!("{name} rx {}", hex(bytes));
         }
+        let paced = match timing {
+            SimTiming::Instant => None,
+            SimTiming::Real { .. } => Some(Line::of(&slave)),
+        };
+        // The device has the bytes when the last of them would have arrived.
+        let arrived = match paced {
+            Some(line) => {
+                rx_done = rx_done.max(Instant::now()) + line.time(bytes.len());
+                sleep_until(rx_done);
+                rx_done
+            }
+            None => Instant::now(),
+        };
         out.clear();
-        lock(&firmware).receive(bytes, Instant::now(), &mut out);
+        let processing = {
+            let mut firmware = lock(&firmware);
+            firmware.receive(bytes, arrived, &mut out);
+            firmware.processing()
+        };
         if !out.is_empty() {
+            if let Some(line) = paced {
+                // Its answer appears when its last character would have.
+                tx_done = tx_done.max(arrived + processing) + line.time(out.len());
+                sleep_until(tx_done);
+            }
             if trace {
                 eprintln!("{name} tx {}", hex(&out));
             }
             write_all(&master, &out);
         }
+    }
+}
+
+fn sleep_until(deadline: Instant) {
+    if let Some(left) = deadline.checked_duration_since(Instant::now()) {
+        std::thread::sleep(left);
+    }
+}
+
+/// A line's speed, as the host set the tty.
+#[derive(Debug, Clone, Copy)]
+struct Line {
+    baud: u32,
+    bits_per_char: u32,
+}
+
+impl Line {
+    /// The line the host set on the slave side; 115200 8N1 where it cannot be read. Read with
+    /// `TCGETS2`, which gives the rate itself (serial libraries set any rate through it).
+    fn of(slave: &OwnedFd) -> Line {
+        use std::os::fd::AsRawFd;
+        let fallback = Line {
+            baud: 115_200,
+            bits_per_char: 10,
+        };
+        // SAFETY: TCGETS2 fills a termios2 the size libc declares; the fd is open (we own it).
+        let t = unsafe {
+            let mut t: libc::termios2 = std::mem::zeroed();
+            if libc::ioctl(slave.as_raw_fd(), libc::TCGETS2, &mut t) != 0 {
+                return fallback;
+            }
+            t
+        };
+        let data = match t.c_cflag & libc::CSIZE {
+            libc::CS5 => 5,
+            libc::CS6 => 6,
+            libc::CS7 => 7,
+            _ => 8,
+        };
+        let parity = u32::from(t.c_cflag & libc::PARENB != 0);
+        let stop = if t.c_cflag & libc::CSTOPB != 0 { 2 } else { 1 };
+        Line {
+            baud: if t.c_ospeed > 0 {
+                t.c_ospeed
+            } else {
+                fallback.baud
+            },
+            bits_per_char: 1 + data + parity + stop,
+        }
+    }
+
+    fn time(self, chars: usize) -> std::time::Duration {
+        timing::serial_time(chars, self.bits_per_char, self.baud)
     }
 }
 

@@ -54,9 +54,16 @@ impl Rcb3Firmware {
     }
 }
 
+/// How long the board takes to start its answer \[decided\].
+pub const RCB3_PROCESSING: Duration = Duration::from_micros(500);
+
 impl SerialFirmware for Rcb3Firmware {
     fn name(&self) -> &'static str {
         "rcb3"
+    }
+
+    fn processing(&self) -> Duration {
+        RCB3_PROCESSING
     }
 
     fn receive(&mut self, bytes: &[u8], now: Instant, out: &mut Vec<u8>) {
