@@ -112,3 +112,53 @@ async fn a_2007_client_reading_each_response_with_one_recv_stays_in_sync() {
     .unwrap();
     server.stop().await;
 }
+
+/// Requests for different resources on one connection overlap: while a foot read is held in a
+/// stalled bus, the RCB-3 exchange pipelined behind it runs; the answers still come in the
+/// order asked.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_pipelined_bus_and_tty_pair_runs_at_once_answered_in_order() {
+    use std::time::Duration;
+    // Longer than the test waits: the stalled read cannot time out and let the board go next.
+    let server = Server::start_with(|c| c.device_timeout = Duration::from_secs(30)).await;
+    let mut conn = server.connect().await;
+    let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
+    let board = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let bus = server.robot.bus();
+    bus.inject(
+        bsproxy_sim::FaultTarget::Bus,
+        bsproxy_sim::Fault::Stall(Duration::MAX),
+    );
+    let before = server.robot.tty_handled("/dev/ttyUSB0").unwrap();
+    let mut batch = Vec::new();
+    foot_cmd(foot, FootCmd::Raw)
+        .encode(Tid(1), &mut batch)
+        .unwrap();
+    rcb3(board, Rcb3Cmd::Positions)
+        .encode(Tid(2), &mut batch)
+        .unwrap();
+    conn.send_raw(&batch).await;
+    // The foot read is held in the stall...
+    let held = bus.clone();
+    assert!(tokio::task::spawn_blocking(move || {
+        held.wait_for(Duration::from_secs(10), |p| p.stalled == 1)
+    })
+    .await
+    .unwrap());
+    // ...and meanwhile the board has taken the handshake and the positions frame.
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while server.robot.tty_handled("/dev/ttyUSB0").unwrap() < before + 2 {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the RCB-3 waited for the bus"
+        );
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    assert_eq!(bus.progress().stalled, 1, "while the foot was still held");
+    bus.clear_all();
+    let first = conn.recv_frame().await;
+    let second = conn.recv_frame().await;
+    assert_eq!(first[..3], [b'!', 1, b'P'], "the foot's answer first");
+    assert_eq!(second[..3], [b'!', 2, b'P'], "then the board's");
+    server.stop().await;
+}

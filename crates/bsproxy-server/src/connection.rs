@@ -1,7 +1,10 @@
-//! One client's connection: a [`FrameReader`] takes frames off the stream, the [`Session`]
-//! answers each, strictly in order, and each response goes out in a single write. A bad frame
-//! is answered (SPEC §3.3) and skipped; a partial frame that stalls, a peer that does not read
-//! its responses, or (optionally) an idle peer is cut off.
+//! One client's connection: a [`FrameReader`] takes frames off the stream and the [`Session`]
+//! prepares each in arrival order. Requests for different resources (a bus, a tty) run at the
+//! same time, up to [`MAX_IN_FLIGHT`] of them; requests for one resource keep their order; the
+//! responses go out in the order the requests came \[compat\], each in a single write. The
+//! reader stops reading while the limit is reached. A bad frame is answered (SPEC §3.3) and
+//! skipped; a partial frame that stalls, a peer that does not read its responses, or
+//! (optionally) an idle peer is cut off.
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -13,9 +16,16 @@ use bytes::BytesMut;
 use tokio::io::{AsyncRead, AsyncWrite, AsyncWriteExt};
 use tokio_util::sync::CancellationToken;
 
+use futures_util::stream::{FuturesOrdered, StreamExt};
+
 use crate::logging::{self, FRAMES_TARGET};
 use crate::reader::{FrameReader, Incoming};
-use crate::session::{Session, Shared};
+use crate::session::{Session, Shared, Step};
+
+/// Requests of one connection being served at once.
+pub const MAX_IN_FLIGHT: usize = 16;
+
+type Answer = std::pin::Pin<Box<dyn std::future::Future<Output = Response> + Send>>;
 
 /// Why a connection ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -114,33 +124,73 @@ where
         peer,
     };
     let mut session = Session::new(Arc::clone(&shared), peer);
-    let ending = loop {
-        let incoming = tokio::select! {
-            _ = shutdown.cancelled() => break Ending::Shutdown,
-            incoming = frames.next() => incoming,
-        };
-        let response = match incoming {
-            Ok(Incoming::Frame(frame)) => session.answer(&frame.get()).await,
-            Ok(Incoming::Bad(e)) => {
-                tracing::debug!(peer = %peer, error = %e, "bad frame");
-                e.response()
+    // Answers under way, in request order: the first is written as soon as it is ready.
+    let mut answers: FuturesOrdered<Answer> = FuturesOrdered::new();
+    let ending = 'conn: loop {
+        tokio::select! {
+            // Answers first: a full pipeline drains before more is read.
+            biased;
+            Some(response) = answers.next(), if !answers.is_empty() => {
+                if let Err(ending) = writer.send(&response).await {
+                    break ending;
+                }
+                continue;
             }
-            Ok(Incoming::Stalled) => {
-                let text = format!(
-                    "request incomplete after {} s; closing the connection",
-                    frames.frame_timeout().as_secs_f64()
-                );
-                let _ = writer.send(&Response::error_frame(&text)).await;
-                break Ending::StalledFrame;
+            _ = shutdown.cancelled(), if answers.is_empty() => break Ending::Shutdown,
+            incoming = frames.next(), if answers.len() < MAX_IN_FLIGHT && !shutdown.is_cancelled() => {
+                match incoming {
+                    Ok(Incoming::Frame(frame)) => match session.prepare(&frame.get()) {
+                        // Nothing ahead of it: out at once.
+                        Step::Done(response) if answers.is_empty() => {
+                            if let Err(ending) = writer.send(&response).await {
+                                break ending;
+                            }
+                        }
+                        Step::Done(response) => answers.push_back(Box::pin(async move { response })),
+                        Step::Later(answer) => answers.push_back(answer),
+                        Step::Open(open) => {
+                            // The new handle changes how later frames decode: finish what came
+                            // before, then open.
+                            while let Some(response) = answers.next().await {
+                                if let Err(ending) = writer.send(&response).await {
+                                    break 'conn ending;
+                                }
+                            }
+                            let response = session.open_now(open).await;
+                            if let Err(ending) = writer.send(&response).await {
+                                break ending;
+                            }
+                        }
+                    },
+                    Ok(Incoming::Bad(e)) => {
+                        tracing::debug!(peer = %peer, error = %e, "bad frame");
+                        let response = e.response();
+                        answers.push_back(Box::pin(async move { response }));
+                    }
+                    Ok(Incoming::Stalled) => {
+                        while let Some(response) = answers.next().await {
+                            if let Err(ending) = writer.send(&response).await {
+                                break 'conn ending;
+                            }
+                        }
+                        let text = format!(
+                            "request incomplete after {} s; closing the connection",
+                            frames.frame_timeout().as_secs_f64()
+                        );
+                        let _ = writer.send(&Response::error_frame(&text)).await;
+                        break Ending::StalledFrame;
+                    }
+                    Err(ending) => {
+                        // Whatever is under way is still answered, then the connection ends.
+                        while let Some(response) = answers.next().await {
+                            if writer.send(&response).await.is_err() {
+                                break;
+                            }
+                        }
+                        break ending;
+                    }
+                }
             }
-            Err(ending) => break ending,
-        };
-        if let Err(ending) = writer.send(&response).await {
-            break ending;
-        }
-        // A request in service finishes; the next is not read once shutdown has begun.
-        if shutdown.is_cancelled() {
-            break Ending::Shutdown;
         }
     };
     let _ = writer.half.shutdown().await;

@@ -3,7 +3,9 @@
 //! failure is a typed [`RequestError`] until it becomes the fail response's text.
 
 use std::collections::HashMap;
+use std::future::Future;
 use std::net::SocketAddr;
+use std::pin::Pin;
 use std::sync::{Arc, Mutex, Weak};
 use std::time::Duration;
 
@@ -25,6 +27,9 @@ use crate::failsafe::{ConnLife, Failsafe};
 use crate::handles::{Device, HandleTable, OpenHandle};
 use crate::{logging, version};
 
+/// The most jobs a device's queue holds.
+const MAX_DEVICE_QUEUE: usize = 4096;
+
 /// What every connection shares.
 #[derive(Debug)]
 pub struct Shared {
@@ -43,9 +48,12 @@ pub struct Shared {
 impl Shared {
     /// The shared state for a configuration.
     pub fn new(config: Config) -> Shared {
-        // Each client has at most one request in flight; twice that leaves room for jobs whose
-        // callers timed out but that have not been skipped yet.
-        let queue = config.max_clients.saturating_mul(2).max(16);
+        // Room for every client's requests in flight, up to a bound (past it a device answers
+        // that it is busy) so nothing is allocated in proportion to an extreme limit.
+        let queue = config
+            .max_clients
+            .saturating_mul(crate::connection::MAX_IN_FLIGHT)
+            .clamp(16, MAX_DEVICE_QUEUE);
         Shared {
             registry: Registry::new(queue),
             version: AsciiZ::lossy(
@@ -94,6 +102,50 @@ impl Drop for Session {
     }
 }
 
+/// What to do with a frame, as [`Session::prepare`] says.
+pub enum Step {
+    /// Answered already.
+    Done(Response),
+    /// The answer, once the device work queued for it is done.
+    Later(Pin<Box<dyn Future<Output = Response> + Send>>),
+    /// An open: answer it once everything before it is answered.
+    Open(PendingOpen),
+}
+
+impl std::fmt::Debug for Step {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Step::Done(_) => "Done",
+            Step::Later(_) => "Later",
+            Step::Open(_) => "Open",
+        })
+    }
+}
+
+/// An open waiting for its turn.
+#[derive(Debug)]
+pub struct PendingOpen {
+    tid: bsproxy_proto::Tid,
+    dev_type: DevType,
+    addr: Option<I2cAddr>,
+    name: AsciiZ,
+}
+
+/// A request's plan: a reply now, device work under way, or an open.
+enum Plan {
+    Now(Reply),
+    Later(Pin<Box<dyn Future<Output = Result<Reply, RequestError>> + Send>>),
+    Open(PendingOpen),
+}
+
+/// Device work under way, its result turned into a reply.
+fn later<T>(
+    work: impl Future<Output = Result<T, crate::device::DeviceError>> + Send + 'static,
+    reply: impl FnOnce(T) -> Reply + Send + 'static,
+) -> Plan {
+    Plan::Later(Box::pin(async move { Ok(reply(work.await?)) }))
+}
+
 /// Where a device name leads.
 enum Resolved {
     I2c(ResourceKey, I2cOpener),
@@ -112,15 +164,52 @@ impl Session {
         }
     }
 
-    /// Answers one frame.
-    pub async fn answer(&mut self, frame: &RequestFrame<'_>) -> Response {
+    /// Takes one frame in arrival order: decodes it, looks its handle up, and either answers
+    /// it at once, or queues its device work now (so work on one resource runs in arrival
+    /// order) and returns the future of its answer, or, for an open, says the connection must
+    /// first finish what it has in flight (the new handle changes how later frames decode).
+    pub fn prepare(&mut self, frame: &RequestFrame<'_>) -> Step {
         self.life.touch();
-        match self.serve(frame).await {
-            Ok(reply) => Response::pass(frame.tid, reply),
+        let (msg, tid) = (frame.msg, frame.tid);
+        let peer = self.peer;
+        let answer = move |result: Result<Reply, RequestError>| match result {
+            Ok(reply) => Response::pass(tid, reply),
             Err(e) => {
-                tracing::debug!(peer = %self.peer, msg = %frame.msg, error = %e, "request failed");
-                Response::fail(frame.msg, frame.tid, &e.to_string())
+                tracing::debug!(%peer, %msg, error = %e, "request failed");
+                Response::fail(msg, tid, &e.to_string())
             }
+        };
+        match self.plan(frame) {
+            Ok(Plan::Now(reply)) => Step::Done(answer(Ok(reply))),
+            Ok(Plan::Later(work)) => Step::Later(Box::pin(async move { answer(work.await) })),
+            Ok(Plan::Open(open)) => Step::Open(open),
+            Err(e) => Step::Done(answer(Err(e))),
+        }
+    }
+
+    /// Answers an open (after the connection has answered everything before it).
+    pub async fn open_now(&mut self, open: PendingOpen) -> Response {
+        let PendingOpen {
+            tid,
+            dev_type,
+            addr,
+            name,
+        } = open;
+        match self.open(dev_type, addr, name.as_str()).await {
+            Ok(handle) => Response::pass(tid, Reply::Opened(handle)),
+            Err(e) => {
+                tracing::info!(peer = %self.peer, device = %name, %dev_type, error = %e, "open refused");
+                Response::fail(MsgId::DevOpen, tid, &e.to_string())
+            }
+        }
+    }
+
+    /// Answers one frame, start to finish.
+    pub async fn answer(&mut self, frame: &RequestFrame<'_>) -> Response {
+        match self.prepare(frame) {
+            Step::Done(response) => response,
+            Step::Later(work) => work.await,
+            Step::Open(open) => self.open_now(open).await,
         }
     }
 
@@ -128,7 +217,7 @@ impl Session {
         self.shared.config.device_timeout
     }
 
-    async fn serve(&mut self, frame: &RequestFrame<'_>) -> Result<Reply, RequestError> {
+    fn plan(&mut self, frame: &RequestFrame<'_>) -> Result<Plan, RequestError> {
         // The one lookup: the handle's type decides how the body decodes, and its device serves it.
         let open = frame.device_handle().and_then(|h| self.handles.get(h));
         let request = Request::decode(frame, |_| open.map(|o| o.dev_type))?;
@@ -138,57 +227,56 @@ impl Session {
             Request::Log { level } => {
                 logging::set_level(level);
                 tracing::info!(peer = %self.peer, level = %level, "log level set");
-                Reply::Log(logging::level())
+                Plan::Now(Reply::Log(logging::level()))
             }
-            Request::Version => Reply::Version(self.shared.version.clone()),
-            Request::Loopback { data } => Reply::Loopback(data),
-            Request::ProxyInfo => Reply::ProxyInfo(DevType::ALL.to_vec()),
+            Request::Version => Plan::Now(Reply::Version(self.shared.version.clone())),
+            Request::Loopback { data } => Plan::Now(Reply::Loopback(data)),
+            Request::ProxyInfo => Plan::Now(Reply::ProxyInfo(DevType::ALL.to_vec())),
             Request::DevOpen {
                 dev_type,
                 addr,
                 name,
-            } => match self.open(dev_type, addr, name.as_str()).await {
-                Ok(handle) => Reply::Opened(handle),
-                Err(e) => {
-                    tracing::info!(peer = %self.peer, device = %name, %dev_type, error = %e, "open refused");
-                    return Err(e);
-                }
-            },
+            } => Plan::Open(PendingOpen {
+                tid: frame.tid,
+                dev_type,
+                addr,
+                name,
+            }),
             Request::DevClose { handle } => {
                 let open = self
                     .handles
                     .remove(handle)
                     .ok_or(RequestError::HandleNotOpen(handle))?;
                 tracing::info!(peer = %self.peer, %handle, device = %open.name, "closed");
-                Reply::Closed(handle)
+                Plan::Now(Reply::Closed(handle))
             }
-            Request::DevRead { handle, addr, rlen } => Reply::Read(match &target(handle)?.device {
+            Request::DevRead { handle, addr, rlen } => match &target(handle)?.device {
                 Device::I2c { bus, addr: fixed } => {
-                    bus.read(timeout, address(*fixed, addr)?, rlen).await?
+                    later(bus.read(timeout, address(*fixed, addr)?, rlen), Reply::Read)
                 }
-                Device::Serial(tty) => tty.read(timeout, rlen).await?,
-            }),
+                Device::Serial(tty) => later(tty.read(timeout, rlen), Reply::Read),
+            },
             Request::DevWrite { handle, addr, data } => {
-                let written = match &target(handle)?.device {
+                let written = |n: usize| Reply::Written(u8::try_from(n).unwrap_or(u8::MAX));
+                match &target(handle)?.device {
                     Device::I2c { bus, addr: fixed } => {
-                        bus.write(timeout, address(*fixed, addr)?, data).await?
+                        later(bus.write(timeout, address(*fixed, addr)?, data), written)
                     }
-                    Device::Serial(tty) => tty.write(timeout, data).await?,
-                };
-                Reply::Written(u8::try_from(written).unwrap_or(u8::MAX))
+                    Device::Serial(tty) => later(tty.write(timeout, data), written),
+                }
             }
             Request::DevTrans {
                 handle,
                 addr,
                 rlen,
                 data,
-            } => Reply::Trans(match &target(handle)?.device {
-                Device::I2c { bus, addr: fixed } => {
-                    bus.transaction(timeout, address(*fixed, addr)?, data, rlen)
-                        .await?
-                }
-                Device::Serial(tty) => tty.transaction(timeout, data, rlen).await?,
-            }),
+            } => match &target(handle)?.device {
+                Device::I2c { bus, addr: fixed } => later(
+                    bus.transaction(timeout, address(*fixed, addr)?, data, rlen),
+                    Reply::Trans,
+                ),
+                Device::Serial(tty) => later(tty.transaction(timeout, data, rlen), Reply::Trans),
+            },
             Request::DevIoctl { handle, settings } => {
                 let open = target(handle)?;
                 match &open.device {
@@ -199,8 +287,7 @@ impl Session {
                         return Err(RequestError::Rcb3Line { asked: settings })
                     }
                     Device::Serial(tty) => {
-                        tty.configure(timeout, settings).await?;
-                        Reply::Ioctl
+                        later(tty.configure(timeout, settings), |()| Reply::Ioctl)
                     }
                     Device::I2c { .. } => {
                         return Err(not_supported(MsgId::DevIoctl, open.dev_type))
@@ -210,7 +297,7 @@ impl Session {
             Request::DevScan { handle } => {
                 let open = target(handle)?;
                 match &open.device {
-                    Device::I2c { bus, .. } => Reply::Scan(bus.scan(timeout).await?),
+                    Device::I2c { bus, .. } => later(bus.scan(timeout), Reply::Scan),
                     Device::Serial(_) => return Err(not_supported(MsgId::DevScan, open.dev_type)),
                 }
             }
@@ -224,18 +311,21 @@ impl Session {
                         failsafe.take(&self.life);
                     }
                 }
-                Reply::Command(match (&open.device, command.route()) {
+                match (&open.device, command.route()) {
                     (Device::I2c { bus, addr: fixed }, Route::I2c(command)) => {
                         let addr = address(*fixed, None)?;
-                        bus.command(timeout, open.dev_type, addr, command).await?
+                        later(
+                            bus.command(timeout, open.dev_type, addr, command),
+                            Reply::Command,
+                        )
                     }
                     (Device::Serial(tty), Route::Serial(command)) => {
-                        tty.command(timeout, command).await?
+                        later(tty.command(timeout, command), Reply::Command)
                     }
                     (Device::I2c { .. } | Device::Serial(_), _) => {
                         return Err(not_supported(MsgId::DevCmd, open.dev_type))
                     }
-                })
+                }
             }
         })
     }

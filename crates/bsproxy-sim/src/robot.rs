@@ -132,6 +132,14 @@ impl SimRobot {
             .map(|d| d.path().to_path_buf())
     }
 
+    /// How many chunks of input the device on a tty has taken, while it is plugged in.
+    pub fn tty_handled(&self, name: &str) -> Option<u64> {
+        lock(&self.ttys)
+            .get(name)
+            .and_then(|t| t.device.as_ref())
+            .map(PtyDevice::handled)
+    }
+
     /// Every tty name with its current pty path (`None` while unplugged).
     pub fn tty_paths(&self) -> Vec<(&'static str, Option<PathBuf>)> {
         lock(&self.ttys)

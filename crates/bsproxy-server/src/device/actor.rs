@@ -4,6 +4,7 @@
 //! [`DeviceHandle`] is dropped. Every job has a deadline: a job whose caller has given up is
 //! skipped, not run late.
 
+use std::future::Future;
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -154,8 +155,14 @@ impl<E: Endpoint> DeviceHandle<E> {
         self.shared.used_as
     }
 
-    /// Runs `work` on the device thread with the open resource, within `timeout` from now.
-    pub async fn call<T, F>(&self, timeout: Duration, work: F) -> Result<T, DeviceError>
+    /// Queues `work` for the device thread now, to run with the open resource within
+    /// `timeout`; the future waits for its typed result. Queued when called, not when first
+    /// polled: calls on one resource run in the order they were made.
+    pub fn call<T, F>(
+        &self,
+        timeout: Duration,
+        work: F,
+    ) -> impl Future<Output = Result<T, DeviceError>> + Send + 'static
     where
         F: FnOnce(&mut E::Link, &mut E, Instant) -> Result<T, DeviceError> + Send + 'static,
         T: Send + 'static,
@@ -166,31 +173,32 @@ impl<E: Endpoint> DeviceHandle<E> {
             job: Box::new(Typed { work, reply }),
             deadline,
         };
-        match self.shared.tx.try_send(job) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) => return Err(DeviceError::Busy(self.shared.name.clone())),
-            Err(TrySendError::Disconnected(_)) => return Err(self.stopped()),
-        }
-        // A fresh timer per call, on purpose: registering one that is due before any other
-        // wakes the network thread parked in the I/O driver, and that thread is then awake
-        // when the answer comes. A reused timer or none doubled one client's latency
-        // (BENCHMARKS.md, third round).
-        match tokio::time::timeout(timeout, rx).await {
-            Ok(Ok(result)) => result,
-            Ok(Err(_)) => Err(self.stopped()),
-            Err(_) => Err(DeviceError::Timeout(Timeout::Operation {
-                resource: self.shared.name.clone(),
-                after: timeout,
-            })),
+        let name = self.shared.name.clone();
+        let queued = match self.shared.tx.try_send(job) {
+            Ok(()) => Ok(rx),
+            Err(TrySendError::Full(_)) => Err(DeviceError::Busy(name.clone())),
+            Err(TrySendError::Disconnected(_)) => Err(stopped(&name)),
+        };
+        async move {
+            let rx = queued?;
+            // A fresh timer per call, on purpose: registering one that is due before any
+            // other wakes the network thread parked in the I/O driver, and that thread is then
+            // awake when the answer comes. A reused timer or none doubled one client's latency
+            // (BENCHMARKS.md, third round).
+            match tokio::time::timeout(timeout, rx).await {
+                Ok(Ok(result)) => result,
+                Ok(Err(_)) => Err(stopped(&name)),
+                Err(_) => Err(DeviceError::Timeout(Timeout::Operation {
+                    resource: name,
+                    after: timeout,
+                })),
+            }
         }
     }
+}
 
-    fn stopped(&self) -> DeviceError {
-        DeviceError::link(
-            &self.shared.name,
-            std::io::Error::other("device thread has stopped"),
-        )
-    }
+fn stopped(name: &str) -> DeviceError {
+    DeviceError::link(name, std::io::Error::other("device thread has stopped"))
 }
 
 /// How long a device thread keeps looking for the next job, yielding its core, before it

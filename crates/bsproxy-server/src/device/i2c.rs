@@ -2,6 +2,7 @@
 //! Linux `/dev/i2c-N` through linux-embedded-hal, whose transactions are one `I2C_RDWR`, and the
 //! simulator's bus) that keeps the bus's `ErrorKind`, and the typed operations of an I2C actor.
 
+use std::future::Future;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -157,11 +158,13 @@ fn is_nack(e: &DeviceError) -> bool {
 impl I2cHandle {
     /// What a BrainPack-style device at `addr` says it is (get ids), or `None` if nothing
     /// acknowledges there.
-    pub async fn identify(
+    pub fn identify(
         &self,
         timeout: Duration,
         addr: I2cAddr,
-    ) -> Result<Option<Result<DeviceIds, BrainpackError>>, DeviceError> {
+    ) -> impl Future<Output = Result<Option<Result<DeviceIds, BrainpackError>>, DeviceError>>
+           + Send
+           + 'static {
         self.call(timeout, move |bus, ep, _| {
             let exchange = brainpack::ids_exchange();
             let mut reply = [0u8; brainpack::IDS_LEN];
@@ -171,31 +174,33 @@ impl I2cHandle {
                 Err(e) => Err(e),
             }
         })
-        .await
     }
 
     /// Opens the bus if it is not open.
-    pub async fn ensure_open(&self, timeout: Duration) -> Result<(), DeviceError> {
-        self.call(timeout, |_, _, _| Ok(())).await
+    pub fn ensure_open(
+        &self,
+        timeout: Duration,
+    ) -> impl Future<Output = Result<(), DeviceError>> + Send + 'static {
+        self.call(timeout, |_, _, _| Ok(()))
     }
 
     /// A raw read of `len` bytes.
-    pub async fn read(
+    pub fn read(
         &self,
         timeout: Duration,
         addr: I2cAddr,
         len: ReadLen,
-    ) -> Result<Vec<u8>, DeviceError> {
-        self.transaction(timeout, addr, Vec::new(), len).await
+    ) -> impl Future<Output = Result<Vec<u8>, DeviceError>> + Send + 'static {
+        self.transaction(timeout, addr, Vec::new(), len)
     }
 
     /// A raw write; returns the bytes written.
-    pub async fn write(
+    pub fn write(
         &self,
         timeout: Duration,
         addr: I2cAddr,
         data: Vec<u8>,
-    ) -> Result<usize, DeviceError> {
+    ) -> impl Future<Output = Result<usize, DeviceError>> + Send + 'static {
         self.call(timeout, move |bus, ep, _| {
             run(
                 bus.as_mut(),
@@ -205,27 +210,28 @@ impl I2cHandle {
             )?;
             Ok(data.len())
         })
-        .await
     }
 
     /// A combined write-then-read, one transaction with a repeated start.
-    pub async fn transaction(
+    pub fn transaction(
         &self,
         timeout: Duration,
         addr: I2cAddr,
         data: Vec<u8>,
         len: ReadLen,
-    ) -> Result<Vec<u8>, DeviceError> {
+    ) -> impl Future<Output = Result<Vec<u8>, DeviceError>> + Send + 'static {
         self.call(timeout, move |bus, ep, _| {
             let mut buf = vec![0u8; len.len()];
             write_read(bus.as_mut(), ep.name(), addr, &data, &mut buf)?;
             Ok(buf)
         })
-        .await
     }
 
     /// The addresses 0x08..0x77 that acknowledge, within the deadline.
-    pub async fn scan(&self, timeout: Duration) -> Result<Vec<I2cAddr>, DeviceError> {
+    pub fn scan(
+        &self,
+        timeout: Duration,
+    ) -> impl Future<Output = Result<Vec<I2cAddr>, DeviceError>> + Send + 'static {
         self.call(timeout, |bus, ep, deadline| {
             let mut found = Vec::new();
             for addr in I2cAddr::scan_range() {
@@ -243,17 +249,16 @@ impl I2cHandle {
             }
             Ok(found)
         })
-        .await
     }
 
     /// A device command of a `dev` at `addr`, through its firmware exchange.
-    pub async fn command(
+    pub fn command(
         &self,
         timeout: Duration,
         dev: DevType,
         addr: I2cAddr,
         command: I2cCommand,
-    ) -> Result<CommandReply, DeviceError> {
+    ) -> impl Future<Output = Result<CommandReply, DeviceError>> + Send + 'static {
         self.call(timeout, move |bus, ep, _| {
             let exchange = command.exchange();
             let mut reply = [0u8; MAX_REPLY];
@@ -263,7 +268,6 @@ impl I2cHandle {
                 .parse(read)
                 .map_err(|source| DeviceError::I2cFirmware { dev, addr, source })
         })
-        .await
     }
 }
 

@@ -2,6 +2,7 @@
 //! `serialport` crate (exclusive open, as for `/dev/ttyUSB0`), and the typed operations of a
 //! serial actor, device commands (the RCB-3's) run by their exchange of bsproxy-proto.
 
+use std::future::Future;
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -258,54 +259,61 @@ fn read_within(line: &mut dyn SerialLine, len: usize, wait: Duration) -> io::Res
 impl SerialHandle {
     /// Opens the tty if it is not open, and drops the input waiting on it: what arrived
     /// before a client opened the tty is not that client's.
-    pub async fn open_fresh(&self, timeout: Duration) -> Result<(), DeviceError> {
+    pub fn open_fresh(
+        &self,
+        timeout: Duration,
+    ) -> impl Future<Output = Result<(), DeviceError>> + Send + 'static {
         self.call(timeout, |line, ep, _| {
             line.clear_input()
                 .map_err(|e| DeviceError::link(&ep.name, e))
         })
-        .await
     }
 
     /// Up to `len` bytes within the read timeout.
-    pub async fn read(&self, timeout: Duration, len: ReadLen) -> Result<Vec<u8>, DeviceError> {
+    pub fn read(
+        &self,
+        timeout: Duration,
+        len: ReadLen,
+    ) -> impl Future<Output = Result<Vec<u8>, DeviceError>> + Send + 'static {
         self.call(timeout, move |line, ep, _| {
             read_within(line.as_mut(), len.len(), ep.read_timeout)
                 .map_err(|e| DeviceError::link(&ep.name, e))
         })
-        .await
     }
 
     /// Writes every byte; returns how many.
-    pub async fn write(&self, timeout: Duration, data: Vec<u8>) -> Result<usize, DeviceError> {
+    pub fn write(
+        &self,
+        timeout: Duration,
+        data: Vec<u8>,
+    ) -> impl Future<Output = Result<usize, DeviceError>> + Send + 'static {
         self.call(timeout, move |line, ep, _| {
             line.write_all(&data)
                 .map_err(|e| DeviceError::link(&ep.name, e))?;
             Ok(data.len())
         })
-        .await
     }
 
     /// Writes, then reads up to `len` bytes, with no other client's I/O between.
-    pub async fn transaction(
+    pub fn transaction(
         &self,
         timeout: Duration,
         data: Vec<u8>,
         len: ReadLen,
-    ) -> Result<Vec<u8>, DeviceError> {
+    ) -> impl Future<Output = Result<Vec<u8>, DeviceError>> + Send + 'static {
         self.call(timeout, move |line, ep, _| {
             let link = |e| DeviceError::link(&ep.name, e);
             line.write_all(&data).map_err(link)?;
             read_within(line.as_mut(), len.len(), ep.read_timeout).map_err(link)
         })
-        .await
     }
 
     /// Sets the line; the settings are kept so a reopen after a hang-up restores them.
-    pub async fn configure(
+    pub fn configure(
         &self,
         timeout: Duration,
         settings: LineSettings,
-    ) -> Result<(), DeviceError> {
+    ) -> impl Future<Output = Result<(), DeviceError>> + Send + 'static {
         self.call(timeout, move |line, ep, _| {
             flow_control(&settings).map_err(|reason| DeviceError::LineSettings {
                 resource: ep.name.clone(),
@@ -316,19 +324,17 @@ impl SerialHandle {
             ep.settings = settings;
             Ok(())
         })
-        .await
     }
 
     /// A device command through its exchange: stale input cleared, handshake, frame, reply.
-    pub async fn command(
+    pub fn command(
         &self,
         timeout: Duration,
         command: SerialCommand,
-    ) -> Result<CommandReply, DeviceError> {
+    ) -> impl Future<Output = Result<CommandReply, DeviceError>> + Send + 'static {
         self.call(timeout, move |line, ep, _| {
             exchange(line.as_mut(), &ep.name, &command)
         })
-        .await
     }
 }
 

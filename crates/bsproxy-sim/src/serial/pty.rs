@@ -5,7 +5,7 @@
 use std::io;
 use std::os::fd::{AsFd, OwnedFd};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Instant;
@@ -28,6 +28,7 @@ const READ_CHUNK: usize = 512;
 pub struct PtyDevice {
     path: PathBuf,
     stop: Arc<AtomicBool>,
+    handled: Arc<AtomicU64>,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -68,18 +69,31 @@ impl PtyDevice {
         .map_err(to_io)?;
         let path = nix::unistd::ttyname(&pty.slave).map_err(to_io)?;
         let stop = Arc::new(AtomicBool::new(false));
+        let handled = Arc::new(AtomicU64::new(0));
         let thread = {
             let stop = Arc::clone(&stop);
+            let counter = Arc::clone(&handled);
             let name = lock(&firmware).name();
             std::thread::Builder::new()
                 .name(format!("sim-{name}"))
-                .spawn(move || serve(pty.master, pty.slave, firmware, stop, trace, timing))?
+                .spawn(move || {
+                    serve(
+                        pty.master, pty.slave, firmware, stop, trace, timing, &counter,
+                    )
+                })?
         };
         Ok(PtyDevice {
             path,
             stop,
+            handled,
             thread: Some(thread),
         })
+    }
+
+    /// How many chunks of the host's bytes the firmware has taken so far: what a test waits
+    /// on to know the device has seen a command.
+    pub fn handled(&self) -> u64 {
+        self.handled.load(Ordering::Acquire)
     }
 
     /// The slave path a host opens.
@@ -120,6 +134,7 @@ fn serve<F>(
     stop: Arc<AtomicBool>,
     trace: bool,
     timing: SimTiming,
+    handled: &AtomicU64,
 ) where
     F: SerialFirmware + ?Sized,
 {
@@ -165,6 +180,7 @@ fn serve<F>(
             firmware.receive(bytes, arrived, &mut out);
             firmware.processing()
         };
+        handled.fetch_add(1, Ordering::Release);
         if !out.is_empty() {
             if let Some(line) = paced {
                 // Its answer appears when its last character would have.
