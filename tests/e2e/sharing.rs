@@ -141,3 +141,50 @@ async fn pipelined_writes_and_a_close_of_the_same_handle() {
     assert_eq!(&late[4..], b"handle 0 is not open\0");
     server.stop().await;
 }
+
+/// A bus serves its clients in turn: one that pipelines eight reads gets no more of it than
+/// one with a single read waiting, whose answer comes after the first of the eight, not the
+/// last. (Each transfer is stalled 60 ms, so the order is plain from the answers' arrival.)
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bus_serves_its_clients_in_turn() {
+    use bsproxy_sim::{Fault, FaultTarget};
+    use std::time::Instant;
+    let server = Server::start_with(|c| c.device_timeout = Duration::from_secs(10)).await;
+    let mut greedy = server.connect().await;
+    let mut polite = server.connect().await;
+    let g = greedy.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
+    let p = polite.open(DevType::Foot, Some(0x11), "/dev/i2c-0").await;
+    let bus = server.robot.bus();
+    bus.inject(FaultTarget::Bus, Fault::Stall(Duration::from_millis(60)));
+    let mut batch = Vec::new();
+    for tid in 0..8 {
+        foot(g, FootCmd::Raw).encode(Tid(tid), &mut batch).unwrap();
+    }
+    greedy.send_raw(&batch).await;
+    let held = bus.clone();
+    assert!(tokio::task::spawn_blocking(move || {
+        held.wait_for(Duration::from_secs(10), |p| p.stalled == 1)
+    })
+    .await
+    .unwrap());
+    let mut one = Vec::new();
+    foot(p, FootCmd::Raw).encode(Tid(0), &mut one).unwrap();
+    polite.send_raw(&one).await;
+    let greedy_times = tokio::spawn(async move {
+        let mut at = Vec::new();
+        for _ in 0..8 {
+            greedy.recv_frame().await;
+            at.push(Instant::now());
+        }
+        at
+    });
+    polite.recv_frame().await;
+    let polite_at = Instant::now();
+    let greedy_at = greedy_times.await.unwrap();
+    assert!(
+        polite_at < greedy_at[2],
+        "the single read waited behind the pipeline: answered after {} of its 8",
+        greedy_at.iter().filter(|t| **t < polite_at).count()
+    );
+    server.stop().await;
+}

@@ -5,6 +5,7 @@
 
 use std::fmt;
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
@@ -57,6 +58,7 @@ pub struct FailsafeConfig {
 /// ended.
 #[derive(Debug)]
 pub struct ConnLife {
+    id: u64,
     peer: SocketAddr,
     last: Mutex<Instant>,
     ended: CancellationToken,
@@ -69,11 +71,18 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 impl ConnLife {
     /// A connection from `peer`, starting now.
     pub fn new(peer: SocketAddr) -> Arc<ConnLife> {
+        static NEXT: AtomicU64 = AtomicU64::new(1);
         Arc::new(ConnLife {
+            id: NEXT.fetch_add(1, Ordering::Relaxed),
             peer,
             last: Mutex::new(Instant::now()),
             ended: CancellationToken::new(),
         })
+    }
+
+    /// The connection's number, unique in this daemon.
+    pub fn id(&self) -> u64 {
+        self.id
     }
 
     /// The connection sent a request.

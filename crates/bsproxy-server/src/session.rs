@@ -363,7 +363,10 @@ impl Session {
                 if let (Some(addr), Some(kind)) = (addr, BrainpackType::of(dev_type)) {
                     check_identity(&bus, timeout, dev_type, kind, addr, name).await?;
                 }
-                Device::I2c { bus, addr }
+                Device::I2c {
+                    bus: bus.for_source(self.life.id()),
+                    addr,
+                }
             }
             Resolved::Tty(key, opener) => {
                 let wanted = LineUse::of(dev_type);
@@ -384,7 +387,7 @@ impl Session {
                 if wanted == LineUse::Rcb3 {
                     failsafe = self.shared.failsafe(&key, name, &tty);
                 }
-                Device::Serial(tty)
+                Device::Serial(tty.for_source(self.life.id()))
             }
         };
         let open = OpenHandle {

@@ -4,6 +4,7 @@
 //! [`DeviceHandle`] is dropped. Every job has a deadline: a job whose caller has given up is
 //! skipped, not run late.
 
+use std::collections::VecDeque;
 use std::future::Future;
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
@@ -76,6 +77,8 @@ where
 struct Queued<E: Endpoint> {
     job: Box<dyn Job<E>>,
     deadline: Instant,
+    /// Who asked (a connection): the thread serves askers in turn.
+    source: u64,
 }
 
 struct Shared<E: Endpoint> {
@@ -85,14 +88,17 @@ struct Shared<E: Endpoint> {
 }
 
 /// A reference to a running actor; clones share it, and the actor ends with the last one.
+/// Its calls are queued as one asker's (see [`DeviceHandle::for_source`]).
 pub struct DeviceHandle<E: Endpoint> {
     shared: Arc<Shared<E>>,
+    source: u64,
 }
 
 impl<E: Endpoint> Clone for DeviceHandle<E> {
     fn clone(&self) -> Self {
         DeviceHandle {
             shared: Arc::clone(&self.shared),
+            source: self.source,
         }
     }
 }
@@ -110,7 +116,9 @@ pub(crate) struct WeakHandle<E: Endpoint>(std::sync::Weak<Shared<E>>);
 
 impl<E: Endpoint> WeakHandle<E> {
     pub(crate) fn upgrade(&self) -> Option<DeviceHandle<E>> {
-        self.0.upgrade().map(|shared| DeviceHandle { shared })
+        self.0
+            .upgrade()
+            .map(|shared| DeviceHandle { shared, source: 0 })
     }
 }
 
@@ -137,12 +145,23 @@ impl<E: Endpoint> DeviceHandle<E> {
             })?;
         let handle = DeviceHandle {
             shared: Arc::new(Shared { name, used_as, tx }),
+            source: 0,
         };
         Ok((handle, thread))
     }
 
     pub(crate) fn downgrade(&self) -> WeakHandle<E> {
         WeakHandle(Arc::downgrade(&self.shared))
+    }
+
+    /// The same actor, its calls queued as `source`'s: the device thread serves the sources
+    /// with work waiting in turn, one job each, so a client that pipelines many requests gets
+    /// no more of the device than one with a single request waiting.
+    pub fn for_source(&self, source: u64) -> DeviceHandle<E> {
+        DeviceHandle {
+            shared: Arc::clone(&self.shared),
+            source,
+        }
     }
 
     /// The resource's name.
@@ -172,6 +191,7 @@ impl<E: Endpoint> DeviceHandle<E> {
         let job = Queued {
             job: Box::new(Typed { work, reply }),
             deadline,
+            source: self.source,
         };
         let name = self.shared.name.clone();
         let queued = match self.shared.tx.try_send(job) {
@@ -219,10 +239,52 @@ fn next_job<T>(rx: &Receiver<T>) -> Option<T> {
     }
 }
 
+/// Jobs waiting, by source, served in turn.
+struct Turns<T> {
+    waiting: VecDeque<(u64, VecDeque<T>)>,
+}
+
+impl<E: Endpoint> Turns<Queued<E>> {
+    fn push(&mut self, job: Queued<E>) {
+        match self.waiting.iter_mut().find(|(s, _)| *s == job.source) {
+            Some((_, jobs)) => jobs.push_back(job),
+            None => self.waiting.push_back((job.source, VecDeque::from([job]))),
+        }
+    }
+
+    /// The next source's oldest job; that source goes to the back of the line.
+    fn pop(&mut self) -> Option<Queued<E>> {
+        let (source, mut jobs) = self.waiting.pop_front()?;
+        let job = jobs.pop_front();
+        if !jobs.is_empty() {
+            self.waiting.push_back((source, jobs));
+        }
+        job
+    }
+}
+
+/// The next job in turn, taking in what has arrived meanwhile; `None` once every handle is
+/// gone and nothing waits.
+fn next_in_turn<E: Endpoint>(
+    rx: &Receiver<Queued<E>>,
+    turns: &mut Turns<Queued<E>>,
+) -> Option<Queued<E>> {
+    while let Ok(job) = rx.try_recv() {
+        turns.push(job);
+    }
+    if let Some(job) = turns.pop() {
+        return Some(job);
+    }
+    next_job(rx)
+}
+
 fn serve<E: Endpoint>(mut endpoint: E, rx: Receiver<Queued<E>>) {
     let mut link: Option<E::Link> = None;
+    let mut turns = Turns {
+        waiting: VecDeque::new(),
+    };
     // Ends when every handle is gone: that is the reference count.
-    while let Some(Queued { job, deadline }) = next_job(&rx) {
+    while let Some(Queued { job, deadline, .. }) = next_in_turn(&rx, &mut turns) {
         if job.abandoned() || Instant::now() >= deadline {
             continue;
         }
