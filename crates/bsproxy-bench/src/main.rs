@@ -6,6 +6,7 @@ mod compare;
 mod floor;
 mod load;
 mod memory;
+mod physical;
 mod procs;
 
 use std::net::SocketAddr;
@@ -74,6 +75,9 @@ enum Mode {
         #[arg(long, default_value = "127.0.0.1:0")]
         listen: SocketAddr,
     },
+    /// Against the physical limit: bsproxy on the simulated robot with its real timing, against
+    /// what the bus and the line carry.
+    Physical,
 }
 
 fn main() -> ExitCode {
@@ -81,6 +85,7 @@ fn main() -> ExitCode {
     if let Some(Mode::Floor { listen }) = args.mode {
         return floor::main(listen);
     }
+    let physical = matches!(args.mode, Some(Mode::Physical));
     procs::raise_fd_limit();
     procs::die_on_broken_pipe();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
@@ -93,7 +98,12 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    match runtime.block_on(run(args)) {
+    let result = if physical {
+        runtime.block_on(run_physical(args))
+    } else {
+        runtime.block_on(run(args))
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("bsproxy-bench: {e}");
@@ -146,6 +156,19 @@ const WORKLOADS: [(Only, Workload, &str, &str); 3] = [
         "rcb3_positions",
     ),
 ];
+
+/// The physical-limit table: a daemon with the simulator's real timing.
+async fn run_physical(args: Args) -> Result<(), String> {
+    let bsproxy = procs::bsproxy_path(args.bsproxy)?;
+    let mut extra = vec!["--sim-timing".to_string(), "real".to_string()];
+    extra.extend(args.bsproxy_arg);
+    let server = procs::Child::bsproxy(&bsproxy, 128, &extra)?;
+    println!(
+        "bsproxy at {} with the simulator's real timing",
+        server.addr
+    );
+    physical::run(server.addr, Duration::from_secs_f64(args.duration)).await
+}
 
 async fn run(args: Args) -> Result<(), String> {
     let duration = Duration::from_secs_f64(args.duration);

@@ -354,19 +354,19 @@ impl Session {
             source,
         };
         let mut failsafe = None;
+        let source = self.life.id();
         let device = match self.resolve(dev_type, name)? {
             Resolved::I2c(key, opener) => {
+                // The open's own transfers take their turn as this connection's too.
                 let bus = registry
                     .handle(key, || I2cEndpoint::new(name, opener))
-                    .map_err(spawn)?;
+                    .map_err(spawn)?
+                    .for_source(source);
                 bus.ensure_open(timeout).await.map_err(failed)?;
                 if let (Some(addr), Some(kind)) = (addr, BrainpackType::of(dev_type)) {
                     check_identity(&bus, timeout, dev_type, kind, addr, name).await?;
                 }
-                Device::I2c {
-                    bus: bus.for_source(self.life.id()),
-                    addr,
-                }
+                Device::I2c { bus, addr }
             }
             Resolved::Tty(key, opener) => {
                 let wanted = LineUse::of(dev_type);
@@ -375,7 +375,8 @@ impl Session {
                     .handle(key.clone(), || {
                         SerialEndpoint::new(name, opener, wanted, read_timeout)
                     })
-                    .map_err(spawn)?;
+                    .map_err(spawn)?
+                    .for_source(source);
                 if tty.used_as() != wanted {
                     return Err(RequestError::LineInUse {
                         name: name.to_string(),
@@ -387,7 +388,7 @@ impl Session {
                 if wanted == LineUse::Rcb3 {
                     failsafe = self.shared.failsafe(&key, name, &tty);
                 }
-                Device::Serial(tty.for_source(self.life.id()))
+                Device::Serial(tty)
             }
         };
         let open = OpenHandle {

@@ -78,6 +78,24 @@ pub fn bit_time(bits: u64, clock_hz: u32) -> Duration {
     Duration::from_nanos(bits.saturating_mul(1_000_000_000) / u64::from(clock_hz.max(1)))
 }
 
+/// How much before a deadline a device stops sleeping and yields instead: a thread's sleep
+/// overshoots by tens of microseconds, which would stretch every transaction.
+const SPIN: Duration = Duration::from_micros(150);
+
+/// Waits until `deadline` on the device's clock: sleeps most of the way, then yields the core
+/// until it is due, so the wait ends within microseconds of it.
+pub fn wait_until(deadline: std::time::Instant) {
+    let now = std::time::Instant::now();
+    if let Some(left) = deadline.checked_duration_since(now) {
+        if left > SPIN {
+            std::thread::sleep(left - SPIN);
+        }
+    }
+    while std::time::Instant::now() < deadline {
+        std::thread::yield_now();
+    }
+}
+
 /// How long `chars` characters of `bits_per_char` bits take at `baud`.
 pub fn serial_time(chars: usize, bits_per_char: u32, baud: u32) -> Duration {
     bit_time(chars as u64 * u64::from(bits_per_char), baud)

@@ -256,9 +256,7 @@ impl I2c for SimBus {
                 *busy = (*busy).max(Instant::now()) + timing::bit_time(bits, clock);
                 *busy
             };
-            if let Some(left) = end.checked_duration_since(Instant::now()) {
-                std::thread::sleep(left);
-            }
+            timing::wait_until(end);
         }
         self.update(|p| p.completed += 1);
         result

@@ -169,7 +169,7 @@ fn serve<F>(
         let arrived = match paced {
             Some(line) => {
                 rx_done = rx_done.max(Instant::now()) + line.time(bytes.len());
-                sleep_until(rx_done);
+                timing::wait_until(rx_done);
                 rx_done
             }
             None => Instant::now(),
@@ -185,19 +185,13 @@ fn serve<F>(
             if let Some(line) = paced {
                 // Its answer appears when its last character would have.
                 tx_done = tx_done.max(arrived + processing) + line.time(out.len());
-                sleep_until(tx_done);
+                timing::wait_until(tx_done);
             }
             if trace {
                 eprintln!("{name} tx {}", hex(&out));
             }
             write_all(&master, &out);
         }
-    }
-}
-
-fn sleep_until(deadline: Instant) {
-    if let Some(left) = deadline.checked_duration_since(Instant::now()) {
-        std::thread::sleep(left);
     }
 }
 
