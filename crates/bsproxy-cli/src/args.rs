@@ -9,7 +9,7 @@ use bsproxy_proto::LogLevel;
 #[derive(Debug, Parser)]
 #[command(name = "bsproxy-cli", version, about, after_help = crate::exit::HELP)]
 pub struct Args {
-    /// The bsproxy server: host[:port], port 9195 if none is given.
+    /// The bsproxy server: HOST or HOST:PORT, port 9195 if none is given.
     #[arg(
         long,
         global = true,
