@@ -83,7 +83,7 @@ mod tests {
     #[test]
     fn servers_and_buses_as_users_type_them() {
         assert_eq!(server_address("127.0.0.1"), "127.0.0.1:9195");
-        assert_eq!(server_address("127.0.0.1:4000"), "127.0.0.1:4000");
+        assert_eq!(server_address("127.0.0.1:7"), "127.0.0.1:7");
         assert_eq!(server_address("::1"), "[::1]:9195");
         assert_eq!(server_address("[::1]"), "[::1]:9195");
         assert_eq!(server_address("[::1]:7"), "[::1]:7");

@@ -17,33 +17,26 @@ pub trait FrameBuf: BufMut {
     fn cut(&mut self, len: usize);
 }
 
-impl FrameBuf for Vec<u8> {
-    fn written(&self) -> usize {
-        self.len()
-    }
-    fn patch(&mut self, at: usize, byte: u8) {
-        if let Some(slot) = self.get_mut(at) {
-            *slot = byte;
+/// The two buffers a frame goes into: both are a `BufMut` over a slice of their bytes.
+macro_rules! frame_buf {
+    ($($buf:ty),+) => {$(
+        impl FrameBuf for $buf {
+            fn written(&self) -> usize {
+                self.len()
+            }
+            fn patch(&mut self, at: usize, byte: u8) {
+                if let Some(slot) = self.get_mut(at) {
+                    *slot = byte;
+                }
+            }
+            fn cut(&mut self, len: usize) {
+                self.truncate(len);
+            }
         }
-    }
-    fn cut(&mut self, len: usize) {
-        self.truncate(len);
-    }
+    )+};
 }
 
-impl FrameBuf for BytesMut {
-    fn written(&self) -> usize {
-        self.len()
-    }
-    fn patch(&mut self, at: usize, byte: u8) {
-        if let Some(slot) = self.get_mut(at) {
-            *slot = byte;
-        }
-    }
-    fn cut(&mut self, len: usize) {
-        self.truncate(len);
-    }
-}
+frame_buf!(Vec<u8>, BytesMut);
 
 /// Writes `header` (whose last byte is `blen`, written as 0), then the body, then patches `blen`.
 /// A body over `max` bytes leaves `out` as it was and is an error.
