@@ -66,8 +66,11 @@ async fn real_device_errors_carry_the_os_error() {
         .await;
     assert!(text.ends_with("is not a character device"), "{text}");
     std::fs::remove_file(&file).unwrap();
-    // A character device that is no tty: the serial backend's own error.
+    // A character device the allowlist names but that is no tty: the opened file is checked.
     let text = c.fail(&open(DevType::GenericSerial, "/dev/null")).await;
-    assert!(text.starts_with("cannot open /dev/null: "), "{text}");
+    assert!(
+        text.ends_with("device '/dev/null' is not a tty (it is character device 1:3)"),
+        "{text}"
+    );
     shutdown.cancel();
 }

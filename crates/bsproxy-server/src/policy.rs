@@ -4,6 +4,7 @@
 //! server open an arbitrary file.
 
 use std::fmt;
+use std::fs::File;
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Component, Path, PathBuf};
 
@@ -55,6 +56,18 @@ pub enum PolicyError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// The opened file is a character device of a kind the handle cannot use.
+    #[error("device '{name}' is not {wanted} (it is character device {major}:{minor})")]
+    WrongDevice {
+        /// The name asked for.
+        name: String,
+        /// What it had to be.
+        wanted: DeviceKind,
+        /// Its major number.
+        major: u32,
+        /// Its minor number.
+        minor: u32,
+    },
     /// A pattern in the configuration is not a valid glob.
     #[error("--allow-device pattern '{pattern}' is not a valid glob: {reason}")]
     BadPattern {
@@ -63,6 +76,84 @@ pub enum PolicyError {
         /// Why.
         reason: String,
     },
+}
+
+/// What an opened device must be, by the class of the handle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeviceKind {
+    /// An I2C adapter (`/dev/i2c-N`, major 89).
+    I2cAdapter,
+    /// A tty: a serial port, a USB serial adapter, a pty.
+    Tty,
+}
+
+/// The major number of I2C adapters.
+const I2C_MAJOR: u32 = 89;
+/// The major numbers of ttys: the serial ports (4), the console and ptmx (5), the pty slaves
+/// (136..143), USB ACM (166) and USB serial (188) adapters, low-density serial ports (204),
+/// the hypervisor consoles (229).
+const TTY_MAJORS: [std::ops::RangeInclusive<u32>; 6] =
+    [4..=5, 136..=143, 166..=166, 188..=188, 204..=204, 229..=229];
+
+impl DeviceKind {
+    fn accepts(self, major: u32) -> bool {
+        match self {
+            DeviceKind::I2cAdapter => major == I2C_MAJOR,
+            DeviceKind::Tty => TTY_MAJORS.iter().any(|r| r.contains(&major)),
+        }
+    }
+}
+
+impl fmt::Display for DeviceKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            DeviceKind::I2cAdapter => "an I2C adapter",
+            DeviceKind::Tty => "a tty",
+        })
+    }
+}
+
+/// Opens `target` (a canonical path the policy allowed) without following a symlink, and
+/// checks the file that was opened, not the name: a character device of `kind`. The returned
+/// file is what the device is then opened through (as `/proc/self/fd/N`), so no swap of a
+/// path between the check and the use can put another device in its place.
+pub fn open_checked(name: &str, target: &Path, kind: DeviceKind) -> Result<File, PolicyError> {
+    use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_NOCTTY | libc::O_NONBLOCK | libc::O_CLOEXEC)
+        .open(target)
+        .map_err(|source| PolicyError::Resolve {
+            name: name.to_string(),
+            source,
+        })?;
+    let meta = file.metadata().map_err(|source| PolicyError::Resolve {
+        name: name.to_string(),
+        source,
+    })?;
+    if !meta.file_type().is_char_device() {
+        return Err(PolicyError::NotCharDevice {
+            name: name.to_string(),
+        });
+    }
+    let rdev = meta.rdev();
+    let (major, minor) = (libc::major(rdev), libc::minor(rdev));
+    if !kind.accepts(major) {
+        return Err(PolicyError::WrongDevice {
+            name: name.to_string(),
+            wanted: kind,
+            major,
+            minor,
+        });
+    }
+    Ok(file)
+}
+
+/// The path that opens the same file as `file` does.
+pub fn fd_path(file: &File) -> PathBuf {
+    use std::os::fd::AsRawFd;
+    PathBuf::from(format!("/proc/self/fd/{}", file.as_raw_fd()))
 }
 
 /// The allowlist.

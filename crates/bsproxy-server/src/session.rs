@@ -415,12 +415,20 @@ impl Session {
             DeviceSource::Linux => {
                 let path = policy.resolve(name)?;
                 Ok(match class {
-                    DevClass::I2c => {
-                        Resolved::I2c(ResourceKey::I2cPath(path.clone()), I2cOpener::Linux(path))
-                    }
-                    DevClass::Serial => {
-                        Resolved::Tty(ResourceKey::TtyPath(path.clone()), TtyOpener::Path(path))
-                    }
+                    DevClass::I2c => Resolved::I2c(
+                        ResourceKey::I2cPath(path.clone()),
+                        I2cOpener::Linux {
+                            name: name.to_string(),
+                            path,
+                        },
+                    ),
+                    DevClass::Serial => Resolved::Tty(
+                        ResourceKey::TtyPath(path.clone()),
+                        TtyOpener::Path {
+                            name: name.to_string(),
+                            path,
+                        },
+                    ),
                 })
             }
         }

@@ -15,6 +15,7 @@ use embedded_hal::i2c::{Error as _, ErrorKind, Operation};
 
 use super::actor::{DeviceHandle, Endpoint};
 use super::error::{DeviceError, Timeout};
+use crate::policy::{fd_path, open_checked, DeviceKind};
 
 /// Why a transfer failed, as the bus reports it.
 #[derive(Debug)]
@@ -51,8 +52,13 @@ where
 /// Where an I2C bus comes from.
 #[derive(Debug, Clone)]
 pub enum I2cOpener {
-    /// A Linux `/dev/i2c-N`, by its canonical path.
-    Linux(PathBuf),
+    /// A Linux `/dev/i2c-N`, by the name a client opened and its canonical path.
+    Linux {
+        /// The name asked for.
+        name: String,
+        /// Where it leads.
+        path: PathBuf,
+    },
     /// The simulated robot's bus.
     Sim(SimBus),
 }
@@ -87,8 +93,11 @@ impl Endpoint for I2cEndpoint {
 
     fn open(&self) -> Result<Box<dyn I2cBus>, DeviceError> {
         Ok(match &self.opener {
-            I2cOpener::Linux(path) => {
-                let dev = linux_embedded_hal::I2cdev::new(path)
+            I2cOpener::Linux { name, path } => {
+                // Checked on every (re)open: the file opened is an I2C adapter.
+                let checked = open_checked(name, path, DeviceKind::I2cAdapter)
+                    .map_err(|e| DeviceError::link(&self.name, std::io::Error::other(e)))?;
+                let dev = linux_embedded_hal::I2cdev::new(fd_path(&checked))
                     .map_err(|e| DeviceError::link(&self.name, std::io::Error::other(e)))?;
                 Box::new(HalBus(dev))
             }

@@ -17,6 +17,7 @@ use serialport::{ClearBuffer, FlowControl, SerialPort, TTYPort};
 
 use super::actor::{DeviceHandle, Endpoint};
 use super::error::{DeviceError, Timeout};
+use crate::policy::{fd_path, open_checked, DeviceKind};
 
 /// How long a write may take before the line counts as stuck.
 const WRITE_TIMEOUT: Duration = Duration::from_secs(1);
@@ -147,8 +148,13 @@ impl SerialLine for TtyLine {
 /// Where a tty comes from.
 #[derive(Debug, Clone)]
 pub enum TtyOpener {
-    /// A real tty, by its canonical path.
-    Path(PathBuf),
+    /// A real tty, by the name a client opened and its canonical path.
+    Path {
+        /// The name asked for.
+        name: String,
+        /// Where it leads.
+        path: PathBuf,
+    },
     /// A simulated robot's tty, by its name: the pty behind it may change when replugged.
     Sim(Arc<SimRobot>, &'static str),
 }
@@ -231,7 +237,12 @@ impl Endpoint for SerialEndpoint {
     fn open(&self) -> Result<Box<dyn SerialLine>, DeviceError> {
         let link = |source| DeviceError::link(&self.name, source);
         match &self.opener {
-            TtyOpener::Path(path) => open_tty(path, &self.settings).map_err(link),
+            TtyOpener::Path { name, path } => {
+                // Checked on every (re)open: the file opened is a tty.
+                let checked = open_checked(name, path, DeviceKind::Tty)
+                    .map_err(|e| link(io::Error::other(e)))?;
+                open_tty(&fd_path(&checked), &self.settings).map_err(link)
+            }
             TtyOpener::Sim(robot, tty) => {
                 let path = robot.tty_path(tty).ok_or_else(|| {
                     link(io::Error::new(
