@@ -1,7 +1,8 @@
-//! The real `bsproxy --sim` binary: every frame of SPEC §8 byte-exact, and SIGTERM with
-//! requests in flight.
+//! The real `bsproxy --sim` binary: every frame of SPEC §8 byte-exact, SIGTERM with requests
+//! in flight, and SIGHUP reloading the settings.
 
 use bsproxy_e2e::{hex, Conn, Daemon};
+use bsproxy_proto::{DevType, Request};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn spec_section_8_frames_byte_exact() {
@@ -109,6 +110,56 @@ async fn sigterm_finishes_the_request_in_flight_and_exits_0() {
         .unwrap()
         .unwrap();
     assert!(status.success(), "exit status {status:?}");
+}
+
+/// SIGHUP re-reads the file for new connections; a broken file keeps what is in force, and
+/// signals a supervisor may send by mistake do not stop the daemon.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sighup_reloads_the_settings_for_new_connections() {
+    let file = std::env::temp_dir().join(format!("bsproxy-reload-{}.toml", std::process::id()));
+    std::fs::write(&file, "max-handles = 1\n").unwrap();
+    let daemon = Daemon::start(&["--config", file.to_str().unwrap()]);
+    let open = Request::DevOpen {
+        dev_type: DevType::GenericI2c,
+        addr: None,
+        name: bsproxy_e2e::name("/dev/i2c-0"),
+    };
+    let mut before = Conn::connect(daemon.addr).await;
+    before.open(DevType::GenericI2c, None, "/dev/i2c-0").await;
+    assert!(before.fail(&open).await.contains("--max-handles 1"));
+
+    std::fs::write(&file, "max-handles = 2\n").unwrap();
+    daemon.signal(libc::SIGHUP);
+    let line = daemon.wait_for_line("settings reloaded");
+    assert!(
+        line.as_deref().is_some_and(|l| l.contains("max-handles")),
+        "reload logged as {line:?}"
+    );
+    let mut after = Conn::connect(daemon.addr).await;
+    after.open(DevType::GenericI2c, None, "/dev/i2c-0").await;
+    after.open(DevType::GenericI2c, None, "/dev/i2c-0").await;
+    // A connection keeps the settings it started with.
+    assert!(before.fail(&open).await.contains("--max-handles 1"));
+
+    std::fs::write(&file, "max-handles = \"many\"\n").unwrap();
+    daemon.signal(libc::SIGHUP);
+    let line = daemon.wait_for_line("keeping the settings in force");
+    assert!(
+        line.as_deref().is_some_and(|l| l.contains("max-handles")),
+        "refusal names the key: {line:?}"
+    );
+    for (signal, name) in [
+        (libc::SIGUSR1, "SIGUSR1"),
+        (libc::SIGUSR2, "SIGUSR2"),
+        (libc::SIGQUIT, "SIGQUIT"),
+    ] {
+        daemon.signal(signal);
+        assert!(daemon.wait_for_line(&format!("{name} ignored")).is_some());
+    }
+    let mut last = Conn::connect(daemon.addr).await;
+    last.open(DevType::GenericI2c, None, "/dev/i2c-0").await;
+    last.open(DevType::GenericI2c, None, "/dev/i2c-0").await;
+    let _ = std::fs::remove_file(&file);
 }
 
 /// The log level is the process's: tested on the real binary, whose process nothing else

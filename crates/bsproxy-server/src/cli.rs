@@ -22,7 +22,7 @@ use crate::policy::{DevicePolicy, DEFAULT_ALLOW};
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:9195";
 
 /// bsproxy: serves a robot's I2C buses and serial ports over the BotSense IP Proxy protocol.
-#[derive(Debug, Parser)]
+#[derive(Debug, Clone, Parser)]
 #[command(name = "bsproxy", version, about)]
 pub struct Args {
     /// A TOML file with any of the settings below (flags override it).

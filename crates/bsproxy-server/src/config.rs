@@ -73,6 +73,35 @@ pub struct Config {
 }
 
 impl Config {
+    /// The settings that differ between `self` and `new`, by their TOML names.
+    pub fn changes(&self, new: &Config) -> Vec<&'static str> {
+        let mut changed = Vec::new();
+        let mut check = |name, same: bool| {
+            if !same {
+                changed.push(name);
+            }
+        };
+        check("max-handles", self.max_handles == new.max_handles);
+        check(
+            "allow-device",
+            self.policy.patterns() == new.policy.patterns(),
+        );
+        check("allow-from", self.allow_from == new.allow_from);
+        check("frame-timeout", self.frame_timeout == new.frame_timeout);
+        check("idle-timeout", self.idle_timeout == new.idle_timeout);
+        check(
+            "device-timeout-ms",
+            self.device_timeout == new.device_timeout,
+        );
+        check(
+            "serial-read-timeout-ms",
+            self.serial_read_timeout == new.serial_read_timeout,
+        );
+        check("servo-limits", self.servo_limits == new.servo_limits);
+        check("failsafe", self.failsafe == new.failsafe);
+        changed
+    }
+
     /// The defaults, with devices from `devices`.
     pub fn new(devices: DeviceSource) -> Config {
         Config {

@@ -115,7 +115,7 @@ where
     R: AsyncRead + Unpin,
     W: AsyncWrite + Unpin,
 {
-    let config = &shared.config;
+    let config = shared.config();
     let mut frames = FrameReader::new(reader, config.frame_timeout, config.idle_timeout);
     let mut writer = Writer {
         half,

@@ -31,4 +31,4 @@ pub mod session;
 pub mod version;
 
 pub use config::{Config, DeviceSource};
-pub use server::{run, ServerError};
+pub use server::{run, run_with_reloads, ServerError};

@@ -1,20 +1,24 @@
 //! `bsproxy`: the daemon. Parses the settings, binds the listeners, serves until SIGINT or
-//! SIGTERM, then shuts down gracefully and exits 0.
+//! SIGTERM, then shuts down gracefully and exits 0. SIGHUP re-reads the settings for new
+//! connections; other signals a supervisor might send are logged, never fatal.
 
 use std::net::SocketAddr;
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 
 use bsproxy_proto::limits::DEFAULT_PORT;
 use bsproxy_server::cli::{Args, Settings};
-use bsproxy_server::{logging, notify, run, DeviceSource};
+use bsproxy_server::{logging, notify, run_with_reloads, Config, DeviceSource};
 use bsproxy_sim::SimRobot;
 use clap::Parser;
 use tokio::net::TcpListener;
+use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 
 fn main() -> ExitCode {
-    let settings = match Settings::resolve(Args::parse()) {
+    let args = Args::parse();
+    let settings = match Settings::resolve(args.clone()) {
         Ok(settings) => settings,
         Err(e) => {
             eprintln!("bsproxy: {e}");
@@ -43,7 +47,7 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    match runtime.block_on(serve(settings)) {
+    match runtime.block_on(serve(args, settings)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             // Once: on stderr, which is also the log unless a file is.
@@ -56,7 +60,7 @@ fn main() -> ExitCode {
     }
 }
 
-async fn serve(mut settings: Settings) -> Result<(), String> {
+async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
     if settings.sim {
         let trace = logging::frames_enabled();
         let robot = SimRobot::start_with(trace, settings.sim_timing)
@@ -99,27 +103,98 @@ async fn serve(mut settings: Settings) -> Result<(), String> {
         tracing::warn!("cannot notify systemd: {e}");
     }
     let shutdown = CancellationToken::new();
-    tokio::spawn(signals(shutdown.clone()));
-    run(listeners, settings.config, shutdown)
+    let (reloads, reloaded) = mpsc::channel(1);
+    let at_start = AtStart {
+        listen: settings.listen.clone(),
+        log_file: settings.log_file.clone(),
+        workers: settings.workers,
+        max_clients: settings.config.max_clients,
+    };
+    tokio::spawn(signals(args, at_start, reloads, shutdown.clone()));
+    run_with_reloads(listeners, settings.config, shutdown, Some(reloaded))
         .await
         .map_err(|e| e.to_string())?;
     tracing::info!("stopped");
     Ok(())
 }
 
-async fn signals(shutdown: CancellationToken) {
+/// Serves the signals until one stops the daemon. A reload that fails to parse keeps the
+/// settings in force: a typo in the file must not take the robot off the network.
+async fn signals(
+    args: Args,
+    at_start: AtStart,
+    reloads: mpsc::Sender<Config>,
+    shutdown: CancellationToken,
+) {
     use tokio::signal::unix::{signal, SignalKind};
-    let (Ok(mut term), Ok(mut int)) = (
+    let (Ok(mut term), Ok(mut int), Ok(mut hup), Ok(mut usr1), Ok(mut usr2), Ok(mut quit)) = (
         signal(SignalKind::terminate()),
         signal(SignalKind::interrupt()),
+        signal(SignalKind::hangup()),
+        signal(SignalKind::user_defined1()),
+        signal(SignalKind::user_defined2()),
+        signal(SignalKind::quit()),
     ) else {
         tracing::error!("cannot install signal handlers; stop with SIGKILL");
         return;
     };
-    tokio::select! {
-        _ = term.recv() => tracing::info!("SIGTERM: shutting down"),
-        _ = int.recv() => tracing::info!("SIGINT: shutting down"),
+    loop {
+        tokio::select! {
+            _ = term.recv() => {
+                tracing::info!("SIGTERM: shutting down");
+                break;
+            }
+            _ = int.recv() => {
+                tracing::info!("SIGINT: shutting down");
+                break;
+            }
+            _ = hup.recv() => reload(&args, &at_start, &reloads).await,
+            _ = usr1.recv() => tracing::info!("SIGUSR1 ignored (SIGHUP reloads, SIGTERM stops)"),
+            _ = usr2.recv() => tracing::info!("SIGUSR2 ignored (SIGHUP reloads, SIGTERM stops)"),
+            _ = quit.recv() => tracing::info!("SIGQUIT ignored (SIGHUP reloads, SIGTERM stops)"),
+        }
     }
     let _ = notify::stopping();
     shutdown.cancel();
+}
+
+/// The settings that a running daemon cannot change: sockets, threads and the log sink.
+struct AtStart {
+    listen: Vec<SocketAddr>,
+    log_file: Option<PathBuf>,
+    workers: Option<usize>,
+    max_clients: usize,
+}
+
+impl AtStart {
+    fn unchangeable(&self, new: &Settings) -> Vec<&'static str> {
+        let checks = [
+            ("listen", self.listen == new.listen),
+            ("log-file", self.log_file == new.log_file),
+            ("workers", self.workers == new.workers),
+            ("max-clients", self.max_clients == new.config.max_clients),
+        ];
+        checks
+            .into_iter()
+            .filter(|(_, same)| !same)
+            .map(|(name, _)| name)
+            .collect()
+    }
+}
+
+async fn reload(args: &Args, at_start: &AtStart, reloads: &mpsc::Sender<Config>) {
+    tracing::info!("SIGHUP: reloading the settings");
+    match Settings::resolve(args.clone()) {
+        Ok(settings) => {
+            let fixed = at_start.unchangeable(&settings);
+            if !fixed.is_empty() {
+                tracing::warn!("{} change only at a restart", fixed.join(", "));
+            }
+            logging::set_level(settings.log_level);
+            if reloads.send(settings.config).await.is_err() {
+                tracing::warn!("the server is stopping; reload dropped");
+            }
+        }
+        Err(e) => tracing::error!("cannot reload, keeping the settings in force: {e}"),
+    }
 }

@@ -22,6 +22,8 @@ use crate::session::Shared;
 const REFUSAL_WRITE: Duration = Duration::from_secs(1);
 /// Turned-away clients being answered at once; past this they are just closed.
 const REFUSALS_IN_FLIGHT: usize = 64;
+/// How long shutdown waits for the requests in service (well under a unit's 15 s stop timeout).
+const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
 /// How long shutdown waits for device threads to close their devices.
 const DEVICE_CLOSE_WAIT: Duration = Duration::from_secs(3);
 /// Accept-error backoff bounds.
@@ -41,6 +43,16 @@ pub async fn run(
     listeners: Vec<TcpListener>,
     config: Config,
     shutdown: CancellationToken,
+) -> Result<(), ServerError> {
+    run_with_reloads(listeners, config, shutdown, None).await
+}
+
+/// [`run`], taking new settings from `reloads` (SIGHUP) for the connections that come after.
+pub async fn run_with_reloads(
+    listeners: Vec<TcpListener>,
+    config: Config,
+    shutdown: CancellationToken,
+    reloads: Option<tokio::sync::mpsc::Receiver<Config>>,
 ) -> Result<(), ServerError> {
     if listeners.is_empty() {
         return Err(ServerError::NoListener);
@@ -62,9 +74,40 @@ pub async fn run(
         };
         tracker.spawn(accept.run());
     }
+    if let Some(mut reloads) = reloads {
+        let shared = Arc::clone(&shared);
+        let shutdown = shutdown.clone();
+        tokio::spawn(async move {
+            loop {
+                let new = tokio::select! {
+                    _ = shutdown.cancelled() => return,
+                    new = reloads.recv() => new,
+                };
+                let Some(new) = new else { return };
+                let changed = shared.reload(new);
+                if changed.is_empty() {
+                    tracing::info!("settings reloaded: nothing changed");
+                } else {
+                    tracing::info!(
+                        "settings reloaded for new connections: {}",
+                        changed.join(", ")
+                    );
+                }
+            }
+        });
+    }
     shutdown.cancelled().await;
     tracker.close();
-    tracker.wait().await;
+    // Requests in service finish; a connection stuck past the grace is left behind.
+    if tokio::time::timeout(SHUTDOWN_GRACE, tracker.wait())
+        .await
+        .is_err()
+    {
+        tracing::warn!(
+            "connections still busy after {} s; stopping anyway",
+            SHUTDOWN_GRACE.as_secs()
+        );
+    }
     // Each failsafe whose controller just went runs its action before the devices close.
     shared.tasks.close();
     if tokio::time::timeout(DEVICE_CLOSE_WAIT, shared.tasks.wait())
@@ -120,7 +163,7 @@ impl Accept {
     }
 
     fn admit(&self, stream: TcpStream, peer: SocketAddr) {
-        if !self.shared.config.allow_from.permits(peer.ip()) {
+        if !self.shared.config().allow_from.permits(peer.ip()) {
             tracing::info!(%peer, "refused: not in --allow-from");
             let text = format!(
                 "this address ({}) may not connect (--allow-from)",

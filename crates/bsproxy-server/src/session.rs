@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::future::Future;
 use std::net::SocketAddr;
 use std::pin::Pin;
-use std::sync::{Arc, Mutex, Weak};
+use std::sync::{Arc, Mutex, RwLock, Weak};
 use std::time::Duration;
 
 use bsproxy_proto::device::brainpack::BrainpackType;
@@ -33,8 +33,8 @@ const MAX_DEVICE_QUEUE: usize = 4096;
 /// What every connection shares.
 #[derive(Debug)]
 pub struct Shared {
-    /// The settings.
-    pub config: Config,
+    /// The settings in force; a reload replaces them for connections that come after.
+    config: RwLock<Arc<Config>>,
     /// The open resources.
     pub registry: Registry,
     /// The version reply, built once.
@@ -62,13 +62,36 @@ impl Shared {
             ),
             failsafes: Mutex::new(HashMap::new()),
             tasks: TaskTracker::new(),
-            config,
+            config: RwLock::new(Arc::new(config)),
         }
     }
 
+    /// The settings in force now.
+    pub fn config(&self) -> Arc<Config> {
+        Arc::clone(&self.config.read().unwrap_or_else(|p| p.into_inner()))
+    }
+
+    /// Puts `new` in force for connections that come after (the devices stay those the
+    /// daemon started with); returns the names of the settings that changed.
+    pub fn reload(&self, mut new: Config) -> Vec<&'static str> {
+        let mut slot = self.config.write().unwrap_or_else(|p| p.into_inner());
+        new.devices = slot.devices.clone();
+        // The client limit sizes the accept loop's permits: it stays until a restart.
+        new.max_clients = slot.max_clients;
+        let changed = slot.changes(&new);
+        *slot = Arc::new(new);
+        changed
+    }
+
     /// The failsafe of the RCB-3 on `tty`, if its name has one configured.
-    fn failsafe(&self, key: &ResourceKey, name: &str, tty: &SerialHandle) -> Option<Arc<Failsafe>> {
-        let config = *self.config.failsafe.get(name)?;
+    fn failsafe(
+        &self,
+        settings: &Config,
+        key: &ResourceKey,
+        name: &str,
+        tty: &SerialHandle,
+    ) -> Option<Arc<Failsafe>> {
+        let config = *settings.failsafe.get(name)?;
         let mut all = self.failsafes.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(existing) = all.get(key).and_then(Weak::upgrade) {
             return Some(existing);
@@ -78,7 +101,7 @@ impl Shared {
             name,
             config,
             tty.clone(),
-            self.config.device_timeout,
+            settings.device_timeout,
             self.tasks.clone(),
         );
         all.insert(key.clone(), Arc::downgrade(&failsafe));
@@ -90,6 +113,8 @@ impl Shared {
 #[derive(Debug)]
 pub struct Session {
     shared: Arc<Shared>,
+    /// The settings in force when the connection came.
+    config: Arc<Config>,
     handles: HandleTable,
     peer: SocketAddr,
     life: Arc<ConnLife>,
@@ -155,9 +180,11 @@ enum Resolved {
 impl Session {
     /// A new connection's session.
     pub fn new(shared: Arc<Shared>, peer: SocketAddr) -> Session {
-        let handles = HandleTable::new(shared.config.max_handles);
+        let config = shared.config();
+        let handles = HandleTable::new(config.max_handles);
         Session {
             shared,
+            config,
             handles,
             peer,
             life: ConnLife::new(peer),
@@ -214,7 +241,7 @@ impl Session {
     }
 
     fn timeout(&self) -> Duration {
-        self.shared.config.device_timeout
+        self.config.device_timeout
     }
 
     fn plan(&mut self, frame: &RequestFrame<'_>) -> Result<Plan, RequestError> {
@@ -304,7 +331,7 @@ impl Session {
             Request::DevCmd { handle, command } => {
                 let open = target(handle)?;
                 if let DeviceCommand::Rcb3(Rcb3Cmd::MoveServo { servo, pos, .. }) = command {
-                    self.shared.config.servo_limits.check(servo, pos)?;
+                    self.config.servo_limits.check(servo, pos)?;
                 }
                 if let (Some(failsafe), DeviceCommand::Rcb3(cmd)) = (&open.failsafe, command) {
                     if commands_the_board(cmd) {
@@ -370,7 +397,7 @@ impl Session {
             }
             Resolved::Tty(key, opener) => {
                 let wanted = LineUse::of(dev_type);
-                let read_timeout = self.shared.config.serial_read_timeout;
+                let read_timeout = self.config.serial_read_timeout;
                 let tty = registry
                     .handle(key.clone(), || {
                         SerialEndpoint::new(name, opener, wanted, read_timeout)
@@ -386,7 +413,7 @@ impl Session {
                 }
                 tty.open_fresh(timeout).await.map_err(failed)?;
                 if wanted == LineUse::Rcb3 {
-                    failsafe = self.shared.failsafe(&key, name, &tty);
+                    failsafe = self.shared.failsafe(&self.config, &key, name, &tty);
                 }
                 Device::Serial(tty)
             }
@@ -407,10 +434,10 @@ impl Session {
 
     /// Where a name leads, under the device policy.
     fn resolve(&self, dev_type: DevType, name: &str) -> Result<Resolved, RequestError> {
-        let policy = &self.shared.config.policy;
+        let policy = &self.config.policy;
         policy.check_name(name)?;
         let class = dev_type.class();
-        match &self.shared.config.devices {
+        match &self.config.devices {
             DeviceSource::Sim(robot) => Ok(resolve_sim(robot, class, dev_type, name)?),
             DeviceSource::Linux => {
                 let path = policy.resolve(name)?;
