@@ -112,6 +112,53 @@ async fn sigterm_finishes_the_request_in_flight_and_exits_0() {
     assert!(status.success(), "exit status {status:?}");
 }
 
+/// Three clients each with 16 serial reads queued on one silent tty hold about 72 s of work:
+/// SIGTERM answers what is in service and exits 0 inside the unit's `TimeoutStopSec=15s`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_under_pipelined_serial_reads_exits_inside_the_stop_timeout() {
+    const STOP_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(15);
+    // A device timeout past the whole queue, so only the shutdown grace can bound the stop.
+    let mut daemon = Daemon::start(&[
+        "--log-level",
+        "6",
+        "--serial-read-timeout-ms",
+        "1500",
+        "--device-timeout-ms",
+        "60000",
+    ]);
+    let mut clients = Vec::new();
+    for _ in 0..3 {
+        let mut c = Conn::connect(daemon.addr).await;
+        let open = c
+            .exchange(&hex("6f 00 0c 06 2f 64 65 76 2f 74 74 79 53 30 00"))
+            .await;
+        assert_eq!(&open[..4], &hex("6f 00 50 01")[..]);
+        clients.push(c);
+    }
+    for c in &mut clients {
+        for tid in 1..=16u8 {
+            c.send_raw(&[0x72, tid, 0x02, 0x00, 0x0a]).await;
+        }
+    }
+    assert!(
+        daemon.wait_for_line("rx 72").is_some(),
+        "a read is in service"
+    );
+    daemon.terminate();
+    let stopping = std::time::Instant::now();
+    let status = tokio::time::timeout(
+        STOP_TIMEOUT,
+        tokio::task::spawn_blocking(move || daemon.child.wait()),
+    )
+    .await
+    .expect("the daemon outlived the unit's stop timeout")
+    .unwrap()
+    .unwrap();
+    assert!(status.success(), "exit status {status:?}");
+    eprintln!("stopped in {:?}", stopping.elapsed());
+    drop(clients);
+}
+
 /// SIGHUP re-reads the file for new connections; a broken file keeps what is in force, and
 /// signals a supervisor may send by mistake do not stop the daemon.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -123,6 +123,7 @@ where
         timeout: config.write_timeout,
         peer,
     };
+    let abandon = shared.abandon.clone();
     let mut session = Session::new(Arc::clone(&shared), peer);
     // Answers under way, in request order: the first is written as soon as it is ready.
     let mut answers: FuturesOrdered<Answer> = FuturesOrdered::new();
@@ -130,6 +131,7 @@ where
         tokio::select! {
             // Answers first: a full pipeline drains before more is read.
             biased;
+            _ = abandon.cancelled() => break Ending::Shutdown,
             Some(response) = answers.next(), if !answers.is_empty() => {
                 if let Err(ending) = writer.send(&response).await {
                     break ending;

@@ -104,9 +104,11 @@ pub async fn run_with_reloads(
         .is_err()
     {
         tracing::warn!(
-            "connections still busy after {} s; stopping anyway",
+            "connections still busy after {} s; dropping what they wait for",
             SHUTDOWN_GRACE.as_secs()
         );
+        shared.abandon.cancel();
+        let _ = tokio::time::timeout(DEVICE_CLOSE_WAIT, tracker.wait()).await;
     }
     // Each failsafe whose controller just went runs its action before the devices close.
     shared.tasks.close();

@@ -16,6 +16,7 @@ use bsproxy_proto::{
     Reply, Request, RequestFrame, Response,
 };
 use bsproxy_sim::SimRobot;
+use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
 use crate::config::{Config, DeviceSource};
@@ -43,6 +44,9 @@ pub struct Shared {
     failsafes: Mutex<HashMap<ResourceKey, Weak<Failsafe>>>,
     /// Failsafe watches: shutdown waits for them, so a stopping daemon stops the robot.
     pub tasks: TaskTracker,
+    /// Cancelled when shutdown's grace is over: connections drop the answers they still wait
+    /// for, so their queued device work is skipped and the devices can close.
+    pub abandon: CancellationToken,
 }
 
 impl Shared {
@@ -62,6 +66,7 @@ impl Shared {
             ),
             failsafes: Mutex::new(HashMap::new()),
             tasks: TaskTracker::new(),
+            abandon: CancellationToken::new(),
             config: RwLock::new(Arc::new(config)),
         }
     }
