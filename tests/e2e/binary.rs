@@ -264,7 +264,15 @@ async fn workers_sets_the_number_of_network_threads() {
         let mut c = Conn::connect(daemon.addr).await;
         let echo = c.exchange(&hex("62 07 01 5a")).await;
         assert_eq!(echo, hex("62 07 50 01 5a"), "{args:?}");
-        assert_eq!(threads_named(&daemon, "bsproxy-net"), expected, "{args:?}");
+        // A worker takes its name once it first runs, which on a loaded machine can be after
+        // the first answer: wait for the count to settle, up to the answer wait.
+        let deadline = std::time::Instant::now() + bsproxy_e2e::ANSWER_WAIT;
+        let mut named = threads_named(&daemon, "bsproxy-net");
+        while named != expected && std::time::Instant::now() < deadline {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+            named = threads_named(&daemon, "bsproxy-net");
+        }
+        assert_eq!(named, expected, "{args:?}");
     }
 }
 
