@@ -213,7 +213,8 @@ async fn sighup_reloads_the_settings_for_new_connections() {
 /// shares, and seen in what it writes.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn log_sets_the_runtime_level_and_clamps_above_6() {
-    let daemon = Daemon::start(&["--log-level", "3"]);
+    // Frame dumps for a client are the operator's choice: allowed here.
+    let daemon = Daemon::start(&["--log-level", "3", "--client-log-max", "6"]);
     let mut c = Conn::connect(daemon.addr).await;
     assert_eq!(c.exchange(&hex("6c 01 01 04")).await, hex("6c 01 50 01 04"));
     // Above 6 is clamped to 6, and 6 dumps every frame.
@@ -223,20 +224,32 @@ async fn log_sets_the_runtime_level_and_clamps_above_6() {
         daemon.wait_for_line("rx 76 03 00").is_some(),
         "level 6 dumps the frames"
     );
-    // Back to 1 (errors only): a new connection is no longer logged.
+    // Down to 1 (errors only): the audit trail stays at the operator's level 3.
     assert_eq!(c.exchange(&hex("6c 04 01 01")).await, hex("6c 04 50 01 01"));
     daemon.skip_lines();
     let mut other = Conn::connect(daemon.addr).await;
-    other.exchange(&hex("76 00 00")).await;
-    drop(other);
-    // Back at 6, a frame dump marks the end: nothing of level 3 came before it.
-    assert_eq!(c.exchange(&hex("6c 05 01 06")).await, hex("6c 05 50 01 06"));
-    c.exchange(&hex("76 06 00")).await;
-    let lines = daemon.lines_until("rx 76 06 00").expect("level 6 again");
+    other
+        .exchange(&hex("6f 00 0c 06 2f 64 65 76 2f 74 74 79 53 30 00"))
+        .await;
     assert!(
-        !lines.iter().any(|l| l.contains(": connected")),
-        "a connection was logged at level 1: {lines:?}"
+        daemon.wait_for_line("opened").is_some(),
+        "a client at level 1 silenced the audit trail"
     );
+}
+
+/// What a client's Log request can turn on is capped by `--client-log-max` (5 unless set); the
+/// answer is the level in force, as SPEC §4 has it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_clients_log_level_is_capped_by_the_operator() {
+    let daemon = Daemon::start(&[]);
+    let mut c = Conn::connect(daemon.addr).await;
+    assert_eq!(c.exchange(&hex("6c 01 01 06")).await, hex("6c 01 50 01 05"));
+    let daemon = Daemon::start(&["--client-log-max", "diag1"]);
+    let mut c = Conn::connect(daemon.addr).await;
+    assert_eq!(c.exchange(&hex("6c 01 01 04")).await, hex("6c 01 50 01 02"));
+    assert!(daemon
+        .wait_for_line("log level set")
+        .is_some_and(|l| l.contains("asked=4")));
 }
 
 /// The daemon's threads named `name`, from /proc.

@@ -176,8 +176,12 @@ impl LogLevel {
     pub const MAX: LogLevel = LogLevel(6);
 
     /// The level, with values above 6 clamped to 6 as the spec requires.
-    pub fn clamped(value: u8) -> LogLevel {
-        LogLevel(value.min(Self::MAX.0))
+    pub const fn clamped(value: u8) -> LogLevel {
+        LogLevel(if value < Self::MAX.0 {
+            value
+        } else {
+            Self::MAX.0
+        })
     }
 
     /// The level, if it is 0..6.

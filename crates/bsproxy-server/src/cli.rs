@@ -61,6 +61,11 @@ pub struct Args {
     /// [default: 3 (diag2)]
     #[arg(long, value_name = "LEVEL", value_parser = parse_level)]
     pub log_level: Option<LogLevel>,
+    /// The highest level a client's Log request may set (same values); the audit trail of
+    /// connections, refusals, opens and closes stays at --log-level whatever a client sets.
+    /// [default: 5 (diag4): frame dumps are the operator's choice]
+    #[arg(long, value_name = "LEVEL", value_parser = parse_level)]
+    pub client_log_max: Option<LogLevel>,
     /// Log to this file (appended). [default: stderr]
     #[arg(long, value_name = "PATH")]
     pub log_file: Option<PathBuf>,
@@ -145,6 +150,7 @@ struct FileConfig {
     allow_device: Option<Vec<String>>,
     allow_from: Option<Vec<String>>,
     log_level: Option<FileLevel>,
+    client_log_max: Option<FileLevel>,
     log_file: Option<PathBuf>,
     frame_timeout: Option<f64>,
     idle_timeout: Option<f64>,
@@ -358,17 +364,24 @@ impl Settings {
                 .parse()
                 .map_err(|_| SettingsError::Invalid("bad default listen address".into()))?]
         };
-        let log_level = match (args.log_level, file.log_level) {
-            (Some(level), _) => level,
-            (None, Some(FileLevel::Number(n))) => {
-                LogLevel::new(n).map_err(|e| in_file(format!("log-level: {e}")))?
-            }
-            (None, Some(FileLevel::Name(name))) => {
-                parse_level(&name).map_err(|e| in_file(format!("log-level: {e}")))?
-            }
-            (None, None) => LogLevel::clamped(DEFAULT_LEVEL),
+        let level = |flag: Option<LogLevel>, in_toml: Option<FileLevel>, key: &str| {
+            Ok(match (flag, in_toml) {
+                (Some(level), _) => Some(level),
+                (None, Some(FileLevel::Number(n))) => {
+                    Some(LogLevel::new(n).map_err(|e| in_file(format!("{key}: {e}")))?)
+                }
+                (None, Some(FileLevel::Name(name))) => {
+                    Some(parse_level(&name).map_err(|e| in_file(format!("{key}: {e}")))?)
+                }
+                (None, None) => None,
+            })
         };
+        let log_level = level(args.log_level, file.log_level, "log-level")?
+            .unwrap_or(LogLevel::clamped(DEFAULT_LEVEL));
         let mut config = Config::new(DeviceSource::Linux);
+        if let Some(cap) = level(args.client_log_max, file.client_log_max, "client-log-max")? {
+            config.client_log_max = cap;
+        }
         if let Some(v) = pick(args.max_clients, file.max_clients, path) {
             config.max_clients = in_range("max-clients", v, &ranges::MAX_CLIENTS)?;
         }

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use bsproxy_proto::device::servo_limits::ServoLimits;
+use bsproxy_proto::LogLevel;
 use bsproxy_sim::SimRobot;
 
 use crate::access::AllowFrom;
@@ -14,6 +15,8 @@ use crate::policy::DevicePolicy;
 
 /// Default `--max-clients`.
 pub const DEFAULT_MAX_CLIENTS: usize = 16;
+/// Default `--client-log-max`: a client may turn on trace, never the frame dumps.
+pub const DEFAULT_CLIENT_LOG_MAX: LogLevel = LogLevel::clamped(5);
 /// Default `--max-handles` per client.
 pub const DEFAULT_MAX_HANDLES: usize = 32;
 /// Default time a partial frame may stall before the peer is cut off.
@@ -54,6 +57,8 @@ pub struct Config {
     pub policy: DevicePolicy,
     /// Who may connect.
     pub allow_from: AllowFrom,
+    /// The highest level a client's Log request may set.
+    pub client_log_max: LogLevel,
     /// How long a partial frame may stall.
     pub frame_timeout: Duration,
     /// How long a connection may sit idle between requests (`None`: forever).
@@ -87,6 +92,7 @@ impl Config {
             self.policy.patterns() == new.policy.patterns(),
         );
         check("allow-from", self.allow_from == new.allow_from);
+        check("client-log-max", self.client_log_max == new.client_log_max);
         check("frame-timeout", self.frame_timeout == new.frame_timeout);
         check("idle-timeout", self.idle_timeout == new.idle_timeout);
         check(
@@ -109,6 +115,7 @@ impl Config {
             max_handles: DEFAULT_MAX_HANDLES,
             policy: DevicePolicy::default_policy(),
             allow_from: AllowFrom::default(),
+            client_log_max: DEFAULT_CLIENT_LOG_MAX,
             frame_timeout: DEFAULT_FRAME_TIMEOUT,
             idle_timeout: None,
             write_timeout: DEFAULT_WRITE_TIMEOUT,

@@ -1,6 +1,8 @@
 //! The runtime diagnostics level of SPEC §4, driving tracing: 0 off, 1 error, 2 warn (diag1),
 //! 3 info (diag2, the default: connects, opens, closes), 4 debug, 5 trace, 6 trace plus a hex
-//! dump of every frame. A Log request changes it while the daemon runs.
+//! dump of every frame. A Log request changes it while the daemon runs, up to the operator's
+//! cap; the audit trail (connections, refusals, opens, closes) follows the operator's level
+//! alone, so no client can silence it.
 
 use std::fs::OpenOptions;
 use std::io::{self, IsTerminal};
@@ -16,14 +18,25 @@ use tracing_subscriber::prelude::*;
 
 /// The tracing target of the per-frame hex dumps, shown only at level 6.
 pub const FRAMES_TARGET: &str = "bsproxy::frames";
+/// The tracing target of the audit trail: shown at the operator's level whatever a client set.
+pub const AUDIT_TARGET: &str = "bsproxy::audit";
 /// The level a daemon starts at unless told otherwise.
 pub const DEFAULT_LEVEL: u8 = 3;
 
 static LEVEL: AtomicU8 = AtomicU8::new(DEFAULT_LEVEL);
+static OPERATOR_LEVEL: AtomicU8 = AtomicU8::new(DEFAULT_LEVEL);
 
-/// Sets the level in force.
+/// Sets the level in force as the operator's (the command line, the file, a reload).
 pub fn set_level(level: LogLevel) {
+    OPERATOR_LEVEL.store(level.get(), Ordering::Relaxed);
     LEVEL.store(level.get(), Ordering::Relaxed);
+}
+
+/// Sets the level in force for a client's Log request, at most `cap`; returns it.
+pub fn set_client_level(asked: LogLevel, cap: LogLevel) -> LogLevel {
+    let level = asked.min(cap);
+    LEVEL.store(level.get(), Ordering::Relaxed);
+    level
 }
 
 /// The level in force.
@@ -37,7 +50,10 @@ pub fn frames_enabled() -> bool {
 }
 
 fn enabled(meta: &Metadata<'_>) -> bool {
-    let level = LEVEL.load(Ordering::Relaxed);
+    let mut level = LEVEL.load(Ordering::Relaxed);
+    if meta.target() == AUDIT_TARGET {
+        level = level.max(OPERATOR_LEVEL.load(Ordering::Relaxed));
+    }
     if meta.target() == FRAMES_TARGET {
         return level >= LogLevel::MAX.get();
     }

@@ -16,6 +16,7 @@ use tokio_util::task::TaskTracker;
 
 use crate::config::Config;
 use crate::connection;
+use crate::logging::AUDIT_TARGET;
 use crate::session::Shared;
 
 /// How long a turned-away client gets to take its error frame.
@@ -166,7 +167,7 @@ impl Accept {
 
     fn admit(&self, stream: TcpStream, peer: SocketAddr) {
         if !self.shared.config().allow_from.permits(peer.ip()) {
-            tracing::info!(%peer, "refused: not in --allow-from");
+            tracing::info!(target: AUDIT_TARGET, %peer, "refused: not in --allow-from");
             let text = format!(
                 "this address ({}) may not connect (--allow-from)",
                 peer.ip()
@@ -179,19 +180,19 @@ impl Accept {
                 let shared = Arc::clone(&self.shared);
                 let shutdown = self.shutdown.clone();
                 self.tracker.spawn(async move {
-                    tracing::info!(%peer, "connected");
+                    tracing::info!(target: AUDIT_TARGET, %peer, "connected");
                     // Responses are small and latency matters: no Nagle delay.
                     let _ = stream.set_nodelay(true);
                     keepalive(&stream);
                     let (reader, writer) = stream.into_split();
                     let ending = connection::serve(reader, writer, peer, shared, shutdown).await;
-                    tracing::info!(%peer, "disconnected: {ending}");
+                    tracing::info!(target: AUDIT_TARGET, %peer, "disconnected: {ending}");
                     drop(permit);
                 });
             }
             Err(_) => {
                 let max = self.max_clients;
-                tracing::info!(%peer, "refused: client limit {max} reached");
+                tracing::info!(target: AUDIT_TARGET, %peer, "refused: client limit {max} reached");
                 let text = format!("server is full: {max} clients connected (--max-clients {max})");
                 self.turn_away(stream, text);
             }

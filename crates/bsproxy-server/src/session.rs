@@ -26,7 +26,8 @@ use crate::device::{Registry, ResourceKey, SerialHandle};
 use crate::error::{RequestError, SimNameError};
 use crate::failsafe::{ConnLife, Failsafe};
 use crate::handles::{Device, HandleTable, OpenHandle};
-use crate::{logging, version};
+use crate::logging::{self, AUDIT_TARGET};
+use crate::version;
 
 /// The most jobs a device's queue holds.
 const MAX_DEVICE_QUEUE: usize = 4096;
@@ -230,7 +231,7 @@ impl Session {
         match self.open(dev_type, addr, name.as_str()).await {
             Ok(handle) => Response::pass(tid, Reply::Opened(handle)),
             Err(e) => {
-                tracing::info!(peer = %self.peer, device = %name, %dev_type, error = %e, "open refused");
+                tracing::info!(target: AUDIT_TARGET, peer = %self.peer, device = %name, %dev_type, error = %e, "open refused");
                 Response::fail(MsgId::DevOpen, tid, &e.to_string())
             }
         }
@@ -257,9 +258,9 @@ impl Session {
         let target = |handle| open.ok_or(RequestError::HandleNotOpen(handle));
         Ok(match request {
             Request::Log { level } => {
-                logging::set_level(level);
-                tracing::info!(peer = %self.peer, level = %level, "log level set");
-                Plan::Now(Reply::Log(logging::level()))
+                let set = logging::set_client_level(level, self.config.client_log_max);
+                tracing::info!(target: AUDIT_TARGET, peer = %self.peer, asked = %level, level = %set, "log level set");
+                Plan::Now(Reply::Log(set))
             }
             Request::Version => Plan::Now(Reply::Version(self.shared.version.clone())),
             Request::Loopback { data } => Plan::Now(Reply::Loopback(data)),
@@ -279,7 +280,7 @@ impl Session {
                     .handles
                     .remove(handle)
                     .ok_or(RequestError::HandleNotOpen(handle))?;
-                tracing::info!(peer = %self.peer, %handle, device = %open.name, "closed");
+                tracing::info!(target: AUDIT_TARGET, peer = %self.peer, %handle, device = %open.name, "closed");
                 Plan::Now(Reply::Closed(handle))
             }
             Request::DevRead { handle, addr, rlen } => match &target(handle)?.device {
@@ -433,7 +434,7 @@ impl Session {
             .handles
             .insert(open)
             .map_err(|_| no_handle(&self.handles))?;
-        tracing::info!(peer = %self.peer, %handle, device = name, dev_type = %dev_type, "opened");
+        tracing::info!(target: AUDIT_TARGET, peer = %self.peer, %handle, device = name, dev_type = %dev_type, "opened");
         Ok(handle)
     }
 
