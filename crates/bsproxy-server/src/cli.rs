@@ -678,7 +678,9 @@ mod tests {
             std::fs::remove_file(&path).unwrap();
             let s = s.unwrap_or_else(|e| panic!("{name}: {e}"));
             assert_eq!(s.config.max_clients, 16, "{name}");
-            assert_eq!(s.listen, vec!["0.0.0.0:9195".parse().unwrap()], "{name}");
+            // Shipped safe: plain only on this machine until the operator opens it.
+            assert!(s.listen.iter().all(|a| a.ip().is_loopback()), "{name}");
+            assert_eq!(s.config.client_log_max, LogLevel::clamped(5), "{name}");
             if name == "all" {
                 assert_eq!(s.workers, Some(1));
                 assert_eq!(s.config.idle_timeout, Some(Duration::from_secs(300)));
