@@ -237,6 +237,24 @@ async fn log_sets_the_runtime_level_and_clamps_above_6() {
     );
 }
 
+/// The log takes at most `--log-rate` lines a second, whatever a client provokes, and says
+/// how many it dropped.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_log_grows_no_faster_than_its_rate() {
+    let daemon = Daemon::start(&["--log-level", "diag3", "--log-rate", "10"]);
+    let mut c = Conn::connect(daemon.addr).await;
+    // Each read on a handle never opened is a debug line.
+    for tid in 0..=255u8 {
+        let answer = c.exchange(&[0x72, tid, 0x02, 0x05, 0x0a]).await;
+        assert_eq!(answer[2], b'F');
+    }
+    let line = daemon.wait_for_line("log lines dropped");
+    assert!(
+        line.as_deref().is_some_and(|l| l.contains("--log-rate 10")),
+        "the drop is reported: {line:?}"
+    );
+}
+
 /// What a client's Log request can turn on is capped by `--client-log-max` (5 unless set); the
 /// answer is the level in force, as SPEC §4 has it.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

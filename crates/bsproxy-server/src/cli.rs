@@ -15,6 +15,7 @@ use serde::Deserialize;
 use crate::access::AllowFrom;
 use crate::config::{Config, DeviceSource};
 use crate::failsafe::{Action, FailsafeConfig};
+use crate::log_budget::DEFAULT_LOG_RATE;
 use crate::logging::DEFAULT_LEVEL;
 use crate::policy::{DevicePolicy, DEFAULT_ALLOW};
 
@@ -66,6 +67,10 @@ pub struct Args {
     /// [default: 5 (diag4): frame dumps are the operator's choice]
     #[arg(long, value_name = "LEVEL", value_parser = parse_level)]
     pub client_log_max: Option<LogLevel>,
+    /// Log lines a second, 10..1000000, past which lines are dropped and counted (the audit
+    /// trail is never dropped). [default: 1000]
+    #[arg(long, value_name = "LINES")]
+    pub log_rate: Option<u32>,
     /// Log to this file (appended). [default: stderr]
     #[arg(long, value_name = "PATH")]
     pub log_file: Option<PathBuf>,
@@ -107,6 +112,8 @@ pub mod ranges {
     pub const DEVICE_TIMEOUT_MS: RangeInclusive<u64> = 10..=60_000;
     /// `--serial-read-timeout-ms`.
     pub const SERIAL_READ_TIMEOUT_MS: RangeInclusive<u64> = 0..=10_000;
+    /// `--log-rate`, lines a second.
+    pub const LOG_RATE: RangeInclusive<u32> = 10..=1_000_000;
     /// `--workers`.
     pub const WORKERS: RangeInclusive<usize> = 1..=256;
     /// `--sim-i2c-clock`, Hz: slow-mode I2C to high speed.
@@ -151,6 +158,7 @@ struct FileConfig {
     allow_from: Option<Vec<String>>,
     log_level: Option<FileLevel>,
     client_log_max: Option<FileLevel>,
+    log_rate: Option<u32>,
     log_file: Option<PathBuf>,
     frame_timeout: Option<f64>,
     idle_timeout: Option<f64>,
@@ -241,6 +249,8 @@ pub struct Settings {
     pub sim_timing: SimTiming,
     /// The log level at start.
     pub log_level: LogLevel,
+    /// Log lines a second.
+    pub log_rate: u32,
     /// The log file, if any.
     pub log_file: Option<PathBuf>,
     /// Network threads, if not one per core.
@@ -443,6 +453,10 @@ impl Settings {
         let workers = pick(args.workers, file.workers, path)
             .map(|v| in_range("workers", v, &ranges::WORKERS))
             .transpose()?;
+        let log_rate = pick(args.log_rate, file.log_rate, path)
+            .map(|v| in_range("log-rate", v, &ranges::LOG_RATE))
+            .transpose()?
+            .unwrap_or(DEFAULT_LOG_RATE);
         if let Some(overrides) = &file.servo_limits {
             config.servo_limits = servo_limits(overrides).map_err(|e| in_file(e.to_string()))?;
         }
@@ -455,6 +469,7 @@ impl Settings {
             sim: args.sim || file.sim.unwrap_or(false),
             sim_timing,
             log_level,
+            log_rate,
             log_file: args.log_file.or(file.log_file),
             workers,
             config,

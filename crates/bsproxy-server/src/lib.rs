@@ -22,6 +22,7 @@ pub mod device;
 pub mod error;
 pub mod failsafe;
 pub mod handles;
+pub mod log_budget;
 pub mod logging;
 pub mod notify;
 pub mod policy;

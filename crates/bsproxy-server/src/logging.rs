@@ -11,6 +11,8 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::Mutex;
 
 use bsproxy_proto::LogLevel;
+
+use crate::log_budget;
 use tracing::subscriber::Interest;
 use tracing::{Level, Metadata};
 use tracing_subscriber::layer::{Context, Filter};
@@ -74,7 +76,8 @@ struct RuntimeLevel;
 
 impl<S> Filter<S> for RuntimeLevel {
     fn enabled(&self, meta: &Metadata<'_>, _: &Context<'_, S>) -> bool {
-        enabled(meta)
+        // The audit trail is never dropped; everything else shares the budget.
+        enabled(meta) && (meta.target() == AUDIT_TARGET || !meta.is_event() || log_budget::take())
     }
 
     fn callsite_enabled(&self, _: &'static Metadata<'static>) -> Interest {

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use bsproxy_proto::limits::DEFAULT_PORT;
 use bsproxy_server::cli::{Args, Settings};
-use bsproxy_server::{logging, notify, run_with_reloads, Config, DeviceSource};
+use bsproxy_server::{log_budget, logging, notify, run_with_reloads, Config, DeviceSource};
 use bsproxy_sim::SimRobot;
 use clap::Parser;
 use tokio::net::TcpListener;
@@ -26,6 +26,7 @@ fn main() -> ExitCode {
         }
     };
     logging::set_level(settings.log_level);
+    log_budget::set_rate(settings.log_rate);
     if let Err(e) = logging::init(settings.log_file.as_deref()) {
         let to = settings
             .log_file
@@ -111,11 +112,28 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
         max_clients: settings.config.max_clients,
     };
     tokio::spawn(signals(args, at_start, reloads, shutdown.clone()));
+    tokio::spawn(report_dropped_lines());
     run_with_reloads(listeners, settings.config, shutdown, Some(reloaded))
         .await
         .map_err(|e| e.to_string())?;
     tracing::info!("stopped");
     Ok(())
+}
+
+/// Once a second, the count of log lines the budget dropped: the log says when it is not whole.
+async fn report_dropped_lines() {
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+    loop {
+        tick.tick().await;
+        let dropped = log_budget::take_dropped();
+        if dropped > 0 {
+            tracing::warn!(
+                target: logging::AUDIT_TARGET,
+                "{dropped} log lines dropped in the last second (--log-rate {})",
+                log_budget::rate()
+            );
+        }
+    }
 }
 
 /// Serves the signals until one stops the daemon. A reload that fails to parse keeps the
@@ -191,6 +209,7 @@ async fn reload(args: &Args, at_start: &AtStart, reloads: &mpsc::Sender<Config>)
                 tracing::warn!("{} change only at a restart", fixed.join(", "));
             }
             logging::set_level(settings.log_level);
+            log_budget::set_rate(settings.log_rate);
             if reloads.send(settings.config).await.is_err() {
                 tracing::warn!("the server is stopping; reload dropped");
             }
