@@ -36,6 +36,17 @@ fn stdout(out: &Output) -> String {
     String::from_utf8(out.stdout.clone()).unwrap()
 }
 
+/// Asserts the command succeeded and printed `text`, showing everything it said if not.
+fn assert_says(out: &Output, text: &str) {
+    let said = stdout(out);
+    assert!(
+        out.status.success() && said.contains(text),
+        "expected {text:?}; {}; stdout {said:?}; stderr {:?}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 #[test]
 fn help_lists_every_command() {
     let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
@@ -137,8 +148,8 @@ fn rcb3_positions_and_moves() {
             "servo 4 at {degrees}, not -12.5"
         );
     }
-    assert!(stdout(&d.cli(&["rcb3", "positions"])).contains("servo  4:"));
-    assert!(stdout(&d.cli(&["rcb3", "positions", "--raw"])).contains("servo  0: "));
+    assert_says(&d.cli(&["rcb3", "positions"]), "servo  4:");
+    assert_says(&d.cli(&["rcb3", "positions", "--raw"]), "servo  0: ");
     assert_eq!(d.json(&["rcb3", "play", "3"])["ok"], true);
     assert_eq!(d.json(&["rcb3", "stop"])["ok"], true);
     assert!(d.json(&["rcb3", "version"])["version"]
