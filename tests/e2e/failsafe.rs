@@ -59,6 +59,20 @@ async fn stopped_at(observer: &mut Conn, h: Handle) -> (Instant, u16) {
     }
 }
 
+/// A new client with the RCB-3 open.
+async fn on_the_board(server: &Server) -> (Conn, Handle) {
+    let mut client = server.connect().await;
+    let handle = client.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    (client, handle)
+}
+
+/// A new client that has started the slow move, and so holds the failsafe's lease.
+async fn commanding(server: &Server) -> (Conn, Handle) {
+    let (mut client, handle) = on_the_board(server).await;
+    client.pass(&rcb3(handle, slow_move())).await;
+    (client, handle)
+}
+
 /// Waits until the servo is seen moving.
 async fn moving(observer: &mut Conn, h: Handle) {
     let first = position(observer, h).await;
@@ -71,11 +85,8 @@ async fn moving(observer: &mut Conn, h: Handle) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_controller_reset_mid_move_stops_the_servos() {
     let server = with_failsafe().await;
-    let mut observer = server.connect().await;
-    let o = observer.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    let mut controller = server.connect().await;
-    let c = controller.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    controller.pass(&rcb3(c, slow_move())).await;
+    let (mut observer, o) = on_the_board(&server).await;
+    let (controller, _) = commanding(&server).await;
     moving(&mut observer, o).await;
     // The controller's link breaks: a reset, not a goodbye.
     controller.stream.set_zero_linger().unwrap();
@@ -94,11 +105,8 @@ async fn a_controller_reset_mid_move_stops_the_servos() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_silent_controller_is_stopped_after_the_timeout() {
     let server = with_failsafe().await;
-    let mut observer = server.connect().await;
-    let o = observer.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    let mut controller = server.connect().await;
-    let c = controller.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    controller.pass(&rcb3(c, slow_move())).await;
+    let (mut observer, o) = on_the_board(&server).await;
+    let (mut controller, c) = commanding(&server).await;
     let last_word = Instant::now();
     let (at, pos) = stopped_at(&mut observer, o).await;
     assert!(pos < TARGET, "stopped short of the target: {pos}");
@@ -121,11 +129,8 @@ async fn a_silent_controller_is_stopped_after_the_timeout() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn without_a_failsafe_the_move_plays_on() {
     let server = Server::start().await;
-    let mut observer = server.connect().await;
-    let o = observer.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    let mut controller = server.connect().await;
-    let c = controller.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    controller.pass(&rcb3(c, slow_move())).await;
+    let (mut observer, o) = on_the_board(&server).await;
+    let (controller, _) = commanding(&server).await;
     moving(&mut observer, o).await;
     controller.stream.set_zero_linger().unwrap();
     drop(controller);
@@ -140,13 +145,9 @@ async fn without_a_failsafe_the_move_plays_on() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn another_client_takes_the_lease_by_commanding() {
     let server = with_failsafe().await;
-    let mut first = server.connect().await;
-    let f = first.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    first.pass(&rcb3(f, slow_move())).await;
+    let (first, _) = commanding(&server).await;
     // The second client commands the board: the lease is its now.
-    let mut second = server.connect().await;
-    let s = second.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    second.pass(&rcb3(s, slow_move())).await;
+    let (mut second, s) = commanding(&server).await;
     // The first goes away: it no longer holds the lease, so nothing stops; the second keeps
     // talking, so its lease holds, and the servo arrives.
     drop(first);
