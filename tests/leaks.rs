@@ -51,7 +51,13 @@ const WORKERS: usize = 8;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ten_thousand_connect_disconnect_cycles_leak_nothing() {
-    let server = Server::start_with(|c| c.max_clients = 64).await;
+    // Eight workers on one address, each reconnecting before the server has seen its last
+    // connection end: more than the default per-address limit at moments.
+    let server = Server::start_with(|c| {
+        c.max_clients = 64;
+        c.max_per_address = 64;
+    })
+    .await;
     // Warm up: every kind of resource opened once, so lazily created pools exist already.
     {
         let mut c = server.connect().await;

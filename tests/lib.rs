@@ -266,6 +266,15 @@ impl Conn {
         Conn { stream, tid: 0 }
     }
 
+    /// Connects from `local` (127.0.0.2 and up are distinct peers on this machine).
+    pub async fn connect_from(addr: SocketAddr, local: std::net::IpAddr) -> Conn {
+        let socket = tokio::net::TcpSocket::new_v4().unwrap();
+        socket.bind(SocketAddr::new(local, 0)).unwrap();
+        let stream = socket.connect(addr).await.unwrap();
+        stream.set_nodelay(true).unwrap();
+        Conn { stream, tid: 0 }
+    }
+
     /// Sends bytes as they are.
     pub async fn send_raw(&mut self, bytes: &[u8]) {
         self.stream.write_all(bytes).await.unwrap();

@@ -83,7 +83,11 @@ async fn soak_mixed_traffic_from_64_clients() {
         .and_then(|m| m.parse().ok())
         .unwrap_or(2.0);
     let total = Duration::from_secs_f64(minutes * 60.0);
-    let server = Server::start_with(|c| c.max_clients = CLIENTS + 4).await;
+    let server = Server::start_with(|c| {
+        c.max_clients = CLIENTS + 4;
+        c.max_per_address = CLIENTS + 4;
+    })
+    .await;
     let start = Instant::now();
     let until = start + total;
     let done = Arc::new(AtomicU64::new(0));

@@ -18,6 +18,7 @@ use crate::failsafe::{Action, FailsafeConfig};
 use crate::log_budget::DEFAULT_LOG_RATE;
 use crate::logging::DEFAULT_LEVEL;
 use crate::policy::{DevicePolicy, DEFAULT_ALLOW};
+use crate::role::ControlFrom;
 
 /// The default listen address: local only.
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:9195";
@@ -58,6 +59,18 @@ pub struct Args {
     /// [default: anyone who can reach the listen address]
     #[arg(long, value_name = "CIDR", value_parser = parse_net)]
     pub allow_from: Vec<IpNet>,
+    /// A network whose clients on the plain listener control (move, write, calibrate, set
+    /// lines and the log level); every other client observes (reads only). Repeat for several.
+    /// [default: 127.0.0.0/8 and ::1, the robot itself]
+    #[arg(long, value_name = "CIDR", value_parser = parse_net)]
+    pub control_from: Vec<IpNet>,
+    /// Of the --max-clients slots, how many only a control client may take, 0..max-clients-1.
+    /// [default: 4]
+    #[arg(long, value_name = "N")]
+    pub reserved_control: Option<usize>,
+    /// Connections one address may hold, 1..4096. [default: 8]
+    #[arg(long, value_name = "N")]
+    pub max_per_address: Option<usize>,
     /// Diagnostics level: 0..6 or off, error, diag1..diag5; 6 hex-dumps every frame.
     /// [default: 3 (diag2)]
     #[arg(long, value_name = "LEVEL", value_parser = parse_level)]
@@ -102,6 +115,10 @@ pub mod ranges {
 
     /// `--max-clients`.
     pub const MAX_CLIENTS: RangeInclusive<usize> = 1..=4096;
+    /// `--reserved-control` (and below `--max-clients`).
+    pub const RESERVED_CONTROL: RangeInclusive<usize> = 0..=4095;
+    /// `--max-per-address`.
+    pub const MAX_PER_ADDRESS: RangeInclusive<usize> = 1..=4096;
     /// `--max-handles`: a handle is one byte.
     pub const MAX_HANDLES: RangeInclusive<usize> = 1..=256;
     /// `--frame-timeout`, seconds.
@@ -156,6 +173,9 @@ struct FileConfig {
     max_handles: Option<usize>,
     allow_device: Option<Vec<String>>,
     allow_from: Option<Vec<String>>,
+    control_from: Option<Vec<String>>,
+    reserved_control: Option<usize>,
+    max_per_address: Option<usize>,
     log_level: Option<FileLevel>,
     client_log_max: Option<FileLevel>,
     log_rate: Option<u32>,
@@ -415,6 +435,25 @@ impl Settings {
                 .collect::<Result<_, _>>()?
         };
         config.allow_from = AllowFrom::new(nets);
+        if !args.control_from.is_empty() {
+            config.control_from = ControlFrom::new(args.control_from);
+        } else if let Some(nets) = &file.control_from {
+            let nets = nets
+                .iter()
+                .map(|s| parse_net(s).map_err(|e| in_file(format!("control-from: {e}"))))
+                .collect::<Result<_, _>>()?;
+            config.control_from = ControlFrom::new(nets);
+        }
+        if let Some(v) = pick(args.max_per_address, file.max_per_address, path) {
+            config.max_per_address = in_range("max-per-address", v, &ranges::MAX_PER_ADDRESS)?;
+        }
+        if let Some(v) = pick(args.reserved_control, file.reserved_control, path) {
+            let below_max = 0..=config.max_clients.saturating_sub(1);
+            let n = in_range("reserved-control", v, &ranges::RESERVED_CONTROL)?;
+            config.reserved_control = in_range("reserved-control", (n, v.1), &below_max)?;
+        } else {
+            config.reserved_control = config.reserved_control.min(config.max_clients / 2);
+        }
         if let Some(v) = pick(args.frame_timeout, file.frame_timeout, path) {
             let secs = in_range("frame-timeout", v, &ranges::FRAME_TIMEOUT)?;
             config.frame_timeout = Duration::from_secs_f64(secs);
@@ -479,6 +518,7 @@ impl Settings {
 
 #[cfg(test)]
 mod tests {
+    use crate::role::Role;
     use super::*;
 
     fn resolve(argv: &[&str]) -> Result<Settings, SettingsError> {
@@ -612,6 +652,14 @@ mod tests {
         );
         assert_eq!(err(&["--workers", "0"]), "--workers 0 is outside 1..256");
         assert_eq!(
+            err(&["--max-clients", "4", "--reserved-control", "4"]),
+            "--reserved-control 4 is outside 0..3"
+        );
+        assert_eq!(
+            err(&["--max-per-address", "0"]),
+            "--max-per-address 0 is outside 1..4096"
+        );
+        assert_eq!(
             err(&["--device-timeout-ms", "0"]),
             "--device-timeout-ms 0 is outside 10..60000"
         );
@@ -652,6 +700,23 @@ mod tests {
             )
         );
         std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn roles_and_slots_from_flags() {
+        let s = resolve(&[]).unwrap();
+        let role = |s: &Settings, ip: &str| s.config.control_from.role(ip.parse().unwrap());
+        // By default the robot itself controls and every other client observes.
+        assert_eq!(role(&s, "127.0.0.9"), Role::Control);
+        assert_eq!(role(&s, "::1"), Role::Control);
+        assert_eq!(role(&s, "::ffff:127.0.0.1"), Role::Control);
+        assert_eq!(role(&s, "192.168.1.20"), Role::Observe);
+        assert_eq!((s.config.reserved_control, s.config.max_per_address), (4, 8));
+        let s = resolve(&["--control-from", "192.168.1.0/24", "--max-clients", "2"]).unwrap();
+        assert_eq!(role(&s, "192.168.1.20"), Role::Control);
+        assert_eq!(role(&s, "127.0.0.1"), Role::Observe);
+        // A small server keeps half its slots for controllers unless told otherwise.
+        assert_eq!(s.config.reserved_control, 1);
     }
 
     #[test]

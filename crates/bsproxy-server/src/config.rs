@@ -12,9 +12,15 @@ use bsproxy_sim::SimRobot;
 use crate::access::AllowFrom;
 use crate::failsafe::FailsafeConfig;
 use crate::policy::DevicePolicy;
+use crate::role::ControlFrom;
+use crate::slots::Limits;
 
 /// Default `--max-clients`.
 pub const DEFAULT_MAX_CLIENTS: usize = 16;
+/// Default `--reserved-control`: slots observers may not take.
+pub const DEFAULT_RESERVED_CONTROL: usize = 4;
+/// Default `--max-per-address`.
+pub const DEFAULT_MAX_PER_ADDRESS: usize = 8;
 /// Default `--client-log-max`: a client may turn on trace, never the frame dumps.
 pub const DEFAULT_CLIENT_LOG_MAX: LogLevel = LogLevel::clamped(5);
 /// Default `--max-handles` per client.
@@ -55,8 +61,14 @@ pub struct Config {
     pub max_handles: usize,
     /// Which device names may be opened.
     pub policy: DevicePolicy,
+    /// Of the client slots, those only a control client may take.
+    pub reserved_control: usize,
+    /// Connections one address may hold.
+    pub max_per_address: usize,
     /// Who may connect.
     pub allow_from: AllowFrom,
+    /// Which plain-listener clients control (the others observe).
+    pub control_from: ControlFrom,
     /// The highest level a client's Log request may set.
     pub client_log_max: LogLevel,
     /// How long a partial frame may stall.
@@ -92,6 +104,15 @@ impl Config {
             self.policy.patterns() == new.policy.patterns(),
         );
         check("allow-from", self.allow_from == new.allow_from);
+        check("control-from", self.control_from == new.control_from);
+        check(
+            "reserved-control",
+            self.reserved_control == new.reserved_control,
+        );
+        check(
+            "max-per-address",
+            self.max_per_address == new.max_per_address,
+        );
         check("client-log-max", self.client_log_max == new.client_log_max);
         check("frame-timeout", self.frame_timeout == new.frame_timeout);
         check("idle-timeout", self.idle_timeout == new.idle_timeout);
@@ -108,13 +129,25 @@ impl Config {
         changed
     }
 
+    /// The slot limits in force.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_clients: self.max_clients,
+            reserved_control: self.reserved_control,
+            per_address: self.max_per_address,
+        }
+    }
+
     /// The defaults, with devices from `devices`.
     pub fn new(devices: DeviceSource) -> Config {
         Config {
             max_clients: DEFAULT_MAX_CLIENTS,
             max_handles: DEFAULT_MAX_HANDLES,
             policy: DevicePolicy::default_policy(),
+            reserved_control: DEFAULT_RESERVED_CONTROL,
+            max_per_address: DEFAULT_MAX_PER_ADDRESS,
             allow_from: AllowFrom::default(),
+            control_from: ControlFrom::default(),
             client_log_max: DEFAULT_CLIENT_LOG_MAX,
             frame_timeout: DEFAULT_FRAME_TIMEOUT,
             idle_timeout: None,

@@ -18,6 +18,7 @@ use tokio_util::sync::CancellationToken;
 
 use futures_util::stream::{FuturesOrdered, StreamExt};
 
+use crate::conn_life::ConnLife;
 use crate::logging::{self, FRAMES_TARGET};
 use crate::reader::{FrameReader, Incoming};
 use crate::session::{Session, Shared, Step};
@@ -42,6 +43,8 @@ pub enum Ending {
     NotReading,
     /// The peer reset the connection or went away mid-write: how clients often leave.
     PeerReset,
+    /// Closed to make room for another client.
+    Evicted,
     /// The socket failed otherwise.
     Error,
 }
@@ -69,6 +72,7 @@ impl std::fmt::Display for Ending {
             Ending::Idle => "idle past the idle timeout",
             Ending::NotReading => "the client did not read its responses",
             Ending::PeerReset => "the client reset the connection",
+            Ending::Evicted => "evicted to make room for another client",
             Ending::Error => "the connection failed",
         })
     }
@@ -107,7 +111,7 @@ impl<W: AsyncWrite + Unpin> Writer<W> {
 pub async fn serve<R, W>(
     reader: R,
     half: W,
-    peer: SocketAddr,
+    life: Arc<ConnLife>,
     shared: Arc<Shared>,
     shutdown: CancellationToken,
 ) -> Ending
@@ -116,7 +120,13 @@ where
     W: AsyncWrite + Unpin,
 {
     let config = shared.config();
-    let mut frames = FrameReader::new(reader, config.frame_timeout, config.idle_timeout);
+    let peer = life.peer();
+    let mut frames = FrameReader::new(
+        reader,
+        config.frame_timeout,
+        config.idle_timeout,
+        Arc::clone(&life),
+    );
     let mut writer = Writer {
         half,
         buf: BytesMut::with_capacity(MAX_MESSAGE),
@@ -124,7 +134,7 @@ where
         peer,
     };
     let abandon = shared.abandon.clone();
-    let mut session = Session::new(Arc::clone(&shared), peer);
+    let mut session = Session::new(Arc::clone(&shared), Arc::clone(&life));
     // Answers under way, in request order: the first is written as soon as it is ready.
     let mut answers: FuturesOrdered<Answer> = FuturesOrdered::new();
     let ending = 'conn: loop {
@@ -132,6 +142,14 @@ where
             // Answers first: a full pipeline drains before more is read.
             biased;
             _ = abandon.cancelled() => break Ending::Shutdown,
+            _ = life.evicted() => {
+                let text = format!(
+                    "closed to make room for another client: no whole request for over {} ms",
+                    crate::slots::EVICT_AFTER.as_millis()
+                );
+                let _ = writer.send(&Response::error_frame(&text)).await;
+                break Ending::Evicted;
+            }
             Some(response) = answers.next(), if !answers.is_empty() => {
                 if let Err(ending) = writer.send(&response).await {
                     break ending;

@@ -7,6 +7,7 @@ use bsproxy_proto::{DecodeError, DevType, DeviceIds, Handle, I2cAddr, LineSettin
 
 use crate::device::DeviceError;
 use crate::policy::PolicyError;
+use crate::role::Denied;
 
 /// Why a request could not be served.
 #[derive(Debug, thiserror::Error)]
@@ -103,6 +104,9 @@ pub enum RequestError {
     /// A move outside the servo's limits.
     #[error(transparent)]
     Limits(#[from] OutOfLimits),
+    /// The client's role forbids the request.
+    #[error(transparent)]
+    Forbidden(#[from] Denied),
     /// The device operation failed.
     #[error(transparent)]
     Device(#[from] DeviceError),

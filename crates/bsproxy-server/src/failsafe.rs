@@ -4,8 +4,6 @@
 //! a safe pose) exactly once and logs it. Another client takes over by commanding the board.
 
 use std::fmt;
-use std::net::SocketAddr;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
@@ -13,9 +11,9 @@ use bsproxy_proto::device::SerialCommand;
 use bsproxy_proto::{PlayIndex, Rcb3Cmd};
 use tokio::sync::Notify;
 use tokio::time::Instant;
-use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
+use crate::conn_life::ConnLife;
 use crate::device::SerialHandle;
 
 /// What the failsafe does.
@@ -54,50 +52,8 @@ pub struct FailsafeConfig {
     pub action: Action,
 }
 
-/// A connection's life, as a lease sees it: when it last sent a request, and whether it has
-/// ended.
-#[derive(Debug)]
-pub struct ConnLife {
-    id: u64,
-    peer: SocketAddr,
-    last: Mutex<Instant>,
-    ended: CancellationToken,
-}
-
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
-}
-
-impl ConnLife {
-    /// A connection from `peer`, starting now.
-    pub fn new(peer: SocketAddr) -> Arc<ConnLife> {
-        static NEXT: AtomicU64 = AtomicU64::new(1);
-        Arc::new(ConnLife {
-            id: NEXT.fetch_add(1, Ordering::Relaxed),
-            peer,
-            last: Mutex::new(Instant::now()),
-            ended: CancellationToken::new(),
-        })
-    }
-
-    /// The connection's number, unique in this daemon.
-    pub fn id(&self) -> u64 {
-        self.id
-    }
-
-    /// The connection sent a request.
-    pub fn touch(&self) {
-        *lock(&self.last) = Instant::now();
-    }
-
-    /// The connection has ended.
-    pub fn end(&self) {
-        self.ended.cancel();
-    }
-
-    fn last(&self) -> Instant {
-        *lock(&self.last)
-    }
 }
 
 /// Why the failsafe ran.
@@ -165,7 +121,7 @@ impl Failsafe {
         let same = state.holder.as_ref().is_some_and(|h| Arc::ptr_eq(h, life));
         if !same {
             if let Some(previous) = &state.holder {
-                tracing::info!(device = %self.name, from = %previous.peer, to = %life.peer, "failsafe lease taken over");
+                tracing::info!(device = %self.name, from = %previous.peer(), to = %life.peer(), "failsafe lease taken over");
             }
             state.holder = Some(Arc::clone(life));
             self.changed.notify_one();
@@ -185,7 +141,7 @@ impl Failsafe {
             };
             let deadline = life.last() + self.config.timeout;
             let lapsed = tokio::select! {
-                _ = life.ended.cancelled() => Some(Reason::Ended),
+                _ = life.ended() => Some(Reason::Ended),
                 _ = tokio::time::sleep_until(deadline) => {
                     (life.last() + self.config.timeout <= Instant::now()).then_some(Reason::Silent)
                 }
@@ -208,13 +164,13 @@ impl Failsafe {
         {
             Ok(_) => tracing::warn!(
                 device = %self.name,
-                peer = %life.peer,
+                peer = %life.peer(),
                 %action,
                 "failsafe: the controlling client went away ({reason}); ran {action}"
             ),
             Err(e) => tracing::error!(
                 device = %self.name,
-                peer = %life.peer,
+                peer = %life.peer(),
                 %action,
                 error = %e,
                 "failsafe: the controlling client went away ({reason}); {action} failed"

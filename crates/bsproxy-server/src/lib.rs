@@ -2,12 +2,13 @@
 //! over the BotSense IP Proxy protocol (see SPEC.md).
 //!
 //! Layout:
-//! - [`server`]: [`run`], the accept loop (client limit, `--allow-from`), one task per
-//!   connection, graceful shutdown.
+//! - [`server`]: [`run`], the accept loop (`--allow-from`, the [`slots`] and their evictions,
+//!   the [`role`] of each client), one task per connection, graceful shutdown.
 //! - [`connection`]: one client's stream: the [`reader`] takes frames off it, the
 //!   [`session`] answers each against the connection's [`handles`], in order.
 //! - [`error`]: why a request failed, typed until the fail text is built.
-//! - [`failsafe`]: an RCB-3's lease, and the action run when its controller goes away.
+//! - [`failsafe`]: an RCB-3's lease, and the action run when its controller goes away; both it
+//!   and the slots follow a connection through its [`conn_life`].
 //! - [`device`]: the registry of shared, reference-counted system resources, each owned by an
 //!   actor on its own thread, and the I2C and serial backends.
 //! - [`policy`], [`access`]: which device names may be opened and who may connect.
@@ -17,6 +18,7 @@
 pub mod access;
 pub mod cli;
 pub mod config;
+pub mod conn_life;
 pub mod connection;
 pub mod device;
 pub mod error;
@@ -27,8 +29,10 @@ pub mod logging;
 pub mod notify;
 pub mod policy;
 pub mod reader;
+pub mod role;
 pub mod server;
 pub mod session;
+pub mod slots;
 pub mod version;
 
 pub use config::{Config, DeviceSource};

@@ -88,7 +88,20 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
     let hint = if local_only {
         format!("; local clients only (use --listen 0.0.0.0:{port} to accept remote clients)")
     } else {
-        String::new()
+        let nets: Vec<String> = settings
+            .config
+            .control_from
+            .nets()
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+        match nets.as_slice() {
+            [] => "; every client observes (no --control-from)".to_string(),
+            nets => format!(
+                "; clients from {} control, others observe (--control-from)",
+                nets.join(", ")
+            ),
+        }
     };
     let what = if settings.sim {
         " (simulated robot)"

@@ -2,6 +2,7 @@
 //! bad frame and the deadlines, and hands out one [`Incoming`] at a time (as mini-redis's
 //! `Connection::read_frame` does).
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use bsproxy_proto::limits::{MAX_MESSAGE, REQUEST_HEADER};
@@ -10,6 +11,7 @@ use bytes::{Buf, BytesMut};
 use tokio::io::{AsyncRead, AsyncReadExt};
 use tokio::time::Instant;
 
+use crate::conn_life::ConnLife;
 use crate::connection::Ending;
 use crate::logging::{self, FRAMES_TARGET};
 
@@ -58,12 +60,20 @@ pub struct FrameReader<R> {
     partial_since: Option<Instant>,
     frame_timeout: Duration,
     idle_timeout: Option<Duration>,
+    /// Told of partial frames and whole ones, for the slot table's evictions.
+    life: Arc<ConnLife>,
 }
 
 impl<R: AsyncRead + Unpin> FrameReader<R> {
     /// A reader over `stream`.
-    pub fn new(stream: R, frame_timeout: Duration, idle_timeout: Option<Duration>) -> Self {
+    pub fn new(
+        stream: R,
+        frame_timeout: Duration,
+        idle_timeout: Option<Duration>,
+        life: Arc<ConnLife>,
+    ) -> Self {
         FrameReader {
+            life,
             stream,
             buf: BytesMut::with_capacity(BUFFER),
             skip: 0,
@@ -87,6 +97,7 @@ impl<R: AsyncRead + Unpin> FrameReader<R> {
                 self.skip -= n;
                 if self.skip == 0 {
                     self.partial_since = None;
+                    self.life.partial_cleared();
                 }
             }
             if self.skip == 0 {
@@ -94,6 +105,7 @@ impl<R: AsyncRead + Unpin> FrameReader<R> {
                     Ok(Some(frame)) => {
                         let (msg, tid, len) = (frame.msg, frame.tid, frame.wire_len());
                         self.partial_since = None;
+                        self.life.frame_taken();
                         let bytes = self.buf.split_to(len);
                         if logging::frames_enabled() {
                             tracing::trace!(target: FRAMES_TARGET, "rx {}", logging::hex(&bytes));
@@ -104,6 +116,7 @@ impl<R: AsyncRead + Unpin> FrameReader<R> {
                     Err(e) => {
                         self.skip = e.skip();
                         self.partial_since = None;
+                        self.life.frame_taken();
                         return Ok(Incoming::Bad(e));
                     }
                 }
@@ -121,7 +134,14 @@ impl<R: AsyncRead + Unpin> FrameReader<R> {
     async fn fill(&mut self) -> Result<(), Ending> {
         let partial = !self.buf.is_empty() || self.skip > 0;
         let deadline = if partial {
-            let since = *self.partial_since.get_or_insert_with(Instant::now);
+            let since = match self.partial_since {
+                Some(since) => since,
+                None => {
+                    let now = Instant::now();
+                    self.life.partial_began(now);
+                    *self.partial_since.insert(now)
+                }
+            };
             Some(since + self.frame_timeout)
         } else {
             self.partial_since = None;

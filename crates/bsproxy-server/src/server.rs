@@ -15,13 +15,17 @@ use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
 use crate::config::Config;
+use crate::conn_life::ConnLife;
 use crate::connection;
 use crate::logging::AUDIT_TARGET;
+use crate::role::Role;
 use crate::session::Shared;
+use crate::slots::{Full, NoSlot, Slot, Slots};
 
 /// How long a turned-away client gets to take its error frame.
 const REFUSAL_WRITE: Duration = Duration::from_secs(1);
-/// Turned-away clients being answered at once; past this they are just closed.
+/// Clients being turned away, or waiting for an eviction, at once; past this they are just
+/// closed.
 const REFUSALS_IN_FLIGHT: usize = 64;
 /// How long shutdown waits for the requests in service (well under a unit's 15 s stop timeout).
 const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
@@ -58,20 +62,22 @@ pub async fn run_with_reloads(
     if listeners.is_empty() {
         return Err(ServerError::NoListener);
     }
-    let max_clients = config.max_clients;
     let shared = Arc::new(Shared::new(config));
-    let clients = Arc::new(Semaphore::new(max_clients));
+    let slots = Arc::new(Slots::default());
     let refusals = Arc::new(Semaphore::new(REFUSALS_IN_FLIGHT));
     let tracker = TaskTracker::new();
+    let door = Arc::new(Door {
+        shared: Arc::clone(&shared),
+        slots,
+        refusals,
+        tracker: tracker.clone(),
+        shutdown: shutdown.clone(),
+    });
     for listener in listeners {
         let accept = Accept {
             listener,
-            shared: Arc::clone(&shared),
-            clients: Arc::clone(&clients),
-            refusals: Arc::clone(&refusals),
-            tracker: tracker.clone(),
+            door: Arc::clone(&door),
             shutdown: shutdown.clone(),
-            max_clients,
         };
         tracker.spawn(accept.run());
     }
@@ -131,12 +137,18 @@ pub async fn run_with_reloads(
 
 struct Accept {
     listener: TcpListener,
+    door: Arc<Door>,
+    shutdown: CancellationToken,
+}
+
+/// What admits a connection: the access list, the slots, the refusals.
+struct Door {
     shared: Arc<Shared>,
-    clients: Arc<Semaphore>,
+    slots: Arc<Slots>,
+    /// Connections waiting for an eviction, or being told why they are refused.
     refusals: Arc<Semaphore>,
     tracker: TaskTracker,
     shutdown: CancellationToken,
-    max_clients: usize,
 }
 
 impl Accept {
@@ -150,7 +162,7 @@ impl Accept {
             match accepted {
                 Ok((stream, peer)) => {
                     backoff = BACKOFF_START;
-                    self.admit(stream, peer);
+                    self.door.admit(stream, peer);
                 }
                 Err(e) => {
                     // Out of file descriptors and the like: wait, then try again.
@@ -164,9 +176,12 @@ impl Accept {
             }
         }
     }
+}
 
-    fn admit(&self, stream: TcpStream, peer: SocketAddr) {
-        if !self.shared.config().allow_from.permits(peer.ip()) {
+impl Door {
+    fn admit(self: &Arc<Self>, stream: TcpStream, peer: SocketAddr) {
+        let config = self.shared.config();
+        if !config.allow_from.permits(peer.ip()) {
             tracing::info!(target: AUDIT_TARGET, %peer, "refused: not in --allow-from");
             let text = format!(
                 "this address ({}) may not connect (--allow-from)",
@@ -175,28 +190,79 @@ impl Accept {
             self.turn_away(stream, text);
             return;
         }
-        match Arc::clone(&self.clients).try_acquire_owned() {
-            Ok(permit) => {
-                let shared = Arc::clone(&self.shared);
-                let shutdown = self.shutdown.clone();
+        let role = config.control_from.role(peer.ip());
+        match self.take_slot(peer, role) {
+            Ok((life, slot)) => self.serve(stream, life, slot),
+            Err(NoSlot {
+                retry_in: Some(wait),
+                ..
+            }) => {
+                // A connection of no use is about to be evictable: wait for it rather than
+                // turn a controller away in the instant before.
+                let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {
+                    return;
+                };
+                let door = Arc::clone(self);
                 self.tracker.spawn(async move {
-                    tracing::info!(target: AUDIT_TARGET, %peer, "connected");
-                    // Responses are small and latency matters: no Nagle delay.
-                    let _ = stream.set_nodelay(true);
-                    keepalive(&stream);
-                    let (reader, writer) = stream.into_split();
-                    let ending = connection::serve(reader, writer, peer, shared, shutdown).await;
-                    tracing::info!(target: AUDIT_TARGET, %peer, "disconnected: {ending}");
+                    tokio::select! {
+                        _ = door.shutdown.cancelled() => return,
+                        _ = tokio::time::sleep(wait) => {}
+                    }
+                    match door.take_slot(peer, role) {
+                        Ok((life, slot)) => door.serve(stream, life, slot),
+                        Err(no) => door.refuse(stream, peer, role, &no.full).await,
+                    }
                     drop(permit);
                 });
             }
-            Err(_) => {
-                let max = self.max_clients;
-                tracing::info!(target: AUDIT_TARGET, %peer, "refused: client limit {max} reached");
-                let text = format!("server is full: {max} clients connected (--max-clients {max})");
-                self.turn_away(stream, text);
+            Err(no) => {
+                let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {
+                    return;
+                };
+                let door = Arc::clone(self);
+                self.tracker.spawn(async move {
+                    door.refuse(stream, peer, role, &no.full).await;
+                    drop(permit);
+                });
             }
         }
+    }
+
+    /// A slot for a new connection, evicting what must go (logged).
+    fn take_slot(&self, peer: SocketAddr, role: Role) -> Result<(Arc<ConnLife>, Slot), NoSlot> {
+        let life = ConnLife::new(peer, role);
+        let (slot, evictions) = self.slots.admit(&life, self.shared.config().limits())?;
+        for evicted in evictions {
+            tracing::info!(
+                target: AUDIT_TARGET,
+                peer = %evicted.victim.peer(),
+                for_peer = %peer,
+                "evicting: no whole request for {} ms",
+                evicted.unproductive.as_millis()
+            );
+        }
+        Ok((life, slot))
+    }
+
+    fn serve(&self, stream: TcpStream, life: Arc<ConnLife>, slot: Slot) {
+        let shared = Arc::clone(&self.shared);
+        let shutdown = self.shutdown.clone();
+        self.tracker.spawn(async move {
+            let (peer, role) = (life.peer(), life.role());
+            tracing::info!(target: AUDIT_TARGET, %peer, %role, "connected");
+            // Responses are small and latency matters: no Nagle delay.
+            let _ = stream.set_nodelay(true);
+            keepalive(&stream);
+            let (reader, writer) = stream.into_split();
+            let ending = connection::serve(reader, writer, life, shared, shutdown).await;
+            tracing::info!(target: AUDIT_TARGET, %peer, "disconnected: {ending}");
+            drop(slot);
+        });
+    }
+
+    async fn refuse(&self, stream: TcpStream, peer: SocketAddr, role: Role, full: &Full) {
+        tracing::info!(target: AUDIT_TARGET, %peer, %role, "refused: {full}");
+        refuse(stream, &full.to_string()).await;
     }
 
     /// Answers a connection that will not be served with an `'e'` frame saying why (SPEC §1),

@@ -20,11 +20,12 @@ use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
 use crate::config::{Config, DeviceSource};
+use crate::conn_life::ConnLife;
 use crate::device::i2c::{I2cEndpoint, I2cOpener};
 use crate::device::serial::{LineUse, SerialEndpoint, TtyOpener};
 use crate::device::{Registry, ResourceKey, SerialHandle};
 use crate::error::{RequestError, SimNameError};
-use crate::failsafe::{ConnLife, Failsafe};
+use crate::failsafe::Failsafe;
 use crate::handles::{Device, HandleTable, OpenHandle};
 use crate::logging::{self, AUDIT_TARGET};
 use crate::version;
@@ -185,15 +186,15 @@ enum Resolved {
 
 impl Session {
     /// A new connection's session.
-    pub fn new(shared: Arc<Shared>, peer: SocketAddr) -> Session {
+    pub fn new(shared: Arc<Shared>, life: Arc<ConnLife>) -> Session {
         let config = shared.config();
         let handles = HandleTable::new(config.max_handles);
         Session {
             shared,
             config,
             handles,
-            peer,
-            life: ConnLife::new(peer),
+            peer: life.peer(),
+            life,
         }
     }
 
@@ -207,6 +208,10 @@ impl Session {
         let peer = self.peer;
         let answer = move |result: Result<Reply, RequestError>| match result {
             Ok(reply) => Response::pass(tid, reply),
+            Err(RequestError::Forbidden(denied)) => {
+                tracing::info!(target: AUDIT_TARGET, %peer, %msg, role = %denied.role, "role denied: {}", denied.what);
+                Response::fail(msg, tid, &denied.to_string())
+            }
             Err(e) => {
                 tracing::debug!(%peer, %msg, error = %e, "request failed");
                 Response::fail(msg, tid, &e.to_string())
@@ -254,6 +259,7 @@ impl Session {
         // The one lookup: the handle's type decides how the body decodes, and its device serves it.
         let open = frame.device_handle().and_then(|h| self.handles.get(h));
         let request = Request::decode(frame, |_| open.map(|o| o.dev_type))?;
+        self.life.role().check(&request)?;
         let timeout = self.timeout();
         let target = |handle| open.ok_or(RequestError::HandleNotOpen(handle));
         Ok(match request {

@@ -7,7 +7,7 @@ use bytes::BufMut;
 use crate::cursor::{u16_array, Cursor};
 use crate::device::brainpack::{self, BrainpackError, BrainpackType, DeviceIds};
 use crate::device::i2c::{I2cExchange, OnI2c};
-use crate::device::{Commands, FirmwareError};
+use crate::device::{Commands, Effect, FirmwareError};
 use crate::error::DecodeError;
 use crate::ids::DevType;
 use crate::wire::wire_enum;
@@ -57,6 +57,17 @@ pub fn readings_from_body(body: &[u8]) -> Result<FootReadings, DecodeError> {
 
 impl Commands for FootCmd {
     type Reply = FootReply;
+
+    fn name(&self) -> &'static str {
+        FootCmd::name(*self)
+    }
+
+    fn effect(&self) -> Effect {
+        match self {
+            FootCmd::Calibrate => Effect::Changes,
+            FootCmd::GetIds | FootCmd::Raw | FootCmd::Calibrated => Effect::Reads,
+        }
+    }
 
     fn decode(byte: u8, _cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
         FootCmd::from_byte(byte).ok_or(DecodeError::UnknownCommand {

@@ -6,7 +6,7 @@ use bytes::BufMut;
 use crate::cursor::Cursor;
 use crate::device::brainpack::{self, BrainpackError, BrainpackType, DeviceIds, GET_IDS};
 use crate::device::i2c::{I2cExchange, OnI2c};
-use crate::device::{Commands, FirmwareError};
+use crate::device::{Commands, Effect, FirmwareError};
 use crate::error::DecodeError;
 use crate::ids::{DevType, MsgId};
 
@@ -47,6 +47,14 @@ pub struct IdsOnlyCmd {
 
 impl Commands for IdsOnlyCmd {
     type Reply = DeviceIds;
+
+    fn name(&self) -> &'static str {
+        "get ids"
+    }
+
+    fn effect(&self) -> Effect {
+        Effect::Reads
+    }
 
     fn decode(byte: u8, _cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
         let of = IdsOnlyType::of(dev).ok_or(DecodeError::NotSupported {

@@ -7,7 +7,7 @@ use bytes::BufMut;
 use crate::cursor::Cursor;
 use crate::device::brainpack::{self, BrainpackError, BrainpackType, DeviceIds};
 use crate::device::i2c::{I2cExchange, OnI2c};
-use crate::device::{Commands, FirmwareError};
+use crate::device::{Commands, Effect, FirmwareError};
 use crate::error::DecodeError;
 use crate::ids::DevType;
 use crate::values::Orientation;
@@ -112,6 +112,17 @@ impl ImuCmd {
 
 impl Commands for ImuCmd {
     type Reply = ImuReply;
+
+    fn name(&self) -> &'static str {
+        self.id().name()
+    }
+
+    fn effect(&self) -> Effect {
+        match self {
+            ImuCmd::SetOrientation(_) | ImuCmd::Calibrate(_) => Effect::Changes,
+            ImuCmd::GetIds | ImuCmd::Raw | ImuCmd::Calibrated => Effect::Reads,
+        }
+    }
 
     fn decode(byte: u8, cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
         let id = ImuCmdId::from_byte(byte).ok_or(DecodeError::UnknownCommand {

@@ -29,10 +29,24 @@ use serial::{OnSerial, SerialExchange};
 /// How the fail text of a device that did not answer in time begins, on both ends.
 pub const TIMEOUT_TEXT: &str = "timeout: ";
 
+/// Whether a command only reads its device or changes it (its motion, its calibration, its
+/// settings): a client in the observe role may send only the first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Effect {
+    /// The device is asked, and left as it was.
+    Reads,
+    /// The device moves, or keeps something new.
+    Changes,
+}
+
 /// What a device type's command enum implements: its DevCmd body codec and its reply's.
 pub(crate) trait Commands: Sized {
     /// What a pass response carries.
     type Reply;
+    /// The command's name in texts, e.g. "calibrate".
+    fn name(&self) -> &'static str;
+    /// What the command does to its device.
+    fn effect(&self) -> Effect;
     /// Decodes a command whose id byte is `byte`, for a handle of type `dev`.
     fn decode(byte: u8, cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError>;
     /// Writes the command id and its parameters.
@@ -122,6 +136,22 @@ macro_rules! devices {
                     $( Self::$i(cmd) => CommandReply::$i(cmd.decode_reply(cur)?), )+
                     $( Self::$s(cmd) => CommandReply::$s(cmd.decode_reply(cur)?), )+
                 })
+            }
+
+            /// The command's name in texts, e.g. "move servo".
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $( Self::$i(cmd) => cmd.name(), )+
+                    $( Self::$s(cmd) => cmd.name(), )+
+                }
+            }
+
+            /// What the command does to its device.
+            pub fn effect(&self) -> Effect {
+                match self {
+                    $( Self::$i(cmd) => cmd.effect(), )+
+                    $( Self::$s(cmd) => cmd.effect(), )+
+                }
             }
 
             /// The class of resource the command runs on.

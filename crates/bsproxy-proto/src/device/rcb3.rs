@@ -11,7 +11,7 @@ use bytes::BufMut;
 
 use crate::cursor::{u16_array, Cursor};
 use crate::device::serial::{Handshake, OnSerial, SerialExchange};
-use crate::device::{Commands, FirmwareError};
+use crate::device::{Commands, Effect, FirmwareError};
 use crate::error::DecodeError;
 use crate::ids::DevType;
 use crate::text::AsciiZ;
@@ -132,6 +132,17 @@ pub fn positions_from_body(body: &[u8]) -> Result<Positions, DecodeError> {
 
 impl Commands for Rcb3Cmd {
     type Reply = Rcb3Reply;
+
+    fn name(&self) -> &'static str {
+        self.id().name()
+    }
+
+    fn effect(&self) -> Effect {
+        match self {
+            Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => Effect::Changes,
+            Rcb3Cmd::Version | Rcb3Cmd::Positions => Effect::Reads,
+        }
+    }
 
     fn decode(byte: u8, cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
         let id = Rcb3CmdId::from_byte(byte).ok_or(DecodeError::UnknownCommand {
