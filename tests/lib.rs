@@ -89,6 +89,8 @@ pub struct Daemon {
     pub addr: SocketAddr,
     /// The process.
     pub child: Child,
+    /// The line that says where it listens.
+    pub banner: String,
     /// Its stderr, line by line.
     lines: std::sync::mpsc::Receiver<String>,
 }
@@ -110,7 +112,22 @@ pub fn daemon_path() -> PathBuf {
     path
 }
 
+/// Where the `bsproxy-cli` binary is: beside the daemon's.
+pub fn cli_path() -> PathBuf {
+    daemon_path().with_file_name("bsproxy-cli")
+}
+
 impl Daemon {
+    /// The address after `TLS on` in the banner.
+    pub fn tls_addr(&self) -> SocketAddr {
+        self.banner
+            .split("TLS on ")
+            .nth(1)
+            .and_then(|rest| rest.split([',', ';', ' ', '\n']).next())
+            .and_then(|a| a.parse().ok())
+            .unwrap_or_else(|| panic!("no TLS address in {:?}", self.banner))
+    }
+
     /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` and reads its listen address. The
     /// daemon dies with the test process, however that ends.
     pub fn start(args: &[&str]) -> Daemon {
@@ -161,7 +178,12 @@ impl Daemon {
                 let _ = tx.send(std::mem::take(&mut line));
             }
         });
-        Daemon { addr, child, lines }
+        Daemon {
+            addr,
+            child,
+            banner: line,
+            lines,
+        }
     }
 
     /// Waits up to [`ANSWER_WAIT`] for a stderr line containing `text`; returns it.

@@ -19,3 +19,4 @@ mod ordering;
 mod roles;
 mod servos;
 mod sharing;
+mod tls;

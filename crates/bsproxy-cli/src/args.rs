@@ -9,7 +9,8 @@ use bsproxy_proto::LogLevel;
 #[derive(Debug, Parser)]
 #[command(name = "bsproxy-cli", version, about, after_help = crate::exit::HELP)]
 pub struct Args {
-    /// The bsproxy server: HOST or HOST:PORT, port 9195 if none is given.
+    /// The bsproxy server: HOST or HOST:PORT (port 9195 if none is given), or
+    /// `bsproxy+tls://HOST[:PORT]` over TLS (port 9196), with the certificates of --tls-dir.
     #[arg(
         long,
         global = true,
@@ -17,6 +18,14 @@ pub struct Args {
         default_value = "127.0.0.1:9195"
     )]
     pub server: String,
+    /// With a bsproxy+tls:// server: the directory `cert client` made (ca.pem, client.pem,
+    /// client.key). [default: ~/.config/bsproxy/tls]
+    #[arg(long, global = true, env = "BSPROXY_TLS_DIR", value_name = "DIR")]
+    pub tls_dir: Option<std::path::PathBuf>,
+    /// With a bsproxy+tls:// server: the name its certificate carries, when it is not the host
+    /// connected to.
+    #[arg(long, global = true, value_name = "NAME")]
+    pub tls_server_name: Option<String>,
     /// Machine-readable JSON output.
     #[arg(long, global = true)]
     pub json: bool,
@@ -68,6 +77,37 @@ pub enum Command {
     /// A live view of both feet, the IMU and the servos (q or Ctrl-C quits); with --json, one
     /// object per refresh. Rides out a daemon restart.
     Watch(WatchArgs),
+    /// Certificates for the TLS listener: a CA and the server's (init), then one per client.
+    #[cfg(feature = "tls")]
+    #[command(subcommand)]
+    Cert(CertAction),
+}
+
+#[cfg(feature = "tls")]
+#[derive(Debug, Subcommand)]
+pub enum CertAction {
+    /// A new private CA and the server's certificate in DIR (on the robot; DIR then holds the
+    /// CA's key: keep it there, readable by root only).
+    Init {
+        /// Where to write ca.pem, ca.key, server.pem and server.key.
+        dir: std::path::PathBuf,
+        /// A name the robot is reached by (its host name, robot.local); repeat for several.
+        #[arg(long = "name", value_name = "HOST")]
+        names: Vec<String>,
+        /// An address the robot is reached by; repeat for several (127.0.0.1 and ::1 always).
+        #[arg(long = "ip", value_name = "ADDR")]
+        ips: Vec<std::net::IpAddr>,
+    },
+    /// A client certificate signed by DIR's CA, for one controller or laptop.
+    Client {
+        /// The directory `cert init` wrote.
+        dir: std::path::PathBuf,
+        /// The client's name (its certificate's common name, as tls-control takes it).
+        name: String,
+        /// Where to write ca.pem, client.pem and client.key. [default: DIR/clients/NAME]
+        #[arg(long, value_name = "DIR")]
+        out: Option<std::path::PathBuf>,
+    },
 }
 
 #[derive(Debug, Clone, ClapArgs)]

@@ -54,7 +54,19 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         cmd::rcb3::limits(&out);
         return Ok(());
     }
-    let server = parse::server_address(&args.server);
+    #[cfg(feature = "tls")]
+    if let Command::Cert(action) = &args.command {
+        // Files on this machine, not a question for the server.
+        return match action {
+            args::CertAction::Init { dir, names, ips } => cmd::cert::init(&out, dir, names, ips),
+            args::CertAction::Client {
+                dir,
+                name,
+                out: into,
+            } => cmd::cert::client(&out, dir, name, into.clone()),
+        };
+    }
+    let server = parse::server_address(&args.server).map_err(bsproxy_client::Error::Invalid)?;
     // The live view outlasts a daemon restart: its client reconnects.
     let config = match args.command {
         Command::Watch(_) => ClientConfig {
@@ -63,6 +75,8 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         },
         _ => config,
     };
+    let config = tls(config, &server, &args)?;
+    let server = server.addr;
     let client = Client::connect_with(server.clone(), config).await?;
     match args.command {
         Command::Version => cmd::server::version(&client, &out).await,
@@ -78,5 +92,46 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         Command::Rcb3(rcb3) => cmd::rcb3::run(&client, &out, rcb3).await,
         Command::Serial(serial) => cmd::serial::run(&client, &out, serial).await,
         Command::Watch(watch) => watch::run(&client, watch, args.json).await,
+        #[cfg(feature = "tls")]
+        Command::Cert(_) => Ok(()),
     }
+}
+
+/// The client's TLS settings for a `bsproxy+tls://` server: the certificates of `--tls-dir`.
+#[cfg(feature = "tls")]
+fn tls(
+    mut config: ClientConfig,
+    server: &parse::Server,
+    args: &Args,
+) -> Result<ClientConfig, bsproxy_client::Error> {
+    if !server.tls {
+        return Ok(config);
+    }
+    let dir = match &args.tls_dir {
+        Some(dir) => dir.clone(),
+        None => std::env::var_os("HOME")
+            .map(|home| std::path::PathBuf::from(home).join(".config/bsproxy/tls"))
+            .ok_or_else(|| bsproxy_client::Error::Invalid("no --tls-dir and no HOME".into()))?,
+    };
+    let mut tls = bsproxy_client::TlsConfig::from_dir(&dir)?;
+    if let Some(name) = &args.tls_server_name {
+        tls = tls.with_server_name(name);
+    }
+    config.tls = Some(tls);
+    Ok(config)
+}
+
+/// Built without TLS, a `bsproxy+tls://` server is an error that says so.
+#[cfg(not(feature = "tls"))]
+fn tls(
+    config: ClientConfig,
+    server: &parse::Server,
+    _: &Args,
+) -> Result<ClientConfig, bsproxy_client::Error> {
+    if server.tls {
+        return Err(bsproxy_client::Error::Invalid(
+            "this bsproxy-cli was built without TLS (the tls feature)".into(),
+        ));
+    }
+    Ok(config)
 }

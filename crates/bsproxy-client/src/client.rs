@@ -4,14 +4,16 @@
 use std::time::Duration;
 
 use bsproxy_proto::{DecodeError, DevType, LogLevel, Request, Response, ResponseFrame};
-use tokio::net::{TcpStream, ToSocketAddrs};
+use tokio::net::ToSocketAddrs;
 use tokio::sync::{oneshot, watch};
 
 use crate::connection::{self, Answer, Ended, Job, Redial, Sender, Slot};
+use crate::dial::Dialer;
 use crate::error::Error;
 
-/// Timeouts of a client, and whether it reconnects.
-#[derive(Debug, Clone, Copy)]
+/// Timeouts of a client, whether it reconnects, and (with the `tls` feature) whether it
+/// speaks TLS.
+#[derive(Debug, Clone)]
 pub struct ClientConfig {
     /// How long connecting may take.
     pub connect_timeout: Duration,
@@ -20,6 +22,9 @@ pub struct ClientConfig {
     /// Reconnect after a broken link, with this backoff, reopening every device the client
     /// had open (`None`: a broken client stays broken, every call failing with the cause).
     pub reconnect: Option<Backoff>,
+    /// Connect over TLS with this CA and client certificate, to a server's `--tls-listen`.
+    #[cfg(feature = "tls")]
+    pub tls: Option<crate::tls::TlsConfig>,
 }
 
 impl Default for ClientConfig {
@@ -28,6 +33,8 @@ impl Default for ClientConfig {
             connect_timeout: Duration::from_secs(5),
             request_timeout: Duration::from_secs(5),
             reconnect: None,
+            #[cfg(feature = "tls")]
+            tls: None,
         }
     }
 }
@@ -129,30 +136,15 @@ impl Client {
         addr: impl ToSocketAddrs + std::fmt::Display,
         config: ClientConfig,
     ) -> Result<Client, Error> {
-        let name = addr.to_string();
-        let stream = match tokio::time::timeout(config.connect_timeout, TcpStream::connect(addr))
-            .await
-        {
-            Ok(Ok(stream)) => stream,
-            Ok(Err(e)) => {
-                return Err(Error::Connect {
-                    addr: name,
-                    reason: e.to_string(),
-                })
-            }
-            Err(_) => {
-                return Err(Error::Connect {
-                    addr: name,
-                    reason: format!("no answer within {} ms", config.connect_timeout.as_millis()),
-                })
-            }
+        let dialer = Dialer {
+            addr: addr.to_string(),
+            timeout: config.connect_timeout,
+            #[cfg(feature = "tls")]
+            tls: config.tls.clone(),
         };
-        let redial = config.reconnect.map(|backoff| Redial {
-            addr: name,
-            backoff,
-            connect_timeout: config.connect_timeout,
-        });
-        let (tx, ended, states) = connection::spawn(stream, redial);
+        let link = dialer.dial().await?;
+        let redial = config.reconnect.map(|backoff| Redial { dialer, backoff });
+        let (tx, ended, states) = connection::spawn(link, redial);
         Ok(Client {
             tx,
             ended,
@@ -173,7 +165,7 @@ impl Client {
 
     /// The timeouts in force.
     pub fn config(&self) -> ClientConfig {
-        self.config
+        self.config.clone()
     }
 
     pub(crate) async fn exchange(

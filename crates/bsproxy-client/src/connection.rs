@@ -12,15 +12,12 @@ use std::time::Duration;
 use bsproxy_proto::response::handle_from_body;
 use bsproxy_proto::{Handle, MsgId, PassFail, Request, Tid};
 use futures_util::{SinkExt, StreamExt};
-use tokio::net::tcp::{OwnedReadHalf, OwnedWriteHalf};
-use tokio::net::TcpStream;
 use tokio::sync::{mpsc, oneshot, watch};
-use tokio_util::codec::{FramedRead, FramedWrite};
 
 use crate::client::{Backoff, ConnectionState};
-use crate::codec::{ClientCodec, RawResponse};
+use crate::codec::RawResponse;
+use crate::dial::{Dialer, Reader, Writer};
 use crate::error::Error;
-use crate::keepalive;
 
 /// Requests in flight at once: one tid window, so every tid in flight is distinct.
 pub(crate) const MAX_IN_FLIGHT: usize = 256;
@@ -58,14 +55,13 @@ pub(crate) type Ended = Arc<OnceLock<Error>>;
 
 /// How to connect again.
 pub(crate) struct Redial {
-    pub(crate) addr: String,
+    pub(crate) dialer: Dialer,
     pub(crate) backoff: Backoff,
-    pub(crate) connect_timeout: Duration,
 }
 
-/// Starts the actor on a connected stream.
+/// Starts the actor on a fresh link.
 pub(crate) fn spawn(
-    stream: TcpStream,
+    link: (Reader, Writer),
     redial: Option<Redial>,
 ) -> (Sender, Ended, watch::Receiver<ConnectionState>) {
     let (tx, rx) = mpsc::channel(QUEUE);
@@ -79,7 +75,7 @@ pub(crate) fn spawn(
         next_tid: Tid(0),
         state,
     };
-    tokio::spawn(actor.run(stream, redial, Arc::clone(&ended)));
+    tokio::spawn(actor.run(link, redial, Arc::clone(&ended)));
     (tx, ended, states)
 }
 
@@ -117,19 +113,6 @@ struct Actor {
     state: watch::Sender<ConnectionState>,
 }
 
-type Reader = FramedRead<OwnedReadHalf, ClientCodec>;
-type Writer = FramedWrite<OwnedWriteHalf, ClientCodec>;
-
-fn halves(stream: TcpStream) -> (Reader, Writer) {
-    let _ = stream.set_nodelay(true);
-    keepalive::enable(&stream);
-    let (reader, writer) = stream.into_split();
-    (
-        FramedRead::new(reader, ClientCodec),
-        FramedWrite::new(writer, ClientCodec),
-    )
-}
-
 /// How a session on one connection ended.
 enum Stop {
     /// Every client handle is gone.
@@ -139,8 +122,8 @@ enum Stop {
 }
 
 impl Actor {
-    async fn run(mut self, stream: TcpStream, redial: Option<Redial>, ended: Ended) {
-        let mut link = halves(stream);
+    async fn run(mut self, link: (Reader, Writer), redial: Option<Redial>, ended: Ended) {
+        let mut link = link;
         let failure = loop {
             let cause = match self.serve(&mut link).await {
                 Stop::Dropped => return,
@@ -341,7 +324,7 @@ impl Actor {
                             if let Some(reply) = reply {
                                 let _ = reply.send(Err(Error::Link(format!(
                                     "reconnecting to {} (attempt {attempt}): {cause}",
-                                    redial.addr
+                                    redial.dialer.addr
                                 ))));
                             }
                         }
@@ -349,33 +332,16 @@ impl Actor {
                 }
             }
             delay = (delay * 2).min(redial.backoff.max);
-            let connected =
-                tokio::time::timeout(redial.connect_timeout, TcpStream::connect(&redial.addr))
-                    .await;
-            let stream = match connected {
-                Ok(Ok(stream)) => stream,
-                Ok(Err(e)) => {
-                    cause = Error::Connect {
-                        addr: redial.addr.clone(),
-                        reason: e.to_string(),
-                    };
-                    continue;
-                }
-                Err(_) => {
-                    cause = Error::Connect {
-                        addr: redial.addr.clone(),
-                        reason: format!(
-                            "no answer within {} ms",
-                            redial.connect_timeout.as_millis()
-                        ),
-                    };
+            let mut link = match redial.dialer.dial().await {
+                Ok(link) => link,
+                Err(e) => {
+                    cause = e;
                     continue;
                 }
             };
-            let mut link = halves(stream);
-            match self.reopen(&mut link, redial.connect_timeout).await {
+            match self.reopen(&mut link, redial.dialer.timeout).await {
                 Ok(()) => {
-                    tracing::info!(addr = %redial.addr, attempt, "reconnected");
+                    tracing::info!(addr = %redial.dialer.addr, attempt, "reconnected");
                     self.state.send_replace(ConnectionState::Connected);
                     return Some(link);
                 }

@@ -22,6 +22,9 @@
 //! with its reason), the link broke or the peer broke the protocol ([`Error::Link`],
 //! [`Error::Protocol`]), and nothing came in time ([`Error::Timeout`]).
 //!
+//! With the `tls` feature, [`ClientConfig::tls`] connects to a daemon's TLS listener with a
+//! client certificate (`TlsConfig::from_dir`, on the files `bsproxy-cli cert client` writes).
+//!
 //! For synchronous control loops, [`blocking`] runs the same API without async; [`RemoteI2c`]
 //! is an embedded-hal 1.0 `I2c` over the network, so an embedded-hal driver crate runs on a
 //! laptop against the robot's bus.
@@ -31,13 +34,17 @@ mod client;
 mod codec;
 mod connection;
 pub mod device;
+mod dial;
 mod error;
-mod keepalive;
 mod remote_i2c;
+#[cfg(feature = "tls")]
+mod tls;
 
 pub use client::{Backoff, Client, ClientConfig, ConnectionState, ServerVersion};
 pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
 pub use error::Error;
 pub use remote_i2c::{RemoteI2c, RemoteI2cError};
+#[cfg(feature = "tls")]
+pub use tls::TlsConfig;
 
 pub use bsproxy_proto as proto;

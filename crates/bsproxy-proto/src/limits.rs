@@ -16,3 +16,5 @@ pub const MAX_READ_LEN: usize = MAX_RESPONSE_BODY;
 pub const MAX_FAIL_TEXT: usize = MAX_RESPONSE_BODY - 1;
 /// The default TCP port of the proxy.
 pub const DEFAULT_PORT: u16 = 9195;
+/// bsproxy's TLS listener port, by convention (the 2007 protocol has no TLS; this is ours).
+pub const DEFAULT_TLS_PORT: u16 = 9196;

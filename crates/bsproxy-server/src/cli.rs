@@ -13,12 +13,12 @@ use ipnet::IpNet;
 use serde::Deserialize;
 
 use crate::access::AllowFrom;
-use crate::config::{Config, DeviceSource};
+use crate::config::{Config, DeviceSource, TlsFiles};
 use crate::failsafe::{Action, FailsafeConfig};
 use crate::log_budget::DEFAULT_LOG_RATE;
 use crate::logging::DEFAULT_LEVEL;
 use crate::policy::{DevicePolicy, DEFAULT_ALLOW};
-use crate::role::ControlFrom;
+use crate::role::{CertMatch, CertRoles, ControlFrom};
 
 /// The default listen address: local only.
 pub const DEFAULT_LISTEN: &str = "127.0.0.1:9195";
@@ -34,6 +34,28 @@ pub struct Args {
     /// accepts remote clients. [default: 127.0.0.1:9195]
     #[arg(long, value_name = "ADDR")]
     pub listen: Vec<SocketAddr>,
+    /// Address of a TLS listener (the same protocol inside TLS, every client with a certificate
+    /// from --tls-client-ca); repeat for several. Needs a build with the `tls` feature.
+    #[arg(long, value_name = "ADDR")]
+    pub tls_listen: Vec<SocketAddr>,
+    /// The directory `bsproxy-cli cert init DIR` made: server.pem, server.key and ca.pem in
+    /// it, for the three flags below that are not given.
+    #[arg(long, value_name = "DIR")]
+    pub tls_dir: Option<PathBuf>,
+    /// The TLS listener's certificate chain (PEM).
+    #[arg(long, value_name = "PATH")]
+    pub tls_cert: Option<PathBuf>,
+    /// The TLS listener's private key (PEM).
+    #[arg(long, value_name = "PATH")]
+    pub tls_key: Option<PathBuf>,
+    /// The CA (PEM) whose client certificates the TLS listener accepts.
+    #[arg(long, value_name = "PATH")]
+    pub tls_client_ca: Option<PathBuf>,
+    /// A client certificate that controls, by its subject's common name or `sha256:` and its
+    /// fingerprint; repeat for several. Once one is given, other TLS clients observe.
+    /// [default: every client with a certificate from the CA controls]
+    #[arg(long, value_name = "NAME|sha256:HEX", value_parser = CertMatch::parse)]
+    pub tls_control: Vec<CertMatch>,
     /// Serve the simulated KHR-2 robot with its BrainPack instead of real devices.
     #[arg(long)]
     pub sim: bool,
@@ -166,6 +188,12 @@ enum FileLevel {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 struct FileConfig {
     listen: Option<Vec<SocketAddr>>,
+    tls_listen: Option<Vec<SocketAddr>>,
+    tls_dir: Option<PathBuf>,
+    tls_cert: Option<PathBuf>,
+    tls_key: Option<PathBuf>,
+    tls_client_ca: Option<PathBuf>,
+    tls_control: Option<Vec<String>>,
     sim: Option<bool>,
     sim_timing: Option<String>,
     sim_i2c_clock: Option<u32>,
@@ -263,6 +291,8 @@ pub enum SettingsError {
 pub struct Settings {
     /// Addresses to listen on.
     pub listen: Vec<SocketAddr>,
+    /// Addresses of the TLS listeners, and their files.
+    pub tls: Option<(Vec<SocketAddr>, TlsFiles)>,
     /// Serve the simulated robot.
     pub sim: bool,
     /// The simulated robot's timing.
@@ -394,6 +424,49 @@ impl Settings {
                 .parse()
                 .map_err(|_| SettingsError::Invalid("bad default listen address".into()))?]
         };
+        let tls_listen = if !args.tls_listen.is_empty() {
+            args.tls_listen
+        } else {
+            file.tls_listen.unwrap_or_default()
+        };
+        let tls = if tls_listen.is_empty() {
+            None
+        } else {
+            let dir = args.tls_dir.or(file.tls_dir).map(|d| TlsFiles::in_dir(&d));
+            let named = |flag: Option<PathBuf>,
+                         in_toml: Option<PathBuf>,
+                         of_dir: Option<PathBuf>,
+                         key: &str| {
+                flag.or(in_toml).or(of_dir).ok_or_else(|| {
+                    in_file(format!(
+                        "tls-listen needs --{key} (or --tls-dir, where `bsproxy-cli cert init` wrote it)"
+                    ))
+                })
+            };
+            Some((
+                tls_listen,
+                TlsFiles {
+                    cert: named(
+                        args.tls_cert,
+                        file.tls_cert,
+                        dir.clone().map(|d| d.cert),
+                        "tls-cert",
+                    )?,
+                    key: named(
+                        args.tls_key,
+                        file.tls_key,
+                        dir.clone().map(|d| d.key),
+                        "tls-key",
+                    )?,
+                    client_ca: named(
+                        args.tls_client_ca,
+                        file.tls_client_ca,
+                        dir.map(|d| d.client_ca),
+                        "tls-client-ca",
+                    )?,
+                },
+            ))
+        };
         let level = |flag: Option<LogLevel>, in_toml: Option<FileLevel>, key: &str| {
             Ok(match (flag, in_toml) {
                 (Some(level), _) => Some(level),
@@ -443,6 +516,15 @@ impl Settings {
                 .map(|s| parse_net(s).map_err(|e| in_file(format!("control-from: {e}"))))
                 .collect::<Result<_, _>>()?;
             config.control_from = ControlFrom::new(nets);
+        }
+        if !args.tls_control.is_empty() {
+            config.tls_control = CertRoles::new(Some(args.tls_control));
+        } else if let Some(entries) = &file.tls_control {
+            let entries = entries
+                .iter()
+                .map(|s| CertMatch::parse(s).map_err(|e| in_file(format!("tls-control: {e}"))))
+                .collect::<Result<_, _>>()?;
+            config.tls_control = CertRoles::new(Some(entries));
         }
         if let Some(v) = pick(args.max_per_address, file.max_per_address, path) {
             config.max_per_address = in_range("max-per-address", v, &ranges::MAX_PER_ADDRESS)?;
@@ -505,6 +587,7 @@ impl Settings {
         }
         Ok(Settings {
             listen,
+            tls,
             sim: args.sim || file.sim.unwrap_or(false),
             sim_timing,
             log_level,
@@ -518,8 +601,8 @@ impl Settings {
 
 #[cfg(test)]
 mod tests {
-    use crate::role::Role;
     use super::*;
+    use crate::role::Role;
 
     fn resolve(argv: &[&str]) -> Result<Settings, SettingsError> {
         Settings::resolve(
@@ -711,7 +794,10 @@ mod tests {
         assert_eq!(role(&s, "::1"), Role::Control);
         assert_eq!(role(&s, "::ffff:127.0.0.1"), Role::Control);
         assert_eq!(role(&s, "192.168.1.20"), Role::Observe);
-        assert_eq!((s.config.reserved_control, s.config.max_per_address), (4, 8));
+        assert_eq!(
+            (s.config.reserved_control, s.config.max_per_address),
+            (4, 8)
+        );
         let s = resolve(&["--control-from", "192.168.1.0/24", "--max-clients", "2"]).unwrap();
         assert_eq!(role(&s, "192.168.1.20"), Role::Control);
         assert_eq!(role(&s, "127.0.0.1"), Role::Observe);
@@ -758,8 +844,12 @@ mod tests {
             std::fs::remove_file(&path).unwrap();
             let s = s.unwrap_or_else(|e| panic!("{name}: {e}"));
             assert_eq!(s.config.max_clients, 16, "{name}");
-            // Shipped safe: plain only on this machine until the operator opens it.
+            // Shipped safe: plain only on this machine until the operator opens it; the network
+            // over TLS.
             assert!(s.listen.iter().all(|a| a.ip().is_loopback()), "{name}");
+            let (tls, files) = s.tls.as_ref().expect("a TLS listener");
+            assert!(tls.iter().all(|a| !a.ip().is_loopback()), "{name}");
+            assert_eq!(files.client_ca, Path::new("/etc/bsproxy/tls/ca.pem"));
             assert_eq!(s.config.client_log_max, LogLevel::clamped(5), "{name}");
             if name == "all" {
                 assert_eq!(s.workers, Some(1));

@@ -12,7 +12,7 @@ use bsproxy_sim::SimRobot;
 use crate::access::AllowFrom;
 use crate::failsafe::FailsafeConfig;
 use crate::policy::DevicePolicy;
-use crate::role::ControlFrom;
+use crate::role::{CertRoles, ControlFrom};
 use crate::slots::Limits;
 
 /// Default `--max-clients`.
@@ -33,6 +33,28 @@ pub const DEFAULT_WRITE_TIMEOUT: Duration = Duration::from_secs(10);
 pub const DEFAULT_DEVICE_TIMEOUT: Duration = Duration::from_secs(2);
 /// Default time a raw serial read waits for its bytes.
 pub const DEFAULT_SERIAL_READ_TIMEOUT: Duration = Duration::from_millis(100);
+
+/// The files of the TLS listener (`bsproxy-cli cert init DIR` writes them).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TlsFiles {
+    /// The server's certificate chain (PEM).
+    pub cert: std::path::PathBuf,
+    /// The server's private key (PEM).
+    pub key: std::path::PathBuf,
+    /// The CA whose client certificates are accepted (PEM).
+    pub client_ca: std::path::PathBuf,
+}
+
+impl TlsFiles {
+    /// The files `bsproxy-cli cert init DIR` writes: `server.pem`, `server.key`, `ca.pem`.
+    pub fn in_dir(dir: &std::path::Path) -> TlsFiles {
+        TlsFiles {
+            cert: dir.join("server.pem"),
+            key: dir.join("server.key"),
+            client_ca: dir.join("ca.pem"),
+        }
+    }
+}
 
 /// Where devices come from.
 #[derive(Clone)]
@@ -69,6 +91,8 @@ pub struct Config {
     pub allow_from: AllowFrom,
     /// Which plain-listener clients control (the others observe).
     pub control_from: ControlFrom,
+    /// Which TLS clients control, by certificate (the others observe).
+    pub tls_control: CertRoles,
     /// The highest level a client's Log request may set.
     pub client_log_max: LogLevel,
     /// How long a partial frame may stall.
@@ -105,6 +129,7 @@ impl Config {
         );
         check("allow-from", self.allow_from == new.allow_from);
         check("control-from", self.control_from == new.control_from);
+        check("tls-control", self.tls_control == new.tls_control);
         check(
             "reserved-control",
             self.reserved_control == new.reserved_control,
@@ -148,6 +173,7 @@ impl Config {
             max_per_address: DEFAULT_MAX_PER_ADDRESS,
             allow_from: AllowFrom::default(),
             control_from: ControlFrom::default(),
+            tls_control: CertRoles::default(),
             client_log_max: DEFAULT_CLIENT_LOG_MAX,
             frame_timeout: DEFAULT_FRAME_TIMEOUT,
             idle_timeout: None,

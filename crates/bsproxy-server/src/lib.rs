@@ -2,8 +2,9 @@
 //! over the BotSense IP Proxy protocol (see SPEC.md).
 //!
 //! Layout:
-//! - [`server`]: [`run`], the accept loop (`--allow-from`, the [`slots`] and their evictions,
-//!   the [`role`] of each client), one task per connection, graceful shutdown.
+//! - [`server`]: [`run`], the accept loops and graceful shutdown; the [`door`] admits each
+//!   connection (`--allow-from`, the TLS handshake, the [`role`], one of the [`slots`]) and
+//!   runs one task per connection.
 //! - [`connection`]: one client's stream: the [`reader`] takes frames off it, the
 //!   [`session`] answers each against the connection's [`handles`], in order.
 //! - [`error`]: why a request failed, typed until the fail text is built.
@@ -21,6 +22,7 @@ pub mod config;
 pub mod conn_life;
 pub mod connection;
 pub mod device;
+pub mod door;
 pub mod error;
 pub mod failsafe;
 pub mod handles;
@@ -33,7 +35,9 @@ pub mod role;
 pub mod server;
 pub mod session;
 pub mod slots;
+#[cfg(feature = "tls")]
+pub mod tls;
 pub mod version;
 
 pub use config::{Config, DeviceSource};
-pub use server::{run, run_with_reloads, ServerError};
+pub use server::{run, run_with_reloads, Listener, ServerError};

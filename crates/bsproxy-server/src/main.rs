@@ -9,7 +9,10 @@ use std::sync::Arc;
 
 use bsproxy_proto::limits::DEFAULT_PORT;
 use bsproxy_server::cli::{Args, Settings};
-use bsproxy_server::{log_budget, logging, notify, run_with_reloads, Config, DeviceSource};
+use bsproxy_server::config::TlsFiles;
+use bsproxy_server::{
+    log_budget, logging, notify, run_with_reloads, Config, DeviceSource, Listener,
+};
 use bsproxy_sim::SimRobot;
 use clap::Parser;
 use tokio::net::TcpListener;
@@ -73,15 +76,16 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
         }
         settings.config.devices = DeviceSource::Sim(Arc::new(robot));
     }
-    let mut listeners = Vec::new();
+    let mut listeners: Vec<Listener> = Vec::new();
     let mut bound: Vec<SocketAddr> = Vec::new();
     for addr in &settings.listen {
         let listener = TcpListener::bind(addr)
             .await
             .map_err(|e| format!("cannot listen on {addr}: {e}"))?;
         bound.push(listener.local_addr().unwrap_or(*addr));
-        listeners.push(listener);
+        listeners.push(Listener::Plain(listener));
     }
+    let tls_bound = bind_tls(&settings, &mut listeners).await?;
     let addrs: Vec<String> = bound.iter().map(ToString::to_string).collect();
     let local_only = bound.iter().all(|a| a.ip().is_loopback());
     let port = bound.first().map_or(DEFAULT_PORT, SocketAddr::port);
@@ -108,8 +112,14 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
     } else {
         ""
     };
+    let tls = if tls_bound.is_empty() {
+        String::new()
+    } else {
+        let tls: Vec<String> = tls_bound.iter().map(ToString::to_string).collect();
+        format!("; TLS on {}", tls.join(", "))
+    };
     tracing::info!(
-        "{} listening on {}{what}{hint}",
+        "{} listening on {}{what}{tls}{hint}",
         bsproxy_server::version::version_text(),
         addrs.join(", ")
     );
@@ -120,6 +130,7 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
     let (reloads, reloaded) = mpsc::channel(1);
     let at_start = AtStart {
         listen: settings.listen.clone(),
+        tls: settings.tls.clone(),
         log_file: settings.log_file.clone(),
         workers: settings.workers,
         max_clients: settings.config.max_clients,
@@ -131,6 +142,40 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     tracing::info!("stopped");
     Ok(())
+}
+
+/// Binds the TLS listeners, with the server's certificate and the clients' CA loaded once.
+#[cfg(feature = "tls")]
+async fn bind_tls(
+    settings: &Settings,
+    listeners: &mut Vec<Listener>,
+) -> Result<Vec<SocketAddr>, String> {
+    let Some((addrs, files)) = &settings.tls else {
+        return Ok(Vec::new());
+    };
+    let acceptor = bsproxy_server::tls::acceptor(files).map_err(|e| e.to_string())?;
+    let mut bound = Vec::new();
+    for addr in addrs {
+        let listener = TcpListener::bind(addr)
+            .await
+            .map_err(|e| format!("cannot listen (TLS) on {addr}: {e}"))?;
+        bound.push(listener.local_addr().unwrap_or(*addr));
+        listeners.push(Listener::Tls(listener, acceptor.clone()));
+    }
+    Ok(bound)
+}
+
+/// Without the `tls` feature, a TLS listener asked for is an error, not a silent omission.
+#[cfg(not(feature = "tls"))]
+async fn bind_tls(settings: &Settings, _: &mut Vec<Listener>) -> Result<Vec<SocketAddr>, String> {
+    match &settings.tls {
+        None => Ok(Vec::new()),
+        Some(_) => Err(
+            "tls-listen is set, but this bsproxy was built without TLS: build it with \
+             `cargo build --release -p bsproxy-server --features tls`"
+                .into(),
+        ),
+    }
 }
 
 /// Once a second, the count of log lines the budget dropped: the log says when it is not whole.
@@ -192,6 +237,7 @@ async fn signals(
 /// The settings that a running daemon cannot change: sockets, threads and the log sink.
 struct AtStart {
     listen: Vec<SocketAddr>,
+    tls: Option<(Vec<SocketAddr>, TlsFiles)>,
     log_file: Option<PathBuf>,
     workers: Option<usize>,
     max_clients: usize,
@@ -201,6 +247,7 @@ impl AtStart {
     fn unchangeable(&self, new: &Settings) -> Vec<&'static str> {
         let checks = [
             ("listen", self.listen == new.listen),
+            ("tls-listen and its files", self.tls == new.tls),
             ("log-file", self.log_file == new.log_file),
             ("workers", self.workers == new.workers),
             ("max-clients", self.max_clients == new.config.max_clients),

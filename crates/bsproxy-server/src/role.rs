@@ -130,3 +130,121 @@ impl ControlFrom {
         &self.nets
     }
 }
+
+/// Who a TLS client's certificate says it is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CertIdentity {
+    /// The subject's common name, if it has one.
+    pub name: Option<String>,
+    /// SHA-256 of the certificate (DER).
+    pub fingerprint: [u8; 32],
+}
+
+impl fmt::Display for CertIdentity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(name) = &self.name {
+            write!(f, "CN={name} ")?;
+        }
+        f.write_str("sha256:")?;
+        for byte in self.fingerprint {
+            write!(f, "{byte:02x}")?;
+        }
+        Ok(())
+    }
+}
+
+/// One entry of `tls-control`: a certificate by its fingerprint, or by its subject's name.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CertMatch {
+    /// `sha256:` and 64 hex digits (colons allowed, as openssl prints them).
+    Fingerprint([u8; 32]),
+    /// The subject's common name, e.g. `alice-laptop`.
+    Name(String),
+}
+
+impl CertMatch {
+    /// Parses `sha256:…` or a name.
+    pub fn parse(text: &str) -> Result<CertMatch, String> {
+        let Some(hex) = text.strip_prefix("sha256:") else {
+            return match text.trim() {
+                "" => Err("an empty certificate name".into()),
+                name => Ok(CertMatch::Name(name.to_string())),
+            };
+        };
+        let digits: Vec<u8> = hex.bytes().filter(|b| *b != b':').collect();
+        let bad = || format!("'{text}' is not sha256: and 64 hex digits");
+        if digits.len() != 64 {
+            return Err(bad());
+        }
+        let mut fingerprint = [0u8; 32];
+        for (out, pair) in fingerprint.iter_mut().zip(digits.chunks(2)) {
+            let pair = std::str::from_utf8(pair).map_err(|_| bad())?;
+            *out = u8::from_str_radix(pair, 16).map_err(|_| bad())?;
+        }
+        Ok(CertMatch::Fingerprint(fingerprint))
+    }
+
+    fn matches(&self, who: &CertIdentity) -> bool {
+        match self {
+            CertMatch::Fingerprint(f) => *f == who.fingerprint,
+            CertMatch::Name(name) => who.name.as_deref() == Some(name.as_str()),
+        }
+    }
+}
+
+/// `tls-control`: on the TLS listener, the certificates whose clients control. Unless it is
+/// given, every client with a certificate from the CA controls; once it is, the others
+/// observe.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CertRoles {
+    control: Option<Vec<CertMatch>>,
+}
+
+impl CertRoles {
+    /// Only these control (`None`: every certified client does).
+    pub fn new(control: Option<Vec<CertMatch>>) -> CertRoles {
+        CertRoles { control }
+    }
+
+    /// The role of a client with this certificate.
+    pub fn role(&self, who: &CertIdentity) -> Role {
+        match &self.control {
+            None => Role::Control,
+            Some(list) if list.iter().any(|m| m.matches(who)) => Role::Control,
+            Some(_) => Role::Observe,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn certificates_control_by_fingerprint_or_name() {
+        let alice = CertIdentity {
+            name: Some("alice-laptop".into()),
+            fingerprint: [0xab; 32],
+        };
+        let bob = CertIdentity {
+            name: Some("bob-laptop".into()),
+            fingerprint: [0x01; 32],
+        };
+        assert_eq!(CertRoles::default().role(&bob), Role::Control);
+        let by_name = CertRoles::new(Some(vec![CertMatch::parse("alice-laptop").unwrap()]));
+        assert_eq!(by_name.role(&alice), Role::Control);
+        assert_eq!(by_name.role(&bob), Role::Observe);
+        let colons = ["01"; 32].join(":");
+        let by_print = CertRoles::new(Some(vec![
+            CertMatch::parse(&format!("sha256:{colons}")).unwrap()
+        ]));
+        assert_eq!(by_print.role(&bob), Role::Control);
+        assert_eq!(by_print.role(&alice), Role::Observe);
+        assert!(CertMatch::parse("sha256:abc").is_err());
+        assert!(CertMatch::parse(&format!("sha256:{}", "zz".repeat(32))).is_err());
+        assert_eq!(
+            bob.to_string(),
+            format!("CN=bob-laptop sha256:{}", "01".repeat(32))
+        );
+    }
+}

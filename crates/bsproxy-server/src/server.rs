@@ -1,32 +1,20 @@
 //! The server: [`run`] takes bound listeners, a configuration and a shutdown token, accepts on
-//! every listener, keeps the client limit, and runs one task per connection. On shutdown it
+//! every listener and hands each connection to the [`Door`](crate::door), which runs one task
+//! per connection admitted. On shutdown it
 //! stops accepting, lets each connection finish the request it is serving, then closes every
 //! device.
 
-use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
-use bsproxy_proto::Response;
-use tokio::io::AsyncWriteExt;
-use tokio::net::{TcpListener, TcpStream};
-use tokio::sync::Semaphore;
+use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
 use crate::config::Config;
-use crate::conn_life::ConnLife;
-use crate::connection;
-use crate::logging::AUDIT_TARGET;
-use crate::role::Role;
+use crate::door::Door;
 use crate::session::Shared;
-use crate::slots::{Full, NoSlot, Slot, Slots};
 
-/// How long a turned-away client gets to take its error frame.
-const REFUSAL_WRITE: Duration = Duration::from_secs(1);
-/// Clients being turned away, or waiting for an eviction, at once; past this they are just
-/// closed.
-const REFUSALS_IN_FLIGHT: usize = 64;
 /// How long shutdown waits for the requests in service (well under a unit's 15 s stop timeout).
 const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
 /// How long shutdown waits for device threads to close their devices.
@@ -43,18 +31,19 @@ pub enum ServerError {
     NoListener,
 }
 
-/// Serves on `listeners` until `shutdown` is cancelled.
+/// Serves the plain protocol on `listeners` until `shutdown` is cancelled.
 pub async fn run(
     listeners: Vec<TcpListener>,
     config: Config,
     shutdown: CancellationToken,
 ) -> Result<(), ServerError> {
+    let listeners = listeners.into_iter().map(Listener::from).collect();
     run_with_reloads(listeners, config, shutdown, None).await
 }
 
 /// [`run`], taking new settings from `reloads` (SIGHUP) for the connections that come after.
 pub async fn run_with_reloads(
-    listeners: Vec<TcpListener>,
+    listeners: Vec<Listener>,
     config: Config,
     shutdown: CancellationToken,
     reloads: Option<tokio::sync::mpsc::Receiver<Config>>,
@@ -63,16 +52,12 @@ pub async fn run_with_reloads(
         return Err(ServerError::NoListener);
     }
     let shared = Arc::new(Shared::new(config));
-    let slots = Arc::new(Slots::default());
-    let refusals = Arc::new(Semaphore::new(REFUSALS_IN_FLIGHT));
     let tracker = TaskTracker::new();
-    let door = Arc::new(Door {
-        shared: Arc::clone(&shared),
-        slots,
-        refusals,
-        tracker: tracker.clone(),
-        shutdown: shutdown.clone(),
-    });
+    let door = Arc::new(Door::new(
+        Arc::clone(&shared),
+        tracker.clone(),
+        shutdown.clone(),
+    ));
     for listener in listeners {
         let accept = Accept {
             listener,
@@ -135,19 +120,45 @@ pub async fn run_with_reloads(
     Ok(())
 }
 
-struct Accept {
-    listener: TcpListener,
-    door: Arc<Door>,
-    shutdown: CancellationToken,
+/// A bound listener, and how its clients speak.
+pub enum Listener {
+    /// The 2007 protocol in the clear; the role comes from the peer's address.
+    Plain(TcpListener),
+    /// The same inside TLS, every client with a certificate from the CA; the role comes from
+    /// the certificate.
+    #[cfg(feature = "tls")]
+    Tls(TcpListener, tokio_rustls::TlsAcceptor),
 }
 
-/// What admits a connection: the access list, the slots, the refusals.
-struct Door {
-    shared: Arc<Shared>,
-    slots: Arc<Slots>,
-    /// Connections waiting for an eviction, or being told why they are refused.
-    refusals: Arc<Semaphore>,
-    tracker: TaskTracker,
+impl std::fmt::Debug for Listener {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Listener::Plain(l) => write!(f, "Plain({:?})", l.local_addr()),
+            #[cfg(feature = "tls")]
+            Listener::Tls(l, _) => write!(f, "Tls({:?})", l.local_addr()),
+        }
+    }
+}
+
+impl From<TcpListener> for Listener {
+    fn from(listener: TcpListener) -> Listener {
+        Listener::Plain(listener)
+    }
+}
+
+impl Listener {
+    fn socket(&self) -> &TcpListener {
+        match self {
+            Listener::Plain(l) => l,
+            #[cfg(feature = "tls")]
+            Listener::Tls(l, _) => l,
+        }
+    }
+}
+
+struct Accept {
+    listener: Listener,
+    door: Arc<Door>,
     shutdown: CancellationToken,
 }
 
@@ -157,12 +168,18 @@ impl Accept {
         loop {
             let accepted = tokio::select! {
                 _ = self.shutdown.cancelled() => return,
-                accepted = self.listener.accept() => accepted,
+                accepted = self.listener.socket().accept() => accepted,
             };
             match accepted {
                 Ok((stream, peer)) => {
                     backoff = BACKOFF_START;
-                    self.door.admit(stream, peer);
+                    match &self.listener {
+                        Listener::Plain(_) => self.door.admit_plain(stream, peer),
+                        #[cfg(feature = "tls")]
+                        Listener::Tls(_, acceptor) => {
+                            self.door.admit_tls(acceptor.clone(), stream, peer)
+                        }
+                    }
                 }
                 Err(e) => {
                     // Out of file descriptors and the like: wait, then try again.
@@ -175,126 +192,5 @@ impl Accept {
                 }
             }
         }
-    }
-}
-
-impl Door {
-    fn admit(self: &Arc<Self>, stream: TcpStream, peer: SocketAddr) {
-        let config = self.shared.config();
-        if !config.allow_from.permits(peer.ip()) {
-            tracing::info!(target: AUDIT_TARGET, %peer, "refused: not in --allow-from");
-            let text = format!(
-                "this address ({}) may not connect (--allow-from)",
-                peer.ip()
-            );
-            self.turn_away(stream, text);
-            return;
-        }
-        let role = config.control_from.role(peer.ip());
-        match self.take_slot(peer, role) {
-            Ok((life, slot)) => self.serve(stream, life, slot),
-            Err(NoSlot {
-                retry_in: Some(wait),
-                ..
-            }) => {
-                // A connection of no use is about to be evictable: wait for it rather than
-                // turn a controller away in the instant before.
-                let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {
-                    return;
-                };
-                let door = Arc::clone(self);
-                self.tracker.spawn(async move {
-                    tokio::select! {
-                        _ = door.shutdown.cancelled() => return,
-                        _ = tokio::time::sleep(wait) => {}
-                    }
-                    match door.take_slot(peer, role) {
-                        Ok((life, slot)) => door.serve(stream, life, slot),
-                        Err(no) => door.refuse(stream, peer, role, &no.full).await,
-                    }
-                    drop(permit);
-                });
-            }
-            Err(no) => {
-                let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {
-                    return;
-                };
-                let door = Arc::clone(self);
-                self.tracker.spawn(async move {
-                    door.refuse(stream, peer, role, &no.full).await;
-                    drop(permit);
-                });
-            }
-        }
-    }
-
-    /// A slot for a new connection, evicting what must go (logged).
-    fn take_slot(&self, peer: SocketAddr, role: Role) -> Result<(Arc<ConnLife>, Slot), NoSlot> {
-        let life = ConnLife::new(peer, role);
-        let (slot, evictions) = self.slots.admit(&life, self.shared.config().limits())?;
-        for evicted in evictions {
-            tracing::info!(
-                target: AUDIT_TARGET,
-                peer = %evicted.victim.peer(),
-                for_peer = %peer,
-                "evicting: no whole request for {} ms",
-                evicted.unproductive.as_millis()
-            );
-        }
-        Ok((life, slot))
-    }
-
-    fn serve(&self, stream: TcpStream, life: Arc<ConnLife>, slot: Slot) {
-        let shared = Arc::clone(&self.shared);
-        let shutdown = self.shutdown.clone();
-        self.tracker.spawn(async move {
-            let (peer, role) = (life.peer(), life.role());
-            tracing::info!(target: AUDIT_TARGET, %peer, %role, "connected");
-            // Responses are small and latency matters: no Nagle delay.
-            let _ = stream.set_nodelay(true);
-            keepalive(&stream);
-            let (reader, writer) = stream.into_split();
-            let ending = connection::serve(reader, writer, life, shared, shutdown).await;
-            tracing::info!(target: AUDIT_TARGET, %peer, "disconnected: {ending}");
-            drop(slot);
-        });
-    }
-
-    async fn refuse(&self, stream: TcpStream, peer: SocketAddr, role: Role, full: &Full) {
-        tracing::info!(target: AUDIT_TARGET, %peer, %role, "refused: {full}");
-        refuse(stream, &full.to_string()).await;
-    }
-
-    /// Answers a connection that will not be served with an `'e'` frame saying why (SPEC §1),
-    /// then closes it; past a few at once they are just closed.
-    fn turn_away(&self, stream: TcpStream, text: String) {
-        let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {
-            return;
-        };
-        self.tracker.spawn(async move {
-            refuse(stream, &text).await;
-            drop(permit);
-        });
-    }
-}
-
-/// Sends the `'e'` frame and closes.
-async fn refuse(mut stream: TcpStream, text: &str) {
-    let mut buf = Vec::new();
-    if Response::error_frame(text).encode(&mut buf).is_ok() {
-        let _ = tokio::time::timeout(REFUSAL_WRITE, stream.write_all(&buf)).await;
-    }
-    let _ = stream.shutdown().await;
-}
-
-/// TCP keepalive, so a client that vanished (power cut, cable pulled) gives its slot back in
-/// about 25 s instead of never.
-fn keepalive(stream: &TcpStream) {
-    let probe = socket2::TcpKeepalive::new()
-        .with_time(Duration::from_secs(10))
-        .with_interval(Duration::from_secs(5))
-        .with_retries(3);
-    if let Err(e) = socket2::SockRef::from(stream).set_tcp_keepalive(&probe) {
-        tracing::debug!(error = %e, "cannot turn TCP keepalive on");
     }
 }
