@@ -74,3 +74,122 @@ async fn real_device_errors_carry_the_os_error() {
     );
     shutdown.cancel();
 }
+
+/// A pty: its master, its slave held open (so the tty never hangs up), and the slave's path.
+fn pty() -> (std::fs::File, std::fs::File, std::path::PathBuf) {
+    use std::os::fd::FromRawFd;
+    let (mut master, mut slave) = (0, 0);
+    // SAFETY: openpty writes two fds into the given ints; the name and settings are optional.
+    let rc = unsafe {
+        libc::openpty(
+            &mut master,
+            &mut slave,
+            std::ptr::null_mut(),
+            std::ptr::null(),
+            std::ptr::null(),
+        )
+    };
+    assert_eq!(rc, 0, "openpty");
+    // SAFETY: both fds were just opened for us and nothing else owns them.
+    let (master, slave) = unsafe {
+        (
+            std::fs::File::from_raw_fd(master),
+            std::fs::File::from_raw_fd(slave),
+        )
+    };
+    use std::os::fd::AsRawFd;
+    let path = std::fs::read_link(format!("/proc/self/fd/{}", slave.as_raw_fd())).unwrap();
+    (master, slave, path)
+}
+
+/// What is waiting on a pty's master now.
+fn drain(master: &std::fs::File) -> Vec<u8> {
+    use std::io::Read;
+    use std::os::fd::AsRawFd;
+    // SAFETY: fcntl on an fd we own, setting only O_NONBLOCK.
+    unsafe { libc::fcntl(master.as_raw_fd(), libc::F_SETFL, libc::O_NONBLOCK) };
+    let mut all = Vec::new();
+    let mut buf = [0u8; 4096];
+    while let Ok(n @ 1..) = (&*master).read(&mut buf) {
+        all.extend_from_slice(&buf[..n]);
+    }
+    all
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_name_swapped_in_a_loop_never_opens_a_tty_outside_the_policy() {
+    let (allowed_master, _allowed, allowed) = pty();
+    let (outside_master, _outside, outside) = pty();
+    let dir = std::env::temp_dir().join(format!("bsproxy-race-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let link = dir.join("ttyUSB0");
+    std::os::unix::fs::symlink(&allowed, &link).unwrap();
+    // The attack of issue 12: the allowed name points at the allowed tty, then at one outside
+    // the policy, over and over (each swap one atomic rename).
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let swapper = {
+        let (stop, dir, link) = (Arc::clone(&stop), dir.clone(), link.clone());
+        let (allowed, outside) = (allowed.clone(), outside.clone());
+        std::thread::spawn(move || {
+            let mut swaps = 0u64;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let target = if swaps.is_multiple_of(2) {
+                    &outside
+                } else {
+                    &allowed
+                };
+                let next = dir.join("next");
+                let _ = std::fs::remove_file(&next);
+                std::os::unix::fs::symlink(target, &next).unwrap();
+                std::fs::rename(&next, &link).unwrap();
+                swaps += 1;
+            }
+            swaps
+        })
+    };
+    let pattern = format!("{}/ttyUSB*", dir.display());
+    let (addr, shutdown) = linux_server(&[pattern.as_str(), allowed.to_str().unwrap()]).await;
+    let mut c = Conn::connect(addr).await;
+    let (mut opened, mut refused) = (0usize, 0usize);
+    for _ in 0..1500 {
+        let open = Request::DevOpen {
+            dev_type: DevType::GenericSerial,
+            addr: None,
+            name: name(link.to_str().unwrap()),
+        };
+        match c.request(&open).await.outcome {
+            Outcome::Pass(Reply::Opened(h)) => {
+                opened += 1;
+                let write = Request::DevWrite {
+                    handle: h,
+                    addr: None,
+                    data: vec![b'x'],
+                };
+                c.pass(&write).await;
+                c.pass(&Request::DevClose { handle: h }).await;
+            }
+            Outcome::Pass(other) => panic!("{other:?}"),
+            Outcome::Fail(_) => refused += 1,
+        }
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let swaps = swapper.join().unwrap();
+    shutdown.cancel();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(
+        drain(&outside_master),
+        b"",
+        "nothing reached the tty outside the policy"
+    );
+    assert_eq!(
+        drain(&allowed_master).len(),
+        opened,
+        "every write went to the allowed tty"
+    );
+    // Both sides of the race were hit.
+    assert!(
+        opened > 0 && refused > 0,
+        "{opened} opened, {refused} refused, {swaps} swaps"
+    );
+}

@@ -68,6 +68,17 @@ pub enum PolicyError {
         /// Its minor number.
         minor: u32,
     },
+    /// The file opened is not at the path the policy allowed: a directory on the way was
+    /// swapped between the check and the open.
+    #[error("device '{name}' moved while it was opened (opened {opened}, not {allowed}); refused")]
+    Moved {
+        /// The name asked for.
+        name: String,
+        /// Where the policy allowed.
+        allowed: String,
+        /// What the kernel says was opened.
+        opened: String,
+    },
     /// A pattern in the configuration is not a valid glob.
     #[error("--allow-device pattern '{pattern}' is not a valid glob: {reason}")]
     BadPattern {
@@ -128,6 +139,19 @@ pub fn open_checked(name: &str, target: &Path, kind: DeviceKind) -> Result<File,
             name: name.to_string(),
             source,
         })?;
+    // O_NOFOLLOW covers the last component only; the kernel's own name for the open file says
+    // whether a directory on the way was swapped too.
+    let opened = std::fs::read_link(fd_path(&file)).map_err(|source| PolicyError::Resolve {
+        name: name.to_string(),
+        source,
+    })?;
+    if opened != target {
+        return Err(PolicyError::Moved {
+            name: name.to_string(),
+            allowed: target.display().to_string(),
+            opened: opened.display().to_string(),
+        });
+    }
     let meta = file.metadata().map_err(|source| PolicyError::Resolve {
         name: name.to_string(),
         source,
@@ -266,6 +290,19 @@ impl DevicePolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_directory_swapped_on_the_way_is_seen_in_what_was_opened() {
+        let dir = std::env::temp_dir().join(format!("bsproxy-moved-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("elsewhere")).unwrap();
+        std::fs::write(dir.join("elsewhere/tty"), b"").unwrap();
+        // The policy allowed dir/allowed/tty; by the open, `allowed` leads elsewhere.
+        std::os::unix::fs::symlink(dir.join("elsewhere"), dir.join("allowed")).unwrap();
+        let err = open_checked("/dev/ttyUSB0", &dir.join("allowed/tty"), DeviceKind::Tty);
+        let _ = std::fs::remove_dir_all(&dir);
+        assert!(matches!(err, Err(PolicyError::Moved { .. })), "{err:?}");
+    }
 
     #[test]
     fn default_policy_allows_the_usual_devices() {
