@@ -193,3 +193,44 @@ async fn a_name_swapped_in_a_loop_never_opens_a_tty_outside_the_policy() {
         "{opened} opened, {refused} refused, {swaps} swaps"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_replugged_adapter_is_found_again_under_its_by_id_name() {
+    let board = || {
+        PtyDevice::spawn(
+            Arc::new(Mutex::new(Rcb3Firmware::new(Instant::now()))),
+            false,
+        )
+        .unwrap()
+    };
+    let dir = std::env::temp_dir().join(format!("bsproxy-by-id-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let by_id = dir.join("usb-FTDI_FT232R_A50285BI-if00-port0");
+    let first = board();
+    std::os::unix::fs::symlink(first.path(), &by_id).unwrap();
+    let pattern = format!("{}/*", dir.display());
+    let (addr, shutdown) = linux_server(&[pattern.as_str(), "/dev/pts/*"]).await;
+    let mut c = Conn::connect(addr).await;
+    let h = c.open(DevType::Rcb3, None, by_id.to_str().unwrap()).await;
+    c.pass(&rcb3(h, Rcb3Cmd::Positions)).await;
+    // Unplugged: the tty hangs up. Plugged back, udev gives it another tty (made first here,
+    // so it cannot take the old number) and moves the by-id link there.
+    let second = board();
+    assert_ne!(first.path(), second.path());
+    first.unplug();
+    let text = c.fail(&rcb3(h, Rcb3Cmd::Positions)).await;
+    assert!(text.starts_with(by_id.to_str().unwrap()), "{text}");
+    let next = dir.join("next");
+    std::os::unix::fs::symlink(second.path(), &next).unwrap();
+    std::fs::rename(&next, &by_id).unwrap();
+    // The same handle works again: the actor reopened the name, not the old tty.
+    let reply = c.pass(&rcb3(h, Rcb3Cmd::Positions)).await;
+    assert!(matches!(
+        reply,
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(_)))
+    ));
+    assert!(second.handled() > 0, "served by the new tty");
+    shutdown.cancel();
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -34,7 +34,8 @@ impl embedded_hal::i2c::Error for RemoteI2cError {
                     Some(BusFault::ArbitrationLoss) => ErrorKind::ArbitrationLoss,
                     Some(BusFault::Bus) => ErrorKind::Bus,
                     Some(BusFault::Overrun) => ErrorKind::Overrun,
-                    None => ErrorKind::Other,
+                    // embedded-hal has no timeout kind.
+                    Some(BusFault::Timeout) | None => ErrorKind::Other,
                 }
             }
             RemoteI2cError::Client(Error::Invalid(_)) => ErrorKind::Overrun,

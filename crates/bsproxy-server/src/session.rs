@@ -466,6 +466,7 @@ impl Session {
                         TtyOpener::Path {
                             name: name.to_string(),
                             path,
+                            policy: policy.clone(),
                         },
                     ),
                 })

@@ -62,6 +62,8 @@ pub enum BusFault {
     Bus,
     /// The controller could not keep up.
     Overrun,
+    /// The transfer did not finish in the adapter's time (a device holding the clock low).
+    Timeout,
 }
 
 /// The start of a NACK's fail text, which clients recognise (SPEC §3.1).
@@ -80,6 +82,7 @@ impl BusFault {
             BusFault::ArbitrationLoss,
             BusFault::Bus,
             BusFault::Overrun,
+            BusFault::Timeout,
         ]
         .into_iter()
         .find(|f| text.starts_with(f.prefix()))
@@ -91,6 +94,7 @@ impl BusFault {
             BusFault::ArbitrationLoss => "arbitration lost at i2c address",
             BusFault::Bus => "i2c bus error at address",
             BusFault::Overrun => "i2c overrun at address",
+            BusFault::Timeout => "i2c bus timeout at address",
         }
     }
 }

@@ -53,6 +53,24 @@ pub enum DeviceError {
         /// The OS error.
         source: io::Error,
     },
+    /// The address is bound to a kernel driver (`UU` in i2cdetect).
+    #[error("0x{:02x} on {resource} is in use by a kernel driver", addr.get())]
+    AddressBusy {
+        /// The bus.
+        resource: String,
+        /// The address.
+        addr: I2cAddr,
+    },
+    /// The adapter cannot do the transfer asked for.
+    #[error("{resource} ({adapter}) cannot do {what}")]
+    Unsupported {
+        /// The bus.
+        resource: String,
+        /// The adapter's name.
+        adapter: String,
+        /// The transfer.
+        what: String,
+    },
     /// The device did not answer in time.
     #[error("{}{}", bsproxy_proto::device::TIMEOUT_TEXT, .0)]
     Timeout(Timeout),

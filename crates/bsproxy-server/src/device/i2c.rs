@@ -1,6 +1,7 @@
-//! The I2C side: a small synchronous bus trait, an adapter for any embedded-hal 1.0 `I2c` (the
-//! Linux `/dev/i2c-N` through linux-embedded-hal, whose transactions are one `I2C_RDWR`, and the
-//! simulator's bus) that keeps the bus's `ErrorKind`, and the typed operations of an I2C actor.
+//! The I2C side: a small synchronous bus trait with its typed errors; behind it the Linux
+//! adapter ([`linux_i2c`](super::linux_i2c), over the ioctls of `/dev/i2c-N`) or any
+//! embedded-hal 1.0 `I2c` (the simulator's bus), whose `ErrorKind` is kept; and the typed
+//! operations of an I2C actor.
 
 use std::future::Future;
 use std::path::PathBuf;
@@ -15,21 +16,53 @@ use embedded_hal::i2c::{Error as _, ErrorKind, Operation};
 
 use super::actor::{DeviceHandle, Endpoint};
 use super::error::{DeviceError, Timeout};
-use crate::policy::{fd_path, open_checked, DeviceKind};
+use super::i2c_kernel::DevI2c;
+use super::linux_i2c::{adapter_name, LinuxBus};
+use crate::policy::{open_checked, DeviceKind};
 
 /// Why a transfer failed, as the bus reports it.
 #[derive(Debug)]
-pub struct BusError {
-    /// embedded-hal's classification.
-    pub kind: ErrorKind,
-    /// The driver's own words.
-    pub detail: String,
+pub enum BusError {
+    /// A fault on the wire: the device or the bus did something (a NACK, a lost arbitration).
+    Fault(BusFault),
+    /// The address is bound to a kernel driver.
+    AddressBusy,
+    /// The adapter cannot do this transfer.
+    Cannot {
+        /// The adapter's name.
+        adapter: String,
+        /// The transfer.
+        what: String,
+    },
+    /// The adapter is gone or broken: the bus must be reopened.
+    Gone(std::io::Error),
+}
+
+/// What a probe of an address found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Probe {
+    /// Something acknowledged.
+    Present,
+    /// Nothing did.
+    Absent,
+    /// A kernel driver holds the address.
+    Busy,
 }
 
 /// An I2C bus: one combined transaction at a time, atomic on the wire.
 pub trait I2cBus: Send {
     /// Runs `ops` as one transaction to `addr`.
     fn transaction(&mut self, addr: u8, ops: &mut [Operation<'_>]) -> Result<(), BusError>;
+
+    /// Whether something answers at `addr`: a zero-length write unless the bus knows better.
+    fn probe(&mut self, addr: u8) -> Result<Probe, BusError> {
+        match self.transaction(addr, &mut [Operation::Write(&[])]) {
+            Ok(()) => Ok(Probe::Present),
+            Err(BusError::Fault(BusFault::NoAcknowledge)) => Ok(Probe::Absent),
+            Err(BusError::AddressBusy) => Ok(Probe::Busy),
+            Err(e) => Err(e),
+        }
+    }
 }
 
 /// Any embedded-hal bus, as an [`I2cBus`].
@@ -42,10 +75,13 @@ where
     T::Error: std::fmt::Display,
 {
     fn transaction(&mut self, addr: u8, ops: &mut [Operation<'_>]) -> Result<(), BusError> {
-        self.0.transaction(addr, ops).map_err(|e| BusError {
-            kind: e.kind(),
-            detail: e.to_string(),
-        })
+        self.0
+            .transaction(addr, ops)
+            .map_err(|e| match fault(e.kind()) {
+                Some(fault) => BusError::Fault(fault),
+                // What embedded-hal cannot name is taken as the adapter in trouble.
+                None => BusError::Gone(std::io::Error::other(e.to_string())),
+            })
     }
 }
 
@@ -97,9 +133,19 @@ impl Endpoint for I2cEndpoint {
                 // Checked on every (re)open: the file opened is an I2C adapter.
                 let checked = open_checked(name, path, DeviceKind::I2cAdapter)
                     .map_err(|e| DeviceError::link(&self.name, std::io::Error::other(e)))?;
-                let dev = linux_embedded_hal::I2cdev::new(fd_path(&checked))
-                    .map_err(|e| DeviceError::link(&self.name, std::io::Error::other(e)))?;
-                Box::new(HalBus(dev))
+                let minor = {
+                    use std::os::unix::fs::MetadataExt;
+                    checked
+                        .metadata()
+                        .map(|m| libc::minor(m.rdev()))
+                        .unwrap_or(0)
+                };
+                let adapter = adapter_name(minor);
+                let bus = LinuxBus::new(DevI2c::new(checked), &adapter).map_err(|e| {
+                    DeviceError::link(&self.name, std::io::Error::other(format!("{e:?}")))
+                })?;
+                tracing::debug!(bus = %self.name, %adapter, funcs = ?bus.funcs().names(), "I2C adapter opened");
+                Box::new(bus)
             }
             I2cOpener::Sim(bus) => Box::new(HalBus(bus.clone())),
         })
@@ -119,6 +165,23 @@ fn fault(kind: ErrorKind) -> Option<BusFault> {
     }
 }
 
+/// A bus error at `addr` of the bus `name`, as the device layer types it.
+fn device_error(name: &str, addr: I2cAddr, e: BusError) -> DeviceError {
+    match e {
+        BusError::Fault(fault) => DeviceError::Bus { addr, fault },
+        BusError::AddressBusy => DeviceError::AddressBusy {
+            resource: name.to_string(),
+            addr,
+        },
+        BusError::Cannot { adapter, what } => DeviceError::Unsupported {
+            resource: name.to_string(),
+            adapter,
+            what,
+        },
+        BusError::Gone(source) => DeviceError::link(name, source),
+    }
+}
+
 fn run(
     bus: &mut dyn I2cBus,
     name: &str,
@@ -126,11 +189,7 @@ fn run(
     ops: &mut [Operation<'_>],
 ) -> Result<(), DeviceError> {
     bus.transaction(addr.get(), ops)
-        .map_err(|e| match fault(e.kind) {
-            Some(fault) => DeviceError::Bus { addr, fault },
-            // What embedded-hal cannot name is taken as the adapter in trouble.
-            None => DeviceError::link(name, std::io::Error::other(e.detail)),
-        })
+        .map_err(|e| device_error(name, addr, e))
 }
 
 /// A write then a read as one transaction; either may be empty.
@@ -236,7 +295,8 @@ impl I2cHandle {
         })
     }
 
-    /// The addresses 0x08..0x77 that acknowledge, within the deadline.
+    /// The addresses 0x08..0x77 that acknowledge, within the deadline, probed as `i2cdetect`
+    /// does on a Linux adapter; an address a kernel driver holds is left out (and logged).
     pub fn scan(
         &self,
         timeout: Duration,
@@ -250,10 +310,17 @@ impl I2cHandle {
                         at: addr,
                     }));
                 }
-                match run(bus.as_mut(), ep.name(), addr, &mut [Operation::Write(&[])]) {
-                    Ok(()) => found.push(addr),
-                    Err(e) if is_nack(&e) => {}
-                    Err(e) => return Err(e),
+                match bus.probe(addr.get()) {
+                    Ok(Probe::Present) => found.push(addr),
+                    Ok(Probe::Absent) => {}
+                    Ok(Probe::Busy) => {
+                        tracing::info!(
+                            bus = ep.name(),
+                            "0x{:02x} is bound to a kernel driver (UU); left out of the scan",
+                            addr.get()
+                        );
+                    }
+                    Err(e) => return Err(device_error(ep.name(), addr, e)),
                 }
             }
             Ok(found)

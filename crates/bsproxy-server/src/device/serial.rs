@@ -17,6 +17,7 @@ use serialport::{ClearBuffer, FlowControl, SerialPort, TTYPort};
 
 use super::actor::{DeviceHandle, Endpoint};
 use super::error::{DeviceError, Timeout};
+use super::low_latency::{self, LowLatency};
 use crate::policy::{fd_path, open_checked, DeviceKind};
 
 /// How long a write may take before the line counts as stuck.
@@ -91,6 +92,12 @@ pub fn open_tty(path: &Path, settings: &LineSettings) -> io::Result<Box<dyn Seri
         .timeout(WRITE_TIMEOUT)
         .open_native()
         .map_err(to_io)?;
+    match low_latency::ask(std::os::fd::AsRawFd::as_raw_fd(&port)) {
+        LowLatency::On => tracing::debug!(tty = %path.display(), "low latency on"),
+        LowLatency::NotOffered(errno) => {
+            tracing::debug!(tty = %path.display(), errno, "no low latency setting")
+        }
+    }
     Ok(Box::new(TtyLine(port)))
 }
 
@@ -148,12 +155,14 @@ impl SerialLine for TtyLine {
 /// Where a tty comes from.
 #[derive(Debug, Clone)]
 pub enum TtyOpener {
-    /// A real tty, by the name a client opened and its canonical path.
+    /// A real tty, by the name a client opened and its canonical path when it was opened.
     Path {
         /// The name asked for.
         name: String,
-        /// Where it leads.
+        /// Where it led.
         path: PathBuf,
+        /// The policy, to resolve the name again at a reopen.
+        policy: crate::policy::DevicePolicy,
     },
     /// A simulated robot's tty, by its name: the pty behind it may change when replugged.
     Sim(Arc<SimRobot>, &'static str),
@@ -237,9 +246,17 @@ impl Endpoint for SerialEndpoint {
     fn open(&self) -> Result<Box<dyn SerialLine>, DeviceError> {
         let link = |source| DeviceError::link(&self.name, source);
         match &self.opener {
-            TtyOpener::Path { name, path } => {
+            TtyOpener::Path { name, path, policy } => {
+                // A replugged USB adapter comes back under its /dev/serial/by-id name, maybe
+                // as another ttyUSB: the name is resolved (and checked) again at every open.
+                let now = policy
+                    .resolve(name)
+                    .map_err(|e| link(io::Error::other(e)))?;
+                if now != *path {
+                    tracing::info!(tty = name, was = %path.display(), now = %now.display(), "the tty is back under another device");
+                }
                 // Checked on every (re)open: the file opened is a tty.
-                let checked = open_checked(name, path, DeviceKind::Tty)
+                let checked = open_checked(name, &now, DeviceKind::Tty)
                     .map_err(|e| link(io::Error::other(e)))?;
                 open_tty(&fd_path(&checked), &self.settings).map_err(link)
             }
