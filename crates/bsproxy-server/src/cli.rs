@@ -124,6 +124,15 @@ pub struct Args {
     /// Milliseconds a raw serial read waits for its bytes, 0..10000. [default: 100]
     #[arg(long, value_name = "MS")]
     pub serial_read_timeout_ms: Option<u64>,
+    /// Check instead of serving: the I2C adapters and ttys the policy allows, each adapter's
+    /// functions and a scan with the BrainPack devices found, each tty's low latency and an
+    /// RCB-3 version read (its handshake and get version are sent to each tty), and whether the
+    /// service user can open each device; then exit. Attach its --json output to a bug report.
+    #[arg(long)]
+    pub check: bool,
+    /// With --check: one JSON document.
+    #[arg(long, requires = "check")]
+    pub json: bool,
     /// Threads serving the network, 1..256. Each device has its own thread besides; fewer
     /// network threads leave more of a small computer to its controller. [default: one per
     /// CPU core]

@@ -13,10 +13,12 @@
 //! - [`device`]: the registry of shared, reference-counted system resources, each owned by an
 //!   actor on its own thread, and the I2C and serial backends.
 //! - [`policy`], [`access`]: which device names may be opened and who may connect.
+//! - [`check`]: `bsproxy --check`, the report a user runs on the robot before trusting it.
 //! - [`config`], [`logging`], [`version`], [`notify`]: the daemon's settings, runtime log level,
 //!   version reply and systemd readiness.
 
 pub mod access;
+pub mod check;
 pub mod cli;
 pub mod config;
 pub mod conn_life;

@@ -76,6 +76,15 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
         }
         settings.config.devices = DeviceSource::Sim(Arc::new(robot));
     }
+    if args.check {
+        let report = bsproxy_server::check::run(&settings.config).await;
+        if args.json {
+            println!("{}", report.to_json());
+        } else {
+            print!("{report}");
+        }
+        return Ok(());
+    }
     let mut listeners: Vec<Listener> = Vec::new();
     let mut bound: Vec<SocketAddr> = Vec::new();
     for addr in &settings.listen {

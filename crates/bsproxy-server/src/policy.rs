@@ -107,7 +107,8 @@ const TTY_MAJORS: [std::ops::RangeInclusive<u32>; 6] =
     [4..=5, 136..=143, 166..=166, 188..=188, 204..=204, 229..=229];
 
 impl DeviceKind {
-    fn accepts(self, major: u32) -> bool {
+    /// Whether a character device of this major number is of this kind.
+    pub fn accepts(self, major: u32) -> bool {
         match self {
             DeviceKind::I2cAdapter => major == I2C_MAJOR,
             DeviceKind::Tty => TTY_MAJORS.iter().any(|r| r.contains(&major)),

@@ -222,3 +222,74 @@ fn lines_of(stream: impl std::io::Read + Send + 'static) -> std::sync::mpsc::Rec
     });
     rx
 }
+
+/// Runs `bsproxy ARGS` to its end, killed if it takes longer than 30 s.
+fn run_within(args: &[&str]) -> std::process::Output {
+    let child = bsproxy()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(30)) {
+        Ok(out) => out.unwrap(),
+        Err(_) => {
+            // SAFETY: kill(2) on the child we spawned.
+            unsafe { libc::kill(i32::try_from(pid).unwrap(), libc::SIGKILL) };
+            panic!("bsproxy {args:?} did not finish in 30 s");
+        }
+    }
+}
+
+#[test]
+fn check_reports_the_simulated_robot_as_found() {
+    let out = run_within(&["--check", "--json", "--sim", "--sim-timing", "instant"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let bus = &report["i2c"][0];
+    let found: Vec<u64> = bus["found"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["addr"].as_u64().unwrap())
+        .collect();
+    assert_eq!(found, vec![0x10, 0x11, 0x1E, 0x20, 0x21, 0x50, 0x71]);
+    assert!(bus["found"][0]["what"]
+        .as_str()
+        .unwrap()
+        .starts_with("BrainPack foot"));
+    let rcb3 = report["ttys"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["name"] == "/dev/ttyUSB0")
+        .unwrap();
+    assert!(rcb3["rcb3"]["version"]
+        .as_str()
+        .unwrap()
+        .starts_with("RCB-3"));
+    assert!(rcb3["rcb3"]["round_trip_ms"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn check_on_a_machine_without_adapters_is_a_clear_report() {
+    // No /dev/i2c-* here: a report that says so and what to do, exit 0.
+    let out = run_within(&["--check", "--allow-device", "/dev/bsproxy-test-none-*"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("I2C buses\n  none allowed here"), "{text}");
+    assert!(text.contains("modprobe i2c-dev"), "{text}");
+}

@@ -38,6 +38,15 @@ pub enum BusError {
     Gone(std::io::Error),
 }
 
+/// A scan: who acknowledged, and which addresses kernel drivers hold.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Scan {
+    /// Acknowledged.
+    pub found: Vec<I2cAddr>,
+    /// Bound to a kernel driver (`UU`).
+    pub busy: Vec<I2cAddr>,
+}
+
 /// What a probe of an address found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Probe {
@@ -49,8 +58,22 @@ pub enum Probe {
     Busy,
 }
 
+/// A Linux adapter as the kernel names it, and what it can do.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdapterInfo {
+    /// `/sys/class/i2c-dev/i2c-N/name`.
+    pub name: String,
+    /// Its `I2C_FUNCS`, by name.
+    pub funcs: Vec<&'static str>,
+}
+
 /// An I2C bus: one combined transaction at a time, atomic on the wire.
 pub trait I2cBus: Send {
+    /// The adapter behind the bus, when it is a Linux one.
+    fn adapter(&self) -> Option<AdapterInfo> {
+        None
+    }
+
     /// Runs `ops` as one transaction to `addr`.
     fn transaction(&mut self, addr: u8, ops: &mut [Operation<'_>]) -> Result<(), BusError>;
 
@@ -244,6 +267,14 @@ impl I2cHandle {
         })
     }
 
+    /// The Linux adapter behind the bus, if it is one.
+    pub fn adapter(
+        &self,
+        timeout: Duration,
+    ) -> impl Future<Output = Result<Option<AdapterInfo>, DeviceError>> + Send + 'static {
+        self.call(timeout, |bus, _, _| Ok(bus.adapter()))
+    }
+
     /// Opens the bus if it is not open.
     pub fn ensure_open(
         &self,
@@ -301,8 +332,17 @@ impl I2cHandle {
         &self,
         timeout: Duration,
     ) -> impl Future<Output = Result<Vec<I2cAddr>, DeviceError>> + Send + 'static {
+        let scan = self.scan_all(timeout);
+        async move { Ok(scan.await?.found) }
+    }
+
+    /// [`scan`](Self::scan), with the addresses kernel drivers hold.
+    pub fn scan_all(
+        &self,
+        timeout: Duration,
+    ) -> impl Future<Output = Result<Scan, DeviceError>> + Send + 'static {
         self.call(timeout, |bus, ep, deadline| {
-            let mut found = Vec::new();
+            let (mut found, mut busy) = (Vec::new(), Vec::new());
             for addr in I2cAddr::scan_range() {
                 if Instant::now() > deadline {
                     return Err(DeviceError::Timeout(Timeout::Scan {
@@ -319,11 +359,12 @@ impl I2cHandle {
                             "0x{:02x} is bound to a kernel driver (UU); left out of the scan",
                             addr.get()
                         );
+                        busy.push(addr);
                     }
                     Err(e) => return Err(device_error(ep.name(), addr, e)),
                 }
             }
-            Ok(found)
+            Ok(Scan { found, busy })
         })
     }
 

@@ -11,7 +11,7 @@ use std::ops::RangeInclusive;
 use bsproxy_proto::device::i2c::BusFault;
 use embedded_hal::i2c::Operation;
 
-use super::i2c::{BusError, I2cBus, Probe};
+use super::i2c::{AdapterInfo, BusError, I2cBus, Probe};
 use super::i2c_kernel::{Errno, Funcs, I2cKernel, Msg, Smbus, SMBUS_BLOCK_MAX};
 
 /// Where `i2cdetect` probes by reading a byte, because a quick write can corrupt or
@@ -149,6 +149,13 @@ impl std::fmt::Display for Shape {
 }
 
 impl<K: I2cKernel> I2cBus for LinuxBus<K> {
+    fn adapter(&self) -> Option<AdapterInfo> {
+        Some(AdapterInfo {
+            name: self.adapter.clone(),
+            funcs: self.funcs.names(),
+        })
+    }
+
     fn transaction(&mut self, addr: u8, ops: &mut [Operation<'_>]) -> Result<(), BusError> {
         let plain_i2c = self.funcs.has(Funcs::I2C);
         // A quick write is SMBus's own transfer; many I2C adapters refuse a zero-length message.

@@ -33,11 +33,15 @@ pub trait SerialLine: Send {
     fn configure(&mut self, settings: &LineSettings) -> io::Result<()>;
     /// Drops whatever input is waiting.
     fn clear_input(&mut self) -> io::Result<()>;
+    /// What the tty said when asked for low latency at open (`None`: not a tty).
+    fn low_latency(&self) -> Option<LowLatency> {
+        None
+    }
 }
 
-/// A tty opened through `serialport`.
+/// A tty opened through `serialport`, and its answer to low latency.
 #[derive(Debug)]
-pub struct TtyLine(TTYPort);
+pub struct TtyLine(TTYPort, LowLatency);
 
 fn flow_control(settings: &LineSettings) -> Result<FlowControl, &'static str> {
     match (settings.xonxoff, settings.rtscts) {
@@ -92,16 +96,21 @@ pub fn open_tty(path: &Path, settings: &LineSettings) -> io::Result<Box<dyn Seri
         .timeout(WRITE_TIMEOUT)
         .open_native()
         .map_err(to_io)?;
-    match low_latency::ask(std::os::fd::AsRawFd::as_raw_fd(&port)) {
+    let latency = low_latency::ask(std::os::fd::AsRawFd::as_raw_fd(&port));
+    match latency {
         LowLatency::On => tracing::debug!(tty = %path.display(), "low latency on"),
         LowLatency::NotOffered(errno) => {
             tracing::debug!(tty = %path.display(), errno, "no low latency setting")
         }
     }
-    Ok(Box::new(TtyLine(port)))
+    Ok(Box::new(TtyLine(port, latency)))
 }
 
 impl SerialLine for TtyLine {
+    fn low_latency(&self) -> Option<LowLatency> {
+        Some(self.1)
+    }
+
     fn write_all(&mut self, data: &[u8]) -> io::Result<()> {
         self.0.set_timeout(WRITE_TIMEOUT).map_err(to_io)?;
         self.0.write_all(data)?;
@@ -352,6 +361,14 @@ impl SerialHandle {
             ep.settings = settings;
             Ok(())
         })
+    }
+
+    /// What the tty said when asked for low latency (opening it if it is not open).
+    pub fn low_latency(
+        &self,
+        timeout: Duration,
+    ) -> impl Future<Output = Result<Option<LowLatency>, DeviceError>> + Send + 'static {
+        self.call(timeout, |line, _, _| Ok(line.low_latency()))
     }
 
     /// A device command through its exchange: stale input cleared, handshake, frame, reply.

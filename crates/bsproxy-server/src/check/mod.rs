@@ -1,0 +1,162 @@
+//! `bsproxy --check`: what a user runs on the robot before trusting it, with the daemon's own
+//! settings and backends. It lists the I2C adapters and ttys the policy allows, each adapter's
+//! name and functions and a scan with an ids read of each BrainPack device found, each tty's
+//! low-latency setting and an RCB-3 version read with its round-trip time, and whether the
+//! service user can open each device. `--json` is for bug reports.
+
+mod found;
+mod permissions;
+mod report;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use bsproxy_proto::device::brainpack::BrainpackType;
+use bsproxy_proto::device::rcb3::Rcb3Reply;
+use bsproxy_proto::device::SerialCommand;
+use bsproxy_proto::{CommandReply, Rcb3Cmd};
+
+use crate::config::Config;
+use crate::device::i2c::{I2cEndpoint, I2cOpener};
+use crate::device::serial::{LineUse, SerialEndpoint, TtyOpener};
+use crate::device::Registry;
+use found::Candidate;
+pub use report::{BusReport, Found, Report, TtyReport};
+
+/// How long each device operation of the check may take.
+const STEP: Duration = Duration::from_secs(2);
+
+/// Runs every check under `config` (its policy, and its devices: Linux or the simulator).
+pub async fn run(config: &Config) -> Report {
+    let registry = Arc::new(Registry::new(16));
+    let candidates = found::candidates(config);
+    let mut report = Report::new(config);
+    for candidate in candidates {
+        match candidate {
+            Candidate::Bus { name, key, opener } => {
+                let bus = registry.handle(key, || I2cEndpoint::new(&name, opener.clone()));
+                let access = permissions::of(&opener_path(&opener));
+                report.buses.push(check_bus(&name, bus, access).await);
+            }
+            Candidate::Tty { name, key, opener } => {
+                let path = match &opener {
+                    TtyOpener::Path { path, .. } => Some(path.clone()),
+                    TtyOpener::Sim(..) => None,
+                };
+                let tty = registry.handle(key, || {
+                    SerialEndpoint::new(&name, opener, LineUse::Rcb3, config.serial_read_timeout)
+                });
+                let access = path.and_then(|p| permissions::of(&Some(p)));
+                report.ttys.push(check_tty(&name, tty, access).await);
+            }
+        }
+    }
+    let closed = tokio::task::spawn_blocking(move || registry.join_all(STEP)).await;
+    if !matches!(closed, Ok(true)) {
+        report.notes.push("a device did not close in time".into());
+    }
+    report
+}
+
+fn opener_path(opener: &I2cOpener) -> Option<std::path::PathBuf> {
+    match opener {
+        I2cOpener::Linux { path, .. } => Some(path.clone()),
+        I2cOpener::Sim(_) => None,
+    }
+}
+
+async fn check_bus(
+    name: &str,
+    bus: std::io::Result<crate::device::I2cHandle>,
+    access: Option<String>,
+) -> BusReport {
+    let mut report = BusReport {
+        name: name.to_string(),
+        adapter: None,
+        found: Vec::new(),
+        busy: Vec::new(),
+        error: None,
+        access,
+    };
+    let bus = match bus {
+        Ok(bus) => bus.for_source(0),
+        Err(e) => {
+            report.error = Some(format!("cannot start its thread: {e}"));
+            return report;
+        }
+    };
+    match bus.adapter(STEP).await {
+        Ok(adapter) => report.adapter = adapter,
+        Err(e) => {
+            report.error = Some(e.to_string());
+            return report;
+        }
+    }
+    let scan = match bus.scan_all(STEP).await {
+        Ok(scan) => scan,
+        Err(e) => {
+            report.error = Some(e.to_string());
+            return report;
+        }
+    };
+    report.busy = scan.busy.iter().map(|a| a.get()).collect();
+    for addr in scan.found {
+        let what = match bus.identify(STEP, addr).await {
+            Ok(Some(Ok(ids))) => match BrainpackType::from_device_id(ids.dev_id) {
+                Some(kind) => format!("{} (version {})", kind.dev_type(), ids.version),
+                None => format!(
+                    "not a BrainPack device (get ids: device id 0x{:04x})",
+                    ids.dev_id
+                ),
+            },
+            Ok(Some(Err(_))) => "not a BrainPack device".to_string(),
+            Ok(None) => "acknowledges a probe, not a read".to_string(),
+            Err(e) => format!("get ids failed: {e}"),
+        };
+        report.found.push(Found {
+            addr: addr.get(),
+            what,
+        });
+    }
+    report
+}
+
+async fn check_tty(
+    name: &str,
+    tty: std::io::Result<crate::device::SerialHandle>,
+    access: Option<String>,
+) -> TtyReport {
+    let mut report = TtyReport {
+        name: name.to_string(),
+        low_latency: None,
+        rcb3: Err(String::new()),
+        access,
+    };
+    let tty = match tty {
+        Ok(tty) => tty.for_source(0),
+        Err(e) => {
+            report.rcb3 = Err(format!("cannot start its thread: {e}"));
+            return report;
+        }
+    };
+    match tty.low_latency(STEP).await {
+        Ok(latency) => report.low_latency = latency,
+        Err(e) => {
+            report.rcb3 = Err(e.to_string());
+            return report;
+        }
+    }
+    let started = Instant::now();
+    report.rcb3 = match tty
+        .command(STEP, SerialCommand::Rcb3(Rcb3Cmd::Version))
+        .await
+    {
+        Ok(CommandReply::Rcb3(Rcb3Reply::Version(text))) => Ok((
+            text.as_str().trim().to_string(),
+            started.elapsed().as_secs_f64() * 1000.0,
+        )),
+        Ok(other) => Err(format!("answered get version with {other:?}")),
+        Err(e) => Err(e.to_string()),
+    };
+    report
+}

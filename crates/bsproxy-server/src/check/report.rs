@@ -1,0 +1,190 @@
+//! The check's findings, for people (`Display`) and for bug reports (`to_json`).
+
+use std::fmt;
+
+use serde_json::{json, Value};
+
+use crate::config::{Config, DeviceSource};
+use crate::device::i2c::AdapterInfo;
+use crate::device::low_latency::LowLatency;
+
+/// A device found on a bus.
+#[derive(Debug, Clone)]
+pub struct Found {
+    /// Its address.
+    pub addr: u8,
+    /// What it said it is.
+    pub what: String,
+}
+
+/// One I2C bus.
+#[derive(Debug, Clone)]
+pub struct BusReport {
+    /// The name.
+    pub name: String,
+    /// The Linux adapter behind it.
+    pub adapter: Option<AdapterInfo>,
+    /// What answered a scan.
+    pub found: Vec<Found>,
+    /// Addresses kernel drivers hold.
+    pub busy: Vec<u8>,
+    /// Why the bus could not be checked.
+    pub error: Option<String>,
+    /// Whether the service can open it.
+    pub access: Option<String>,
+}
+
+/// One tty.
+#[derive(Debug, Clone)]
+pub struct TtyReport {
+    /// The name.
+    pub name: String,
+    /// Its answer to low latency.
+    pub low_latency: Option<LowLatency>,
+    /// An RCB-3's version and the round trip in ms, or why there was none.
+    pub rcb3: Result<(String, f64), String>,
+    /// Whether the service can open it.
+    pub access: Option<String>,
+}
+
+/// Everything the check found.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// Real devices or the simulator.
+    pub devices: &'static str,
+    /// The policy's patterns.
+    pub allowed: Vec<String>,
+    /// The buses.
+    pub buses: Vec<BusReport>,
+    /// The ttys.
+    pub ttys: Vec<TtyReport>,
+    /// Anything else worth saying.
+    pub notes: Vec<String>,
+}
+
+impl Report {
+    /// An empty report under `config`.
+    pub fn new(config: &Config) -> Report {
+        Report {
+            devices: match config.devices {
+                DeviceSource::Linux => "Linux devices",
+                DeviceSource::Sim(_) => "the simulated robot",
+            },
+            allowed: config.policy.patterns().to_vec(),
+            buses: Vec::new(),
+            ttys: Vec::new(),
+            notes: Vec::new(),
+        }
+    }
+
+    /// The report as one JSON document.
+    pub fn to_json(&self) -> Value {
+        let latency = |l: &Option<LowLatency>| match l {
+            Some(LowLatency::On) => json!("on"),
+            Some(LowLatency::NotOffered(errno)) => json!({ "not_offered": errno }),
+            None => Value::Null,
+        };
+        json!({
+            "version": crate::version::version_text(),
+            "devices": self.devices,
+            "allowed": self.allowed,
+            "i2c": self.buses.iter().map(|b| json!({
+                "name": b.name,
+                "adapter": b.adapter.as_ref().map(|a| a.name.clone()),
+                "functions": b.adapter.as_ref().map(|a| a.funcs.clone()),
+                "found": b.found.iter().map(|f| json!({"addr": f.addr, "what": f.what})).collect::<Vec<_>>(),
+                "busy": b.busy,
+                "error": b.error,
+                "access": b.access,
+            })).collect::<Vec<_>>(),
+            "ttys": self.ttys.iter().map(|t| json!({
+                "name": t.name,
+                "low_latency": latency(&t.low_latency),
+                "rcb3": match &t.rcb3 {
+                    Ok((version, ms)) => json!({"version": version, "round_trip_ms": (ms * 100.0).round() / 100.0}),
+                    Err(e) => json!({"error": e}),
+                },
+                "access": t.access,
+            })).collect::<Vec<_>>(),
+            "notes": self.notes,
+        })
+    }
+}
+
+impl fmt::Display for Report {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "{}: checking {}",
+            crate::version::version_text(),
+            self.devices
+        )?;
+        writeln!(f, "allowed devices: {}", self.allowed.join(" "))?;
+        writeln!(f, "\nI2C buses")?;
+        if self.buses.is_empty() {
+            writeln!(
+                f,
+                "  none allowed here: no /dev/i2c-* (load i2c-dev with `modprobe i2c-dev`, and \
+                 enable the bus in the board's configuration, e.g. dtparam=i2c_arm=on)"
+            )?;
+        }
+        for bus in &self.buses {
+            match &bus.adapter {
+                Some(a) => writeln!(
+                    f,
+                    "  {}  {}\n    functions: {}",
+                    bus.name,
+                    a.name,
+                    a.funcs.join(", ")
+                )?,
+                None => writeln!(f, "  {}", bus.name)?,
+            }
+            if let Some(access) = &bus.access {
+                writeln!(f, "    access: {access}")?;
+            }
+            if let Some(e) = &bus.error {
+                writeln!(f, "    error: {e}")?;
+                continue;
+            }
+            if bus.found.is_empty() {
+                writeln!(f, "    scan: nothing answers")?;
+            }
+            for found in &bus.found {
+                writeln!(f, "    0x{:02x}: {}", found.addr, found.what)?;
+            }
+            for busy in &bus.busy {
+                writeln!(f, "    0x{busy:02x}: in use by a kernel driver (UU)")?;
+            }
+        }
+        writeln!(f, "\nttys")?;
+        if self.ttys.is_empty() {
+            writeln!(
+                f,
+                "  none allowed here (is the USB serial adapter plugged in?)"
+            )?;
+        }
+        for tty in &self.ttys {
+            writeln!(f, "  {}", tty.name)?;
+            if let Some(access) = &tty.access {
+                writeln!(f, "    access: {access}")?;
+            }
+            match tty.low_latency {
+                Some(LowLatency::On) => writeln!(f, "    low latency: on")?,
+                Some(LowLatency::NotOffered(errno)) => writeln!(
+                    f,
+                    "    low latency: not offered by this tty ({})",
+                    std::io::Error::from_raw_os_error(errno)
+                )?,
+                None => {}
+            }
+            match &tty.rcb3 {
+                Ok((version, ms)) => writeln!(f, "    RCB-3: {version} (round trip {ms:.1} ms)")?,
+                Err(e) => writeln!(f, "    RCB-3: none answered: {e}")?,
+            }
+        }
+        for note in &self.notes {
+            writeln!(f, "\nnote: {note}")?;
+        }
+        Ok(())
+    }
+}
