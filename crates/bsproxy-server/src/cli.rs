@@ -824,7 +824,7 @@ mod tests {
 
     #[test]
     fn the_example_file_parses_with_its_commented_keys_too() {
-        let example = concat!(env!("CARGO_MANIFEST_DIR"), "/../../dist/bsproxy.toml");
+        let example = concat!(env!("CARGO_MANIFEST_DIR"), "/dist/bsproxy.toml");
         let text = std::fs::read_to_string(example).unwrap();
         // Every `# key = value` line documents a real key: uncommented, it must parse too.
         let all: String = text
