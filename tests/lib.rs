@@ -128,6 +128,16 @@ impl Daemon {
             .unwrap_or_else(|| panic!("no TLS address in {:?}", self.banner))
     }
 
+    /// The address after `metrics on http://` in the banner.
+    pub fn metrics_addr(&self) -> SocketAddr {
+        self.banner
+            .split("metrics on http://")
+            .nth(1)
+            .and_then(|rest| rest.split('/').next())
+            .and_then(|a| a.parse().ok())
+            .unwrap_or_else(|| panic!("no metrics address in {:?}", self.banner))
+    }
+
     /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` and reads its listen address. The
     /// daemon dies with the test process, however that ends.
     pub fn start(args: &[&str]) -> Daemon {

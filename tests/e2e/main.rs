@@ -15,6 +15,7 @@ mod lines;
 mod linux;
 mod lockout;
 mod messages;
+mod metrics;
 mod ordering;
 mod roles;
 mod servos;

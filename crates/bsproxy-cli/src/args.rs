@@ -77,6 +77,17 @@ pub enum Command {
     /// A live view of both feet, the IMU and the servos (q or Ctrl-C quits); with --json, one
     /// object per refresh. Rides out a daemon restart.
     Watch(WatchArgs),
+    /// The daemon at a glance, from its metrics endpoint (bsproxy --metrics-listen).
+    Status {
+        /// The metrics address, HOST:PORT.
+        #[arg(
+            long,
+            env = "BSPROXY_METRICS",
+            default_value = "127.0.0.1:9197",
+            value_name = "ADDR"
+        )]
+        metrics: String,
+    },
     /// Certificates for the TLS listener: a CA and the server's (init), then one per client.
     #[cfg(feature = "tls")]
     #[command(subcommand)]

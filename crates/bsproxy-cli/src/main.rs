@@ -66,6 +66,10 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
             } => cmd::cert::client(&out, dir, name, into.clone()),
         };
     }
+    if let Command::Status { metrics } = &args.command {
+        // The metrics endpoint, not the protocol.
+        return cmd::status::run(&out, metrics, Duration::from_millis(args.timeout_ms)).await;
+    }
     let server = parse::server_address(&args.server).map_err(bsproxy_client::Error::Invalid)?;
     // The live view outlasts a daemon restart: its client reconnects.
     let config = match args.command {
@@ -94,6 +98,7 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         Command::Watch(watch) => watch::run(&client, watch, args.json).await,
         #[cfg(feature = "tls")]
         Command::Cert(_) => Ok(()),
+        Command::Status { .. } => Ok(()),
     }
 }
 

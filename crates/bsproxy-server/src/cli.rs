@@ -56,6 +56,10 @@ pub struct Args {
     /// [default: every client with a certificate from the CA controls]
     #[arg(long, value_name = "NAME|sha256:HEX", value_parser = CertMatch::parse)]
     pub tls_control: Vec<CertMatch>,
+    /// Serve Prometheus metrics at http://ADDR/metrics (keep it on localhost or a management
+    /// network: it says who is connected and what is open). [default: off]
+    #[arg(long, value_name = "ADDR")]
+    pub metrics_listen: Option<SocketAddr>,
     /// Serve the simulated KHR-2 robot with its BrainPack instead of real devices.
     #[arg(long)]
     pub sim: bool,
@@ -198,6 +202,7 @@ enum FileLevel {
 struct FileConfig {
     listen: Option<Vec<SocketAddr>>,
     tls_listen: Option<Vec<SocketAddr>>,
+    metrics_listen: Option<SocketAddr>,
     tls_dir: Option<PathBuf>,
     tls_cert: Option<PathBuf>,
     tls_key: Option<PathBuf>,
@@ -302,6 +307,8 @@ pub struct Settings {
     pub listen: Vec<SocketAddr>,
     /// Addresses of the TLS listeners, and their files.
     pub tls: Option<(Vec<SocketAddr>, TlsFiles)>,
+    /// Where the metrics are served, if anywhere.
+    pub metrics_listen: Option<SocketAddr>,
     /// Serve the simulated robot.
     pub sim: bool,
     /// The simulated robot's timing.
@@ -597,6 +604,7 @@ impl Settings {
         Ok(Settings {
             listen,
             tls,
+            metrics_listen: args.metrics_listen.or(file.metrics_listen),
             sim: args.sim || file.sim.unwrap_or(false),
             sim_timing,
             log_level,

@@ -17,9 +17,10 @@ use tokio_util::task::TaskTracker;
 use crate::conn_life::ConnLife;
 use crate::connection;
 use crate::logging::AUDIT_TARGET;
+use crate::metrics::{self, Refusal};
 use crate::role::Role;
 use crate::session::Shared;
-use crate::slots::{NoSlot, Slot, Slots};
+use crate::slots::{Full, NoSlot, Slot, Slots};
 
 /// How long a turned-away client gets to take its error frame.
 const REFUSAL_WRITE: Duration = Duration::from_secs(1);
@@ -90,6 +91,7 @@ impl Door {
             return true;
         }
         tracing::info!(target: AUDIT_TARGET, %peer, "refused: not in --allow-from");
+        metrics::get().refused(Refusal::AllowFrom);
         let text = format!(
             "this address ({}) may not connect (--allow-from)",
             peer.ip()
@@ -142,10 +144,12 @@ impl Door {
                 Ok(Ok(tls)) => tls,
                 Ok(Err(e)) => {
                     tracing::info!(target: AUDIT_TARGET, %peer, "refused: TLS handshake failed: {e}");
+                    metrics::get().refused(Refusal::TlsHandshake);
                     return;
                 }
                 Err(_) => {
                     tracing::info!(target: AUDIT_TARGET, %peer, "refused: TLS handshake not done in {} s", HANDSHAKE_TIMEOUT.as_secs());
+                    metrics::get().refused(Refusal::TlsHandshake);
                     return;
                 }
             };
@@ -194,6 +198,11 @@ impl Door {
                         }
                     }
                     tracing::info!(target: AUDIT_TARGET, %peer, %role, "refused: {}", no.full);
+                    metrics::get().refused(match no.full {
+                        Full::Clients { .. } => Refusal::Full,
+                        Full::Observers { .. } => Refusal::Observers,
+                        Full::Address { .. } => Refusal::PerAddress,
+                    });
                     refuse(stream, &no.full).await;
                     drop(permit);
                 });
@@ -206,6 +215,7 @@ impl Door {
         let life = ConnLife::new(peer, role);
         let (slot, evictions) = self.slots.admit(&life, self.shared.config().limits())?;
         for evicted in evictions {
+            metrics::get().evicted();
             tracing::info!(
                 target: AUDIT_TARGET,
                 peer = %evicted.victim.peer(),
@@ -222,6 +232,7 @@ impl Door {
         let shutdown = self.shutdown.clone();
         self.tracker.spawn(async move {
             let (peer, role) = (life.peer(), life.role());
+            let counted = metrics::get().connected();
             match &cert {
                 Some(cert) => {
                     tracing::info!(target: AUDIT_TARGET, %peer, %role, %cert, "connected over TLS")
@@ -231,7 +242,7 @@ impl Door {
             let (reader, writer) = stream.halves();
             let ending = connection::serve(reader, writer, life, shared, shutdown).await;
             tracing::info!(target: AUDIT_TARGET, %peer, "disconnected: {ending}");
-            drop(slot);
+            drop((slot, counted));
         });
     }
 

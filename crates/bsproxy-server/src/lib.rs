@@ -14,6 +14,7 @@
 //!   actor on its own thread, and the I2C and serial backends.
 //! - [`policy`], [`access`]: which device names may be opened and who may connect.
 //! - [`check`]: `bsproxy --check`, the report a user runs on the robot before trusting it.
+//! - [`metrics`], [`metrics_http`]: the Prometheus metrics and their endpoint.
 //! - [`config`], [`logging`], [`version`], [`notify`]: the daemon's settings, runtime log level,
 //!   version reply and systemd readiness.
 
@@ -30,6 +31,8 @@ pub mod failsafe;
 pub mod handles;
 pub mod log_budget;
 pub mod logging;
+pub mod metrics;
+pub mod metrics_http;
 pub mod notify;
 pub mod policy;
 pub mod reader;

@@ -95,6 +95,21 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
         listeners.push(Listener::Plain(listener));
     }
     let tls_bound = bind_tls(&settings, &mut listeners).await?;
+    let shutdown = CancellationToken::new();
+    let metrics = match settings.metrics_listen {
+        Some(addr) => {
+            let listener = TcpListener::bind(addr)
+                .await
+                .map_err(|e| format!("cannot serve metrics on {addr}: {e}"))?;
+            let bound = listener.local_addr().unwrap_or(addr);
+            tokio::spawn(bsproxy_server::metrics_http::serve(
+                listener,
+                shutdown.clone(),
+            ));
+            format!("; metrics on http://{bound}/metrics")
+        }
+        None => String::new(),
+    };
     let addrs: Vec<String> = bound.iter().map(ToString::to_string).collect();
     let local_only = bound.iter().all(|a| a.ip().is_loopback());
     let port = bound.first().map_or(DEFAULT_PORT, SocketAddr::port);
@@ -128,18 +143,18 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
         format!("; TLS on {}", tls.join(", "))
     };
     tracing::info!(
-        "{} listening on {}{what}{tls}{hint}",
+        "{} listening on {}{what}{tls}{metrics}{hint}",
         bsproxy_server::version::version_text(),
         addrs.join(", ")
     );
     if let Err(e) = notify::ready() {
         tracing::warn!("cannot notify systemd: {e}");
     }
-    let shutdown = CancellationToken::new();
     let (reloads, reloaded) = mpsc::channel(1);
     let at_start = AtStart {
         listen: settings.listen.clone(),
         tls: settings.tls.clone(),
+        metrics_listen: settings.metrics_listen,
         log_file: settings.log_file.clone(),
         workers: settings.workers,
         max_clients: settings.config.max_clients,
@@ -193,6 +208,7 @@ async fn report_dropped_lines() {
     loop {
         tick.tick().await;
         let dropped = log_budget::take_dropped();
+        bsproxy_server::metrics::get().log_dropped(dropped);
         if dropped > 0 {
             tracing::warn!(
                 target: logging::AUDIT_TARGET,
@@ -247,6 +263,7 @@ async fn signals(
 struct AtStart {
     listen: Vec<SocketAddr>,
     tls: Option<(Vec<SocketAddr>, TlsFiles)>,
+    metrics_listen: Option<SocketAddr>,
     log_file: Option<PathBuf>,
     workers: Option<usize>,
     max_clients: usize,
@@ -257,6 +274,7 @@ impl AtStart {
         let checks = [
             ("listen", self.listen == new.listen),
             ("tls-listen and its files", self.tls == new.tls),
+            ("metrics-listen", self.metrics_listen == new.metrics_listen),
             ("log-file", self.log_file == new.log_file),
             ("workers", self.workers == new.workers),
             ("max-clients", self.max_clients == new.config.max_clients),

@@ -28,6 +28,7 @@ use crate::error::{RequestError, SimNameError};
 use crate::failsafe::Failsafe;
 use crate::handles::{Device, HandleTable, OpenHandle};
 use crate::logging::{self, AUDIT_TARGET};
+use crate::metrics::{self, Outcome};
 use crate::version;
 
 /// The most jobs a device's queue holds.
@@ -131,6 +132,7 @@ impl Drop for Session {
     fn drop(&mut self) {
         // However the connection ended: a failsafe lease it holds lapses now.
         self.life.end();
+        metrics::get().handles(-i64::try_from(self.handles.len()).unwrap_or(0));
     }
 }
 
@@ -206,16 +208,22 @@ impl Session {
         self.life.touch();
         let (msg, tid) = (frame.msg, frame.tid);
         let peer = self.peer;
-        let answer = move |result: Result<Reply, RequestError>| match result {
-            Ok(reply) => Response::pass(tid, reply),
-            Err(RequestError::Forbidden(denied)) => {
-                tracing::info!(target: AUDIT_TARGET, %peer, %msg, role = %denied.role, "role denied: {}", denied.what);
-                Response::fail(msg, tid, &denied.to_string())
-            }
-            Err(e) => {
-                tracing::debug!(%peer, %msg, error = %e, "request failed");
-                Response::fail(msg, tid, &e.to_string())
-            }
+        let arrived = std::time::Instant::now();
+        let answer = move |result: Result<Reply, RequestError>| {
+            let (response, outcome) = match result {
+                Ok(reply) => (Response::pass(tid, reply), Outcome::Pass),
+                Err(RequestError::Forbidden(denied)) => {
+                    tracing::info!(target: AUDIT_TARGET, %peer, %msg, role = %denied.role, "role denied: {}", denied.what);
+                    metrics::get().role_denied();
+                    (Response::fail(msg, tid, &denied.to_string()), Outcome::Fail)
+                }
+                Err(e) => {
+                    tracing::debug!(%peer, %msg, error = %e, "request failed");
+                    (Response::fail(msg, tid, &e.to_string()), Outcome::Fail)
+                }
+            };
+            metrics::get().answered(msg, outcome, arrived.elapsed().as_secs_f64());
+            response
         };
         match self.plan(frame) {
             Ok(Plan::Now(reply)) => Step::Done(answer(Ok(reply))),
@@ -233,13 +241,19 @@ impl Session {
             addr,
             name,
         } = open;
-        match self.open(dev_type, addr, name.as_str()).await {
-            Ok(handle) => Response::pass(tid, Reply::Opened(handle)),
+        let arrived = std::time::Instant::now();
+        let (response, outcome) = match self.open(dev_type, addr, name.as_str()).await {
+            Ok(handle) => (Response::pass(tid, Reply::Opened(handle)), Outcome::Pass),
             Err(e) => {
                 tracing::info!(target: AUDIT_TARGET, peer = %self.peer, device = %name, %dev_type, error = %e, "open refused");
-                Response::fail(MsgId::DevOpen, tid, &e.to_string())
+                (
+                    Response::fail(MsgId::DevOpen, tid, &e.to_string()),
+                    Outcome::Fail,
+                )
             }
-        }
+        };
+        metrics::get().answered(MsgId::DevOpen, outcome, arrived.elapsed().as_secs_f64());
+        response
     }
 
     /// Answers one frame, start to finish.
@@ -287,6 +301,7 @@ impl Session {
                     .remove(handle)
                     .ok_or(RequestError::HandleNotOpen(handle))?;
                 tracing::info!(target: AUDIT_TARGET, peer = %self.peer, %handle, device = %open.name, "closed");
+                metrics::get().handles(-1);
                 Plan::Now(Reply::Closed(handle))
             }
             Request::DevRead { handle, addr, rlen } => match &target(handle)?.device {
@@ -441,6 +456,7 @@ impl Session {
             .insert(open)
             .map_err(|_| no_handle(&self.handles))?;
         tracing::info!(target: AUDIT_TARGET, peer = %self.peer, %handle, device = name, dev_type = %dev_type, "opened");
+        metrics::get().handles(1);
         Ok(handle)
     }
 

@@ -7,3 +7,4 @@ pub mod i2c;
 pub mod rcb3;
 pub mod serial;
 pub mod server;
+pub mod status;

@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::oneshot;
 
 use super::error::{DeviceError, Timeout};
+use crate::metrics::{self, DeviceMetrics};
 
 /// A kind of resource an actor owns: how to (re)open it, and what an open one is.
 pub trait Endpoint: Send + 'static {
@@ -85,6 +86,7 @@ struct Shared<E: Endpoint> {
     name: String,
     used_as: E::Use,
     tx: SyncSender<Queued<E>>,
+    metrics: DeviceMetrics,
 }
 
 /// A reference to a running actor; clones share it, and the actor ends with the last one.
@@ -144,7 +146,12 @@ impl<E: Endpoint> DeviceHandle<E> {
                 serve(endpoint, rx);
             })?;
         let handle = DeviceHandle {
-            shared: Arc::new(Shared { name, used_as, tx }),
+            shared: Arc::new(Shared {
+                metrics: metrics::get().device(&name),
+                name,
+                used_as,
+                tx,
+            }),
             source: 0,
         };
         Ok((handle, thread))
@@ -194,26 +201,38 @@ impl<E: Endpoint> DeviceHandle<E> {
             source: self.source,
         };
         let name = self.shared.name.clone();
+        let counted = self.shared.metrics.queued();
         let queued = match self.shared.tx.try_send(job) {
             Ok(()) => Ok(rx),
             Err(TrySendError::Full(_)) => Err(DeviceError::Busy(name.clone())),
             Err(TrySendError::Disconnected(_)) => Err(stopped(&name)),
         };
         async move {
-            let rx = queued?;
-            // A fresh timer per call, on purpose: registering one that is due before any
-            // other wakes the network thread parked in the I/O driver, and that thread is then
-            // awake when the answer comes. A reused timer or none doubled one client's latency
-            // (BENCHMARKS.md, third round).
-            match tokio::time::timeout(timeout, rx).await {
-                Ok(Ok(result)) => result,
-                Ok(Err(_)) => Err(stopped(&name)),
-                Err(_) => Err(DeviceError::Timeout(Timeout::Operation {
-                    resource: name,
-                    after: timeout,
-                })),
-            }
+            let result = wait(queued, timeout, name).await;
+            counted.done(result.as_ref().err());
+            result
         }
+    }
+}
+
+/// The result of a queued call, within its timeout.
+async fn wait<T>(
+    queued: Result<oneshot::Receiver<Result<T, DeviceError>>, DeviceError>,
+    timeout: Duration,
+    name: String,
+) -> Result<T, DeviceError> {
+    let rx = queued?;
+    // A fresh timer per call, on purpose: registering one that is due before any other wakes
+    // the network thread parked in the I/O driver, and that thread is then awake when the
+    // answer comes. A reused timer or none doubled one client's latency (BENCHMARKS.md, third
+    // round).
+    match tokio::time::timeout(timeout, rx).await {
+        Ok(Ok(result)) => result,
+        Ok(Err(_)) => Err(stopped(&name)),
+        Err(_) => Err(DeviceError::Timeout(Timeout::Operation {
+            resource: name,
+            after: timeout,
+        })),
     }
 }
 
