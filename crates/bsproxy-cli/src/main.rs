@@ -1,12 +1,11 @@
 //! `bsproxy-cli`: diagnostics for a robot served by bsproxy. Every read command prints a human
 //! summary, or JSON with `--json`; an error is one line on stderr and exit status 1.
 
-mod args;
 mod cmd;
-mod exit;
 mod output;
-mod parse;
 mod watch;
+
+use bsproxy_cli::{args, exit, parse};
 
 use std::process::ExitCode;
 use std::time::Duration;

@@ -8,8 +8,10 @@
 //!   pseudo-terminal whose slave any program opens as a serial port.
 //! - [`model`]: what makes the values alive: the stance, the noise, the servo motion.
 //! - [`robot`]: the whole robot, with its device names.
+//! - [`cli`]: the `bsproxy-sim` binary's command line.
 //! - [`timing`]: how long the devices take (the I2C bit times, the serial character times).
 
+pub mod cli;
 pub mod i2c;
 pub mod model;
 pub mod robot;

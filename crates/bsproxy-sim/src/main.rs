@@ -6,40 +6,10 @@ use std::process::ExitCode;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+use bsproxy_sim::cli::{Args, Device, Timing};
 use bsproxy_sim::serial::{LoopbackPlug, Rcb3Firmware, SerialFirmware};
 use bsproxy_sim::{PtyDevice, SimTiming};
-use clap::{Parser, ValueEnum};
-
-/// Serve a simulated serial device on a pseudo-terminal.
-#[derive(Debug, Parser)]
-#[command(version)]
-struct Args {
-    /// The device to simulate.
-    device: Device,
-    /// Hex-dump every frame in and out on stderr.
-    #[arg(long)]
-    trace: bool,
-    /// `real`: the line paced at its baud and the board's processing time; `instant`: every
-    /// answer at once.
-    #[arg(long, value_enum, default_value = "real")]
-    timing: Timing,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum Timing {
-    /// As the hardware would.
-    Real,
-    /// At once.
-    Instant,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum Device {
-    /// An RCB-3 servo controller on a KHR-2 (115200 8N1).
-    Rcb3,
-    /// A loopback plug: every byte written comes back.
-    Loopback,
-}
+use clap::Parser;
 
 fn main() -> ExitCode {
     let args = Args::parse();

@@ -1,0 +1,62 @@
+//! `bsproxy-dist OUT`: the man pages (`OUT/man/*.1`) and the bash, zsh and fish completions
+//! (`OUT/completions/*`) of the three binaries, generated from the clap definitions they parse
+//! their arguments with, so the packaged pages never drift from the flags.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::CommandFactory;
+use clap_complete::Shell;
+
+/// Each binary's command line.
+fn commands() -> [clap::Command; 3] {
+    [
+        bsproxy_server::cli::Args::command(),
+        bsproxy_cli::args::Args::command(),
+        bsproxy_sim::cli::Args::command(),
+    ]
+}
+
+fn write(out: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let man = out.join("man");
+    let completions = out.join("completions");
+    std::fs::create_dir_all(&man)?;
+    std::fs::create_dir_all(&completions)?;
+    let mut written = Vec::new();
+    for mut command in commands() {
+        let name = command.get_name().to_string();
+        let page = man.join(format!("{name}.1"));
+        let mut roff = Vec::new();
+        clap_mangen::Man::new(command.clone()).render(&mut roff)?;
+        std::fs::write(&page, roff)?;
+        written.push(page);
+        for shell in [Shell::Bash, Shell::Zsh, Shell::Fish] {
+            written.push(clap_complete::generate_to(
+                shell,
+                &mut command,
+                &name,
+                &completions,
+            )?);
+        }
+    }
+    Ok(written)
+}
+
+fn main() -> ExitCode {
+    let Some(out) = std::env::args_os().nth(1).map(PathBuf::from) else {
+        eprintln!("usage: bsproxy-dist OUT_DIR");
+        return ExitCode::from(2);
+    };
+    match write(&out) {
+        Ok(files) => {
+            for file in files {
+                println!("{}", file.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("bsproxy-dist: cannot write {}: {e}", out.display());
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! The Debian package, built with `cargo deb` from the binaries of this build, unpacked in a
+//! scratch root and checked: its files, its conffile, its maintainer script, its unit
+//! (`systemd-analyze verify`, and its exposure score, offline), and its configuration read by
+//! its own daemon. Skipped, loudly, where `cargo-deb` is not installed (`.ci/run` installs it).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::Duration;
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+/// Runs `command` to its end, failing the test past `limit`.
+fn run(mut command: Command, limit: Duration) -> Output {
+    let what = format!("{command:?}");
+    let child = command
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{what}: {e}"));
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(limit) {
+        Ok(out) => out.unwrap(),
+        Err(_) => {
+            let _ = Command::new("kill").arg("-9").arg(pid.to_string()).status();
+            panic!("{what} did not finish in {} s", limit.as_secs());
+        }
+    }
+}
+
+fn ok(out: &Output, what: &str) -> String {
+    assert!(
+        out.status.success(),
+        "{what}: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn the_debian_package_holds_the_service_and_installs_safely() {
+    let root = workspace();
+    let has_cargo_deb = Command::new("cargo")
+        .args(["deb", "--version"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_cargo_deb {
+        eprintln!("SKIPPED: cargo-deb is not installed (cargo install cargo-deb --locked)");
+        return;
+    }
+    let debug = root.join("target/debug");
+    for bin in ["bsproxy", "bsproxy-cli", "bsproxy-sim"] {
+        assert!(
+            debug.join(bin).exists(),
+            "target/debug/{bin} is missing: run the whole suite (cargo test --workspace)"
+        );
+    }
+    // The man pages and completions, from the clap definitions.
+    let mut dist = Command::new(env!("CARGO_BIN_EXE_bsproxy-dist"));
+    dist.arg(root.join("crates/bsproxy-server/dist/generated"));
+    ok(&run(dist, Duration::from_secs(30)), "bsproxy-dist");
+
+    let scratch = std::env::temp_dir().join(format!("bsproxy-deb-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&scratch);
+    std::fs::create_dir_all(&scratch).unwrap();
+    // The debug binaries stand in for the release ones: the package, not the build, is what
+    // is tested here (dist/build-deb makes the real one).
+    let mut deb = Command::new("cargo");
+    deb.current_dir(&root)
+        .args([
+            "deb",
+            "--locked",
+            "-p",
+            "bsproxy-server",
+            "--no-build",
+            "--profile",
+            "dev",
+            "-o",
+        ])
+        .arg(&scratch);
+    ok(&run(deb, Duration::from_secs(300)), "cargo deb");
+    let package = std::fs::read_dir(&scratch)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "deb"))
+        .expect("a .deb");
+
+    let mut list = Command::new("dpkg-deb");
+    list.arg("-c").arg(&package);
+    let files = ok(&run(list, Duration::from_secs(60)), "dpkg-deb -c");
+    for path in [
+        "./usr/bin/bsproxy",
+        "./usr/bin/bsproxy-cli",
+        "./usr/bin/bsproxy-sim",
+        "./usr/lib/systemd/system/bsproxy.service",
+        "./usr/lib/sysusers.d/bsproxy.conf",
+        "./usr/lib/udev/rules.d/60-bsproxy-i2c.rules",
+        "./etc/bsproxy/bsproxy.toml",
+        "./usr/share/doc/bsproxy/README.md",
+        "./usr/share/man/man1/bsproxy.1.gz",
+        "./usr/share/man/man1/bsproxy-cli.1.gz",
+        "./usr/share/man/man1/bsproxy-sim.1.gz",
+        "./usr/share/bash-completion/completions/bsproxy-cli",
+        "./usr/share/zsh/vendor-completions/_bsproxy",
+        "./usr/share/fish/vendor_completions.d/bsproxy.fish",
+    ] {
+        assert!(files.contains(path), "{path} not in the package:\n{files}");
+    }
+
+    let unpacked = scratch.join("root");
+    let mut x = Command::new("dpkg-deb");
+    x.arg("-x").arg(&package).arg(&unpacked);
+    ok(&run(x, Duration::from_secs(60)), "dpkg-deb -x");
+    let mut e = Command::new("dpkg-deb");
+    e.arg("-e").arg(&package).arg(unpacked.join("DEBIAN"));
+    ok(&run(e, Duration::from_secs(60)), "dpkg-deb -e");
+    let conffiles = std::fs::read_to_string(unpacked.join("DEBIAN/conffiles")).unwrap();
+    assert!(
+        conffiles.lines().any(|l| l == "/etc/bsproxy/bsproxy.toml"),
+        "{conffiles}"
+    );
+    let postinst = std::fs::read_to_string(unpacked.join("DEBIAN/postinst")).unwrap();
+    assert!(postinst.contains("systemd-sysusers"), "{postinst}");
+    assert!(
+        postinst.contains("bsproxy-cli cert init /etc/bsproxy/tls"),
+        "{postinst}"
+    );
+    let rule = std::fs::read_to_string(unpacked.join("usr/lib/udev/rules.d/60-bsproxy-i2c.rules"))
+        .unwrap();
+    assert!(
+        rule.contains("SUBSYSTEM==\"i2c-dev\", GROUP=\"i2c\""),
+        "{rule}"
+    );
+
+    // The installed daemon reads the installed configuration (a check run binds nothing).
+    let mut check = Command::new(unpacked.join("usr/bin/bsproxy"));
+    check
+        .arg("--config")
+        .arg(unpacked.join("etc/bsproxy/bsproxy.toml"))
+        .args(["--check", "--sim", "--sim-timing", "instant"]);
+    ok(
+        &run(check, Duration::from_secs(60)),
+        "bsproxy --check with the installed config",
+    );
+
+    let unit = unpacked.join("usr/lib/systemd/system/bsproxy.service");
+    let text = std::fs::read_to_string(&unit).unwrap();
+    assert!(text.contains("LogsDirectory=bsproxy"), "{text}");
+    assert!(text.contains("Documentation=man:bsproxy(1) file:///usr/share/doc/bsproxy/README.md"));
+    if Command::new("systemd-analyze")
+        .arg("--version")
+        .output()
+        .is_ok()
+    {
+        // The scratch root gets what the unit relies on from the base system.
+        let units = unpacked.join("usr/lib/systemd/system");
+        for target in std::fs::read_dir("/usr/lib/systemd/system")
+            .unwrap()
+            .flatten()
+        {
+            if target.path().extension().is_some_and(|e| e == "target") {
+                let _ = std::fs::copy(target.path(), units.join(target.file_name()));
+            }
+        }
+        std::fs::create_dir_all(unpacked.join("bin")).unwrap();
+        std::fs::copy("/bin/kill", unpacked.join("bin/kill")).unwrap();
+        let mut verify = Command::new("systemd-analyze");
+        verify
+            .args(["verify", "--man=no"])
+            .arg(format!("--root={}", unpacked.display()))
+            .arg(&unit);
+        ok(
+            &run(verify, Duration::from_secs(60)),
+            "systemd-analyze verify",
+        );
+        let mut security = Command::new("systemd-analyze");
+        security
+            .args(["security", "--offline=yes", "--threshold=20"])
+            .arg(format!("--root={}", unpacked.display()))
+            .arg(&unit);
+        let report = ok(
+            &run(security, Duration::from_secs(60)),
+            "systemd-analyze security",
+        );
+        assert!(
+            report.contains("Overall exposure level for bsproxy.service: 1."),
+            "{report}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+}
+
+#[test]
+fn the_man_pages_and_completions_carry_every_flag() {
+    let out = std::env::temp_dir().join(format!("bsproxy-dist-{}", std::process::id()));
+    let mut dist = Command::new(env!("CARGO_BIN_EXE_bsproxy-dist"));
+    dist.arg(&out);
+    ok(&run(dist, Duration::from_secs(30)), "bsproxy-dist");
+    let man = std::fs::read_to_string(out.join("man/bsproxy.1")).unwrap();
+    let bash = std::fs::read_to_string(out.join("completions/bsproxy.bash")).unwrap();
+    for flag in [
+        "tls-listen",
+        "control-from",
+        "metrics-listen",
+        "check",
+        "sim-timing",
+    ] {
+        assert!(
+            man.contains(&format!("\\-\\-{}", flag.replace('-', "\\-"))),
+            "{flag} in the man page"
+        );
+        assert!(
+            bash.contains(&format!("--{flag}")),
+            "{flag} in the bash completion"
+        );
+    }
+    let cli = std::fs::read_to_string(out.join("man/bsproxy-cli.1")).unwrap();
+    for command in ["status", "cert", "watch", "scan"] {
+        assert!(cli.contains(command), "{command} in bsproxy-cli.1");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
