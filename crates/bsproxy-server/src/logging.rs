@@ -85,9 +85,53 @@ impl<S> Filter<S> for RuntimeLevel {
     }
 }
 
-/// Installs the global subscriber: stderr, or `file` (appended) if given.
-pub fn init(file: Option<&Path>) -> io::Result<()> {
+/// Whether stderr is the journal: systemd says so in `JOURNAL_STREAM` (`DEVICE:INODE` of the
+/// stream it connected), which must be the stream stderr still is (sd_journal_stream_fd(3)).
+pub fn stderr_is_journal(journal_stream: Option<&str>, stderr: Option<(u64, u64)>) -> bool {
+    let parsed = journal_stream.and_then(|v| {
+        let (dev, ino) = v.split_once(':')?;
+        Some((dev.parse::<u64>().ok()?, ino.parse::<u64>().ok()?))
+    });
+    matches!((parsed, stderr), (Some(a), Some(b)) if a == b)
+}
+
+/// The device and inode of this process's stderr.
+fn stderr_identity() -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    let meta = std::fs::metadata("/proc/self/fd/2").ok()?;
+    Some((meta.dev(), meta.ino()))
+}
+
+/// Where the log goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sink {
+    /// stderr, as text.
+    Stderr,
+    /// A file, as text.
+    File,
+    /// The journal, with each event's fields as journal fields (`PEER=`, `DEVICE=`, …).
+    Journal,
+}
+
+/// Installs the global subscriber: `file` (appended) if given; else the journal, with fields,
+/// when systemd connected stderr to it; else stderr.
+pub fn init(file: Option<&Path>) -> io::Result<Sink> {
     let filter = RuntimeLevel;
+    let journal_stream = std::env::var("JOURNAL_STREAM").ok();
+    if file.is_none() && stderr_is_journal(journal_stream.as_deref(), stderr_identity()) {
+        // Without the journal's socket after all, stderr still reaches it, as text.
+        if let Ok(layer) = tracing_journald::layer() {
+            let layer = layer
+                .with_field_prefix(None)
+                .with_syslog_identifier("bsproxy".to_string())
+                .with_filter(filter);
+            return tracing_subscriber::registry()
+                .with(layer)
+                .try_init()
+                .map(|()| Sink::Journal)
+                .map_err(io::Error::other);
+        }
+    }
     let result = match file {
         Some(path) => {
             let file = OpenOptions::new().create(true).append(true).open(path)?;
@@ -95,14 +139,20 @@ pub fn init(file: Option<&Path>) -> io::Result<()> {
                 .with_ansi(false)
                 .with_writer(Mutex::new(file))
                 .with_filter(filter);
-            tracing_subscriber::registry().with(layer).try_init()
+            tracing_subscriber::registry()
+                .with(layer)
+                .try_init()
+                .map(|()| Sink::File)
         }
         None => {
             let layer = tracing_subscriber::fmt::layer()
                 .with_ansi(io::stderr().is_terminal())
                 .with_writer(io::stderr)
                 .with_filter(filter);
-            tracing_subscriber::registry().with(layer).try_init()
+            tracing_subscriber::registry()
+                .with(layer)
+                .try_init()
+                .map(|()| Sink::Stderr)
         }
     };
     result.map_err(io::Error::other)
@@ -118,4 +168,18 @@ pub fn hex(bytes: &[u8]) -> String {
         out.push_str(&format!("{b:02x}"));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stderr_is_journal;
+
+    #[test]
+    fn the_journal_is_stderr_only_when_systemd_says_so_of_this_stream() {
+        assert!(stderr_is_journal(Some("8:1234"), Some((8, 1234))));
+        // Inherited by a child whose stderr went elsewhere.
+        assert!(!stderr_is_journal(Some("8:1234"), Some((8, 999))));
+        assert!(!stderr_is_journal(None, Some((8, 1234))));
+        assert!(!stderr_is_journal(Some("garbage"), Some((8, 1234))));
+    }
 }
