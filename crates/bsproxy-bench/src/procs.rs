@@ -125,6 +125,8 @@ impl Child {
             command.args(["--sim-timing", "instant"]);
         }
         command.args(["--max-clients", &max_clients.to_string()]);
+        // Every load client comes from 127.0.0.1: the per-address share is the whole server.
+        command.args(["--max-per-address", &max_clients.to_string()]);
         command.args(extra);
         start(command, true)
     }
