@@ -1,0 +1,79 @@
+//! The bridge: a bsproxy client that reconnects (so a daemon restart shows as a status, then
+//! recovers) and a Zenoh session, a liveliness token for the robot, and one task per stream.
+
+use bsproxy_client::{Client, ClientConfig};
+use tokio_util::sync::CancellationToken;
+
+use crate::config::BridgeConfig;
+
+/// Why the bridge stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// The Zenoh session could not be opened or used.
+    #[error("zenoh: {0}")]
+    Zenoh(zenoh::Error),
+    /// bsproxy could not be reached at the start.
+    #[error(transparent)]
+    Bsproxy(#[from] bsproxy_client::Error),
+}
+
+/// The Zenoh configuration for `config`'s session.
+pub fn zenoh_config(config: &BridgeConfig) -> Result<zenoh::Config, zenoh::Error> {
+    let z = &config.zenoh;
+    let mut c = zenoh::Config::default();
+    let list = |items: &[String]| serde_json::to_string(items).unwrap_or_else(|_| "[]".into());
+    c.insert_json5("mode", &serde_json::to_string(&z.mode)?)?;
+    c.insert_json5("listen/endpoints", &list(&z.listen))?;
+    c.insert_json5("connect/endpoints", &list(&z.connect))?;
+    c.insert_json5(
+        "scouting/multicast/enabled",
+        &z.multicast_scouting.to_string(),
+    )?;
+    // Samples carry the acquisition time: the session stamps nothing of its own.
+    c.insert_json5(
+        "timestamping/enabled",
+        "{ router: true, peer: true, client: true }",
+    )?;
+    Ok(c)
+}
+
+/// Runs the bridge until `stop`.
+pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), BridgeError> {
+    let session = zenoh::open(zenoh_config(&config).map_err(BridgeError::Zenoh)?)
+        .await
+        .map_err(BridgeError::Zenoh)?;
+    let client = Client::connect_with(config.bsproxy.clone(), ClientConfig::reconnecting()).await?;
+    let robot_key = format!("bsproxy/{}", config.robot);
+    let _alive = session
+        .liveliness()
+        .declare_token(robot_key.clone())
+        .await
+        .map_err(BridgeError::Zenoh)?;
+    tracing::info!(robot = %robot_key, streams = config.streams.len(), "bridging");
+    let mut tasks = tokio::task::JoinSet::new();
+    for stream in config.streams {
+        tasks.spawn(crate::stream::run(
+            session.clone(),
+            client.clone(),
+            config.robot.clone(),
+            stream,
+            stop.clone(),
+        ));
+    }
+    let mut failure = None;
+    while let Some(done) = tasks.join_next().await {
+        match done {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                stop.cancel();
+                failure.get_or_insert(BridgeError::Zenoh(e));
+            }
+            Err(e) => {
+                stop.cancel();
+                failure.get_or_insert(BridgeError::Zenoh(Box::new(e)));
+            }
+        }
+    }
+    let _ = session.close().await;
+    failure.map_or(Ok(()), Err)
+}

@@ -1,0 +1,304 @@
+//! The bridge's TOML file: the robot's name, where its bsproxy is, the Zenoh session, and the
+//! streams (device, address, what to read, rate). Checked whole at load: a bad stream is an
+//! error that names it, not a silent omission.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+/// The slowest and fastest a stream may sample, in Hz.
+pub const RATE_HZ: std::ops::RangeInclusive<f64> = 0.1..=1000.0;
+
+/// A BrainPack or RCB-3 device a stream reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Device {
+    /// A BrainPack foot (8 pressures).
+    Foot,
+    /// The BrainPack IMU (3 axes).
+    Imu,
+    /// The RCB-3 (24 servo positions).
+    Rcb3,
+}
+
+impl Device {
+    /// Its segment in key expressions.
+    pub fn key(self) -> &'static str {
+        match self {
+            Device::Foot => "foot",
+            Device::Imu => "imu",
+            Device::Rcb3 => "rcb3",
+        }
+    }
+}
+
+/// What a stream reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Read {
+    /// Raw readings (foot, IMU).
+    Raw,
+    /// Calibrated readings (foot, IMU).
+    Calibrated,
+    /// Servo positions (RCB-3).
+    Positions,
+}
+
+impl Read {
+    /// Its segment in key expressions.
+    pub fn key(self) -> &'static str {
+        match self {
+            Read::Raw => "raw",
+            Read::Calibrated => "calibrated",
+            Read::Positions => "positions",
+        }
+    }
+}
+
+/// How samples are encoded.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Encoding {
+    /// `application/json`: `{"values":[…],"rtt_us":N}`.
+    #[default]
+    Json,
+    /// `application/octet-stream`: the values as little-endian u16, nothing else.
+    Binary,
+}
+
+/// One stream.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct Stream {
+    /// The device.
+    pub device: Device,
+    /// Its name in the key (`left`, `right`, `body`).
+    pub name: String,
+    /// The bus or tty bsproxy opens.
+    pub path: String,
+    /// The I2C address (feet, IMU).
+    pub addr: Option<u8>,
+    /// What is read.
+    pub read: Read,
+    /// Samples a second.
+    pub rate_hz: f64,
+    /// How samples are encoded.
+    #[serde(default)]
+    pub encoding: Encoding,
+}
+
+impl Stream {
+    /// `bsproxy/<robot>/<device>/<name>/<read>`.
+    pub fn key(&self, robot: &str) -> String {
+        format!(
+            "bsproxy/{robot}/{}/{}/{}",
+            self.device.key(),
+            self.name,
+            self.read.key()
+        )
+    }
+}
+
+/// The Zenoh session.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct Session {
+    /// `peer` or `client`.
+    #[serde(default = "peer")]
+    pub mode: String,
+    /// Endpoints to listen on, e.g. `tcp/0.0.0.0:7447`.
+    #[serde(default)]
+    pub listen: Vec<String>,
+    /// Endpoints to connect to (a router, other peers).
+    #[serde(default)]
+    pub connect: Vec<String>,
+    /// Multicast scouting: finds peers on the LAN by itself; off where explicit endpoints are
+    /// wanted (and in tests).
+    #[serde(default = "yes")]
+    pub multicast_scouting: bool,
+}
+
+fn peer() -> String {
+    "peer".into()
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for Session {
+    fn default() -> Session {
+        Session {
+            mode: peer(),
+            listen: Vec::new(),
+            connect: Vec::new(),
+            multicast_scouting: true,
+        }
+    }
+}
+
+/// The whole file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct BridgeConfig {
+    /// The robot's name, the second segment of every key.
+    pub robot: String,
+    /// The bsproxy daemon, `host:port`.
+    pub bsproxy: String,
+    /// The Zenoh session.
+    #[serde(default)]
+    pub zenoh: Session,
+    /// The streams.
+    #[serde(default, rename = "stream")]
+    pub streams: Vec<Stream>,
+}
+
+/// Why a configuration cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file cannot be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It does not parse.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value is wrong.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// A key segment: no separators, no wildcards, not empty.
+fn segment(what: &str, text: &str) -> Result<(), ConfigError> {
+    if text.is_empty() || text.contains(['/', '*', '$', '#', '?', ' ']) {
+        return Err(ConfigError::Invalid(format!(
+            "{what} '{text}' cannot be a key segment (no '/', '*', '$', '#', '?' or spaces)"
+        )));
+    }
+    Ok(())
+}
+
+impl BridgeConfig {
+    /// Parses and checks `text`.
+    pub fn parse(text: &str) -> Result<BridgeConfig, ConfigError> {
+        let config: BridgeConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: "config".into(),
+            message: e.message().to_string(),
+        })?;
+        config.check()?;
+        Ok(config)
+    }
+
+    /// Reads, parses and checks the file at `path`.
+    pub fn load(path: &Path) -> Result<BridgeConfig, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        BridgeConfig::parse(&text).map_err(|e| match e {
+            ConfigError::Parse { message, .. } => ConfigError::Parse {
+                path: path.display().to_string(),
+                message,
+            },
+            other => other,
+        })
+    }
+
+    fn check(&self) -> Result<(), ConfigError> {
+        segment("robot", &self.robot)?;
+        let mut keys = std::collections::BTreeSet::new();
+        for s in &self.streams {
+            let which = s.key(&self.robot);
+            segment("stream name", &s.name)?;
+            if !RATE_HZ.contains(&s.rate_hz) {
+                return Err(ConfigError::Invalid(format!(
+                    "{which}: rate-hz {} is outside {}..{}",
+                    s.rate_hz,
+                    RATE_HZ.start(),
+                    RATE_HZ.end()
+                )));
+            }
+            let fits = matches!(
+                (s.device, s.read, s.addr),
+                (
+                    Device::Foot | Device::Imu,
+                    Read::Raw | Read::Calibrated,
+                    Some(_)
+                ) | (Device::Rcb3, Read::Positions, None)
+            );
+            if !fits {
+                return Err(ConfigError::Invalid(format!(
+                    "{which}: a foot or IMU reads raw or calibrated at an addr; an RCB-3 reads \
+                     positions, without one"
+                )));
+            }
+            if !keys.insert(which.clone()) {
+                return Err(ConfigError::Invalid(format!(
+                    "{which}: two streams with this key"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_example_parses() {
+        let text = include_str!("../bsproxy-zenoh.toml");
+        let config = BridgeConfig::parse(text).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(config.streams.len(), 4);
+    }
+
+    #[test]
+    fn a_config_parses_and_a_bad_stream_is_named() {
+        let text = r#"
+robot = "khr2"
+bsproxy = "127.0.0.1:9195"
+[zenoh]
+listen = ["tcp/127.0.0.1:7447"]
+multicast-scouting = false
+[[stream]]
+device = "foot"
+name = "left"
+path = "/dev/i2c-0"
+addr = 0x10
+read = "raw"
+rate-hz = 100
+[[stream]]
+device = "rcb3"
+name = "body"
+path = "/dev/ttyUSB0"
+read = "positions"
+rate-hz = 50
+encoding = "binary"
+"#;
+        let config = BridgeConfig::parse(text).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(config.streams.len(), 2);
+        assert_eq!(config.streams[0].key("khr2"), "bsproxy/khr2/foot/left/raw");
+        assert!(!config.zenoh.multicast_scouting);
+        let bad = text.replace("rate-hz = 50", "rate-hz = 5000");
+        let e = BridgeConfig::parse(&bad).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "bsproxy/khr2/rcb3/body/positions: rate-hz 5000 is outside 0.1..1000"
+        );
+        let bad = text.replace("read = \"positions\"", "read = \"raw\"");
+        assert!(BridgeConfig::parse(&bad).is_err());
+        let bad = text.replace("robot = \"khr2\"", "robot = \"a/b\"");
+        assert!(BridgeConfig::parse(&bad).is_err());
+    }
+}

@@ -1,0 +1,18 @@
+//! bsproxy-zenoh: a bridge that is a bsproxy client and a Zenoh session. Each configured
+//! reading (a foot's pressures, the IMU, the RCB-3's positions) is sampled once at its rate,
+//! whatever the number of subscribers, and published on `bsproxy/<robot>/<device>/<name>/<read>`
+//! with the Zenoh timestamp of its request; a failing device is a status on `…/status`; a
+//! liveliness token per robot and per stream says who is there.
+//!
+//! - [`config`]: the TOML file.
+//! - [`payload`]: what samples and statuses carry.
+//! - [`stream`]: one stream's sampling loop.
+//! - [`bridge`]: the session, the client and the streams together.
+
+pub mod bridge;
+pub mod config;
+pub mod payload;
+pub mod stream;
+
+pub use bridge::{run, BridgeError};
+pub use config::BridgeConfig;

@@ -1,0 +1,273 @@
+//! The bridge with a real Zenoh session in peer mode on 127.0.0.1 (multicast scouting off,
+//! explicit endpoints: no traffic leaves this machine) and the real daemon: a subscriber sees
+//! each stream at its rate with increasing timestamps, in both encodings; liveliness says who
+//! is there; a daemon restart is a status and recovers.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+use std::time::Duration;
+
+use bsproxy_e2e::Daemon;
+use bsproxy_zenoh::config::BridgeConfig;
+use bsproxy_zenoh::payload;
+use tokio_util::sync::CancellationToken;
+use zenoh::sample::{Sample, SampleKind};
+
+/// An endpoint nobody listens on: port 0 picked by the kernel, read back, released.
+fn free_endpoint() -> String {
+    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port())
+}
+
+async fn subscriber_session(endpoint: &str) -> zenoh::Session {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"peer\"").unwrap();
+    c.insert_json5("listen/endpoints", "[]").unwrap();
+    c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
+        .unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    zenoh::open(c).await.unwrap()
+}
+
+async fn next(
+    sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<Sample>>,
+) -> Sample {
+    tokio::time::timeout(Duration::from_secs(10), sub.recv_async())
+        .await
+        .expect("a sample within 10 s")
+        .unwrap()
+}
+
+fn json(sample: &Sample) -> serde_json::Value {
+    serde_json::from_slice(&sample.payload().to_bytes()).unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn streams_come_at_their_rate_with_increasing_timestamps_and_survive_a_restart() {
+    let daemon = Daemon::start(&[]);
+    let endpoint = free_endpoint();
+    let config = BridgeConfig::parse(&format!(
+        r#"
+robot = "t1"
+bsproxy = "{addr}"
+[zenoh]
+listen = ["{endpoint}"]
+multicast-scouting = false
+[[stream]]
+device = "foot"
+name = "left"
+path = "/dev/i2c-0"
+addr = 0x10
+read = "raw"
+rate-hz = 50
+[[stream]]
+device = "rcb3"
+name = "body"
+path = "/dev/ttyUSB0"
+read = "positions"
+rate-hz = 20
+encoding = "binary"
+"#,
+        addr = daemon.addr
+    ))
+    .unwrap();
+    let stop = CancellationToken::new();
+    let bridge = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
+
+    let session = subscriber_session(&endpoint).await;
+    let robots = session
+        .liveliness()
+        .declare_subscriber("bsproxy/*")
+        .history(true)
+        .await
+        .unwrap();
+    let alive = tokio::time::timeout(Duration::from_secs(10), robots.recv_async())
+        .await
+        .expect("the robot's liveliness token")
+        .unwrap();
+    assert_eq!(alive.key_expr().as_str(), "bsproxy/t1");
+    assert_eq!(alive.kind(), SampleKind::Put);
+
+    let feet = session
+        .declare_subscriber("bsproxy/t1/foot/left/raw")
+        .await
+        .unwrap();
+    let body = session
+        .declare_subscriber("bsproxy/t1/rcb3/body/positions")
+        .await
+        .unwrap();
+    let status = session
+        .declare_subscriber("bsproxy/t1/rcb3/body/positions/status")
+        .await
+        .unwrap();
+
+    // 50 foot samples: eight values each, timestamps increasing, at 50 Hz by their own clock.
+    let mut stamps = Vec::new();
+    for _ in 0..50 {
+        let s = next(&feet).await;
+        let v = json(&s);
+        assert_eq!(v["values"].as_array().unwrap().len(), 8, "{v}");
+        assert!(v["rtt_us"].as_u64().is_some());
+        stamps.push(s.timestamp().expect("a timestamp").get_time().as_secs_f64());
+    }
+    assert!(
+        stamps.windows(2).all(|w| w[1] > w[0]),
+        "timestamps increase"
+    );
+    let rate = (stamps.len() - 1) as f64 / (stamps[stamps.len() - 1] - stamps[0]);
+    assert!(
+        (45.0..=55.0).contains(&rate),
+        "foot at {rate:.1} Hz, not 50 ±10 %"
+    );
+    // The binary positions: 24 values near the servos' centre.
+    let positions = payload::values_of_binary(&next(&body).await.payload().to_bytes());
+    assert_eq!(positions.len(), 24);
+
+    // The daemon goes: the stream says so on its status key; it comes back: the stream
+    // recovers by itself.
+    let addr = daemon.addr.to_string();
+    drop(daemon);
+    loop {
+        let v = json(&next(&status).await);
+        if v["ok"] == false {
+            assert!(v["error"].as_str().is_some(), "{v}");
+            break;
+        }
+    }
+    let daemon = Daemon::start_on(&addr, &[]);
+    loop {
+        if json(&next(&status).await)["ok"] == true {
+            break;
+        }
+    }
+    next(&body).await;
+
+    // The bridge stops: its robot leaves the liveliness space.
+    stop.cancel();
+    bridge.await.unwrap().unwrap();
+    let gone = tokio::time::timeout(Duration::from_secs(10), async {
+        loop {
+            let s = robots.recv_async().await.unwrap();
+            if s.key_expr().as_str() == "bsproxy/t1" && s.kind() == SampleKind::Delete {
+                return;
+            }
+        }
+    })
+    .await;
+    assert!(gone.is_ok(), "the robot's token is withdrawn");
+    drop(daemon);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
+    let daemon = Daemon::start(&["--metrics-listen", "127.0.0.1:0"]);
+    let endpoint = free_endpoint();
+    let stream = |device: &str, name: &str, path: &str, addr: &str, read: &str| {
+        format!(
+            "[[stream]]\ndevice = \"{device}\"\nname = \"{name}\"\npath = \"{path}\"\n{addr}read = \"{read}\"\nrate-hz = 100\n"
+        )
+    };
+    let text = format!(
+        "robot = \"t2\"\nbsproxy = \"{}\"\n[zenoh]\nlisten = [\"{endpoint}\"]\nmulticast-scouting = false\n{}{}{}{}",
+        daemon.addr,
+        stream("foot", "left", "/dev/i2c-0", "addr = 0x10\n", "raw"),
+        stream("foot", "right", "/dev/i2c-0", "addr = 0x11\n", "raw"),
+        stream("imu", "body", "/dev/i2c-0", "addr = 0x71\n", "calibrated"),
+        stream("rcb3", "body", "/dev/ttyUSB0", "", "positions"),
+    );
+    let config = BridgeConfig::parse(&text).unwrap();
+    let stop = CancellationToken::new();
+    let bridge = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
+
+    // Ten subscribers, each its own session, to every stream of the robot, each draining its
+    // own samples and keeping the left foot's timestamps, until one is two seconds past the
+    // moment all ten were there.
+    let start = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(u64::MAX));
+    let mut sessions = Vec::new();
+    let mut readers = Vec::new();
+    for _ in 0..10 {
+        let session = subscriber_session(&endpoint).await;
+        let sub = session
+            .declare_subscriber("bsproxy/t2/*/*/*")
+            .await
+            .unwrap();
+        sessions.push(session);
+        let start = std::sync::Arc::clone(&start);
+        readers.push(tokio::spawn(async move {
+            let two_seconds = zenoh::time::NTP64::from(Duration::from_secs(2)).as_u64();
+            let mut stamps = Vec::new();
+            loop {
+                let s = next(&sub).await;
+                if s.key_expr().as_str() != "bsproxy/t2/foot/left/raw" {
+                    continue;
+                }
+                let t = s.timestamp().unwrap().get_time().as_u64();
+                stamps.push(t);
+                let from = start.load(std::sync::atomic::Ordering::Acquire);
+                if from != u64::MAX && t > from.saturating_add(two_seconds) {
+                    return (stamps, from);
+                }
+            }
+        }));
+    }
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap();
+    start.store(
+        zenoh::time::NTP64::from(now).as_u64(),
+        std::sync::atomic::Ordering::Release,
+    );
+    let mut seen: Vec<Vec<u64>> = Vec::new();
+    let mut from = 0;
+    for reader in readers {
+        let (stamps, start) = reader.await.unwrap();
+        from = start;
+        seen.push(stamps);
+    }
+    stop.cancel();
+    bridge.await.unwrap().unwrap();
+    // In the two seconds all ten were listening, all ten got the same samples: none lost at
+    // any of them.
+    let to = from + zenoh::time::NTP64::from(Duration::from_secs(2)).as_u64();
+    let window = |s: &Vec<u64>| {
+        s.iter()
+            .copied()
+            .filter(|t| (from..=to).contains(t))
+            .collect::<Vec<_>>()
+    };
+    let first = window(&seen[0]);
+    assert!(
+        (150..=250).contains(&first.len()),
+        "{} samples of a 100 Hz stream in two seconds",
+        first.len()
+    );
+    for (i, s) in seen.iter().enumerate() {
+        assert_eq!(window(s), first, "subscriber {i} lost or gained samples");
+    }
+
+    // The bus was read once per sample, not once per subscriber: the daemon's own count of
+    // operations on /dev/i2c-0 is about the three I2C streams' samples, far below ten times.
+    let page = {
+        use tokio::io::{AsyncReadExt, AsyncWriteExt};
+        let mut s = tokio::net::TcpStream::connect(daemon.metrics_addr())
+            .await
+            .unwrap();
+        s.write_all(b"GET /metrics HTTP/1.1\r\n\r\n").await.unwrap();
+        let mut page = String::new();
+        s.read_to_string(&mut page).await.unwrap();
+        page
+    };
+    let ops: f64 = page
+        .lines()
+        .find_map(|l| l.strip_prefix("bsproxy_device_operations_total{resource=\"/dev/i2c-0\"} "))
+        .and_then(|v| v.parse().ok())
+        .expect("the bus's operation count");
+    let left = seen.iter().map(Vec::len).max().unwrap() as f64;
+    drop(sessions);
+    // Three I2C streams at one rate, a few opens; ten subscribers would make it thirty times.
+    assert!(
+        ops < 3.0 * left * 2.0,
+        "{ops} bus operations for about {left} samples a stream"
+    );
+}
