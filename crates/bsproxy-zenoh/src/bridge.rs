@@ -51,6 +51,15 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
         .map_err(BridgeError::Zenoh)?;
     tracing::info!(robot = %robot_key, streams = config.streams.len(), "bridging");
     let mut tasks = tokio::task::JoinSet::new();
+    if let Some(commands) = config.commands.clone() {
+        tasks.spawn(crate::commands::serve(
+            session.clone(),
+            client.clone(),
+            config.robot.clone(),
+            commands,
+            stop.clone(),
+        ));
+    }
     for stream in config.streams {
         tasks.spawn(crate::stream::run(
             session.clone(),
@@ -60,20 +69,36 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
             stop.clone(),
         ));
     }
+    // The bridge runs until it is stopped (a stream or the commands ending early is no reason
+    // to leave), or until a task fails.
     let mut failure = None;
+    loop {
+        let done = tokio::select! {
+            _ = stop.cancelled() => break,
+            done = tasks.join_next(), if !tasks.is_empty() => done,
+        };
+        if let Some(Err(e)) = done.map(flatten) {
+            failure = Some(e);
+            stop.cancel();
+            break;
+        }
+    }
     while let Some(done) = tasks.join_next().await {
-        match done {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => {
-                stop.cancel();
-                failure.get_or_insert(BridgeError::Zenoh(e));
-            }
-            Err(e) => {
-                stop.cancel();
-                failure.get_or_insert(BridgeError::Zenoh(Box::new(e)));
-            }
+        if let Err(e) = flatten(done) {
+            failure.get_or_insert(e);
         }
     }
     let _ = session.close().await;
     failure.map_or(Ok(()), Err)
+}
+
+/// A task's end as the bridge's error, if it failed.
+fn flatten(
+    done: Result<Result<(), zenoh::Error>, tokio::task::JoinError>,
+) -> Result<(), BridgeError> {
+    match done {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(BridgeError::Zenoh(e)),
+        Err(e) => Err(BridgeError::Zenoh(Box::new(e))),
+    }
 }

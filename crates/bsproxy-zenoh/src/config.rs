@@ -151,6 +151,8 @@ pub struct BridgeConfig {
     /// The streams.
     #[serde(default, rename = "stream")]
     pub streams: Vec<Stream>,
+    /// The command queryables (off unless enabled).
+    pub commands: Option<crate::commands::Commands>,
 }
 
 /// Why a configuration cannot be used.

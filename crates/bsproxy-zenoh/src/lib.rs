@@ -2,14 +2,17 @@
 //! reading (a foot's pressures, the IMU, the RCB-3's positions) is sampled once at its rate,
 //! whatever the number of subscribers, and published on `bsproxy/<robot>/<device>/<name>/<read>`
 //! with the Zenoh timestamp of its request; a failing device is a status on `…/status`; a
-//! liveliness token per robot and per stream says who is there.
+//! liveliness token per robot and per stream says who is there; with commands enabled, the
+//! RCB-3's actions are queryables.
 //!
 //! - [`config`]: the TOML file.
 //! - [`payload`]: what samples and statuses carry.
 //! - [`stream`]: one stream's sampling loop.
+//! - [`commands`]: the RCB-3's move, play and stop as queryables, when enabled.
 //! - [`bridge`]: the session, the client and the streams together.
 
 pub mod bridge;
+pub mod commands;
 pub mod config;
 pub mod payload;
 pub mod stream;
