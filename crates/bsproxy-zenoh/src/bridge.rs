@@ -19,7 +19,11 @@ pub enum BridgeError {
 
 /// The Zenoh configuration for `config`'s session.
 pub fn zenoh_config(config: &BridgeConfig) -> Result<zenoh::Config, zenoh::Error> {
-    let z = &config.zenoh;
+    session_config(&config.zenoh)
+}
+
+/// The Zenoh configuration of a session as the config file describes it.
+pub fn session_config(z: &crate::config::Session) -> Result<zenoh::Config, zenoh::Error> {
     let mut c = zenoh::Config::default();
     let list = |items: &[String]| serde_json::to_string(items).unwrap_or_else(|_| "[]".into());
     c.insert_json5("mode", &serde_json::to_string(&z.mode)?)?;

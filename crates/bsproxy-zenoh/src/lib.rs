@@ -9,12 +9,14 @@
 //! - [`payload`]: what samples and statuses carry.
 //! - [`stream`]: one stream's sampling loop.
 //! - [`commands`]: the RCB-3's move, play and stop as queryables, when enabled.
+//! - [`robots`]: the robots present on the network, from their liveliness tokens.
 //! - [`bridge`]: the session, the client and the streams together.
 
 pub mod bridge;
 pub mod commands;
 pub mod config;
 pub mod payload;
+pub mod robots;
 pub mod stream;
 
 pub use bridge::{run, BridgeError};

@@ -1,4 +1,5 @@
 //! `bsproxy-zenoh --config FILE`: bridges a bsproxy robot to Zenoh until SIGINT or SIGTERM.
+//! `bsproxy-zenoh robots`: lists the robots (and their streams) present on the network.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -11,9 +12,63 @@ use tokio_util::sync::CancellationToken;
 #[derive(Debug, Parser)]
 #[command(name = "bsproxy-zenoh", version, about)]
 struct Args {
-    /// The TOML file: robot, bsproxy, [zenoh], [[stream]]s.
+    /// The TOML file: robot, bsproxy, [zenoh], [[stream]]s, [commands].
     #[arg(long, value_name = "PATH")]
-    config: PathBuf,
+    config: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// List the robots present on the Zenoh network, each with its streams.
+    Robots {
+        /// An endpoint to connect to (a bridge, a router), e.g. tcp/192.168.1.10:7447; repeat
+        /// for several.
+        #[arg(long, value_name = "ENDPOINT")]
+        connect: Vec<String>,
+        /// Do not look for peers by multicast (only the --connect endpoints).
+        #[arg(long)]
+        no_multicast: bool,
+        /// One JSON object: robot name to its stream keys.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+async fn robots(connect: Vec<String>, no_multicast: bool, json: bool) -> ExitCode {
+    let session = bsproxy_zenoh::config::Session {
+        mode: "peer".into(),
+        listen: Vec::new(),
+        connect,
+        multicast_scouting: !no_multicast,
+    };
+    let found = match bsproxy_zenoh::bridge::session_config(&session) {
+        Ok(config) => bsproxy_zenoh::robots::list(config).await,
+        Err(e) => Err(e),
+    };
+    match found {
+        Ok(robots) if json => {
+            println!("{}", serde_json::json!(robots));
+            ExitCode::SUCCESS
+        }
+        Ok(robots) => {
+            if robots.is_empty() {
+                println!("no robots found");
+            }
+            for (robot, streams) in robots {
+                println!("{robot}");
+                for stream in streams {
+                    println!("  {stream}");
+                }
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("bsproxy-zenoh: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 #[tokio::main]
@@ -22,7 +77,19 @@ async fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     let args = Args::parse();
-    let config = match BridgeConfig::load(&args.config) {
+    if let Some(Command::Robots {
+        connect,
+        no_multicast,
+        json,
+    }) = args.command
+    {
+        return robots(connect, no_multicast, json).await;
+    }
+    let Some(path) = args.config else {
+        eprintln!("bsproxy-zenoh: --config is needed to bridge");
+        return ExitCode::from(2);
+    };
+    let config = match BridgeConfig::load(&path) {
         Ok(config) => config,
         Err(e) => {
             eprintln!("bsproxy-zenoh: {e}");
