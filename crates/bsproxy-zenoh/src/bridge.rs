@@ -46,7 +46,13 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
     let session = zenoh::open(zenoh_config(&config).map_err(BridgeError::Zenoh)?)
         .await
         .map_err(BridgeError::Zenoh)?;
-    let client = Client::connect_with(config.bsproxy.clone(), ClientConfig::reconnecting()).await?;
+    let (addr, tls) = config.bsproxy_address();
+    let mut client_config = ClientConfig::reconnecting();
+    if tls {
+        let dir = config.tls_dir.clone().unwrap_or_default();
+        client_config.tls = Some(bsproxy_client::TlsConfig::from_dir(&dir)?);
+    }
+    let client = Client::connect_with(addr, client_config).await?;
     let robot_key = format!("bsproxy/{}", config.robot);
     let _alive = session
         .liveliness()

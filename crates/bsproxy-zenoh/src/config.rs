@@ -143,8 +143,11 @@ impl Default for Session {
 pub struct BridgeConfig {
     /// The robot's name, the second segment of every key.
     pub robot: String,
-    /// The bsproxy daemon, `host:port`.
+    /// The bsproxy daemon: `host:port`, or `bsproxy+tls://host[:port]` (port 9196) with the
+    /// certificates of `tls-dir`.
     pub bsproxy: String,
+    /// With a `bsproxy+tls://` daemon: the directory `bsproxy-cli cert client` made.
+    pub tls_dir: Option<std::path::PathBuf>,
     /// The Zenoh session.
     #[serde(default)]
     pub zenoh: Session,
@@ -215,8 +218,44 @@ impl BridgeConfig {
         })
     }
 
+    /// Where bsproxy is, and whether over TLS.
+    pub fn bsproxy_address(&self) -> (String, bool) {
+        let port_of = |tls| {
+            if tls {
+                bsproxy_proto::limits::DEFAULT_TLS_PORT
+            } else {
+                bsproxy_proto::limits::DEFAULT_PORT
+            }
+        };
+        let (rest, tls) = match self.bsproxy.strip_prefix("bsproxy+tls://") {
+            Some(rest) => (rest, true),
+            None => (
+                self.bsproxy
+                    .strip_prefix("bsproxy://")
+                    .unwrap_or(&self.bsproxy),
+                false,
+            ),
+        };
+        let rest = rest.trim_end_matches('/');
+        let has_port = rest.rsplit_once(':').is_some_and(|(host, port)| {
+            port.parse::<u16>().is_ok() && (!host.contains(':') || host.ends_with(']'))
+        });
+        let addr = if has_port {
+            rest.to_string()
+        } else {
+            format!("{rest}:{}", port_of(tls))
+        };
+        (addr, tls)
+    }
+
     fn check(&self) -> Result<(), ConfigError> {
         segment("robot", &self.robot)?;
+        if self.bsproxy_address().1 && self.tls_dir.is_none() {
+            return Err(ConfigError::Invalid(format!(
+                "bsproxy = \"{}\" needs tls-dir, the directory `bsproxy-cli cert client` made",
+                self.bsproxy
+            )));
+        }
         let mut keys = std::collections::BTreeSet::new();
         for s in &self.streams {
             let which = s.key(&self.robot);
@@ -257,6 +296,26 @@ impl BridgeConfig {
 #[allow(clippy::unwrap_used, clippy::indexing_slicing)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_bsproxy_address_takes_a_scheme_and_a_default_port() {
+        let at = |bsproxy: &str| {
+            let text = format!("robot = \"r\"\nbsproxy = \"{bsproxy}\"\ntls-dir = \"/x\"\n");
+            BridgeConfig::parse(&text).unwrap().bsproxy_address()
+        };
+        assert_eq!(at("127.0.0.1:9195"), ("127.0.0.1:9195".into(), false));
+        assert_eq!(at("robot.local"), ("robot.local:9195".into(), false));
+        assert_eq!(
+            at("bsproxy+tls://robot.local"),
+            ("robot.local:9196".into(), true)
+        );
+        assert_eq!(at("bsproxy+tls://[::1]:7"), ("[::1]:7".into(), true));
+        let no_dir = "robot = \"r\"\nbsproxy = \"bsproxy+tls://robot.local\"\n";
+        assert!(BridgeConfig::parse(no_dir)
+            .unwrap_err()
+            .to_string()
+            .contains("tls-dir"));
+    }
 
     #[test]
     fn the_example_parses() {
