@@ -3,27 +3,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
+mod common;
+
 use std::time::Duration;
 
 use bsproxy_e2e::Daemon;
 use bsproxy_zenoh::config::BridgeConfig;
 use tokio_util::sync::CancellationToken;
-
-fn free_endpoint() -> String {
-    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port())
-}
-
-async fn session(endpoint: &str) -> zenoh::Session {
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
-    c.insert_json5("listen/endpoints", "[]").unwrap();
-    c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    zenoh::open(c).await.unwrap()
-}
 
 /// The replies to one query, within the query's timeout.
 async fn ask(s: &zenoh::Session, key: &str, payload: &str) -> Vec<serde_json::Value> {
@@ -63,13 +49,13 @@ async fn until_served(s: &zenoh::Session, key: &str, payload: &str) -> serde_jso
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn moves_plays_and_stops_are_forwarded_with_bsproxys_limits() {
     let daemon = Daemon::start(&["--sim-timing", "instant"]);
-    let endpoint = free_endpoint();
+    let endpoint = common::free_endpoint();
     let stop = CancellationToken::new();
     let run = tokio::spawn(bsproxy_zenoh::run(
         bridge(&daemon, &endpoint, true),
         stop.clone(),
     ));
-    let s = session(&endpoint).await;
+    let s = common::session(&endpoint).await;
 
     let stopped = until_served(&s, "bsproxy/t3/rcb3/stop", "").await;
     assert_eq!(stopped, serde_json::json!({"ok": true}));
@@ -115,13 +101,13 @@ async fn moves_plays_and_stops_are_forwarded_with_bsproxys_limits() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn with_commands_off_nothing_answers() {
     let daemon = Daemon::start(&["--sim-timing", "instant"]);
-    let endpoint = free_endpoint();
+    let endpoint = common::free_endpoint();
     let stop = CancellationToken::new();
     let run = tokio::spawn(bsproxy_zenoh::run(
         bridge(&daemon, &endpoint, false),
         stop.clone(),
     ));
-    let s = session(&endpoint).await;
+    let s = common::session(&endpoint).await;
     // The robot is there (its liveliness token), and still nobody takes a stop.
     let robots = s
         .liveliness()

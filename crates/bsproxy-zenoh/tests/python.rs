@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use bsproxy_e2e::Daemon;
 use bsproxy_zenoh::config::BridgeConfig;
 use tokio_util::sync::CancellationToken;
@@ -19,9 +21,7 @@ async fn zenohs_python_package_sees_every_stream_at_its_rate() {
         return;
     }
     let daemon = Daemon::start(&[]);
-    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let endpoint = format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port());
-    drop(probe);
+    let endpoint = common::free_endpoint();
     // The example configuration, on this machine only.
     let example = include_str!("../bsproxy-zenoh.toml")
         .replace("127.0.0.1:9195", &daemon.addr.to_string())
@@ -35,6 +35,7 @@ async fn zenohs_python_package_sees_every_stream_at_its_rate() {
         .collect();
     let stop = CancellationToken::new();
     let run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
+    common::wait_listening(&endpoint).await;
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/subscribe.py");
     let out = tokio::task::spawn_blocking(move || {
         std::process::Command::new("timeout")

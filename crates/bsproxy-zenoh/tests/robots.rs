@@ -3,6 +3,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
+mod common;
+
 use std::time::Duration;
 
 use bsproxy_e2e::Daemon;
@@ -12,9 +14,7 @@ use tokio_util::sync::CancellationToken;
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn robots_lists_the_robot_and_its_streams() {
     let daemon = Daemon::start(&["--sim-timing", "instant"]);
-    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let endpoint = format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port());
-    drop(probe);
+    let endpoint = common::free_endpoint();
     let config = BridgeConfig::parse(&format!(
         "robot = \"t5\"\nbsproxy = \"{}\"\n[zenoh]\nlisten = [\"{endpoint}\"]\nmulticast-scouting = false\n\
          [[stream]]\ndevice = \"imu\"\nname = \"body\"\npath = \"/dev/i2c-0\"\naddr = 0x71\nread = \"raw\"\nrate-hz = 10\n",
@@ -24,6 +24,7 @@ async fn robots_lists_the_robot_and_its_streams() {
     let stop = CancellationToken::new();
     let run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
     let expected = serde_json::json!({ "t5": ["bsproxy/t5/imu/body/raw"] });
+    common::wait_listening(&endpoint).await;
     let mut last = String::new();
     // The bridge's tokens are declared a moment after it starts: ask until they are there.
     for _ in 0..20 {

@@ -5,6 +5,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
+mod common;
+
 use std::time::Duration;
 
 use bsproxy_e2e::Daemon;
@@ -12,23 +14,6 @@ use bsproxy_zenoh::config::BridgeConfig;
 use bsproxy_zenoh::payload;
 use tokio_util::sync::CancellationToken;
 use zenoh::sample::{Sample, SampleKind};
-
-/// An endpoint nobody listens on: port 0 picked by the kernel, read back, released.
-fn free_endpoint() -> String {
-    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port())
-}
-
-async fn subscriber_session(endpoint: &str) -> zenoh::Session {
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
-    c.insert_json5("listen/endpoints", "[]").unwrap();
-    c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    zenoh::open(c).await.unwrap()
-}
 
 async fn next(
     sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<Sample>>,
@@ -46,7 +31,7 @@ fn json(sample: &Sample) -> serde_json::Value {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn streams_come_at_their_rate_with_increasing_timestamps_and_survive_a_restart() {
     let daemon = Daemon::start(&[]);
-    let endpoint = free_endpoint();
+    let endpoint = common::free_endpoint();
     let config = BridgeConfig::parse(&format!(
         r#"
 robot = "t1"
@@ -75,7 +60,7 @@ encoding = "binary"
     let stop = CancellationToken::new();
     let bridge = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
 
-    let session = subscriber_session(&endpoint).await;
+    let session = common::session(&endpoint).await;
     let robots = session
         .liveliness()
         .declare_subscriber("bsproxy/*")
@@ -162,7 +147,7 @@ encoding = "binary"
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
     let daemon = Daemon::start(&["--metrics-listen", "127.0.0.1:0"]);
-    let endpoint = free_endpoint();
+    let endpoint = common::free_endpoint();
     let stream = |device: &str, name: &str, path: &str, addr: &str, read: &str| {
         format!(
             "[[stream]]\ndevice = \"{device}\"\nname = \"{name}\"\npath = \"{path}\"\n{addr}read = \"{read}\"\nrate-hz = 100\n"
@@ -187,7 +172,7 @@ async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
     let mut sessions = Vec::new();
     let mut readers = Vec::new();
     for _ in 0..10 {
-        let session = subscriber_session(&endpoint).await;
+        let session = common::session(&endpoint).await;
         let sub = session
             .declare_subscriber("bsproxy/t2/*/*/*")
             .await

@@ -2,6 +2,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use std::time::Duration;
 
 use bsproxy_e2e::{cli_path, Daemon};
@@ -33,9 +35,7 @@ async fn the_bridge_samples_through_the_tls_listener() {
         "--tls-dir",
         robot.to_str().unwrap(),
     ]);
-    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let endpoint = format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port());
-    drop(probe);
+    let endpoint = common::free_endpoint();
     let config = BridgeConfig::parse(&format!(
         "robot = \"t6\"\nbsproxy = \"bsproxy+tls://{}\"\ntls-dir = \"{}\"\n[zenoh]\nlisten = [\"{endpoint}\"]\nmulticast-scouting = false\n\
          [[stream]]\ndevice = \"imu\"\nname = \"body\"\npath = \"/dev/i2c-0\"\naddr = 0x71\nread = \"raw\"\nrate-hz = 20\n",
@@ -44,22 +44,19 @@ async fn the_bridge_samples_through_the_tls_listener() {
     ))
     .unwrap();
     let stop = CancellationToken::new();
-    let run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
-    c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    let session = zenoh::open(c).await.unwrap();
+    let mut run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
+    let session = common::session(&endpoint).await;
     let sub = session
         .declare_subscriber("bsproxy/t6/imu/body/raw")
         .await
         .unwrap();
-    let sample = tokio::time::timeout(Duration::from_secs(10), sub.recv_async())
-        .await
-        .expect("a sample over TLS within 10 s")
-        .unwrap();
+    // A bridge that stopped (it could not reach bsproxy) says why instead of a bare timeout.
+    let sample = tokio::select! {
+        ended = &mut run => panic!("the bridge ended: {ended:?}"),
+        sample = tokio::time::timeout(Duration::from_secs(10), sub.recv_async()) => {
+            sample.expect("a sample over TLS within 10 s").unwrap()
+        }
+    };
     let v: serde_json::Value = serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
     assert_eq!(v["values"].as_array().map(Vec::len), Some(3), "{v}");
     assert!(daemon

@@ -1,0 +1,37 @@
+//! What the bridge's tests share: an endpoint on this machine, the wait for the bridge to
+//! listen there, and a subscriber session that connects to it (multicast off).
+
+#![allow(dead_code, clippy::unwrap_used)]
+
+use std::time::{Duration, Instant};
+
+/// An endpoint nobody listens on: a port the kernel picked for a socket bound to 127.0.0.1:0,
+/// read back and released.
+pub fn free_endpoint() -> String {
+    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port())
+}
+
+/// Waits (bounded) until something accepts on `endpoint`: the bridge's session is up. A
+/// subscriber that connected earlier would retry on Zenoh's backoff, seconds later.
+pub async fn wait_listening(endpoint: &str) {
+    let addr = endpoint.trim_start_matches("tcp/").to_string();
+    let until = Instant::now() + Duration::from_secs(20);
+    while tokio::net::TcpStream::connect(&addr).await.is_err() {
+        assert!(Instant::now() < until, "nothing listens on {endpoint}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// A peer session connected to `endpoint` only, once the bridge listens there.
+pub async fn session(endpoint: &str) -> zenoh::Session {
+    wait_listening(endpoint).await;
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"peer\"").unwrap();
+    c.insert_json5("listen/endpoints", "[]").unwrap();
+    c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
+        .unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    zenoh::open(c).await.unwrap()
+}
