@@ -85,10 +85,10 @@ impl Door {
         }
     }
 
-    /// Whether `peer` may connect at all; if not, it has been told so.
-    fn allowed(self: &Arc<Self>, stream: &mut Option<TcpStream>, peer: SocketAddr) -> bool {
+    /// The stream, if `peer` may connect at all; if not, it is told so and closed.
+    fn allowed(&self, stream: TcpStream, peer: SocketAddr) -> Option<TcpStream> {
         if self.shared.config().allow_from.permits(peer.ip()) {
-            return true;
+            return Some(stream);
         }
         tracing::info!(target: AUDIT_TARGET, %peer, "refused: not in --allow-from");
         metrics::get().refused(Refusal::AllowFrom);
@@ -96,19 +96,15 @@ impl Door {
             "this address ({}) may not connect (--allow-from)",
             peer.ip()
         );
-        if let Some(stream) = stream.take() {
-            self.turn_away(stream, text);
-        }
-        false
+        self.turn_away(stream, text);
+        None
     }
 
     /// A client of the plain listener: its role by its address.
     pub fn admit_plain(self: &Arc<Self>, stream: TcpStream, peer: SocketAddr) {
-        let mut stream = Some(stream);
-        if !self.allowed(&mut stream, peer) {
+        let Some(stream) = self.allowed(stream, peer) else {
             return;
-        }
-        let Some(stream) = stream else { return };
+        };
         tune(&stream);
         let role = self.shared.config().control_from.role(peer.ip());
         self.admit(stream, peer, role, None);
@@ -122,11 +118,9 @@ impl Door {
         stream: TcpStream,
         peer: SocketAddr,
     ) {
-        let mut stream = Some(stream);
-        if !self.allowed(&mut stream, peer) {
+        let Some(stream) = self.allowed(stream, peer) else {
             return;
-        }
-        let Some(stream) = stream else { return };
+        };
         let Ok(permit) = Arc::clone(&self.handshakes).try_acquire_owned() else {
             tracing::info!(target: AUDIT_TARGET, %peer, "refused: {HANDSHAKES_IN_FLIGHT} TLS handshakes under way");
             return;
