@@ -138,6 +138,20 @@ impl Daemon {
             .unwrap_or_else(|| panic!("no metrics address in {:?}", self.banner))
     }
 
+    /// The body of `GET /metrics` from the daemon's `--metrics-listen`, within [`ANSWER_WAIT`].
+    pub fn metrics_page(&self) -> String {
+        use std::io::{Read, Write};
+        let mut s = std::net::TcpStream::connect(self.metrics_addr()).unwrap();
+        s.set_read_timeout(Some(ANSWER_WAIT)).unwrap();
+        s.write_all(b"GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n")
+            .unwrap();
+        let mut page = String::new();
+        s.read_to_string(&mut page).unwrap();
+        let (head, body) = page.split_once("\r\n\r\n").unwrap();
+        assert!(head.starts_with("HTTP/1.1 200 OK"), "{head}");
+        body.to_string()
+    }
+
     /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` and reads its listen address. The
     /// daemon dies with the test process, however that ends.
     pub fn start(args: &[&str]) -> Daemon {
@@ -241,6 +255,13 @@ impl Drop for Daemon {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// The value of the one series `series` of a metrics page (its name and labels as the text
+/// format writes them), or `None` if the page has none.
+pub fn metric(page: &str, series: &str) -> Option<f64> {
+    page.lines()
+        .find_map(|l| l.strip_prefix(series)?.strip_prefix(' ')?.parse().ok())
 }
 
 /// A byte-level protocol client.

@@ -3,33 +3,12 @@
 
 use std::net::{IpAddr, Ipv4Addr};
 
-use bsproxy_e2e::{cli_path, foot, Conn, Daemon, ANSWER_WAIT};
+use bsproxy_e2e::{cli_path, foot, Conn, Daemon};
 use bsproxy_proto::*;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
-/// `GET /metrics`, the body.
-async fn scrape(d: &Daemon) -> String {
-    let mut s = tokio::net::TcpStream::connect(d.metrics_addr())
-        .await
-        .unwrap();
-    s.write_all(b"GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n")
-        .await
-        .unwrap();
-    let mut page = String::new();
-    tokio::time::timeout(ANSWER_WAIT, s.read_to_string(&mut page))
-        .await
-        .unwrap()
-        .unwrap();
-    let (head, body) = page.split_once("\r\n\r\n").unwrap();
-    assert!(head.starts_with("HTTP/1.1 200 OK"), "{head}");
-    body.to_string()
-}
-
-/// The value of the one series `series` (name and labels as the text format writes them).
+/// The value of the one series `series`.
 fn value(page: &str, series: &str) -> f64 {
-    page.lines()
-        .find_map(|l| l.strip_prefix(series)?.strip_prefix(' ')?.parse().ok())
-        .unwrap_or_else(|| panic!("no {series} in\n{page}"))
+    bsproxy_e2e::metric(page, series).unwrap_or_else(|| panic!("no {series} in\n{page}"))
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -73,7 +52,7 @@ async fn the_counts_are_what_was_sent() {
     assert_eq!(outside.recv_frame().await[0], b'e');
     assert!(d.wait_for_line("refused: not in --allow-from").is_some());
 
-    let page = scrape(&d).await;
+    let page = tokio::task::block_in_place(|| d.metrics_page());
     let req = |m: &str, o: &str| {
         value(
             &page,

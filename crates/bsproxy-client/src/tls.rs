@@ -121,9 +121,9 @@ mod tests {
 
     #[test]
     fn the_host_of_an_address() {
-        assert_eq!(host_of("robot.local:9196"), "robot.local");
-        assert_eq!(host_of("127.0.0.1:9196"), "127.0.0.1");
-        assert_eq!(host_of("[::1]:9196"), "::1");
+        assert_eq!(host_of("robot.local:7"), "robot.local");
+        assert_eq!(host_of("127.0.0.1:7"), "127.0.0.1");
+        assert_eq!(host_of("[::1]:7"), "::1");
         assert_eq!(host_of("robot.local"), "robot.local");
     }
 }

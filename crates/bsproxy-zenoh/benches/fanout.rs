@@ -31,16 +31,11 @@ fn cpu(pid: u32) -> Duration {
 }
 
 fn bus_ops(daemon: &Daemon) -> f64 {
-    use std::io::{Read, Write};
-    let mut s = std::net::TcpStream::connect(daemon.metrics_addr()).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
-    s.write_all(b"GET /metrics HTTP/1.1\r\n\r\n").unwrap();
-    let mut page = String::new();
-    let _ = s.read_to_string(&mut page);
-    page.lines()
-        .find_map(|l| l.strip_prefix("bsproxy_device_operations_total{resource=\"/dev/i2c-0\"} "))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0.0)
+    bsproxy_e2e::metric(
+        &daemon.metrics_page(),
+        "bsproxy_device_operations_total{resource=\"/dev/i2c-0\"}",
+    )
+    .unwrap_or(0.0)
 }
 
 fn main() {

@@ -330,7 +330,7 @@ mod tests {
 robot = "khr2"
 bsproxy = "127.0.0.1:9195"
 [zenoh]
-listen = ["tcp/127.0.0.1:7447"]
+listen = ["tcp/127.0.0.1:0"]
 multicast-scouting = false
 [[stream]]
 device = "foot"

@@ -233,21 +233,12 @@ async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
 
     // The bus was read once per sample, not once per subscriber: the daemon's own count of
     // operations on /dev/i2c-0 is about the three I2C streams' samples, far below ten times.
-    let page = {
-        use tokio::io::{AsyncReadExt, AsyncWriteExt};
-        let mut s = tokio::net::TcpStream::connect(daemon.metrics_addr())
-            .await
-            .unwrap();
-        s.write_all(b"GET /metrics HTTP/1.1\r\n\r\n").await.unwrap();
-        let mut page = String::new();
-        s.read_to_string(&mut page).await.unwrap();
-        page
-    };
-    let ops: f64 = page
-        .lines()
-        .find_map(|l| l.strip_prefix("bsproxy_device_operations_total{resource=\"/dev/i2c-0\"} "))
-        .and_then(|v| v.parse().ok())
-        .expect("the bus's operation count");
+    let page = tokio::task::block_in_place(|| daemon.metrics_page());
+    let ops = bsproxy_e2e::metric(
+        &page,
+        "bsproxy_device_operations_total{resource=\"/dev/i2c-0\"}",
+    )
+    .expect("the bus's operation count");
     let left = seen.iter().map(Vec::len).max().unwrap() as f64;
     drop(sessions);
     // Three I2C streams at one rate, a few opens; ten subscribers would make it thirty times.
