@@ -14,6 +14,7 @@ use tokio::sync::Semaphore;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
+use crate::config::Config;
 use crate::conn_life::ConnLife;
 use crate::connection;
 use crate::logging::AUDIT_TARGET;
@@ -86,8 +87,8 @@ impl Door {
     }
 
     /// The stream, if `peer` may connect at all; if not, it is told so and closed.
-    fn allowed(&self, stream: TcpStream, peer: SocketAddr) -> Option<TcpStream> {
-        if self.shared.config().allow_from.permits(peer.ip()) {
+    fn allowed(&self, config: &Config, stream: TcpStream, peer: SocketAddr) -> Option<TcpStream> {
+        if config.allow_from.permits(peer.ip()) {
             return Some(stream);
         }
         tracing::info!(target: AUDIT_TARGET, %peer, "refused: not in --allow-from");
@@ -102,11 +103,13 @@ impl Door {
 
     /// A client of the plain listener: its role by its address.
     pub fn admit_plain(self: &Arc<Self>, stream: TcpStream, peer: SocketAddr) {
-        let Some(stream) = self.allowed(stream, peer) else {
+        // One snapshot for both decisions, so a reload between them cannot split them.
+        let config = self.shared.config();
+        let Some(stream) = self.allowed(&config, stream, peer) else {
             return;
         };
         tune(&stream);
-        let role = self.shared.config().control_from.role(peer.ip());
+        let role = config.control_from.role(peer.ip());
         self.admit(stream, peer, role, None);
     }
 
@@ -118,7 +121,7 @@ impl Door {
         stream: TcpStream,
         peer: SocketAddr,
     ) {
-        let Some(stream) = self.allowed(stream, peer) else {
+        let Some(stream) = self.allowed(&self.shared.config(), stream, peer) else {
             return;
         };
         let Ok(permit) = Arc::clone(&self.handshakes).try_acquire_owned() else {
