@@ -35,18 +35,20 @@ pub async fn run(config: &Config) -> Report {
         match candidate {
             Candidate::Bus { name, key, opener } => {
                 let bus = registry.handle(key, || I2cEndpoint::new(&name, opener.clone()));
-                let access = permissions::of(&opener_path(&opener));
+                let access = match &opener {
+                    I2cOpener::Linux { path, .. } => Some(permissions::of(path)),
+                    I2cOpener::Sim(_) => None,
+                };
                 report.buses.push(check_bus(&name, bus, access).await);
             }
             Candidate::Tty { name, key, opener } => {
-                let path = match &opener {
-                    TtyOpener::Path { path, .. } => Some(path.clone()),
+                let access = match &opener {
+                    TtyOpener::Path { path, .. } => Some(permissions::of(path)),
                     TtyOpener::Sim(..) => None,
                 };
                 let tty = registry.handle(key, || {
                     SerialEndpoint::new(&name, opener, LineUse::Rcb3, config.serial_read_timeout)
                 });
-                let access = path.and_then(|p| permissions::of(&Some(p)));
                 report.ttys.push(check_tty(&name, tty, access).await);
             }
         }
@@ -56,13 +58,6 @@ pub async fn run(config: &Config) -> Report {
         report.notes.push("a device did not close in time".into());
     }
     report
-}
-
-fn opener_path(opener: &I2cOpener) -> Option<std::path::PathBuf> {
-    match opener {
-        I2cOpener::Linux { path, .. } => Some(path.clone()),
-        I2cOpener::Sim(_) => None,
-    }
 }
 
 async fn check_bus(

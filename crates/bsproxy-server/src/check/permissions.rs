@@ -4,7 +4,7 @@
 
 use std::collections::BTreeSet;
 use std::os::unix::fs::MetadataExt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The service's user, as `dist/bsproxy.service` runs it.
 const SERVICE_USER: &str = "bsproxy";
@@ -69,13 +69,8 @@ fn user_name(uid: u32) -> String {
         .unwrap_or_else(|| uid.to_string())
 }
 
-/// A sentence on whether the service can read and write `path` (`None` for a simulated one).
-pub fn of(path: &Option<PathBuf>) -> Option<String> {
-    let path = path.as_deref()?;
-    Some(sentence(path))
-}
-
-fn sentence(path: &Path) -> String {
+/// A sentence on whether the service can read and write `path`.
+pub fn of(path: &Path) -> String {
     let meta = match std::fs::metadata(path) {
         Ok(meta) => meta,
         Err(e) => return format!("cannot stat {}: {e}", path.display()),
