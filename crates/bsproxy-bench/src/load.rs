@@ -1,5 +1,5 @@
 //! The load driver: N clients in a closed loop (send a request, wait for its answer, repeat)
-//! for a set time, counting answers and failures and recording every latency.
+//! for a set time, counting the answers and failures within it and recording every latency.
 
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
@@ -147,6 +147,9 @@ async fn client(
     while Instant::now() < until {
         let t = Instant::now();
         match exchange(&mut stream, &request, &mut frame).await {
+            // An answer after the window is not counted: with many clients the requests
+            // under way at its end would otherwise add up to a round of work done outside it.
+            Ok(true) if Instant::now() > until => break,
             Ok(true) => stats.latencies.push(t.elapsed()),
             Ok(false) => stats.failed += 1,
             Err(_) => {

@@ -77,7 +77,12 @@ enum Mode {
     },
     /// Against the physical limit: bsproxy on the simulated robot with its real timing, against
     /// what the bus and the line carry.
-    Physical,
+    Physical {
+        /// Busy threads at the lowest priority beside the run, as other work on a robot's
+        /// computer (a controller, a camera pipeline) would be.
+        #[arg(long, default_value_t = 0)]
+        beside_busy: usize,
+    },
 }
 
 fn main() -> ExitCode {
@@ -85,7 +90,7 @@ fn main() -> ExitCode {
     if let Some(Mode::Floor { listen }) = args.mode {
         return floor::main(listen);
     }
-    let physical = matches!(args.mode, Some(Mode::Physical));
+    let physical = matches!(args.mode, Some(Mode::Physical { .. }));
     procs::raise_fd_limit();
     procs::die_on_broken_pipe();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
@@ -163,10 +168,20 @@ async fn run_physical(args: Args) -> Result<(), String> {
     let mut extra = vec!["--sim-timing".to_string(), "real".to_string()];
     extra.extend(args.bsproxy_arg);
     let server = procs::Child::bsproxy(&bsproxy, 128, &extra)?;
+    let busy = match args.mode {
+        Some(Mode::Physical { beside_busy }) => beside_busy,
+        _ => 0,
+    };
     println!(
-        "bsproxy at {} with the simulator's real timing",
-        server.addr
+        "bsproxy at {} with the simulator's real timing{}",
+        server.addr,
+        if busy > 0 {
+            format!(", beside {busy} busy thread(s) at nice 19")
+        } else {
+            String::new()
+        }
     );
+    let _busy = procs::Busy::start(busy);
     physical::run(server.addr, Duration::from_secs_f64(args.duration)).await
 }
 

@@ -39,6 +39,37 @@ fn positions_seconds() -> f64 {
     (1 + 1 + 2 + 49) as f64 * CHAR_S + 2.0 * BOARD_S
 }
 
+/// Foot reads straight on the simulated bus from one thread, with no proxy and no network: the
+/// simulator's own pace on this machine, which bounds what any proxy can give one client.
+fn direct_foot_reads(duration: Duration) -> f64 {
+    use bsproxy_proto::device::i2c::OnI2c;
+    use embedded_hal::i2c::I2c;
+
+    let mut bus = bsproxy_sim::robot::brainpack_bus_with(
+        Instant::now(),
+        bsproxy_sim::SimTiming::Real {
+            i2c_clock_hz: I2C_HZ as u32,
+        },
+    );
+    let exchange = FootCmd::Raw.exchange();
+    let mut reply = vec![0u8; exchange.read_len];
+    let start = Instant::now();
+    let mut reads = 0u64;
+    while start.elapsed() < duration {
+        if bus
+            .write_read(
+                bsproxy_sim::robot::addr::LEFT_FOOT,
+                exchange.write(),
+                &mut reply,
+            )
+            .is_ok()
+        {
+            reads += 1;
+        }
+    }
+    reads as f64 / start.elapsed().as_secs_f64()
+}
+
 async fn exchange(s: &mut TcpStream, bytes: &[u8]) -> std::io::Result<Vec<u8>> {
     s.write_all(bytes).await?;
     read_frame(s).await
@@ -120,38 +151,98 @@ async fn controller_loop(addr: SocketAddr, loops: usize) -> Result<Duration, Str
     Ok(times.get(times.len() / 2).copied().unwrap_or_default())
 }
 
-/// A controller reading one foot every 10 ms while `flooders` clients read the same bus as
-/// fast as they can: the controller's p99 latency.
-async fn latency_under_flood(
+/// Reads the controller takes under the flood: its p99 is then the 99th of 100, not the worst
+/// of a few dozen.
+const FLOOD_READS: usize = 100;
+/// Requests a pipelining flooder keeps in flight.
+const PIPELINE_DEPTH: usize = 16;
+/// One flooder in this many pipelines; the others wait for each answer.
+const PIPELINER_EVERY: usize = 4;
+
+/// What the flood measured.
+struct Flood {
+    /// The controller's latencies, sorted.
+    latencies: Vec<Duration>,
+    /// Reads per second of each closed-loop flooder, and of each pipelining one.
+    closed_loop: Vec<f64>,
+    pipelining: Vec<f64>,
+    /// Fail answers and lost connections among the flooders.
+    failed: u64,
+    seconds: f64,
+}
+
+/// What one flooder got: reads answered, and fail answers or a lost connection.
+#[derive(Default)]
+struct Flooded {
+    answered: u64,
+    failed: u64,
+}
+
+/// One flooder on its own connection: `depth` reads in flight on one foot until `stop`.
+async fn flooder(
     addr: SocketAddr,
-    flooders: usize,
-    duration: Duration,
-) -> Result<(f64, usize, f64), String> {
-    let until = Instant::now() + duration;
+    n: usize,
+    depth: usize,
+    stop: tokio::sync::watch::Receiver<bool>,
+) -> Flooded {
+    let mut got = Flooded::default();
+    let Ok(mut s) = TcpStream::connect(addr).await else {
+        got.failed += 1;
+        return got;
+    };
+    let _ = s.set_nodelay(true);
+    let foot = open(
+        &mut s,
+        DevType::Foot,
+        Some(0x10 + (n % 2) as u8),
+        "/dev/i2c-0",
+    )
+    .await;
+    let raw = encode(&command(foot, DeviceCommand::Foot(FootCmd::Raw)), 1);
+    if s.write_all(&raw.repeat(depth)).await.is_err() {
+        got.failed += 1;
+        return got;
+    }
+    let mut in_flight = depth;
+    while in_flight > 0 {
+        // What is answered after the stop is the drain, not the share the flooder got.
+        let counted = !*stop.borrow();
+        match read_frame(&mut s).await {
+            Ok(body) if body.len() == 16 => got.answered += u64::from(counted),
+            Ok(_) => got.failed += 1,
+            Err(_) => {
+                got.failed += 1;
+                return got;
+            }
+        }
+        in_flight -= 1;
+        if !*stop.borrow() {
+            if s.write_all(&raw).await.is_err() {
+                got.failed += 1;
+                return got;
+            }
+            in_flight += 1;
+        }
+    }
+    got
+}
+
+/// A controller reading one foot every 10 ms while `flooders` clients read the same bus as
+/// fast as they can, one in [`PIPELINER_EVERY`] of them [`PIPELINE_DEPTH`] deep.
+async fn latency_under_flood(addr: SocketAddr, flooders: usize) -> Result<Flood, String> {
+    let (stop, stopped) = tokio::sync::watch::channel(false);
+    let started = Instant::now();
     let flood: Vec<_> = (0..flooders)
         .map(|n| {
-            tokio::spawn(async move {
-                let mut answered = 0u64;
-                let Ok(mut s) = TcpStream::connect(addr).await else {
-                    return answered;
-                };
-                let _ = s.set_nodelay(true);
-                let foot = open(
-                    &mut s,
-                    DevType::Foot,
-                    Some(0x10 + (n % 2) as u8),
-                    "/dev/i2c-0",
-                )
-                .await;
-                let raw = encode(&command(foot, DeviceCommand::Foot(FootCmd::Raw)), 1);
-                while Instant::now() < until {
-                    match exchange(&mut s, &raw).await {
-                        Ok(body) if body.len() == 16 => answered += 1,
-                        _ => return answered,
-                    }
-                }
-                answered
-            })
+            let depth = if n % PIPELINER_EVERY == PIPELINER_EVERY - 1 {
+                PIPELINE_DEPTH
+            } else {
+                1
+            };
+            (
+                depth,
+                tokio::spawn(flooder(addr, n, depth, stopped.clone())),
+            )
         })
         .collect();
     // The flood gets going first.
@@ -161,9 +252,9 @@ async fn latency_under_flood(
     let foot = open(&mut s, DevType::Foot, Some(0x10), "/dev/i2c-0").await;
 
     let raw = encode(&command(foot, DeviceCommand::Foot(FootCmd::Raw)), 1);
-    let mut latencies = Vec::new();
+    let mut latencies = Vec::with_capacity(FLOOD_READS);
     let mut tick = tokio::time::interval(Duration::from_millis(10));
-    while Instant::now() < until {
+    while latencies.len() < FLOOD_READS {
         tick.tick().await;
         let start = Instant::now();
         let body = exchange(&mut s, &raw).await.map_err(|e| e.to_string())?;
@@ -175,23 +266,39 @@ async fn latency_under_flood(
         }
         latencies.push(start.elapsed());
     }
-    let mut flooded = 0;
-    for f in flood {
-        flooded += f.await.unwrap_or(0);
+    let _ = stop.send(true);
+    let seconds = started.elapsed().as_secs_f64();
+    let (mut closed_loop, mut pipelining, mut failed) = (Vec::new(), Vec::new(), 0);
+    for (depth, f) in flood {
+        let got = f.await.unwrap_or_default();
+        failed += got.failed;
+        let rate = got.answered as f64 / seconds;
+        if depth > 1 {
+            pipelining.push(rate);
+        } else {
+            closed_loop.push(rate);
+        }
     }
     latencies.sort_unstable();
-    let rank = ((latencies.len() as f64) * 0.99).ceil() as usize;
-    let p99 = latencies
-        .get(
-            rank.saturating_sub(1)
-                .min(latencies.len().saturating_sub(1)),
-        )
-        .map_or(0.0, |d| d.as_secs_f64() * 1e3);
-    Ok((
-        p99,
-        latencies.len(),
-        flooded as f64 / duration.as_secs_f64(),
-    ))
+    Ok(Flood {
+        latencies,
+        closed_loop,
+        pipelining,
+        failed,
+        seconds,
+    })
+}
+
+/// The `p` quantile of sorted latencies, in ms.
+fn quantile_ms(sorted: &[Duration], p: f64) -> f64 {
+    let rank = ((sorted.len() as f64) * p).ceil() as usize;
+    sorted
+        .get(rank.saturating_sub(1).min(sorted.len().saturating_sub(1)))
+        .map_or(0.0, |d| d.as_secs_f64() * 1e3)
+}
+
+fn mean(rates: &[f64]) -> f64 {
+    rates.iter().sum::<f64>() / rates.len().max(1) as f64
 }
 
 /// Runs the physical-limit table against a daemon at `addr` with real timing.
@@ -207,8 +314,22 @@ pub async fn run(addr: SocketAddr, duration: Duration) -> Result<(), String> {
         1.0 / positions
     );
     println!(
-        "{:<26} {:>4} {:>9} {:>9} {:>8} {:>6}",
-        "workload", "cli", "done/s", "limit/s", "x limit", "failed"
+        "{:<26} {:>4} {:>9} {:>9} {:>8} {:>9} {:>6}",
+        "workload", "cli", "done/s", "limit/s", "x limit", "idle/op", "failed"
+    );
+    // Bus time left idle per operation, beyond the operation's own time.
+    let idle_us = |rate: f64, each: f64| (1.0 / rate.max(f64::MIN_POSITIVE) - each) * 1e6;
+    let direct = tokio::task::spawn_blocking(move || direct_foot_reads(duration))
+        .await
+        .map_err(|e| e.to_string())?;
+    println!(
+        "{:<26} {:>4} {direct:>9.1} {:>9.1} {:>8.3} {:>6.0} us {:>6}",
+        "foot raw, bus directly",
+        1,
+        1.0 / foot,
+        direct * foot,
+        idle_us(direct, foot),
+        0
     );
     for (workload, name, each, counts) in [
         (
@@ -227,10 +348,11 @@ pub async fn run(addr: SocketAddr, duration: Duration) -> Result<(), String> {
         for &clients in counts {
             let r = load::run(addr, workload, clients, duration).await?;
             println!(
-                "{name:<26} {clients:>4} {:>9.1} {:>9.1} {:>8.3} {:>6}",
+                "{name:<26} {clients:>4} {:>9.1} {:>9.1} {:>8.3} {:>6.0} us {:>6}",
                 r.rps,
                 1.0 / each,
                 r.rps * each,
+                idle_us(r.rps, each),
                 r.failed
             );
         }
@@ -249,12 +371,25 @@ pub async fn run(addr: SocketAddr, duration: Duration) -> Result<(), String> {
         loop_time.as_secs_f64() / slowest,
         (bus + positions) * 1e3
     );
-    let (p99, samples, flood_rate) = latency_under_flood(addr, 63, duration).await?;
+    let flood = latency_under_flood(addr, 63).await?;
+    let closed = mean(&flood.closed_loop);
+    let piped = mean(&flood.pipelining);
     println!(
-        "one foot every 10 ms beside 63 clients flooding the bus ({flood_rate:.0} reads/s): p99 \
-         {p99:.2} ms over {samples} reads, against 64 x {:.2} + 2 = {:.2} ms",
+        "one foot every 10 ms beside 63 clients flooding the bus ({} of them {PIPELINE_DEPTH} \
+         deep; {:.0} reads/s in all over {:.1} s): p50 {:.2} ms, p99 {:.2} ms, worst {:.2} ms \
+         over {} reads, against 64 x {:.2} + 2 = {:.2} ms; each closed-loop flooder {closed:.2} \
+         reads/s, each pipelining one {piped:.2} ({:.2}x); {} failed",
+        flood.pipelining.len(),
+        (flood.closed_loop.iter().sum::<f64>() + flood.pipelining.iter().sum::<f64>()),
+        flood.seconds,
+        quantile_ms(&flood.latencies, 0.50),
+        quantile_ms(&flood.latencies, 0.99),
+        quantile_ms(&flood.latencies, 1.0),
+        flood.latencies.len(),
         foot * 1e3,
-        64.0 * foot * 1e3 + 2.0
+        64.0 * foot * 1e3 + 2.0,
+        piped / closed.max(f64::MIN_POSITIVE),
+        flood.failed
     );
     Ok(())
 }

@@ -143,3 +143,50 @@ impl Drop for Child {
         let _ = self.process.wait();
     }
 }
+
+/// Threads that keep a core busy at the lowest priority until dropped: other work on the
+/// machine, which a device's timing must not depend on.
+pub struct Busy {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+/// The lowest scheduling priority.
+const LOWEST_NICE: libc::c_int = 19;
+
+impl Busy {
+    /// Starts `n` busy threads.
+    pub fn start(n: usize) -> Busy {
+        use std::sync::atomic::Ordering;
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let threads = (0..n)
+            .map(|_| {
+                let stop = std::sync::Arc::clone(&stop);
+                std::thread::spawn(move || {
+                    // SAFETY: setpriority takes integers only; a thread's id names the thread.
+                    // Refused, the thread stays at the default priority: a harsher test.
+                    unsafe {
+                        libc::setpriority(
+                            libc::PRIO_PROCESS,
+                            libc::gettid() as libc::id_t,
+                            LOWEST_NICE,
+                        );
+                    }
+                    while !stop.load(Ordering::Relaxed) {
+                        std::hint::spin_loop();
+                    }
+                })
+            })
+            .collect();
+        Busy { stop, threads }
+    }
+}
+
+impl Drop for Busy {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}

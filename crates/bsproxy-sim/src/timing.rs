@@ -78,21 +78,41 @@ pub fn bit_time(bits: u64, clock_hz: u32) -> Duration {
     Duration::from_nanos(bits.saturating_mul(1_000_000_000) / u64::from(clock_hz.max(1)))
 }
 
-/// How much before a deadline a device stops sleeping and yields instead: a thread's sleep
+/// How much before a deadline a device stops sleeping and spins instead: a thread's sleep
 /// overshoots by tens of microseconds, which would stretch every transaction.
 const SPIN: Duration = Duration::from_micros(150);
 
-/// Waits until `deadline` on the device's clock: sleeps most of the way, then yields the core
-/// until it is due, so the wait ends within microseconds of it.
+/// The timer slack a waiting thread asks for. The kernel's default of 50 µs lets a sleep
+/// end up to that much later still, on top of the wake-up itself: on the 2-core test machine
+/// the sleep then overran the 150 µs margin at the 90th percentile (BENCHMARKS.md).
+const TIMER_SLACK_NS: libc::c_ulong = 1;
+
+/// Asks, once per thread, for the thread's timers to fire when due.
+fn precise_timers() {
+    thread_local!(static ASKED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) });
+    ASKED.with(|asked| {
+        if !asked.replace(true) {
+            // Refused only on an old kernel, where the default slack stays: less precise,
+            // never wrong.
+            let _ = nix::sys::prctl::set_timerslack(TIMER_SLACK_NS);
+        }
+    });
+}
+
+/// Waits until `deadline` on the device's clock: sleeps most of the way, then spins until it
+/// is due, so the wait ends within microseconds of it.
 pub fn wait_until(deadline: std::time::Instant) {
     let now = std::time::Instant::now();
     if let Some(left) = deadline.checked_duration_since(now) {
         if left > SPIN {
+            precise_timers();
             std::thread::sleep(left - SPIN);
         }
     }
+    // A spin, not a yield: a thread that yields on a loaded machine can lose the core for a
+    // whole scheduler slice, which doubled every device time beside two busy processes.
     while std::time::Instant::now() < deadline {
-        std::thread::yield_now();
+        std::hint::spin_loop();
     }
 }
 

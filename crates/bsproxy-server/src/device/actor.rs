@@ -240,19 +240,30 @@ fn stopped(name: &str) -> DeviceError {
     DeviceError::link(name, std::io::Error::other("device thread has stopped"))
 }
 
-/// How long a device thread keeps looking for the next job, yielding its core, before it
-/// sleeps. Under load the next job is usually microseconds away; catching it saves a futex wake
-/// and a trip through the scheduler per request.
+/// How long a device thread keeps looking for the next job, spinning, before it sleeps.
+/// Under load the next job is usually microseconds away; catching it saves a futex wake and a
+/// trip through the scheduler per request. A spin, not a yield: a yielding thread on a loaded
+/// machine can lose its core for a whole scheduler slice (BENCHMARKS.md, issue 14).
 const LINGER: Duration = Duration::from_micros(50);
+
+/// How long to linger here: on a single core the next job can only come once this thread
+/// stops, so it sleeps at once.
+fn linger() -> Duration {
+    static LINGER_HERE: std::sync::OnceLock<Duration> = std::sync::OnceLock::new();
+    *LINGER_HERE.get_or_init(|| match std::thread::available_parallelism() {
+        Ok(cpus) if cpus.get() > 1 => LINGER,
+        _ => Duration::ZERO,
+    })
+}
 
 /// The next job, or `None` once every handle is gone.
 fn next_job<T>(rx: &Receiver<T>) -> Option<T> {
-    let until = Instant::now() + LINGER;
+    let until = Instant::now() + linger();
     loop {
         match rx.try_recv() {
             Ok(job) => return Some(job),
             Err(mpsc::TryRecvError::Disconnected) => return None,
-            Err(mpsc::TryRecvError::Empty) if Instant::now() < until => std::thread::yield_now(),
+            Err(mpsc::TryRecvError::Empty) if Instant::now() < until => std::hint::spin_loop(),
             Err(mpsc::TryRecvError::Empty) => return rx.recv().ok(),
         }
     }
