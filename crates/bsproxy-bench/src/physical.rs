@@ -289,14 +289,6 @@ async fn latency_under_flood(addr: SocketAddr, flooders: usize) -> Result<Flood,
     })
 }
 
-/// The `p` quantile of sorted latencies, in ms.
-fn quantile_ms(sorted: &[Duration], p: f64) -> f64 {
-    let rank = ((sorted.len() as f64) * p).ceil() as usize;
-    sorted
-        .get(rank.saturating_sub(1).min(sorted.len().saturating_sub(1)))
-        .map_or(0.0, |d| d.as_secs_f64() * 1e3)
-}
-
 fn mean(rates: &[f64]) -> f64 {
     rates.iter().sum::<f64>() / rates.len().max(1) as f64
 }
@@ -382,9 +374,9 @@ pub async fn run(addr: SocketAddr, duration: Duration) -> Result<(), String> {
         flood.pipelining.len(),
         (flood.closed_loop.iter().sum::<f64>() + flood.pipelining.iter().sum::<f64>()),
         flood.seconds,
-        quantile_ms(&flood.latencies, 0.50),
-        quantile_ms(&flood.latencies, 0.99),
-        quantile_ms(&flood.latencies, 1.0),
+        load::percentile(&flood.latencies, 0.50) / 1e3,
+        load::percentile(&flood.latencies, 0.99) / 1e3,
+        load::percentile(&flood.latencies, 1.0) / 1e3,
         flood.latencies.len(),
         foot * 1e3,
         64.0 * foot * 1e3 + 2.0,
