@@ -5,11 +5,13 @@ use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
 use bsproxy_proto::{
-    AsciiZ, DevType, DeviceCommand, FootCmd, Handle, I2cAddr, LogLevel, Rcb3Cmd, Request, Tid,
+    AsciiZ, DevType, DeviceCommand, FootCmd, Handle, I2cAddr, LogLevel, Rcb3Cmd, Request,
 };
 use serde_json::{json, Value};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
+
+use crate::frames::encode;
 
 /// Bytes of a loopback payload.
 pub const LOOPBACK_BYTES: usize = 16;
@@ -57,13 +59,6 @@ async fn exchange(
     frame.resize(usize::from(head[3]), 0);
     stream.read_exact(frame).await?;
     Ok(head[2] == b'P')
-}
-
-fn encode(request: &Request, tid: u8) -> Vec<u8> {
-    let mut out = Vec::new();
-    // The workloads are fixed, valid requests: they always encode.
-    let _ = request.encode(Tid(tid), &mut out);
-    out
 }
 
 async fn setup(stream: &mut TcpStream, workload: Workload, n: usize) -> std::io::Result<Vec<u8>> {

@@ -3,7 +3,9 @@
 //! per idle connection. See BENCHMARKS.md for the commands and the latest figures.
 
 mod compare;
+mod flood;
 mod floor;
+mod frames;
 mod load;
 mod memory;
 mod physical;

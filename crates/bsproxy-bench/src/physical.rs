@@ -5,13 +5,12 @@
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::{
-    AsciiZ, DevType, DeviceCommand, FootCmd, Handle, I2cAddr, ImuCmd, LogLevel, Rcb3Cmd, Request,
-    Tid,
-};
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use bsproxy_proto::{DevType, DeviceCommand, FootCmd, ImuCmd, Rcb3Cmd};
+use tokio::io::AsyncWriteExt;
 use tokio::net::TcpStream;
 
+use crate::flood::{self, PIPELINE_DEPTH};
+use crate::frames::{command, encode, open, quiet, read_frame};
 use crate::load::{self, Workload};
 
 /// The simulated bus clock.
@@ -70,52 +69,6 @@ fn direct_foot_reads(duration: Duration) -> f64 {
     reads as f64 / start.elapsed().as_secs_f64()
 }
 
-async fn exchange(s: &mut TcpStream, bytes: &[u8]) -> std::io::Result<Vec<u8>> {
-    s.write_all(bytes).await?;
-    read_frame(s).await
-}
-
-async fn read_frame(s: &mut TcpStream) -> std::io::Result<Vec<u8>> {
-    let mut head = [0u8; 4];
-    s.read_exact(&mut head).await?;
-    let mut body = vec![0u8; usize::from(head[3])];
-    s.read_exact(&mut body).await?;
-    Ok(body)
-}
-
-fn encode(r: &Request, tid: u8) -> Vec<u8> {
-    let mut out = Vec::new();
-    let _ = r.encode(Tid(tid), &mut out);
-    out
-}
-
-async fn open(s: &mut TcpStream, dev_type: DevType, addr: Option<u8>, name: &str) -> Handle {
-    let request = Request::DevOpen {
-        dev_type,
-        addr: addr.and_then(|a| I2cAddr::new(a).ok()),
-        name: AsciiZ::new("name", name).unwrap_or_default(),
-    };
-    let body = exchange(s, &encode(&request, 0)).await.unwrap_or_default();
-    Handle(body.first().copied().unwrap_or(0))
-}
-
-fn command(handle: Handle, command: DeviceCommand) -> Request {
-    Request::DevCmd { handle, command }
-}
-
-async fn quiet(s: &mut TcpStream) {
-    let _ = exchange(
-        s,
-        &encode(
-            &Request::Log {
-                level: LogLevel::ERROR,
-            },
-            0,
-        ),
-    )
-    .await;
-}
-
 /// One controller on one connection, pipelining both feet, the IMU and the RCB-3 positions
 /// each loop: the median loop time.
 async fn controller_loop(addr: SocketAddr, loops: usize) -> Result<Duration, String> {
@@ -149,148 +102,6 @@ async fn controller_loop(addr: SocketAddr, loops: usize) -> Result<Duration, Str
     }
     times.sort_unstable();
     Ok(times.get(times.len() / 2).copied().unwrap_or_default())
-}
-
-/// Reads the controller takes under the flood: its p99 is then the 99th of 100, not the worst
-/// of a few dozen.
-const FLOOD_READS: usize = 100;
-/// Requests a pipelining flooder keeps in flight.
-const PIPELINE_DEPTH: usize = 16;
-/// One flooder in this many pipelines; the others wait for each answer.
-const PIPELINER_EVERY: usize = 4;
-
-/// What the flood measured.
-struct Flood {
-    /// The controller's latencies, sorted.
-    latencies: Vec<Duration>,
-    /// Reads per second of each closed-loop flooder, and of each pipelining one.
-    closed_loop: Vec<f64>,
-    pipelining: Vec<f64>,
-    /// Fail answers and lost connections among the flooders.
-    failed: u64,
-    seconds: f64,
-}
-
-/// What one flooder got: reads answered, and fail answers or a lost connection.
-#[derive(Default)]
-struct Flooded {
-    answered: u64,
-    failed: u64,
-}
-
-/// One flooder on its own connection: `depth` reads in flight on one foot until `stop`.
-async fn flooder(
-    addr: SocketAddr,
-    n: usize,
-    depth: usize,
-    stop: tokio::sync::watch::Receiver<bool>,
-) -> Flooded {
-    let mut got = Flooded::default();
-    let Ok(mut s) = TcpStream::connect(addr).await else {
-        got.failed += 1;
-        return got;
-    };
-    let _ = s.set_nodelay(true);
-    let foot = open(
-        &mut s,
-        DevType::Foot,
-        Some(0x10 + (n % 2) as u8),
-        "/dev/i2c-0",
-    )
-    .await;
-    let raw = encode(&command(foot, DeviceCommand::Foot(FootCmd::Raw)), 1);
-    if s.write_all(&raw.repeat(depth)).await.is_err() {
-        got.failed += 1;
-        return got;
-    }
-    let mut in_flight = depth;
-    while in_flight > 0 {
-        // What is answered after the stop is the drain, not the share the flooder got.
-        let counted = !*stop.borrow();
-        match read_frame(&mut s).await {
-            Ok(body) if body.len() == 16 => got.answered += u64::from(counted),
-            Ok(_) => got.failed += 1,
-            Err(_) => {
-                got.failed += 1;
-                return got;
-            }
-        }
-        in_flight -= 1;
-        if !*stop.borrow() {
-            if s.write_all(&raw).await.is_err() {
-                got.failed += 1;
-                return got;
-            }
-            in_flight += 1;
-        }
-    }
-    got
-}
-
-/// A controller reading one foot every 10 ms while `flooders` clients read the same bus as
-/// fast as they can, one in [`PIPELINER_EVERY`] of them [`PIPELINE_DEPTH`] deep.
-async fn latency_under_flood(addr: SocketAddr, flooders: usize) -> Result<Flood, String> {
-    let (stop, stopped) = tokio::sync::watch::channel(false);
-    let started = Instant::now();
-    let flood: Vec<_> = (0..flooders)
-        .map(|n| {
-            let depth = if n % PIPELINER_EVERY == PIPELINER_EVERY - 1 {
-                PIPELINE_DEPTH
-            } else {
-                1
-            };
-            (
-                depth,
-                tokio::spawn(flooder(addr, n, depth, stopped.clone())),
-            )
-        })
-        .collect();
-    // The flood gets going first.
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    let mut s = TcpStream::connect(addr).await.map_err(|e| e.to_string())?;
-    let _ = s.set_nodelay(true);
-    let foot = open(&mut s, DevType::Foot, Some(0x10), "/dev/i2c-0").await;
-
-    let raw = encode(&command(foot, DeviceCommand::Foot(FootCmd::Raw)), 1);
-    let mut latencies = Vec::with_capacity(FLOOD_READS);
-    let mut tick = tokio::time::interval(Duration::from_millis(10));
-    while latencies.len() < FLOOD_READS {
-        tick.tick().await;
-        let start = Instant::now();
-        let body = exchange(&mut s, &raw).await.map_err(|e| e.to_string())?;
-        if body.len() != 16 {
-            return Err(format!(
-                "the controller's read failed: {}",
-                String::from_utf8_lossy(&body)
-            ));
-        }
-        latencies.push(start.elapsed());
-    }
-    let _ = stop.send(true);
-    let seconds = started.elapsed().as_secs_f64();
-    let (mut closed_loop, mut pipelining, mut failed) = (Vec::new(), Vec::new(), 0);
-    for (depth, f) in flood {
-        let got = f.await.unwrap_or_default();
-        failed += got.failed;
-        let rate = got.answered as f64 / seconds;
-        if depth > 1 {
-            pipelining.push(rate);
-        } else {
-            closed_loop.push(rate);
-        }
-    }
-    latencies.sort_unstable();
-    Ok(Flood {
-        latencies,
-        closed_loop,
-        pipelining,
-        failed,
-        seconds,
-    })
-}
-
-fn mean(rates: &[f64]) -> f64 {
-    rates.iter().sum::<f64>() / rates.len().max(1) as f64
 }
 
 /// Runs the physical-limit table against a daemon at `addr` with real timing.
@@ -363,9 +174,9 @@ pub async fn run(addr: SocketAddr, duration: Duration) -> Result<(), String> {
         loop_time.as_secs_f64() / slowest,
         (bus + positions) * 1e3
     );
-    let flood = latency_under_flood(addr, 63).await?;
-    let closed = mean(&flood.closed_loop);
-    let piped = mean(&flood.pipelining);
+    let flood = flood::latency_under_flood(addr, 63).await?;
+    let closed = flood::mean(&flood.closed_loop);
+    let piped = flood::mean(&flood.pipelining);
     println!(
         "one foot every 10 ms beside 63 clients flooding the bus ({} of them {PIPELINE_DEPTH} \
          deep; {:.0} reads/s in all over {:.1} s): p50 {:.2} ms, p99 {:.2} ms, worst {:.2} ms \
