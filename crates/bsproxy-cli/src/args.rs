@@ -83,7 +83,7 @@ pub enum Command {
         #[arg(
             long,
             env = "BSPROXY_METRICS",
-            default_value = "127.0.0.1:9197",
+            default_value_t = default_metrics(),
             value_name = "ADDR"
         )]
         metrics: String,
@@ -345,4 +345,13 @@ pub struct WatchArgs {
     /// Stop after this many refreshes (default: until q).
     #[arg(long)]
     pub count: Option<u64>,
+}
+
+/// Where the shipped configuration serves the daemon's metrics.
+fn default_metrics() -> String {
+    std::net::SocketAddr::from((
+        std::net::Ipv4Addr::LOCALHOST,
+        bsproxy_proto::limits::DEFAULT_METRICS_PORT,
+    ))
+    .to_string()
 }

@@ -18,3 +18,5 @@ pub const MAX_FAIL_TEXT: usize = MAX_RESPONSE_BODY - 1;
 pub const DEFAULT_PORT: u16 = 9195;
 /// bsproxy's TLS listener port, by convention (the 2007 protocol has no TLS; this is ours).
 pub const DEFAULT_TLS_PORT: u16 = 9196;
+/// The port of bsproxy's metrics endpoint in its shipped configuration, on loopback (ours too).
+pub const DEFAULT_METRICS_PORT: u16 = 9197;

@@ -868,6 +868,15 @@ mod tests {
             assert!(tls.iter().all(|a| !a.ip().is_loopback()), "{name}");
             assert_eq!(files.client_ca, Path::new("/etc/bsproxy/tls/ca.pem"));
             assert_eq!(s.config.client_log_max, LogLevel::clamped(5), "{name}");
+            // Where `bsproxy-cli status` looks by default.
+            assert_eq!(
+                s.metrics_listen,
+                Some(SocketAddr::from((
+                    std::net::Ipv4Addr::LOCALHOST,
+                    bsproxy_proto::limits::DEFAULT_METRICS_PORT
+                ))),
+                "{name}"
+            );
             if name == "all" {
                 assert_eq!(s.workers, Some(1));
                 assert_eq!(s.config.idle_timeout, Some(Duration::from_secs(300)));
