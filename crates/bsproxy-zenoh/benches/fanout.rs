@@ -14,6 +14,9 @@ use std::time::Duration;
 
 use bsproxy_e2e::Daemon;
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 /// CPU time of a process so far (user + system), from /proc.
 fn cpu(pid: u32) -> Duration {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
@@ -44,20 +47,8 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
     let daemon = Daemon::start(&["--metrics-listen", "127.0.0.1:0"]);
-    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let endpoint = format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port());
-    drop(probe);
-    let stream = |device: &str, name: &str, path: &str, addr: &str, read: &str| {
-        format!("[[stream]]\ndevice = \"{device}\"\nname = \"{name}\"\npath = \"{path}\"\n{addr}read = \"{read}\"\nrate-hz = 100\n")
-    };
-    let config = format!(
-        "robot = \"bench\"\nbsproxy = \"{}\"\n[zenoh]\nlisten = [\"{endpoint}\"]\nmulticast-scouting = false\n{}{}{}{}",
-        daemon.addr,
-        stream("foot", "left", "/dev/i2c-0", "addr = 0x10\n", "raw"),
-        stream("foot", "right", "/dev/i2c-0", "addr = 0x11\n", "raw"),
-        stream("imu", "body", "/dev/i2c-0", "addr = 0x71\n", "calibrated"),
-        stream("rcb3", "body", "/dev/ttyUSB0", "", "positions"),
-    );
+    let endpoint = common::free_endpoint();
+    let config = common::robot_streams("bench", daemon.addr, &endpoint);
     let file = std::env::temp_dir().join(format!("bsproxy-fanout-{}.toml", std::process::id()));
     std::fs::write(&file, config).unwrap();
     let mut bridge = std::process::Command::new(env!("CARGO_BIN_EXE_bsproxy-zenoh"))
@@ -73,13 +64,7 @@ fn main() {
     let (cpu_used, ops, samples) = runtime.block_on(async {
         let mut sessions = Vec::new();
         for i in 0..10 {
-            let mut c = zenoh::Config::default();
-            c.insert_json5("mode", "\"peer\"").unwrap();
-            c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
-                .unwrap();
-            c.insert_json5("scouting/multicast/enabled", "false")
-                .unwrap();
-            let session = zenoh::open(c).await.unwrap();
+            let session = common::session(&endpoint).await;
             let sub = session
                 .declare_subscriber("bsproxy/bench/*/*/*")
                 .await

@@ -148,19 +148,7 @@ encoding = "binary"
 async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
     let daemon = Daemon::start(&["--metrics-listen", "127.0.0.1:0"]);
     let endpoint = common::free_endpoint();
-    let stream = |device: &str, name: &str, path: &str, addr: &str, read: &str| {
-        format!(
-            "[[stream]]\ndevice = \"{device}\"\nname = \"{name}\"\npath = \"{path}\"\n{addr}read = \"{read}\"\nrate-hz = 100\n"
-        )
-    };
-    let text = format!(
-        "robot = \"t2\"\nbsproxy = \"{}\"\n[zenoh]\nlisten = [\"{endpoint}\"]\nmulticast-scouting = false\n{}{}{}{}",
-        daemon.addr,
-        stream("foot", "left", "/dev/i2c-0", "addr = 0x10\n", "raw"),
-        stream("foot", "right", "/dev/i2c-0", "addr = 0x11\n", "raw"),
-        stream("imu", "body", "/dev/i2c-0", "addr = 0x71\n", "calibrated"),
-        stream("rcb3", "body", "/dev/ttyUSB0", "", "positions"),
-    );
+    let text = common::robot_streams("t2", daemon.addr, &endpoint);
     let config = BridgeConfig::parse(&text).unwrap();
     let stop = CancellationToken::new();
     let bridge = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));

@@ -1,4 +1,5 @@
-//! What the bridge's tests share: an endpoint on this machine, the wait for the bridge to
+//! What the bridge's tests and its fan-out bench share: an endpoint on this machine, the
+//! bridge's configuration for the simulated robot's four streams, the wait for the bridge to
 //! listen there, and a subscriber session that connects to it (multicast off).
 
 #![allow(dead_code, clippy::unwrap_used)]
@@ -10,6 +11,24 @@ use std::time::{Duration, Instant};
 pub fn free_endpoint() -> String {
     let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port())
+}
+
+/// A bridge configuration: `robot` in front of the daemon at `bsproxy`, listening on
+/// `endpoint` with multicast off, sampling both feet (raw), the IMU (calibrated) and the
+/// RCB-3 positions at 100 Hz.
+pub fn robot_streams(robot: &str, bsproxy: std::net::SocketAddr, endpoint: &str) -> String {
+    let stream = |device: &str, name: &str, path: &str, addr: &str, read: &str| {
+        format!(
+            "[[stream]]\ndevice = \"{device}\"\nname = \"{name}\"\npath = \"{path}\"\n{addr}read = \"{read}\"\nrate-hz = 100\n"
+        )
+    };
+    format!(
+        "robot = \"{robot}\"\nbsproxy = \"{bsproxy}\"\n[zenoh]\nlisten = [\"{endpoint}\"]\nmulticast-scouting = false\n{}{}{}{}",
+        stream("foot", "left", "/dev/i2c-0", "addr = 0x10\n", "raw"),
+        stream("foot", "right", "/dev/i2c-0", "addr = 0x11\n", "raw"),
+        stream("imu", "body", "/dev/i2c-0", "addr = 0x71\n", "calibrated"),
+        stream("rcb3", "body", "/dev/ttyUSB0", "", "positions"),
+    )
 }
 
 /// Waits (bounded) until something accepts on `endpoint`: the bridge's session is up. A
