@@ -17,7 +17,6 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::Duration;
 
-use bsproxy_proto::device::ids_only::IdsOnlyType;
 use bsproxy_proto::{
     decode_response_frame, AsciiZ, DevType, DeviceCommand, FootCmd, Handle, I2cAddr, IdsOnlyCmd,
     ImuCmd, Rcb3Cmd, ReplyKind, Request, Response, Tid,
@@ -51,14 +50,19 @@ impl Server {
     /// A server with an adjusted configuration.
     pub async fn start_with(adjust: impl FnOnce(&mut Config)) -> Server {
         let robot = Arc::new(SimRobot::start(false).unwrap());
-        let mut config = Config::new(DeviceSource::Sim(Arc::clone(&robot)));
+        let mut config = Config::default();
         adjust(&mut config);
         let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
         let addr = listener.local_addr().unwrap();
         let shutdown = CancellationToken::new();
+        let devices = DeviceSource::Sim(Arc::clone(&robot));
         let task = tokio::spawn({
             let shutdown = shutdown.clone();
-            async move { run(vec![listener], config, shutdown).await.unwrap() }
+            async move {
+                run(vec![listener], config, devices, shutdown)
+                    .await
+                    .unwrap()
+            }
         });
         Server {
             addr,
@@ -293,9 +297,16 @@ pub fn imu(handle: Handle, cmd: ImuCmd) -> Request {
     command(handle, DeviceCommand::Imu(cmd))
 }
 
-/// Get ids of a hand or compass.
-pub fn ids_only(handle: Handle, of: IdsOnlyType) -> Request {
-    command(handle, DeviceCommand::IdsOnly(IdsOnlyCmd { of }))
+/// Get ids of a hand or compass handle.
+pub fn ids_only(handle: Handle, dev: DevType) -> Request {
+    let cmd = IdsOnlyCmd::GetIds;
+    command(
+        handle,
+        match dev {
+            DevType::Compass => DeviceCommand::Compass(cmd),
+            _ => DeviceCommand::Hand(cmd),
+        },
+    )
 }
 
 /// An RCB-3 command on a handle.

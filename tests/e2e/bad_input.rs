@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use bsproxy_e2e::{foot, hex, Conn, Server};
 use bsproxy_proto::*;
+use bsproxy_server::settings::values::Secs;
 
 /// Sends `bad`, expects `answer` (pf and text), then checks the stream is still in sync.
 async fn answered(c: &mut Conn, bad: &[u8], msg: u8, tid: u8, text: &str) {
@@ -101,7 +102,7 @@ async fn oversized_declared_body_is_skipped_by_its_length() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stalled_partial_frame_is_cut_off_and_others_are_served() {
-    let server = Server::start_with(|c| c.frame_timeout = Duration::from_millis(300)).await;
+    let server = Server::start_with(|c| c.frame_timeout = Secs::new(0.3)).await;
     let mut staller = server.connect().await;
     let mut other = server.connect().await;
     staller.send_raw(&hex("62 00 10 68 65")).await;
@@ -113,7 +114,7 @@ async fn stalled_partial_frame_is_cut_off_and_others_are_served() {
     assert_eq!(&frame[..3], &[b'e', 0, b'F']);
     assert!(std::str::from_utf8(&frame[4..])
         .unwrap()
-        .starts_with("request incomplete after 0.3 s"));
+        .starts_with("closing the connection: request incomplete after 0.3 s"));
     assert!(staller.closed().await);
     other.pass(&Request::Version).await;
     server.stop().await;
@@ -164,7 +165,7 @@ async fn a_stream_of_garbage_never_hurts_other_clients() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn idle_timeout_disconnects_an_idle_client() {
-    let server = Server::start_with(|c| c.idle_timeout = Some(Duration::from_millis(200))).await;
+    let server = Server::start_with(|c| c.idle_timeout = Some(Secs::new(0.2))).await;
     let mut c = server.connect().await;
     c.pass(&Request::Version).await;
     assert!(c.closed().await);
@@ -174,7 +175,8 @@ async fn idle_timeout_disconnects_an_idle_client() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn disallowed_peer_is_refused_at_accept() {
     let server = Server::start_with(|c| {
-        c.allow_from = bsproxy_server::access::AllowFrom::new(vec!["10.0.0.0/8".parse().unwrap()])
+        c.allow_from =
+            bsproxy_server::peer::access::AllowFrom::new(vec!["10.0.0.0/8".parse().unwrap()])
     })
     .await;
     let mut c = server.connect().await;

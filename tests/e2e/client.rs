@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use bsproxy_client::{blocking, Client, ClientConfig, Error, RemoteI2c};
+use bsproxy_client::{blocking, Client, ClientConfig, Error, ProtocolError, RemoteI2c};
 use bsproxy_e2e::Server;
 use bsproxy_proto::{DevType, LineSettings, LogLevel, MsgId};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -233,7 +233,7 @@ async fn a_response_with_the_wrong_tid_is_a_protocol_error() {
     let client = Client::connect(addr).await.unwrap();
     let err = client.version().await.unwrap_err();
     assert!(
-        matches!(&err, Error::Protocol(t) if t.contains("tid")),
+        matches!(&err, Error::Protocol(ProtocolError::Order(t)) if t.contains("tid")),
         "{err}"
     );
 }

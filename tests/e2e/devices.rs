@@ -4,7 +4,6 @@ use std::time::Duration;
 
 use bsproxy_e2e::{foot, hex, ids_only, imu, rcb3, Server};
 use bsproxy_proto::device::foot::FootReply;
-use bsproxy_proto::device::ids_only::IdsOnlyType;
 use bsproxy_proto::device::imu::ImuReply;
 use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
@@ -186,12 +185,12 @@ async fn hand_and_compass_answer_ids_only() {
     let compass = c.open(DevType::Compass, Some(0x1e), "/dev/i2c-0").await;
     let ids = ids_only;
     assert!(matches!(
-        c.pass(&ids(hand, IdsOnlyType::Hand)).await,
-        Reply::Command(CommandReply::IdsOnly(DeviceIds { dev_id: 0x4248, .. }))
+        c.pass(&ids(hand, DevType::Hand)).await,
+        Reply::Command(CommandReply::Hand(DeviceIds { dev_id: 0x4248, .. }))
     ));
     assert!(matches!(
-        c.pass(&ids(compass, IdsOnlyType::Compass)).await,
-        Reply::Command(CommandReply::IdsOnly(DeviceIds { dev_id: 0x4243, .. }))
+        c.pass(&ids(compass, DevType::Compass)).await,
+        Reply::Command(CommandReply::Compass(DeviceIds { dev_id: 0x4243, .. }))
     ));
     let answer = c.exchange(&[0x21, 0x40, 0x02, compass.0, b'r']).await;
     assert_eq!(
@@ -261,13 +260,17 @@ async fn rcb3_commands_and_raw_serial_io() {
     assert_eq!(c.pass(&trans).await, Reply::Trans(vec![0x0d]));
     let text = c.fail(&Request::DevScan { handle: h }).await;
     assert_eq!(text, "scan is not supported on RCB-3 controller handles");
-    // A partial frame left on the line by raw I/O: the next command still gets through.
+    // Raw bytes that are not whole RCB-3 frames never reach the board.
     let garbage = Request::DevWrite {
         handle: h,
         addr: None,
         data: vec![0xfe, 0x01],
     };
-    assert_eq!(c.pass(&garbage).await, Reply::Written(2));
+    assert_eq!(
+        c.fail(&garbage).await,
+        "raw bytes on an RCB-3 controller handle are accepted only as whole RCB-3 controller \
+         frames: the RCB-3 frame at offset 0 is cut short (2 bytes)"
+    );
     assert!(matches!(
         c.pass(&rcb3(h, Rcb3Cmd::Positions)).await,
         Reply::Command(CommandReply::Rcb3(Rcb3Reply::Positions(_)))

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use bsproxy_e2e::{rcb3, Conn, Server};
 use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
-use bsproxy_server::failsafe::{Action, FailsafeConfig};
+use bsproxy_server::devices::rcb3::failsafe::{Action, FailsafeConfig};
 
 const TIMEOUT: Duration = Duration::from_millis(300);
 const SLACK: Duration = Duration::from_millis(100);
@@ -16,7 +16,7 @@ const TARGET: u16 = 16384 + 300;
 
 async fn with_failsafe() -> Server {
     Server::start_with(|c| {
-        c.failsafe.insert(
+        c.failsafe.0.insert(
             "/dev/ttyUSB0".into(),
             FailsafeConfig {
                 timeout: TIMEOUT,
@@ -149,10 +149,14 @@ async fn another_client_takes_the_lease_by_commanding() {
     // The second client commands the board: the lease is its now.
     let (mut second, s) = commanding(&server).await;
     // The first goes away: it no longer holds the lease, so nothing stops; the second keeps
-    // talking, so its lease holds, and the servo arrives.
+    // its lease alive, and the servo arrives.
     drop(first);
     let deadline = Instant::now() + Duration::from_secs(10);
     while position(&mut second, s).await != TARGET {
+        assert_eq!(
+            second.pass(&rcb3(s, Rcb3Cmd::KeepAlive)).await,
+            Reply::Command(CommandReply::Rcb3(Rcb3Reply::Lease(true)))
+        );
         assert!(
             Instant::now() < deadline,
             "stopped although the holder was alive"

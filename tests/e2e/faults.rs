@@ -7,6 +7,7 @@ use bsproxy_e2e::{foot, rcb3, Server};
 use bsproxy_proto::device::foot::FootReply;
 use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
+use bsproxy_server::settings::values::Millis;
 use bsproxy_sim::{Fault, FaultTarget};
 
 fn foot_raw(handle: Handle) -> Request {
@@ -19,7 +20,7 @@ fn positions(handle: Handle) -> Request {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
-    let server = Server::start_with(|c| c.device_timeout = Duration::from_millis(400)).await;
+    let server = Server::start_with(|c| c.device_timeout_ms = Millis::new(400)).await;
     let mut a = server.connect().await;
     let mut b = server.connect().await;
     let foot = a.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
@@ -70,7 +71,7 @@ async fn stalled_bus_times_out_while_other_devices_and_clients_work() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_device_reply_that_comes_after_its_timeout_is_never_sent() {
-    let server = Server::start_with(|c| c.device_timeout = Duration::from_millis(300)).await;
+    let server = Server::start_with(|c| c.device_timeout_ms = Millis::new(300)).await;
     let mut conn = server.connect().await;
     let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
     server

@@ -5,11 +5,12 @@ use std::time::{Duration, Instant};
 
 use bsproxy_e2e::{hex, Conn, Server};
 use bsproxy_proto::*;
+use bsproxy_server::settings::values::Secs;
 use tokio::io::AsyncWriteExt;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn slowloris_is_cut_off_however_slowly_it_trickles() {
-    let server = Server::start_with(|c| c.frame_timeout = Duration::from_millis(500)).await;
+    let server = Server::start_with(|c| c.frame_timeout = Secs::new(0.5)).await;
     let mut slow = server.connect().await;
     let mut other = server.connect().await;
     let started = Instant::now();
@@ -42,7 +43,7 @@ async fn slowloris_is_cut_off_however_slowly_it_trickles() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_pipelining_client_whose_frames_straddle_reads_is_not_cut_off() {
-    let server = Server::start_with(|c| c.frame_timeout = Duration::from_millis(300)).await;
+    let server = Server::start_with(|c| c.frame_timeout = Secs::new(0.3)).await;
     let mut c = server.connect().await;
     // Frames sent in 5-byte pieces, so a partial frame is almost always pending, for well over
     // the frame timeout: progress must restart the clock.
@@ -76,7 +77,7 @@ async fn a_pipelining_client_whose_frames_straddle_reads_is_not_cut_off() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_never_reads_is_cut_off_and_others_are_served() {
-    let server = Server::start_with(|c| c.write_timeout = Duration::from_millis(500)).await;
+    let server = Server::start_with(|c| c.write_timeout = Secs::new(0.5)).await;
     let mut other = server.connect().await;
     let hog = Conn::connect(server.addr).await;
     let mut frame = vec![0x62, 0x00, 252];

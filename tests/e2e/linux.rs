@@ -8,7 +8,7 @@ use std::time::Instant;
 use bsproxy_e2e::{name, rcb3, Conn};
 use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
-use bsproxy_server::policy::DevicePolicy;
+use bsproxy_server::devices::policy::DevicePolicy;
 use bsproxy_server::{run, Config, DeviceSource};
 use bsproxy_sim::serial::Rcb3Firmware;
 use bsproxy_sim::PtyDevice;
@@ -16,12 +16,19 @@ use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
 async fn linux_server(patterns: &[&str]) -> (std::net::SocketAddr, CancellationToken) {
-    let mut config = Config::new(DeviceSource::Linux);
-    config.policy = DevicePolicy::new(patterns).unwrap();
+    let config = Config {
+        allow_device: DevicePolicy::new(patterns).unwrap(),
+        ..Config::default()
+    };
     let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let shutdown = CancellationToken::new();
-    tokio::spawn(run(vec![listener], config, shutdown.clone()));
+    tokio::spawn(run(
+        vec![listener],
+        config,
+        DeviceSource::Linux,
+        shutdown.clone(),
+    ));
     (addr, shutdown)
 }
 

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use bsproxy_e2e::{Conn, Daemon, Server};
 use bsproxy_proto::*;
-use bsproxy_server::role::ControlFrom;
+use bsproxy_server::peer::role::ControlFrom;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio_util::sync::CancellationToken;
 
@@ -175,8 +175,21 @@ async fn a_connection_that_never_sends_a_whole_request_makes_room() {
     // Half a request, then nothing: the newcomer waits until it has been of no use for the
     // eviction time, then takes its slot.
     silent.send_raw(&[0x76]).await;
-    let mut c = server.connect().await;
-    c.pass(&Request::Version).await;
+    // Until the daemon has read that byte the silent one is only quiet (which keeps a slot
+    // for far longer); a newcomer told the server is full comes back.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    loop {
+        let mut c = server.connect().await;
+        let frame = c.exchange(&bsproxy_e2e::hex("76 00 00")).await;
+        if frame[0] == b'v' {
+            break;
+        }
+        assert!(
+            error_text(&frame).starts_with("server is full"),
+            "{frame:?}"
+        );
+        assert!(std::time::Instant::now() < deadline, "never made room");
+    }
     assert!(error_text(&silent.recv_frame().await).starts_with("closed to make room"));
     assert!(silent.closed().await);
     server.stop().await;

@@ -7,6 +7,7 @@ use bsproxy_proto::device::foot::FootReply;
 use bsproxy_proto::device::imu::ImuReply;
 use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
+use bsproxy_server::settings::values::Millis;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_pipelined_mix_of_device_and_plain_requests_is_answered_in_order() {
@@ -120,7 +121,7 @@ async fn a_2007_client_reading_each_response_with_one_recv_stays_in_sync() {
 async fn a_pipelined_bus_and_tty_pair_runs_at_once_answered_in_order() {
     use std::time::Duration;
     // Longer than the test waits: the stalled read cannot time out and let the board go next.
-    let server = Server::start_with(|c| c.device_timeout = Duration::from_secs(30)).await;
+    let server = Server::start_with(|c| c.device_timeout_ms = Millis::new(30000)).await;
     let mut conn = server.connect().await;
     let foot = conn.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
     let board = conn.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;

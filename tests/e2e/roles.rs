@@ -1,13 +1,15 @@
 //! Roles: a client outside `--control-from` observes. It reads everything a controller reads
-//! and is refused, with a text that says so, everything that changes a device, a line or the
-//! server; the device is left as it was. Clients inside control as before.
+//! but a serial line (a read there takes bytes another client may be waiting for), and is
+//! refused, with a text that says so, everything that changes a device, a line or the server,
+//! and every open that would claim a tty; the device is left as it was. Clients inside control
+//! as before.
 
 use std::net::IpAddr;
 
 use bsproxy_e2e::{command, foot, imu, rcb3, Conn, Daemon, Server};
 use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
-use bsproxy_server::role::ControlFrom;
+use bsproxy_server::peer::role::ControlFrom;
 
 const OBSERVER: IpAddr = IpAddr::V4(std::net::Ipv4Addr::new(127, 0, 0, 2));
 const FORBIDDEN: &str = "forbidden: a client in the observe role may not ";
@@ -56,13 +58,25 @@ async fn an_observer_reads_everything_and_changes_nothing() {
     let board = o.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
     o.pass(&rcb3(board, Rcb3Cmd::Version)).await;
     let before = positions(&mut o, board).await;
-    let tty = o.open(DevType::GenericSerial, None, "/dev/ttyS0").await;
-    o.pass(&Request::DevRead {
-        handle: tty,
+    // Opens that would claim a tty for a protocol.
+    let raw_port = Request::DevOpen {
+        dev_type: DevType::GenericSerial,
         addr: None,
-        rlen,
-    })
-    .await;
+        name: bsproxy_e2e::name("/dev/ttyS0"),
+    };
+    assert!(o.fail(&raw_port).await.starts_with(&format!(
+        "{FORBIDDEN}open a generic RS-232 port (it claims its tty)"
+    )));
+    let unnamed_rcb3 = Request::DevOpen {
+        dev_type: DevType::Rcb3,
+        addr: None,
+        name: bsproxy_e2e::name("/dev/ttyS0"),
+    };
+    assert_eq!(
+        o.fail(&unnamed_rcb3).await,
+        "forbidden: a client in the observe role may open an RCB-3 controller only on a tty \
+         the configuration names as one (rcb3)"
+    );
 
     // What it may not, each named.
     let refused = [
@@ -104,11 +118,28 @@ async fn an_observer_reads_everything_and_changes_nothing() {
         ),
         (
             Request::DevWrite {
-                handle: tty,
+                handle: board,
                 addr: None,
-                data: vec![0x55],
+                data: vec![0x0d],
             },
             "write to a device",
+        ),
+        (
+            Request::DevRead {
+                handle: board,
+                addr: None,
+                rlen,
+            },
+            "read a serial line",
+        ),
+        (
+            Request::DevTrans {
+                handle: board,
+                addr: None,
+                rlen,
+                data: Vec::new(),
+            },
+            "read a serial line",
         ),
         (
             Request::DevTrans {
@@ -121,16 +152,16 @@ async fn an_observer_reads_everything_and_changes_nothing() {
         ),
         (
             Request::DevTrans {
-                handle: tty,
+                handle: board,
                 addr: None,
                 rlen,
-                data: vec![0x55],
+                data: vec![0x0d],
             },
             "run a transaction that writes",
         ),
         (
             Request::DevIoctl {
-                handle: tty,
+                handle: board,
                 settings: LineSettings::RCB3,
             },
             "change a line's settings",

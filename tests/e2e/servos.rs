@@ -24,12 +24,12 @@ async fn a_move_outside_the_limits_is_refused_by_daemon_and_client_alike() {
     let server = Server::start().await;
     let mut c = server.connect().await;
     let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
-    let text = "servo 3 to +900.0 deg is outside its limits -90.0..+90.0 deg";
+    let text = "servo limits: servo 3 to +900.0 deg is outside its limits -90.0..+90.0 deg";
     assert_eq!(c.fail(&move_to(h, 3, 900.0)).await, text);
     // The left knee bends one way only.
     assert_eq!(
         c.fail(&move_to(h, 9, -45.0)).await,
-        "servo 9 to -45.0 deg is outside its limits -10.0..+130.0 deg"
+        "servo limits: servo 9 to -45.0 deg is outside its limits -10.0..+130.0 deg"
     );
     c.pass(&move_to(h, 3, 45.0)).await;
 
@@ -38,7 +38,10 @@ async fn a_move_outside_the_limits_is_refused_by_daemon_and_client_alike() {
         .await
         .unwrap();
     let err = board.move_servo_degrees(3, 900.0, 60).await.unwrap_err();
-    assert_eq!(err, bsproxy_client::Error::Invalid(text.to_string()));
+    assert!(
+        matches!(&err, bsproxy_client::Error::OutsideLimits { text: t, limits: Some(_) } if t == text),
+        "{err:?}"
+    );
     server.stop().await;
 }
 

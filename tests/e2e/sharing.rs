@@ -4,6 +4,7 @@ use std::time::Duration;
 
 use bsproxy_e2e::{foot, hex, Server};
 use bsproxy_proto::*;
+use bsproxy_server::settings::values::Millis;
 
 /// Whether this process can take the tty exclusively: only once the server has closed it.
 fn tty_is_free(server: &Server, name: &str) -> bool {
@@ -149,7 +150,7 @@ async fn pipelined_writes_and_a_close_of_the_same_handle() {
 async fn a_bus_serves_its_clients_in_turn() {
     use bsproxy_sim::{Fault, FaultTarget};
     use std::time::Instant;
-    let server = Server::start_with(|c| c.device_timeout = Duration::from_secs(10)).await;
+    let server = Server::start_with(|c| c.device_timeout_ms = Millis::new(10000)).await;
     let mut greedy = server.connect().await;
     let mut polite = server.connect().await;
     let g = greedy.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;

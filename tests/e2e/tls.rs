@@ -84,7 +84,7 @@ async fn certified_clients_get_their_role_and_nobody_else_gets_in() {
     let bobs_board = Rcb3::open(&bob, "/dev/ttyUSB0").await.unwrap();
     bobs_board.positions().await.unwrap();
     match bobs_board.stop().await {
-        Err(Error::Refused { text, .. }) => assert!(
+        Err(Error::Forbidden { text, .. }) => assert!(
             text.starts_with("forbidden: a client in the observe role may not send 'stop'"),
             "{text}"
         ),

@@ -4,8 +4,6 @@
 use std::process::ExitCode;
 
 use bsproxy_client::Error;
-use bsproxy_proto::device::i2c::BusFault;
-use bsproxy_proto::device::TIMEOUT_TEXT;
 
 /// The arguments are wrong (clap's own status for a bad command line too).
 pub const USAGE: u8 = 2;
@@ -25,14 +23,17 @@ pub const HELP: &str = "Exit status: 0 done, 2 usage (bad arguments), 3 refused 
 /// The status for an error.
 pub fn status(e: &Error) -> ExitCode {
     ExitCode::from(match e {
-        Error::Invalid(_) => USAGE,
-        Error::Refused { text, .. }
-            if BusFault::from_text(text).is_some() || text.starts_with(TIMEOUT_TEXT) =>
-        {
-            DEVICE
-        }
-        Error::Refused { .. } | Error::Rejected(_) => REFUSED,
-        Error::Connect { .. } | Error::Link(_) | Error::Protocol(_) | Error::Timeout { .. } => {
+        // The library's own limit check refused before sending: what was asked is wrong.
+        Error::Invalid(_)
+        | Error::OutsideLimits {
+            limits: Some(_), ..
+        } => USAGE,
+        Error::Device { .. } => DEVICE,
+        Error::Refused { .. }
+        | Error::Forbidden { .. }
+        | Error::OutsideLimits { .. }
+        | Error::Rejected { .. } => REFUSED,
+        Error::Connect { .. } | Error::Link { .. } | Error::Protocol(_) | Error::Timeout { .. } => {
             UNREACHABLE
         }
     })

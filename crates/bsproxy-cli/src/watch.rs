@@ -377,7 +377,7 @@ mod tests {
         let reconnecting = Frame {
             link: ConnectionState::Reconnecting {
                 attempt: 3,
-                cause: Error::Link("gone".into()),
+                cause: Error::closed("gone"),
             },
             ..frame()
         };

@@ -46,7 +46,7 @@ impl Blocking<crate::Client> {
             .thread_name("bsproxy-client")
             .enable_all()
             .build()
-            .map_err(|e| Error::Link(format!("cannot start the client runtime: {e}")))?;
+            .map_err(|e| Error::link(&e))?;
         let inner = runtime.block_on(crate::Client::connect_with(addr.to_string(), config))?;
         Ok(Blocking {
             inner,

@@ -9,7 +9,7 @@ use tokio::sync::{oneshot, watch};
 
 use crate::connection::{self, Answer, Ended, Job, Redial, Sender, Slot};
 use crate::dial::Dialer;
-use crate::error::Error;
+use crate::error::{Error, ProtocolError};
 
 /// Timeouts of a client, whether it reconnects, and (with the `tls` feature) whether it
 /// speaks TLS.
@@ -122,7 +122,7 @@ pub struct Client {
 
 /// Turns a body decode error into the client's error for `msg`.
 fn bad_body(msg: bsproxy_proto::MsgId) -> impl FnOnce(DecodeError) -> Error {
-    move |e| Error::Protocol(format!("{msg} response: {e}"))
+    move |source| ProtocolError::Body { msg, source }.into()
 }
 
 impl Client {
@@ -179,7 +179,7 @@ impl Client {
             self.ended
                 .get()
                 .cloned()
-                .unwrap_or_else(|| Error::Link("the connection has closed".into()))
+                .unwrap_or_else(|| Error::closed("the connection has closed"))
         };
         let exchange = async {
             self.tx

@@ -7,7 +7,7 @@ use bsproxy_proto::{decode_response_frame, MsgId, PassFail, Request, Tid};
 use bytes::{Buf, Bytes, BytesMut};
 use tokio_util::codec::{Decoder, Encoder};
 
-use crate::error::Error;
+use crate::error::{Error, ProtocolError};
 
 /// A response frame with its body not decoded yet.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -30,7 +30,7 @@ impl Decoder for ClientCodec {
         let (msg, tid, pf, len) = match decode_response_frame(src) {
             Ok(Some(frame)) => (frame.msg, frame.tid, frame.pf, frame.wire_len()),
             Ok(None) => return Ok(None),
-            Err(e) => return Err(Error::Protocol(e.to_string())),
+            Err(source) => return Err(ProtocolError::Frame { source }.into()),
         };
         let mut frame = src.split_to(len);
         frame.advance(RESPONSE_HEADER);
@@ -55,6 +55,6 @@ impl Encoder<(Tid, Request)> for ClientCodec {
 
 impl From<std::io::Error> for Error {
     fn from(e: std::io::Error) -> Error {
-        Error::Link(e.to_string())
+        Error::link(&e)
     }
 }

@@ -17,7 +17,7 @@ use tokio::sync::{mpsc, oneshot, watch};
 use crate::client::{Backoff, ConnectionState};
 use crate::codec::RawResponse;
 use crate::dial::{Dialer, Reader, Writer};
-use crate::error::Error;
+use crate::error::{Error, ProtocolError};
 
 /// Requests in flight at once: one tid window, so every tid in flight is distinct.
 pub(crate) const MAX_IN_FLIGHT: usize = 256;
@@ -172,7 +172,7 @@ impl Actor {
                     let frame = match frame {
                         Some(Ok(frame)) => frame,
                         Some(Err(e)) => return Stop::Broken(e),
-                        None => return Stop::Broken(Error::Link("the server closed the connection".into())),
+                        None => return Stop::Broken(Error::closed("the server closed the connection")),
                     };
                     if let Err(e) = self.deliver(frame) {
                         return Stop::Broken(e);
@@ -210,7 +210,7 @@ impl Actor {
                     return Ok(());
                 }
                 None => {
-                    answer(reply, Error::Link("the device is no longer open".into()));
+                    answer(reply, Error::closed("the device is no longer open"));
                     return Ok(());
                 }
             },
@@ -250,19 +250,20 @@ impl Actor {
             // This client sends nothing undecipherable, so an 'e' frame is the server turning
             // the connection away (SPEC §1) and closing it.
             let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
-            return Err(Error::Rejected(String::from_utf8_lossy(body).into_owned()));
+            return Err(Error::rejected(&String::from_utf8_lossy(body)));
         }
         let Some(p) = self.pending.pop_front() else {
-            return Err(Error::Protocol(format!(
+            return Err(ProtocolError::Order(format!(
                 "response tid {} with no request outstanding",
                 frame.tid
-            )));
+            ))
+            .into());
         };
         if frame.tid != p.tid || frame.msg != p.msg {
-            let e = Error::Protocol(format!(
+            let e = Error::from(ProtocolError::Order(format!(
                 "expected the response to {} tid {}, got {} tid {}",
                 p.msg, p.tid, frame.msg, frame.tid
-            ));
+            )));
             // The caller whose answer went wrong learns why; the rest get the same.
             if let Some(reply) = p.reply {
                 let _ = reply.send(Err(e.clone()));
@@ -322,10 +323,13 @@ impl Actor {
                         None => return None,
                         Some(Job::Request { reply, .. }) => {
                             if let Some(reply) = reply {
-                                let _ = reply.send(Err(Error::Link(format!(
-                                    "reconnecting to {} (attempt {attempt}): {cause}",
-                                    redial.dialer.addr
-                                ))));
+                                let _ = reply.send(Err(Error::Link {
+                                    kind: std::io::ErrorKind::NotConnected,
+                                    text: format!(
+                                        "reconnecting to {} (attempt {attempt}): {cause}",
+                                        redial.dialer.addr
+                                    ),
+                                }));
                             }
                         }
                     },
@@ -368,7 +372,7 @@ impl Actor {
             let frame = match tokio::time::timeout(wait, responses.next()).await {
                 Ok(Some(Ok(frame))) => frame,
                 Ok(Some(Err(e))) => return Err(e),
-                Ok(None) => return Err(Error::Link("the server closed the connection".into())),
+                Ok(None) => return Err(Error::closed("the server closed the connection")),
                 Err(_) => {
                     return Err(Error::Timeout {
                         what: "reopening a device",
@@ -378,11 +382,16 @@ impl Actor {
             };
             if frame.msg == MsgId::Error {
                 let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
-                return Err(Error::Rejected(String::from_utf8_lossy(body).into_owned()));
+                return Err(Error::rejected(&String::from_utf8_lossy(body)));
             }
             let handle = match frame.pass_body() {
-                Ok(body) => handle_from_body(body)
-                    .map_err(|e| Error::Protocol(format!("open response: {e}"))),
+                Ok(body) => handle_from_body(body).map_err(|source| {
+                    ProtocolError::Body {
+                        msg: MsgId::DevOpen,
+                        source,
+                    }
+                    .into()
+                }),
                 Err(refused) => Err(refused),
             };
             if let Some(opened) = self.slots.get_mut(&slot) {
@@ -399,12 +408,13 @@ impl RawResponse {
         match self.pf {
             PassFail::Pass => Ok(&self.body),
             PassFail::Fail => {
-                let text = bsproxy_proto::response::fail_text(&self.body)
-                    .map_err(|e| Error::Protocol(format!("{} response: {e}", self.msg)))?;
-                Err(Error::Refused {
-                    msg: self.msg,
-                    text: text.as_str().to_string(),
-                })
+                let text = bsproxy_proto::response::fail_text(&self.body).map_err(|source| {
+                    ProtocolError::Body {
+                        msg: self.msg,
+                        source,
+                    }
+                })?;
+                Err(Error::refused(self.msg, text.as_str()))
             }
         }
     }

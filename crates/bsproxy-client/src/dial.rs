@@ -36,20 +36,26 @@ pub(crate) struct Dialer {
 }
 
 impl Dialer {
-    fn failed(&self, reason: impl std::fmt::Display) -> Error {
+    fn failed(&self, kind: std::io::ErrorKind, reason: impl std::fmt::Display) -> Error {
         Error::Connect {
             addr: self.addr.clone(),
+            kind,
             reason: reason.to_string(),
         }
     }
 
     /// A fresh link.
     pub(crate) async fn dial(&self) -> Result<(Reader, Writer), Error> {
-        let late = || self.failed(format!("no answer within {} ms", self.timeout.as_millis()));
+        let late = || {
+            self.failed(
+                std::io::ErrorKind::TimedOut,
+                format!("no answer within {} ms", self.timeout.as_millis()),
+            )
+        };
         let stream = tokio::time::timeout(self.timeout, TcpStream::connect(&self.addr))
             .await
             .map_err(|_| late())?
-            .map_err(|e| self.failed(e))?;
+            .map_err(|e| self.failed(e.kind(), connect_hint(&e)))?;
         let _ = stream.set_nodelay(true);
         let keepalive = TcpKeepalive::new()
             .with_time(IDLE)
@@ -64,7 +70,7 @@ impl Dialer {
             let tls = tokio::time::timeout(self.timeout, handshake)
                 .await
                 .map_err(|_| late())?
-                .map_err(|e| self.failed(e))?;
+                .map_err(|e| self.failed(std::io::ErrorKind::InvalidData, e))?;
             let (reader, writer) = tokio::io::split(tls);
             return Ok(framed(Box::new(reader), Box::new(writer)));
         }
@@ -81,4 +87,15 @@ fn framed(
         FramedRead::new(reader, ClientCodec),
         FramedWrite::new(writer, ClientCodec),
     )
+}
+
+/// What the OS said, and what to try when nothing listens there.
+fn connect_hint(e: &std::io::Error) -> String {
+    match e.kind() {
+        std::io::ErrorKind::ConnectionRefused => format!(
+            "{e} (is the daemon running? `bsproxy --sim` serves the simulated robot on \
+             127.0.0.1:9195)"
+        ),
+        _ => e.to_string(),
+    }
 }

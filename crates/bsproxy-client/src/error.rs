@@ -1,8 +1,62 @@
-//! The client's errors: a refusal by the server, a broken link or protocol, a timeout.
+//! The client's errors, by kind, not by text: a connection turned away, a request the server
+//! refused (for the client's role, for a servo's limits, because the device failed, or for
+//! another reason), a broken link, a peer that broke the protocol, a timeout, and a request
+//! that cannot be sent. What the server refused is read from its fail text through proto's one
+//! mapping (`bsproxy_proto::fail`), so the kinds here are the server's own; each keeps the
+//! server's text.
 
+use std::io;
 use std::time::Duration;
 
-use bsproxy_proto::MsgId;
+use bsproxy_proto::device::i2c::BusFault;
+use bsproxy_proto::device::servo_limits::OutOfLimits;
+use bsproxy_proto::fail::{FailKind, Rejection};
+use bsproxy_proto::{DecodeError, FrameError, MsgId};
+
+/// How a device failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DeviceFault {
+    /// The bus reported a fault: [`BusFault::NoAcknowledge`] (nothing answered), a lost
+    /// arbitration, a bus error, an overrun, a bus timeout.
+    Bus(BusFault),
+    /// The device did not answer within the daemon's deadline.
+    Timeout,
+}
+
+/// What the peer did that the protocol does not allow.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ProtocolError {
+    /// A response frame that does not decode.
+    #[error("{source}{}", tls_hint(source))]
+    Frame {
+        /// What is wrong with it.
+        source: FrameError,
+    },
+    /// A response body that does not decode as the answer to the request.
+    #[error("{msg} response: {source}")]
+    Body {
+        /// The message answered.
+        msg: MsgId,
+        /// What is wrong with it.
+        source: DecodeError,
+    },
+    /// A response out of order, or of the wrong message.
+    #[error("{0}")]
+    Order(String),
+}
+
+/// A plain client on a TLS listener reads a TLS alert (record type 0x15) as a message id.
+fn tls_hint(e: &FrameError) -> &'static str {
+    match e {
+        FrameError::UnknownMessage {
+            id: 0x15 | 0x16, ..
+        } => {
+            " (this looks like a TLS listener: connect with bsproxy+tls://HOST and a client \
+             certificate)"
+        }
+        _ => "",
+    }
+}
 
 /// What went wrong with a request.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -12,10 +66,50 @@ pub enum Error {
     Connect {
         /// The address tried.
         addr: String,
-        /// The OS's reason.
+        /// The OS's kind of failure (`ConnectionRefused`, `TimedOut`, …).
+        kind: io::ErrorKind,
+        /// Its reason, in words.
         reason: String,
     },
-    /// The server answered with a fail response; `text` is its reason.
+    /// The server turned the connection away or closed it, saying why (it is full, this
+    /// address may not connect, another client needed the slot, …).
+    #[error("the server refused the connection: {text}")]
+    Rejected {
+        /// Why, by kind.
+        reason: Rejection,
+        /// The server's words.
+        text: String,
+    },
+    /// The client's role forbids the request (an observer's move, say), or the operator's
+    /// policy does (a motion not in `allow-play`).
+    #[error("server refused {msg}: {text}")]
+    Forbidden {
+        /// The request's message.
+        msg: MsgId,
+        /// The server's reason.
+        text: String,
+    },
+    /// A servo was told to go outside its limits: refused by the server, or by this library
+    /// before sending (then `limits` is the check that refused it).
+    #[error("{}{text}", if .limits.is_some() { "" } else { "server refused the move: " })]
+    OutsideLimits {
+        /// What is outside what.
+        text: String,
+        /// The library's own check, when it refused before sending.
+        limits: Option<OutOfLimits>,
+    },
+    /// The device failed: nothing acknowledged, a bus fault, a device that did not answer.
+    #[error("server refused {msg}: {text}")]
+    Device {
+        /// The request's message.
+        msg: MsgId,
+        /// How it failed.
+        fault: DeviceFault,
+        /// The server's words.
+        text: String,
+    },
+    /// The server refused the request for another reason (a bad request, a handle not open,
+    /// the device policy, a device answering wrong); `text` says which.
     #[error("server refused {msg}: {text}")]
     Refused {
         /// The request's message.
@@ -23,16 +117,17 @@ pub enum Error {
         /// The server's reason.
         text: String,
     },
-    /// The server turned the connection away, saying why (it is full, or this address may not
-    /// connect).
-    #[error("the server refused the connection: {0}")]
-    Rejected(String),
-    /// The connection broke (or was closed by the server).
-    #[error("connection to the server broke: {0}")]
-    Link(String),
+    /// The connection broke (or the server closed it).
+    #[error("connection to the server broke: {text}")]
+    Link {
+        /// The OS's kind of failure (`UnexpectedEof` for a server that closed it).
+        kind: io::ErrorKind,
+        /// What happened, in words.
+        text: String,
+    },
     /// The server sent something the protocol does not allow.
     #[error("protocol violation by the server: {0}")]
-    Protocol(String),
+    Protocol(#[from] ProtocolError),
     /// No answer within the timeout.
     #[error("no answer to {what} within {} ms", after.as_millis())]
     Timeout {
@@ -41,22 +136,142 @@ pub enum Error {
         /// How long.
         after: Duration,
     },
-    /// The request cannot be sent: it breaks a limit of the protocol (too long, out of range).
+    /// The request cannot be sent: an argument is outside what the protocol carries (too
+    /// long, out of range).
     #[error("invalid request: {0}")]
     Invalid(String),
 }
 
 impl Error {
-    /// Whether the server refused (the link is fine and the next request may succeed).
+    /// The error a fail response to `msg` with `text` is, by the kind its text names.
+    pub fn refused(msg: MsgId, text: &str) -> Error {
+        let text = text.to_string();
+        match FailKind::of(&text) {
+            FailKind::Forbidden => Error::Forbidden { msg, text },
+            FailKind::OutsideLimits => Error::OutsideLimits { text, limits: None },
+            FailKind::Bus(fault) => Error::Device {
+                msg,
+                fault: DeviceFault::Bus(fault),
+                text,
+            },
+            FailKind::DeviceTimeout => Error::Device {
+                msg,
+                fault: DeviceFault::Timeout,
+                text,
+            },
+            FailKind::Other => Error::Refused { msg, text },
+        }
+    }
+
+    /// The error of an `'e'` frame: the server turned the connection away, saying why.
+    pub fn rejected(text: &str) -> Error {
+        Error::Rejected {
+            reason: Rejection::of(text),
+            text: text.to_string(),
+        }
+    }
+
+    /// A link error from what the OS said.
+    pub fn link(e: &io::Error) -> Error {
+        Error::Link {
+            kind: e.kind(),
+            text: e.to_string(),
+        }
+    }
+
+    /// The link closed: the server closed the connection, or it was closed here.
+    pub fn closed(text: &str) -> Error {
+        Error::Link {
+            kind: io::ErrorKind::UnexpectedEof,
+            text: text.to_string(),
+        }
+    }
+
+    /// The library's own servo-limit check refused a move.
+    pub fn outside(limits: OutOfLimits) -> Error {
+        Error::OutsideLimits {
+            text: limits.to_string(),
+            limits: Some(limits),
+        }
+    }
+
+    /// Whether the server (or the library, for a servo's limits) refused the request: the link
+    /// is fine and the next request may succeed.
     pub fn is_refusal(&self) -> bool {
-        matches!(self, Error::Refused { .. })
+        matches!(
+            self,
+            Error::Refused { .. }
+                | Error::Forbidden { .. }
+                | Error::OutsideLimits { .. }
+                | Error::Device { .. }
+        )
     }
 
     /// Whether the connection is unusable.
     pub fn is_link_failure(&self) -> bool {
         matches!(
             self,
-            Error::Link(_) | Error::Protocol(_) | Error::Connect { .. } | Error::Rejected(_)
+            Error::Link { .. }
+                | Error::Protocol(_)
+                | Error::Connect { .. }
+                | Error::Rejected { .. }
         )
+    }
+
+    /// The server's words, for the errors that carry them.
+    pub fn server_text(&self) -> Option<&str> {
+        match self {
+            Error::Rejected { text, .. }
+            | Error::Forbidden { text, .. }
+            | Error::Device { text, .. }
+            | Error::Refused { text, .. } => Some(text),
+            Error::OutsideLimits { text, limits: None } => Some(text),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fail_text_becomes_its_kind() {
+        let kinds = [
+            (
+                "forbidden: a client in the observe role may not send 'stop'",
+                "Forbidden",
+            ),
+            (
+                "servo limits: servo 3 to +900.0 deg is outside its limits",
+                "OutsideLimits",
+            ),
+            ("no acknowledge from i2c address 0x42", "Device"),
+            (
+                "timeout: /dev/i2c-0 did not complete within 400 ms",
+                "Device",
+            ),
+            ("handle 3 is not open", "Refused"),
+        ];
+        for (text, kind) in kinds {
+            let e = Error::refused(MsgId::DevCmd, text);
+            assert!(format!("{e:?}").starts_with(kind), "{text}: {e:?}");
+            assert!(e.is_refusal() && !e.is_link_failure());
+            assert_eq!(e.server_text(), Some(text));
+        }
+        assert!(matches!(
+            Error::refused(MsgId::DevRead, "no acknowledge from i2c address 0x42"),
+            Error::Device {
+                fault: DeviceFault::Bus(BusFault::NoAcknowledge),
+                ..
+            }
+        ));
+        assert!(matches!(
+            Error::rejected("server is full: 16 clients connected"),
+            Error::Rejected {
+                reason: Rejection::Full,
+                ..
+            }
+        ));
     }
 }

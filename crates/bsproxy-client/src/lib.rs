@@ -18,9 +18,13 @@
 //! # let _ = pressures; Ok(()) }
 //! ```
 //!
-//! Errors keep apart the three things that go wrong: the server refused ([`Error::Refused`],
-//! with its reason), the link broke or the peer broke the protocol ([`Error::Link`],
-//! [`Error::Protocol`]), and nothing came in time ([`Error::Timeout`]).
+//! Errors keep their kind to the caller: the server turned the connection away
+//! ([`Error::Rejected`], with why), refused a request for the client's role
+//! ([`Error::Forbidden`]), for a servo's limits ([`Error::OutsideLimits`], also what this
+//! library's own check says before sending), because the device failed ([`Error::Device`]: no
+//! acknowledge, a bus fault, a device timeout) or for another reason ([`Error::Refused`]); the
+//! link broke ([`Error::Link`], with its I/O kind) or the peer broke the protocol
+//! ([`Error::Protocol`], with the decode error); nothing came in time ([`Error::Timeout`]).
 //!
 //! With the `tls` feature, [`ClientConfig::tls`] connects to a daemon's TLS listener with a
 //! client certificate (`TlsConfig::from_dir`, on the files `bsproxy-cli cert client` writes).
@@ -42,7 +46,7 @@ mod tls;
 
 pub use client::{Backoff, Client, ClientConfig, ConnectionState, ServerVersion};
 pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
-pub use error::Error;
+pub use error::{DeviceFault, Error, ProtocolError};
 pub use remote_i2c::{RemoteI2c, RemoteI2cError};
 #[cfg(feature = "tls")]
 pub use tls::TlsConfig;

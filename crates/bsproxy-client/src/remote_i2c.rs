@@ -10,7 +10,7 @@ use bsproxy_proto::device::i2c::BusFault;
 
 use crate::blocking::Blocking;
 use crate::device::I2cBus;
-use crate::error::Error;
+use crate::error::{DeviceFault, Error, ProtocolError};
 
 /// An error of a remote transfer.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -26,18 +26,16 @@ pub enum RemoteI2cError {
 impl embedded_hal::i2c::Error for RemoteI2cError {
     fn kind(&self) -> ErrorKind {
         match self {
-            RemoteI2cError::Client(Error::Refused { text, .. }) => {
-                match BusFault::from_text(text) {
-                    Some(BusFault::NoAcknowledge) => {
-                        ErrorKind::NoAcknowledge(NoAcknowledgeSource::Unknown)
-                    }
-                    Some(BusFault::ArbitrationLoss) => ErrorKind::ArbitrationLoss,
-                    Some(BusFault::Bus) => ErrorKind::Bus,
-                    Some(BusFault::Overrun) => ErrorKind::Overrun,
-                    // embedded-hal has no timeout kind.
-                    Some(BusFault::Timeout) | None => ErrorKind::Other,
+            RemoteI2cError::Client(Error::Device { fault, .. }) => match fault {
+                DeviceFault::Bus(BusFault::NoAcknowledge) => {
+                    ErrorKind::NoAcknowledge(NoAcknowledgeSource::Unknown)
                 }
-            }
+                DeviceFault::Bus(BusFault::ArbitrationLoss) => ErrorKind::ArbitrationLoss,
+                DeviceFault::Bus(BusFault::Bus) => ErrorKind::Bus,
+                DeviceFault::Bus(BusFault::Overrun) => ErrorKind::Overrun,
+                // embedded-hal has no timeout kind.
+                DeviceFault::Bus(BusFault::Timeout) | DeviceFault::Timeout => ErrorKind::Other,
+            },
             RemoteI2cError::Client(Error::Invalid(_)) => ErrorKind::Overrun,
             RemoteI2cError::Client(_) | RemoteI2cError::Unsupported(_) => ErrorKind::Other,
         }
@@ -122,10 +120,10 @@ impl I2c for RemoteI2c {
             }
         };
         if data.len() != read_len {
-            return Err(Error::Protocol(format!(
+            return Err(Error::from(ProtocolError::Order(format!(
                 "asked for {read_len} bytes, the server returned {}",
                 data.len()
-            ))
+            )))
             .into());
         }
         let mut rest = data.as_slice();

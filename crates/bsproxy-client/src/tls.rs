@@ -65,6 +65,14 @@ impl TlsConfig {
 
     /// From a directory `bsproxy-cli cert client` wrote: `ca.pem`, `client.pem`, `client.key`.
     pub fn from_dir(dir: &Path) -> Result<TlsConfig, Error> {
+        if !dir.join("client.pem").exists() && dir.join("server.pem").exists() {
+            return Err(Error::Invalid(format!(
+                "{} is the robot's own TLS directory (server.pem, no client.pem): a client \
+                 needs its own, made on the robot by `bsproxy-cli cert client {} NAME`",
+                dir.display(),
+                dir.display()
+            )));
+        }
         TlsConfig::from_files(
             &dir.join("ca.pem"),
             &dir.join("client.pem"),

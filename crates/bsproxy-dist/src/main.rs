@@ -11,7 +11,7 @@ use clap_complete::Shell;
 /// Each binary's command line.
 fn commands() -> [clap::Command; 3] {
     [
-        bsproxy_server::cli::Args::command(),
+        bsproxy_server::settings::command(),
         bsproxy_cli::args::Args::command(),
         bsproxy_sim::cli::Args::command(),
     ]

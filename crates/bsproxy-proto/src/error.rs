@@ -1,7 +1,8 @@
 //! The typed errors of the protocol layer. Each is `Copy + Eq`, and its `Display` is the text a
 //! fail response carries: what was wrong, and what is allowed.
 
-use crate::ids::{DevType, MsgId};
+use crate::device::DevType;
+use crate::ids::MsgId;
 use crate::values::{Handle, RangeError, Tid};
 use crate::wire::list_bytes;
 
@@ -103,7 +104,7 @@ pub enum DecodeError {
         field: &'static str,
     },
     /// The `none` device type or an unknown one.
-    #[error("device type 0x{byte:02x} is not supported (allowed: 0x01..0x07)")]
+    #[error("device type 0x{byte:02x} is not supported (allowed: {})", Types)]
     UnknownDeviceType {
         /// The byte received.
         byte: u8,
@@ -185,6 +186,22 @@ pub enum EncodeError {
 
 /// Shows a list of allowed command bytes in an error text.
 struct Allowed(&'static [u8]);
+
+/// The device types' bytes: a range when they follow each other, as they do in SPEC §5.
+struct Types;
+
+impl std::fmt::Display for Types {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let bytes = DevType::BYTES;
+        let consecutive = bytes
+            .windows(2)
+            .all(|w| matches!(w, [a, b] if a.wrapping_add(1) == *b));
+        match (bytes.first(), bytes.last()) {
+            (Some(first), Some(last)) if consecutive => write!(f, "0x{first:02x}..0x{last:02x}"),
+            _ => list_bytes(bytes, f),
+        }
+    }
+}
 
 impl std::fmt::Display for Allowed {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -1,5 +1,7 @@
-//! The enumerations of the wire: message ids (SPEC §3), pass/fail (SPEC §2) and device types
-//! (SPEC §5), each with its wire byte and a typed path for bytes that are none of them.
+//! The enumerations of the wire's base vocabulary: message ids (SPEC §3), pass/fail (SPEC §2)
+//! and the two device classes, each with its wire byte and a typed path for bytes that are
+//! none of them. The device types themselves (SPEC §5) are the `devices!` list's, in
+//! [`device`](crate::device).
 
 use crate::wire::wire_enum;
 
@@ -52,46 +54,4 @@ pub enum DevClass {
     I2c,
     /// On a serial port.
     Serial,
-}
-
-wire_enum! {
-    /// A proxied device type (SPEC §5), without the `none` type, which no request may open.
-    pub enum DevType {
-        /// 0x01: a whole I2C bus, addressed per request.
-        GenericI2c = 0x01 => "generic I2C",
-        /// 0x02: a BrainPack foot-pressure sensor.
-        Foot = 0x02 => "BrainPack foot",
-        /// 0x03: a BrainPack accelerometer.
-        Imu = 0x03 => "BrainPack IMU",
-        /// 0x04: a BrainPack hand.
-        Hand = 0x04 => "BrainPack hand",
-        /// 0x05: a BrainPack compass.
-        Compass = 0x05 => "BrainPack compass",
-        /// 0x06: a serial port, raw.
-        GenericSerial = 0x06 => "generic RS-232",
-        /// 0x07: an RCB-3 servo controller on a serial port.
-        Rcb3 = 0x07 => "RCB-3 controller",
-    }
-}
-
-/// The byte of the `none` device type, which no request may open.
-pub const DEV_TYPE_NONE: u8 = 0x00;
-
-impl DevType {
-    /// The class, which decides how raw I/O is addressed.
-    pub fn class(self) -> DevClass {
-        match self {
-            DevType::GenericI2c
-            | DevType::Foot
-            | DevType::Imu
-            | DevType::Hand
-            | DevType::Compass => DevClass::I2c,
-            DevType::GenericSerial | DevType::Rcb3 => DevClass::Serial,
-        }
-    }
-
-    /// Whether the type sits at an I2C address given at open (the BrainPack types).
-    pub fn has_open_address(self) -> bool {
-        crate::device::brainpack::BrainpackType::of(self).is_some()
-    }
 }

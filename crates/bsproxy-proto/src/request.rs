@@ -5,12 +5,18 @@ use bytes::BufMut;
 
 use crate::buf::{put_frame, FrameBuf};
 use crate::cursor::Cursor;
+use crate::device::i2c::I2cAt;
 use crate::device::DeviceCommand;
+use crate::device::{DevKind, DevType};
 use crate::error::{DecodeError, EncodeError};
 use crate::frame::RequestFrame;
-use crate::ids::{DevClass, DevType, MsgId};
+use crate::ids::MsgId;
 use crate::limits::{MAX_REQUEST_BODY, MAX_RESPONSE_BODY, REQUEST_HEADER};
 use crate::line::LineSettings;
+use crate::on_handle::{
+    command_changes, decode_i2c, decode_serial, is_raw_port, names_address, I2cRequest,
+    SerialRequest,
+};
 use crate::response::ReplyKind;
 use crate::text::AsciiZ;
 use crate::values::{Handle, I2cAddr, LogLevel, ReadLen, Tid};
@@ -146,6 +152,34 @@ impl Request {
         };
         cur.finish()?;
         Ok(request)
+    }
+
+    /// What the request would change (the server, a device, a line) or take from other
+    /// clients, if anything, in words; `None` for what only reads. A raw RS-232 port claims its
+    /// tty for a protocol, so opening one changes who may use it. What a request on a handle
+    /// changes depends on the handle's class: [`I2cRequest::changes`],
+    /// [`SerialRequest::changes`] say it for the server, which decodes through them.
+    pub fn changes(&self) -> Option<String> {
+        match self {
+            Request::Log { .. } => Some("set the server's log level".into()),
+            Request::DevOpen { dev_type, .. } if is_raw_port(*dev_type) => {
+                Some(format!("open a {dev_type} port (it claims its tty)"))
+            }
+            Request::DevWrite { .. } => Some("write to a device".into()),
+            Request::DevTrans { data, .. } if !data.is_empty() => {
+                Some("run a transaction that writes".into())
+            }
+            Request::DevIoctl { .. } => Some("change a line's settings".into()),
+            Request::DevCmd { command, .. } => command_changes(*command),
+            Request::Version
+            | Request::Loopback { .. }
+            | Request::ProxyInfo
+            | Request::DevOpen { .. }
+            | Request::DevClose { .. }
+            | Request::DevRead { .. }
+            | Request::DevTrans { .. }
+            | Request::DevScan { .. } => None,
+        }
     }
 
     /// The message id.
@@ -299,13 +333,23 @@ fn decode_open(cur: &mut Cursor<'_>) -> Result<Request, DecodeError> {
         // Two layouts exist for a generic I2C open [compat]: `type, name` and the older test
         // client's `type, addr, name`. A name starts with '/', so an address byte shows as a
         // non-'/' byte followed by '/'. The address is meaningless for a whole bus: ignored.
-        if dev_type == DevType::GenericI2c && cur.peek(0) != Some(b'/') && cur.peek(1) == Some(b'/')
+        if dev_type.i2c_at() == Some(I2cAt::Bus)
+            && cur.peek(0) != Some(b'/')
+            && cur.peek(1) == Some(b'/')
         {
             cur.u8("i2c address")?;
         }
         None
     };
-    let name = AsciiZ::from_bytes(DEV_NAME, cur.zstr(DEV_NAME)?)?;
+    let bytes = cur.zstr(DEV_NAME)?;
+    // A name goes into the audit trail: no tab or newline may start a line there.
+    if let Some(&byte) = bytes.iter().find(|b| b.is_ascii_control()) {
+        return Err(DecodeError::NotAscii {
+            field: DEV_NAME,
+            byte,
+        });
+    }
+    let name = AsciiZ::from_bytes(DEV_NAME, bytes)?;
     if name.as_str().is_empty() {
         return Err(DecodeError::Empty { field: DEV_NAME });
     }
@@ -323,67 +367,55 @@ fn decode_device_core(
     dev: DevType,
     body_len: usize,
 ) -> Result<Request, DecodeError> {
-    // Only generic I2C handles name an address per request; BrainPack handles use their own.
-    let addr_field = |cur: &mut Cursor<'_>| -> Result<Option<I2cAddr>, DecodeError> {
-        if dev == DevType::GenericI2c {
-            Ok(Some(I2cAddr::new(cur.u8("i2c address")?)?))
-        } else {
-            Ok(None)
-        }
-    };
-    let rlen_field =
-        |cur: &mut Cursor<'_>| -> Result<ReadLen, DecodeError> { read_len(cur.u8("rlen")?) };
-    Ok(match msg {
-        MsgId::DevRead => Request::DevRead {
-            handle,
-            addr: addr_field(cur)?,
-            rlen: rlen_field(cur)?,
-        },
-        MsgId::DevWrite => Request::DevWrite {
-            handle,
-            addr: addr_field(cur)?,
-            data: cur.rest().to_vec(),
-        },
-        MsgId::DevTrans => Request::DevTrans {
-            handle,
-            addr: addr_field(cur)?,
-            rlen: rlen_field(cur)?,
-            data: cur.rest().to_vec(),
-        },
-        MsgId::DevIoctl => {
-            if dev.class() != DevClass::Serial {
-                return Err(DecodeError::NotSupported { msg, dev });
+    Ok(match dev.kind() {
+        DevKind::I2c(t) => {
+            // Only generic I2C handles name an address per request; BrainPack handles use
+            // their own, which is not on the wire.
+            let addr = |cur: &mut Cursor<'_>| -> Result<Option<I2cAddr>, DecodeError> {
+                if names_address(t) {
+                    Ok(Some(I2cAddr::new(cur.u8("i2c address")?)?))
+                } else {
+                    Ok(None)
+                }
+            };
+            match decode_i2c(msg, cur, t, addr)? {
+                I2cRequest::Read { addr, rlen } => Request::DevRead { handle, addr, rlen },
+                I2cRequest::Write { addr, data } => Request::DevWrite { handle, addr, data },
+                I2cRequest::Trans { addr, rlen, data } => Request::DevTrans {
+                    handle,
+                    addr,
+                    rlen,
+                    data,
+                },
+                I2cRequest::Scan => Request::DevScan { handle },
+                I2cRequest::Command { command, .. } => Request::DevCmd {
+                    handle,
+                    command: command.into(),
+                },
             }
-            Request::DevIoctl {
+        }
+        DevKind::Serial(t) => match decode_serial(msg, cur, t, body_len)? {
+            SerialRequest::Read { rlen } => Request::DevRead {
                 handle,
-                settings: LineSettings::decode(cur, body_len)?,
-            }
-        }
-        MsgId::DevScan => {
-            if dev.class() != DevClass::I2c {
-                return Err(DecodeError::NotSupported { msg, dev });
-            }
-            Request::DevScan { handle }
-        }
-        MsgId::DevCmd => Request::DevCmd {
-            handle,
-            command: DeviceCommand::decode(cur, dev)?,
+                addr: None,
+                rlen,
+            },
+            SerialRequest::Write { data } => Request::DevWrite {
+                handle,
+                addr: None,
+                data,
+            },
+            SerialRequest::Trans { rlen, data } => Request::DevTrans {
+                handle,
+                addr: None,
+                rlen,
+                data,
+            },
+            SerialRequest::Ioctl(settings) => Request::DevIoctl { handle, settings },
+            SerialRequest::Command(cmd) => Request::DevCmd {
+                handle,
+                command: cmd.into(),
+            },
         },
-        MsgId::Log
-        | MsgId::Version
-        | MsgId::Error
-        | MsgId::Loopback
-        | MsgId::ProxyInfo
-        | MsgId::DevOpen
-        | MsgId::DevClose => return Err(DecodeError::NotARequest { msg }),
-    })
-}
-
-/// An `rlen` byte; over 252 is refused with the text the spec gives as its example.
-fn read_len(byte: u8) -> Result<ReadLen, DecodeError> {
-    ReadLen::new(byte).map_err(|_| DecodeError::TooLong {
-        field: "read length",
-        len: usize::from(byte),
-        max: usize::from(ReadLen::MAX),
     })
 }

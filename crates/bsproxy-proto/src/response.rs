@@ -5,10 +5,11 @@ use bytes::BufMut;
 
 use crate::buf::{put_frame, FrameBuf};
 use crate::cursor::Cursor;
+use crate::device::DevType;
 use crate::device::{CommandReply, DeviceCommand};
 use crate::error::{DecodeError, EncodeError, FrameError};
 use crate::frame::ResponseFrame;
-use crate::ids::{DevType, MsgId, PassFail};
+use crate::ids::{MsgId, PassFail};
 use crate::limits::{MAX_FAIL_TEXT, MAX_RESPONSE_BODY, RESPONSE_HEADER};
 use crate::text::AsciiZ;
 use crate::values::{Handle, I2cAddr, LogLevel, Tid};

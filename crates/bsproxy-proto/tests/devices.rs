@@ -5,7 +5,6 @@
 use bsproxy_proto::device::brainpack::BrainpackError;
 use bsproxy_proto::device::foot::{self, FootReply};
 use bsproxy_proto::device::i2c::OnI2c;
-use bsproxy_proto::device::ids_only::IdsOnlyType;
 use bsproxy_proto::device::imu::ImuReply;
 use bsproxy_proto::device::rcb3::{self, LineItem, Rcb3Error, Rcb3Reply};
 use bsproxy_proto::device::serial::OnSerial;
@@ -20,30 +19,30 @@ fn brainpack_exchanges() {
     let orient = Orientation::new(4).unwrap();
     let set = ImuCmd::SetOrientation(orient).exchange();
     assert_eq!((set.write(), set.read_len), (&[b'o', 4][..], 0));
-    let ids = IdsOnlyCmd {
-        of: IdsOnlyType::Compass,
-    }
-    .exchange();
+    let ids = IdsOnlyCmd::GetIds.exchange();
     assert_eq!((ids.write(), ids.read_len), (&b"i"[..], 3));
 }
 
 #[test]
 fn brainpack_ids_reply_checks_the_device_id() {
     assert_eq!(
-        FootCmd::GetIds.parse(&[0x42, 0x46, 3]),
+        FootCmd::GetIds.parse(DevType::Foot, &[0x42, 0x46, 3]),
         Ok(FootReply::Ids(DeviceIds {
             dev_id: 0x4246,
             version: 3
         }))
     );
     assert!(matches!(
-        ImuCmd::GetIds.parse(&[0x42, 0x46, 3]),
+        ImuCmd::GetIds.parse(DevType::Imu, &[0x42, 0x46, 3]),
         Err(FirmwareError::Brainpack(BrainpackError::WrongDeviceId {
             got: 0x4246,
             ..
         }))
     ));
-    assert_eq!(ImuCmd::Calibrate(None).parse(&[]), Ok(ImuReply::Done));
+    assert_eq!(
+        ImuCmd::Calibrate(None).parse(DevType::Imu, &[]),
+        Ok(ImuReply::Done)
+    );
 }
 
 #[test]
@@ -51,7 +50,7 @@ fn brainpack_foot_reading_over_255_is_corrupt() {
     let mut bytes = foot::encode_readings(&[10; 8]);
     bytes[4] = 0x01;
     assert_eq!(
-        FootCmd::Raw.parse(&bytes),
+        FootCmd::Raw.parse(DevType::Foot, &bytes),
         Err(FirmwareError::Brainpack(BrainpackError::FootReadingRange {
             index: 2,
             value: 266,
@@ -75,15 +74,10 @@ fn brainpack_firmware_parses_what_the_host_writes() {
     ] {
         assert_eq!(ImuCmd::from_written(cmd.exchange().write()), Ok(cmd));
     }
-    let hand = IdsOnlyCmd {
-        of: IdsOnlyType::Hand,
-    };
+    let hand = IdsOnlyCmd::GetIds;
+    assert_eq!(IdsOnlyCmd::from_written(hand.exchange().write()), Ok(hand));
     assert_eq!(
-        IdsOnlyCmd::from_written(IdsOnlyType::Hand, hand.exchange().write()),
-        Ok(hand)
-    );
-    assert_eq!(
-        IdsOnlyCmd::from_written(IdsOnlyType::Hand, b"r"),
+        IdsOnlyCmd::from_written(b"r"),
         Err(BrainpackError::UnknownCommand(b'r'))
     );
     assert_eq!(

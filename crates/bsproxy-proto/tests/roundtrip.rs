@@ -3,7 +3,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
 use bsproxy_proto::device::foot::FootReply;
-use bsproxy_proto::device::ids_only::IdsOnlyType;
 use bsproxy_proto::device::imu::ImuReply;
 use bsproxy_proto::device::rcb3::{Rcb3Reply, SERVOS as RCB3_SERVOS};
 use bsproxy_proto::*;
@@ -96,10 +95,9 @@ fn device_command() -> impl Strategy<Value = (DevType, DeviceCommand)> {
     ]
     .prop_map(|cmd| (DevType::Imu, DeviceCommand::Imu(cmd)));
     let ids = proptest::sample::select(vec![
-        (DevType::Hand, IdsOnlyType::Hand),
-        (DevType::Compass, IdsOnlyType::Compass),
-    ])
-    .prop_map(|(dev, of)| (dev, DeviceCommand::IdsOnly(IdsOnlyCmd { of })));
+        (DevType::Hand, DeviceCommand::Hand(IdsOnlyCmd::GetIds)),
+        (DevType::Compass, DeviceCommand::Compass(IdsOnlyCmd::GetIds)),
+    ]);
     let rcb3 = rcb3_command().prop_map(|c| (DevType::Rcb3, DeviceCommand::Rcb3(c)));
     prop_oneof![foot, imu, ids, rcb3]
 }
@@ -219,10 +217,8 @@ fn reply() -> impl Strategy<Value = (ReplyKind, Reply)> {
             CommandReply::Foot(FootReply::Ids(i))
         )),
         ids.prop_map(move |i| command(
-            DeviceCommand::IdsOnly(IdsOnlyCmd {
-                of: IdsOnlyType::Compass
-            }),
-            CommandReply::IdsOnly(i)
+            DeviceCommand::Compass(IdsOnlyCmd::GetIds),
+            CommandReply::Compass(i)
         )),
         Just(command(
             DeviceCommand::Imu(ImuCmd::Calibrate(None)),

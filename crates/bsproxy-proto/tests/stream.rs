@@ -144,7 +144,6 @@ fn response_frame() -> impl Strategy<Value = Vec<u8>> {
 
 /// Every shape of pass body, device commands of every type included.
 fn reply_kinds() -> Vec<ReplyKind> {
-    use bsproxy_proto::device::ids_only::IdsOnlyType;
     let mut kinds = vec![
         ReplyKind::Log,
         ReplyKind::Version,
@@ -162,9 +161,10 @@ fn reply_kinds() -> Vec<ReplyKind> {
         .iter()
         .map(|&c| DeviceCommand::Foot(c))
         .chain([ImuCmd::GetIds, ImuCmd::Raw, ImuCmd::Calibrate(None)].map(DeviceCommand::Imu))
-        .chain([DeviceCommand::IdsOnly(IdsOnlyCmd {
-            of: IdsOnlyType::Hand,
-        })])
+        .chain([
+            DeviceCommand::Hand(IdsOnlyCmd::GetIds),
+            DeviceCommand::Compass(IdsOnlyCmd::GetIds),
+        ])
         .chain([Rcb3Cmd::Version, Rcb3Cmd::Positions, Rcb3Cmd::Stop].map(DeviceCommand::Rcb3));
     kinds.extend(commands.map(ReplyKind::Command));
     kinds

@@ -1,48 +1,33 @@
 //! The bsproxy daemon: serves a robot's I2C buses and serial ports to controllers on the network
-//! over the BotSense IP Proxy protocol (see SPEC.md).
+//! over the BotSense IP Proxy protocol (the repository's `docs/protocol.md`).
 //!
-//! Layout:
-//! - [`server`]: [`run`], the accept loops and graceful shutdown; the [`door`] admits each
-//!   connection (`--allow-from`, the TLS handshake, the [`role`], one of the [`slots`]) and
-//!   runs one task per connection.
-//! - [`connection`]: one client's stream: the [`reader`] takes frames off it, the
-//!   [`session`] answers each against the connection's [`handles`], in order.
-//! - [`error`]: why a request failed, typed until the fail text is built.
-//! - [`failsafe`]: an RCB-3's lease, and the action run when its controller goes away; both it
-//!   and the slots follow a connection through its [`conn_life`].
-//! - [`device`]: the registry of shared, reference-counted system resources, each owned by an
-//!   actor on its own thread, and the I2C and serial backends.
-//! - [`policy`], [`access`]: which device names may be opened and who may connect.
+//! Layout, one folder a part, each depending only on those listed after it:
+//! - [`server`]: [`run`], the accept loops and graceful shutdown.
+//! - [`admission`]: what happens between accept and serving: `allow-from`, the TLS
+//!   handshake, the client's role, a slot (evicting a connection of no use when full).
+//! - [`connection`]: one client's stream: frames off it, answers onto it, in order.
+//! - [`session`]: what each request does, one handler per request kind, against the
+//!   connection's handles and the state every connection [shares](session::Shared).
 //! - [`check`]: `bsproxy --check`, the report a user runs on the robot before trusting it.
-//! - [`metrics`], [`metrics_http`]: the Prometheus metrics and their endpoint.
-//! - [`config`], [`logging`], [`version`], [`notify`]: the daemon's settings, runtime log level,
-//!   version reply and systemd readiness.
+//! - [`settings`]: every setting declared once: flags, the TOML file, defaults, ranges.
+//! - [`devices`]: each system resource (a bus, a tty) owned by an actor on its own thread,
+//!   the I2C and serial backends, the device policy, and the RCB-3's rules and failsafe.
+//! - [`peer`]: who a client is: its connection's life and its role.
+//! - [`observe`]: the log and its budget, the audit trail, the metrics and their endpoint.
+//! - [`version`], [`notify`]: the version reply, and systemd's readiness and watchdog.
 
-pub mod access;
+pub mod admission;
 pub mod check;
-pub mod cli;
-pub mod config;
-pub mod conn_life;
 pub mod connection;
-pub mod device;
-pub mod door;
-pub mod error;
-pub mod failsafe;
-pub mod handles;
-pub mod log_budget;
-pub mod logging;
-pub mod metrics;
-pub mod metrics_http;
+pub mod devices;
 pub mod notify;
-pub mod policy;
-pub mod reader;
-pub mod role;
+pub mod observe;
+pub mod peer;
 pub mod server;
 pub mod session;
-pub mod slots;
-#[cfg(feature = "tls")]
-pub mod tls;
+pub mod settings;
 pub mod version;
 
-pub use config::{Config, DeviceSource};
+pub use devices::DeviceSource;
 pub use server::{run, run_with_reloads, Listener, ServerError};
+pub use settings::Config;

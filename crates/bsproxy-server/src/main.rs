@@ -1,47 +1,47 @@
-//! `bsproxy`: the daemon. Parses the settings, binds the listeners, serves until SIGINT or
-//! SIGTERM, then shuts down gracefully and exits 0. SIGHUP re-reads the settings for new
-//! connections; other signals a supervisor might send are logged, never fatal.
+//! `bsproxy`: the daemon. Parses the settings, binds the listeners, runs each failsafe's action
+//! once (a daemon that died may have left servos moving), serves until SIGINT or SIGTERM, then
+//! shuts down gracefully and exits 0. SIGHUP re-reads the settings for new connections; other
+//! signals a supervisor might send are logged, never fatal. Under systemd it says when it is
+//! ready and, with `WatchdogSec=`, that every device thread still answers.
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
+use std::time::Duration;
 
 use bsproxy_proto::limits::DEFAULT_PORT;
-use bsproxy_server::cli::{Args, Settings};
-use bsproxy_server::config::TlsFiles;
-use bsproxy_server::{
-    log_budget, logging, notify, run_with_reloads, Config, DeviceSource, Listener,
-};
+use bsproxy_server::observe::{audit, log_budget, logging};
+use bsproxy_server::session::Shared;
+use bsproxy_server::settings::{Config, Invocation};
+use bsproxy_server::{notify, run_with_reloads, DeviceSource, Listener};
 use bsproxy_sim::SimRobot;
-use clap::Parser;
 use tokio::net::TcpListener;
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    let settings = match Settings::resolve(args.clone()) {
-        Ok(settings) => settings,
+    let invocation = Invocation::from_env();
+    let config = match invocation.resolve() {
+        Ok(config) => config,
         Err(e) => {
             eprintln!("bsproxy: {e}");
             return ExitCode::from(2);
         }
     };
-    logging::set_level(settings.log_level);
-    log_budget::set_rate(settings.log_rate);
-    if let Err(e) = logging::init(settings.log_file.as_deref()) {
-        let to = settings
+    logging::set_level(config.log_level.0);
+    log_budget::set_rate(config.log_rate);
+    if let Err(e) = logging::init(config.log_file.as_deref()) {
+        let to = config
             .log_file
             .as_deref()
             .map_or_else(|| "stderr".to_string(), |p| p.display().to_string());
         eprintln!("bsproxy: cannot log to {to}: {e}");
         return ExitCode::FAILURE;
     }
-    let logs_to_stderr = settings.log_file.is_none();
+    let logs_to_stderr = config.log_file.is_none();
     let mut builder = tokio::runtime::Builder::new_multi_thread();
     builder.enable_all().thread_name("bsproxy-net");
-    if let Some(workers) = settings.workers {
+    if let Some(workers) = config.workers {
         builder.worker_threads(workers);
     }
     let runtime = match builder.build() {
@@ -51,7 +51,7 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    match runtime.block_on(serve(args, settings)) {
+    match runtime.block_on(serve(invocation, config)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             // Once: on stderr, which is also the log unless a file is.
@@ -64,21 +64,23 @@ fn main() -> ExitCode {
     }
 }
 
-async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
-    if settings.sim {
+async fn serve(invocation: Invocation, config: Config) -> Result<(), String> {
+    let devices = if config.sim {
         let trace = logging::frames_enabled();
-        let robot = SimRobot::start_with(trace, settings.sim_timing)
+        let robot = SimRobot::start_with(trace, config.sim_timing())
             .map_err(|e| format!("cannot start the simulated robot: {e}"))?;
         for (name, path) in robot.tty_paths() {
             if let Some(path) = path {
                 tracing::debug!("simulated {name} is {}", path.display());
             }
         }
-        settings.config.devices = DeviceSource::Sim(Arc::new(robot));
-    }
-    if args.check {
-        let report = bsproxy_server::check::run(&settings.config).await;
-        if args.json {
+        DeviceSource::Sim(Arc::new(robot))
+    } else {
+        DeviceSource::Linux
+    };
+    if invocation.check {
+        let report = bsproxy_server::check::run(&config, &devices).await;
+        if invocation.json {
             println!("{}", report.to_json());
         } else {
             print!("{report}");
@@ -87,22 +89,22 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
     }
     let mut listeners: Vec<Listener> = Vec::new();
     let mut bound: Vec<SocketAddr> = Vec::new();
-    for addr in &settings.listen {
+    for addr in &config.listen {
         let listener = TcpListener::bind(addr)
             .await
             .map_err(|e| format!("cannot listen on {addr}: {e}"))?;
         bound.push(listener.local_addr().unwrap_or(*addr));
         listeners.push(Listener::Plain(listener));
     }
-    let tls_bound = bind_tls(&settings, &mut listeners).await?;
+    let tls_bound = bind_tls(&config, &mut listeners).await?;
     let shutdown = CancellationToken::new();
-    let metrics = match settings.metrics_listen {
+    let metrics = match config.metrics_listen {
         Some(addr) => {
             let listener = TcpListener::bind(addr)
                 .await
                 .map_err(|e| format!("cannot serve metrics on {addr}: {e}"))?;
             let bound = listener.local_addr().unwrap_or(addr);
-            tokio::spawn(bsproxy_server::metrics_http::serve(
+            tokio::spawn(bsproxy_server::observe::metrics_http::serve(
                 listener,
                 shutdown.clone(),
             ));
@@ -110,76 +112,79 @@ async fn serve(args: Args, mut settings: Settings) -> Result<(), String> {
         }
         None => String::new(),
     };
-    let addrs: Vec<String> = bound.iter().map(ToString::to_string).collect();
-    let local_only = bound.iter().all(|a| a.ip().is_loopback());
+    let shared = Arc::new(Shared::new(config.clone(), devices));
+    shared.run_failsafes_at_start().await;
+    tracing::info!("{}", banner(&config, &bound, &tls_bound, &metrics));
+    if let Err(e) = notify::ready() {
+        tracing::warn!("cannot notify systemd: {e}");
+    }
+    if let Some(interval) = notify::watchdog_interval() {
+        tokio::spawn(watchdog(Arc::clone(&shared), interval));
+    }
+    let (reloads, reloaded) = mpsc::channel(1);
+    tokio::spawn(signals(invocation, reloads, shutdown.clone()));
+    tokio::spawn(report_dropped_lines());
+    tokio::spawn(audit::flush_every_second());
+    run_with_reloads(listeners, shared, shutdown, Some(reloaded))
+        .await
+        .map_err(|e| e.to_string())?;
+    audit::flush(true);
+    tracing::info!("stopped");
+    Ok(())
+}
+
+/// The line that says where the daemon listens and who controls.
+fn banner(config: &Config, bound: &[SocketAddr], tls: &[SocketAddr], metrics: &str) -> String {
+    let list = |addrs: &[SocketAddr]| {
+        addrs
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let port = bound.first().map_or(DEFAULT_PORT, SocketAddr::port);
-    let hint = if local_only {
+    let hint = if bound.iter().all(|a| a.ip().is_loopback()) {
         format!("; local clients only (use --listen 0.0.0.0:{port} to accept remote clients)")
     } else {
-        let nets: Vec<String> = settings
-            .config
+        let nets: Vec<String> = config
             .control_from
             .nets()
             .iter()
             .map(ToString::to_string)
             .collect();
         match nets.as_slice() {
-            [] => "; every client observes (no --control-from)".to_string(),
+            [] => "; every client observes (no control-from)".to_string(),
             nets => format!(
-                "; clients from {} control, others observe (--control-from)",
+                "; clients from {} control, others observe (control-from)",
                 nets.join(", ")
             ),
         }
     };
-    let what = if settings.sim {
-        " (simulated robot)"
-    } else {
-        ""
-    };
-    let tls = if tls_bound.is_empty() {
+    let what = if config.sim { " (simulated robot)" } else { "" };
+    let tls = if tls.is_empty() {
         String::new()
     } else {
-        let tls: Vec<String> = tls_bound.iter().map(ToString::to_string).collect();
-        format!("; TLS on {}", tls.join(", "))
+        format!("; TLS on {}", list(tls))
     };
-    tracing::info!(
+    format!(
         "{} listening on {}{what}{tls}{metrics}{hint}",
         bsproxy_server::version::version_text(),
-        addrs.join(", ")
-    );
-    if let Err(e) = notify::ready() {
-        tracing::warn!("cannot notify systemd: {e}");
-    }
-    let (reloads, reloaded) = mpsc::channel(1);
-    let at_start = AtStart {
-        listen: settings.listen.clone(),
-        tls: settings.tls.clone(),
-        metrics_listen: settings.metrics_listen,
-        log_file: settings.log_file.clone(),
-        workers: settings.workers,
-        max_clients: settings.config.max_clients,
-    };
-    tokio::spawn(signals(args, at_start, reloads, shutdown.clone()));
-    tokio::spawn(report_dropped_lines());
-    run_with_reloads(listeners, settings.config, shutdown, Some(reloaded))
-        .await
-        .map_err(|e| e.to_string())?;
-    tracing::info!("stopped");
-    Ok(())
+        list(bound)
+    )
 }
 
 /// Binds the TLS listeners, with the server's certificate and the clients' CA loaded once.
 #[cfg(feature = "tls")]
 async fn bind_tls(
-    settings: &Settings,
+    config: &Config,
     listeners: &mut Vec<Listener>,
 ) -> Result<Vec<SocketAddr>, String> {
-    let Some((addrs, files)) = &settings.tls else {
+    let Some(files) = config.tls_files().map_err(|e| e.to_string())? else {
         return Ok(Vec::new());
     };
-    let acceptor = bsproxy_server::tls::acceptor(files).map_err(|e| e.to_string())?;
+    let acceptor = bsproxy_server::admission::tls::acceptor(&files).map_err(|e| e.to_string())?;
     let mut bound = Vec::new();
-    for addr in addrs {
+    for addr in &config.tls_listen {
         let listener = TcpListener::bind(addr)
             .await
             .map_err(|e| format!("cannot listen (TLS) on {addr}: {e}"))?;
@@ -191,27 +196,42 @@ async fn bind_tls(
 
 /// Without the `tls` feature, a TLS listener asked for is an error, not a silent omission.
 #[cfg(not(feature = "tls"))]
-async fn bind_tls(settings: &Settings, _: &mut Vec<Listener>) -> Result<Vec<SocketAddr>, String> {
-    match &settings.tls {
-        None => Ok(Vec::new()),
-        Some(_) => Err(
-            "tls-listen is set, but this bsproxy was built without TLS: build it with \
-             `cargo build --release -p bsproxy-server --features tls`"
-                .into(),
-        ),
+async fn bind_tls(config: &Config, _: &mut Vec<Listener>) -> Result<Vec<SocketAddr>, String> {
+    if config.tls_listen.is_empty() {
+        return Ok(Vec::new());
+    }
+    Err(
+        "tls-listen is set, but this bsproxy was built without TLS: build it with \
+         `cargo build --release -p bsproxy-server --features tls`"
+            .into(),
+    )
+}
+
+/// Tells systemd the daemon is alive each half interval, as long as every device thread
+/// answers: a thread stuck in a device stops the pings, systemd kills and restarts the
+/// daemon, and its start runs the failsafes.
+async fn watchdog(shared: Arc<Shared>, interval: Duration) {
+    let mut tick = tokio::time::interval(interval / 2);
+    loop {
+        tick.tick().await;
+        if shared.registry.all_answer(interval / 4).await {
+            if let Err(e) = notify::watchdog() {
+                tracing::warn!("cannot notify systemd's watchdog: {e}");
+            }
+        }
     }
 }
 
 /// Once a second, the count of log lines the budget dropped: the log says when it is not whole.
 async fn report_dropped_lines() {
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+    let mut tick = tokio::time::interval(Duration::from_secs(1));
     loop {
         tick.tick().await;
         let dropped = log_budget::take_dropped();
-        bsproxy_server::metrics::get().log_dropped(dropped);
+        bsproxy_server::observe::metrics::get().log_dropped(dropped);
         if dropped > 0 {
             tracing::warn!(
-                target: logging::AUDIT_TARGET,
+                target: audit::AUDIT_TARGET,
                 "{dropped} log lines dropped in the last second (--log-rate {})",
                 log_budget::rate()
             );
@@ -222,8 +242,7 @@ async fn report_dropped_lines() {
 /// Serves the signals until one stops the daemon. A reload that fails to parse keeps the
 /// settings in force: a typo in the file must not take the robot off the network.
 async fn signals(
-    args: Args,
-    at_start: AtStart,
+    invocation: Invocation,
     reloads: mpsc::Sender<Config>,
     shutdown: CancellationToken,
 ) {
@@ -249,7 +268,7 @@ async fn signals(
                 tracing::info!("SIGINT: shutting down");
                 break;
             }
-            _ = hup.recv() => reload(&args, &at_start, &reloads).await,
+            _ = hup.recv() => reload(&invocation, &reloads).await,
             _ = usr1.recv() => tracing::info!("SIGUSR1 ignored (SIGHUP reloads, SIGTERM stops)"),
             _ = usr2.recv() => tracing::info!("SIGUSR2 ignored (SIGHUP reloads, SIGTERM stops)"),
             _ = quit.recv() => tracing::info!("SIGQUIT ignored (SIGHUP reloads, SIGTERM stops)"),
@@ -259,45 +278,13 @@ async fn signals(
     shutdown.cancel();
 }
 
-/// The settings that a running daemon cannot change: sockets, threads and the log sink.
-struct AtStart {
-    listen: Vec<SocketAddr>,
-    tls: Option<(Vec<SocketAddr>, TlsFiles)>,
-    metrics_listen: Option<SocketAddr>,
-    log_file: Option<PathBuf>,
-    workers: Option<usize>,
-    max_clients: usize,
-}
-
-impl AtStart {
-    fn unchangeable(&self, new: &Settings) -> Vec<&'static str> {
-        let checks = [
-            ("listen", self.listen == new.listen),
-            ("tls-listen and its files", self.tls == new.tls),
-            ("metrics-listen", self.metrics_listen == new.metrics_listen),
-            ("log-file", self.log_file == new.log_file),
-            ("workers", self.workers == new.workers),
-            ("max-clients", self.max_clients == new.config.max_clients),
-        ];
-        checks
-            .into_iter()
-            .filter(|(_, same)| !same)
-            .map(|(name, _)| name)
-            .collect()
-    }
-}
-
-async fn reload(args: &Args, at_start: &AtStart, reloads: &mpsc::Sender<Config>) {
+async fn reload(invocation: &Invocation, reloads: &mpsc::Sender<Config>) {
     tracing::info!("SIGHUP: reloading the settings");
-    match Settings::resolve(args.clone()) {
-        Ok(settings) => {
-            let fixed = at_start.unchangeable(&settings);
-            if !fixed.is_empty() {
-                tracing::warn!("{} change only at a restart", fixed.join(", "));
-            }
-            logging::set_level(settings.log_level);
-            log_budget::set_rate(settings.log_rate);
-            if reloads.send(settings.config).await.is_err() {
+    match invocation.resolve() {
+        Ok(config) => {
+            logging::set_level(config.log_level.0);
+            log_budget::set_rate(config.log_rate);
+            if reloads.send(config).await.is_err() {
                 tracing::warn!("the server is stopping; reload dropped");
             }
         }

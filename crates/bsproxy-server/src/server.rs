@@ -1,8 +1,8 @@
-//! The server: [`run`] takes bound listeners, a configuration and a shutdown token, accepts on
-//! every listener and hands each connection to the [`Door`](crate::door), which runs one task
-//! per connection admitted. On shutdown it
-//! stops accepting, lets each connection finish the request it is serving, then closes every
-//! device.
+//! The server: [`run`] takes bound listeners, a configuration, the devices and a shutdown
+//! token, accepts on every listener and hands each connection to the admission part's
+//! [`Door`], which runs one task per connection admitted. On shutdown it stops accepting, lets
+//! each connection finish the request it is serving, runs the failsafes of the leases it
+//! drops, then closes every device.
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -11,9 +11,10 @@ use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
-use crate::config::Config;
-use crate::door::Door;
+use crate::admission::Door;
+use crate::devices::DeviceSource;
 use crate::session::Shared;
+use crate::settings::{Applies, Config};
 
 /// How long shutdown waits for the requests in service (well under a unit's 15 s stop timeout).
 const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
@@ -31,27 +32,35 @@ pub enum ServerError {
     NoListener,
 }
 
-/// Serves the plain protocol on `listeners` until `shutdown` is cancelled.
+/// Serves the plain protocol on `listeners`, with the devices of `devices`, until `shutdown`
+/// is cancelled.
 pub async fn run(
     listeners: Vec<TcpListener>,
     config: Config,
+    devices: DeviceSource,
     shutdown: CancellationToken,
 ) -> Result<(), ServerError> {
     let listeners = listeners.into_iter().map(Listener::from).collect();
-    run_with_reloads(listeners, config, shutdown, None).await
+    run_with_reloads(
+        listeners,
+        Arc::new(Shared::new(config, devices)),
+        shutdown,
+        None,
+    )
+    .await
 }
 
-/// [`run`], taking new settings from `reloads` (SIGHUP) for the connections that come after.
+/// [`run`] with the state the daemon made at its start (its failsafes run, say), taking new
+/// settings from `reloads` (SIGHUP) for the connections that come after.
 pub async fn run_with_reloads(
     listeners: Vec<Listener>,
-    config: Config,
+    shared: Arc<Shared>,
     shutdown: CancellationToken,
     reloads: Option<tokio::sync::mpsc::Receiver<Config>>,
 ) -> Result<(), ServerError> {
     if listeners.is_empty() {
         return Err(ServerError::NoListener);
     }
-    let shared = Arc::new(Shared::new(config));
     let tracker = TaskTracker::new();
     let door = Arc::new(Door::new(
         Arc::clone(&shared),
@@ -76,15 +85,7 @@ pub async fn run_with_reloads(
                     new = reloads.recv() => new,
                 };
                 let Some(new) = new else { return };
-                let changed = shared.reload(new);
-                if changed.is_empty() {
-                    tracing::info!("settings reloaded: nothing changed");
-                } else {
-                    tracing::info!(
-                        "settings reloaded for new connections: {}",
-                        changed.join(", ")
-                    );
-                }
+                report_reload(&shared.reload(new));
             }
         });
     }
@@ -118,6 +119,27 @@ pub async fn run_with_reloads(
         tracing::warn!("a device did not close in time (stalled); exiting anyway");
     }
     Ok(())
+}
+
+/// Says what a reload changed: for new connections, or only at a restart.
+fn report_reload(changed: &[(String, Applies)]) {
+    let keys = |applies: Applies| {
+        changed
+            .iter()
+            .filter(|(_, a)| *a == applies)
+            .map(|(k, _)| k.as_str())
+            .collect::<Vec<_>>()
+    };
+    let (now, later) = (keys(Applies::Reload), keys(Applies::Restart));
+    if now.is_empty() && later.is_empty() {
+        tracing::info!("settings reloaded: nothing changed");
+    }
+    if !now.is_empty() {
+        tracing::info!("settings reloaded for new connections: {}", now.join(", "));
+    }
+    if !later.is_empty() {
+        tracing::warn!("{} change only at a restart", later.join(", "));
+    }
 }
 
 /// A bound listener, and how its clients speak.

@@ -10,9 +10,9 @@ use std::collections::{BTreeSet, HashMap};
 use std::sync::{Arc, Mutex};
 
 use bsproxy_proto::device::i2c::BusFault;
-use bsproxy_server::device::i2c::{BusError, I2cBus, Probe};
-use bsproxy_server::device::i2c_kernel::{Errno, Funcs, I2cKernel, Msg, Smbus};
-use bsproxy_server::device::linux_i2c::LinuxBus;
+use bsproxy_server::devices::i2c::kernel::{Errno, Funcs, I2cKernel, Msg, Smbus};
+use bsproxy_server::devices::i2c::linux::LinuxBus;
+use bsproxy_server::devices::i2c::{BusError, I2cBus, Probe};
 use embedded_hal::i2c::Operation;
 
 /// `I2C_FUNC_SMBUS_EMUL` of `<linux/i2c.h>`: what i2c-core emulates over plain I2C.

@@ -9,7 +9,8 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
-use bsproxy_proto::device::ids_only::IdsOnlyType;
+use bsproxy_proto::device::ids_only;
+use bsproxy_proto::DevType;
 
 use crate::i2c::{Eeprom, SimBus, SimFoot, SimIdsOnly, SimImu};
 use crate::model::stance::Side;
@@ -39,6 +40,63 @@ pub mod addr {
     pub const COMPASS: u8 = 0x1E;
     /// The 256-byte EEPROM.
     pub const EEPROM: u8 = 0x50;
+}
+
+/// A device on the robot's bus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnBus {
+    /// A BrainPack foot, on that side.
+    Foot(Side),
+    /// The BrainPack IMU.
+    Imu,
+    /// A BrainPack hand.
+    Hand,
+    /// The BrainPack compass.
+    Compass,
+    /// The 256-byte EEPROM.
+    Eeprom,
+}
+
+impl OnBus {
+    /// The device type a client opens it as (the EEPROM is reached through a generic bus).
+    pub fn dev_type(self) -> DevType {
+        match self {
+            OnBus::Foot(_) => DevType::Foot,
+            OnBus::Imu => DevType::Imu,
+            OnBus::Hand => DevType::Hand,
+            OnBus::Compass => DevType::Compass,
+            OnBus::Eeprom => DevType::GenericI2c,
+        }
+    }
+}
+
+/// The robot's bus, address by address (SPEC §9): what a scan finds and what each device is.
+pub const I2C_DEVICES: [(u8, OnBus); 7] = [
+    (addr::LEFT_FOOT, OnBus::Foot(Side::Left)),
+    (addr::RIGHT_FOOT, OnBus::Foot(Side::Right)),
+    (addr::IMU, OnBus::Imu),
+    (addr::LEFT_HAND, OnBus::Hand),
+    (addr::RIGHT_HAND, OnBus::Hand),
+    (addr::COMPASS, OnBus::Compass),
+    (addr::EEPROM, OnBus::Eeprom),
+];
+
+/// The addresses a scan of the robot's bus finds, ascending.
+pub fn scan_list() -> Vec<u8> {
+    let mut found: Vec<u8> = I2C_DEVICES.iter().map(|(a, _)| *a).collect();
+    found.sort_unstable();
+    found
+}
+
+/// The addresses where a device of type `dev` sits on the robot's bus, ascending.
+pub fn addresses_of(dev: DevType) -> Vec<u8> {
+    let mut found: Vec<u8> = I2C_DEVICES
+        .iter()
+        .filter(|(_, d)| d.dev_type() == dev)
+        .map(|(a, _)| *a)
+        .collect();
+    found.sort_unstable();
+    found
 }
 
 struct Tty {
@@ -75,13 +133,15 @@ pub fn brainpack_bus(epoch: Instant) -> SimBus {
 /// The bus with the BrainPack of SPEC §9 attached, with the given timing.
 pub fn brainpack_bus_with(epoch: Instant, timing: SimTiming) -> SimBus {
     let bus = SimBus::with_timing(timing);
-    bus.attach(addr::LEFT_FOOT, SimFoot::new(Side::Left, epoch));
-    bus.attach(addr::RIGHT_FOOT, SimFoot::new(Side::Right, epoch));
-    bus.attach(addr::IMU, SimImu::new(epoch));
-    bus.attach(addr::LEFT_HAND, SimIdsOnly::new(IdsOnlyType::Hand));
-    bus.attach(addr::RIGHT_HAND, SimIdsOnly::new(IdsOnlyType::Hand));
-    bus.attach(addr::COMPASS, SimIdsOnly::new(IdsOnlyType::Compass));
-    bus.attach(addr::EEPROM, Eeprom::default());
+    for (at, device) in I2C_DEVICES {
+        match device {
+            OnBus::Foot(side) => bus.attach(at, SimFoot::new(side, epoch)),
+            OnBus::Imu => bus.attach(at, SimImu::new(epoch)),
+            OnBus::Hand => bus.attach(at, SimIdsOnly::new(ids_only::HAND_ID)),
+            OnBus::Compass => bus.attach(at, SimIdsOnly::new(ids_only::COMPASS_ID)),
+            OnBus::Eeprom => bus.attach(at, Eeprom::default()),
+        }
+    }
     bus
 }
 

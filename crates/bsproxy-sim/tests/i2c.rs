@@ -4,15 +4,13 @@
 
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::device::brainpack::BrainpackType;
+use bsproxy_proto::device::brainpack;
 use bsproxy_proto::device::foot::FootReply;
-use bsproxy_proto::device::i2c::OnI2c;
-use bsproxy_proto::device::ids_only::IdsOnlyType;
 use bsproxy_proto::device::imu::ImuReply;
 use bsproxy_proto::device::I2cCommand;
 use bsproxy_proto::{CommandReply, FootCmd, IdsOnlyCmd, ImuCmd};
 use bsproxy_sim::model::stance::{self, Side};
-use bsproxy_sim::robot::{addr, brainpack_bus};
+use bsproxy_sim::robot::{self, addr, brainpack_bus};
 use bsproxy_sim::{Fault, FaultTarget, SimBus};
 use embedded_hal::i2c::{Error, ErrorKind, I2c, NoAcknowledgeSource};
 
@@ -49,40 +47,26 @@ fn imu(bus: &mut SimBus, cmd: ImuCmd) -> [u8; 3] {
 #[test]
 fn every_brainpack_device_reports_its_id() {
     let mut bus = bus();
-    let hand = I2cCommand::IdsOnly(IdsOnlyCmd {
-        of: IdsOnlyType::Hand,
-    });
-    let compass = I2cCommand::IdsOnly(IdsOnlyCmd {
-        of: IdsOnlyType::Compass,
-    });
-    for (at, cmd, kind) in [
-        (
-            addr::LEFT_FOOT,
-            I2cCommand::Foot(FootCmd::GetIds),
-            BrainpackType::Foot,
-        ),
-        (
-            addr::RIGHT_FOOT,
-            I2cCommand::Foot(FootCmd::GetIds),
-            BrainpackType::Foot,
-        ),
-        (
-            addr::IMU,
-            I2cCommand::Imu(ImuCmd::GetIds),
-            BrainpackType::Imu,
-        ),
-        (addr::LEFT_HAND, hand, BrainpackType::Hand),
-        (addr::RIGHT_HAND, hand, BrainpackType::Hand),
-        (addr::COMPASS, compass, BrainpackType::Compass),
-    ] {
-        let ids = match command(&mut bus, at, cmd) {
-            CommandReply::Foot(FootReply::Ids(ids))
-            | CommandReply::Imu(ImuReply::Ids(ids))
-            | CommandReply::IdsOnly(ids) => ids,
-            other => panic!("{other:?}"),
+    let mut asked = 0;
+    for (at, device) in robot::I2C_DEVICES {
+        let Some(expected) = device.dev_type().brainpack_id() else {
+            continue;
         };
-        assert_eq!(ids.dev_id, kind.device_id());
+        let ex = brainpack::ids_exchange();
+        let mut reply = vec![0u8; ex.read_len];
+        bus.write_read(at, ex.write(), &mut reply).unwrap();
+        let ids = brainpack::parse_any_ids(&reply).unwrap();
+        assert_eq!(ids.dev_id, expected, "{device:?} at 0x{at:02x}");
+        asked += 1;
     }
+    assert_eq!(asked, 6, "both feet, the IMU, both hands and the compass");
+    // Each type's own get ids accepts its id.
+    let hand = command(
+        &mut bus,
+        addr::LEFT_HAND,
+        I2cCommand::Hand(IdsOnlyCmd::GetIds),
+    );
+    assert!(matches!(hand, CommandReply::Hand(_)), "{hand:?}");
 }
 
 #[test]
@@ -194,7 +178,7 @@ fn zero_length_write_probes() {
     let found: Vec<u8> = (0x08..=0x77u8)
         .filter(|&a| bus.write(a, &[]).is_ok())
         .collect();
-    assert_eq!(found, vec![0x10, 0x11, 0x1e, 0x20, 0x21, 0x50, 0x71]);
+    assert_eq!(found, robot::scan_list());
 }
 
 #[test]
@@ -322,9 +306,9 @@ fn fault_corrupt_next_reply_hits_once() {
     );
     let mut ids = [0u8; 3];
     bus.write_read(addr::LEFT_FOOT, b"i", &mut ids).unwrap();
-    assert!(FootCmd::GetIds.parse(&ids).is_err());
+    assert!(I2cCommand::Foot(FootCmd::GetIds).parse(&ids).is_err());
     bus.write_read(addr::LEFT_FOOT, b"i", &mut ids).unwrap();
-    assert!(FootCmd::GetIds.parse(&ids).is_ok());
+    assert!(I2cCommand::Foot(FootCmd::GetIds).parse(&ids).is_ok());
 }
 
 #[test]

@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use bsproxy_client::{Client, Error};
+use bsproxy_client::{Client, Error, ProtocolError};
 use bsproxy_proto::LogLevel;
 use serde_json::json;
 
@@ -68,9 +68,9 @@ pub async fn ping(
         let echo = client.loopback(&payload).await?;
         times.push(start.elapsed());
         if echo != payload {
-            return Err(Error::Protocol(
+            return Err(Error::Protocol(ProtocolError::Order(
                 "loopback echo differs from what was sent".into(),
-            ));
+            )));
         }
     }
     times.sort_unstable();

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-use bsproxy_client::Error;
+use bsproxy_client::{Error, ProtocolError};
 use serde_json::json;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
@@ -51,36 +51,36 @@ pub fn parse(page: &str) -> Vec<Sample> {
 }
 
 async fn fetch(addr: &str, timeout: Duration) -> Result<String, Error> {
-    let unreachable = |reason: String| Error::Connect {
+    let unreachable = |kind: std::io::ErrorKind, reason: String| Error::Connect {
         addr: addr.to_string(),
+        kind,
         reason,
     };
+    let broke = |e: std::io::Error| unreachable(e.kind(), e.to_string());
     let get = async {
-        let mut stream = tokio::net::TcpStream::connect(addr)
-            .await
-            .map_err(|e| unreachable(e.to_string()))?;
+        let mut stream = tokio::net::TcpStream::connect(addr).await.map_err(broke)?;
         let request = format!("GET /metrics HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n");
-        stream
-            .write_all(request.as_bytes())
-            .await
-            .map_err(|e| unreachable(e.to_string()))?;
+        stream.write_all(request.as_bytes()).await.map_err(broke)?;
         let mut page = Vec::new();
         (&mut stream)
             .take(MAX_PAGE as u64)
             .read_to_end(&mut page)
             .await
-            .map_err(|e| unreachable(e.to_string()))?;
+            .map_err(broke)?;
         Ok::<_, Error>(String::from_utf8_lossy(&page).into_owned())
     };
-    let response = tokio::time::timeout(timeout, get)
-        .await
-        .map_err(|_| unreachable(format!("no answer within {} ms", timeout.as_millis())))??;
+    let response = tokio::time::timeout(timeout, get).await.map_err(|_| {
+        unreachable(
+            std::io::ErrorKind::TimedOut,
+            format!("no answer within {} ms", timeout.as_millis()),
+        )
+    })??;
     let (head, body) = response
         .split_once("\r\n\r\n")
-        .ok_or_else(|| Error::Protocol(format!("{addr} did not answer in HTTP")))?;
+        .ok_or_else(|| ProtocolError::Order(format!("{addr} did not answer in HTTP")))?;
     if !head.starts_with("HTTP/1.1 200") {
         let status = head.lines().next().unwrap_or_default();
-        return Err(Error::Protocol(format!("{addr}/metrics answered {status}")));
+        return Err(ProtocolError::Order(format!("{addr}/metrics answered {status}")).into());
     }
     Ok(body.to_string())
 }

@@ -30,9 +30,10 @@ impl Daemon {
             .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
             .unwrap();
         let addr = listener.local_addr().unwrap();
-        let mut config = Config::new(DeviceSource::Sim(Arc::clone(&robot)));
+        let mut config = Config::default();
         adjust(&mut config);
-        let task = runtime.spawn(serve(listener, config, shutdown.clone()));
+        let devices = DeviceSource::Sim(Arc::clone(&robot));
+        let task = runtime.spawn(serve(listener, config, devices, shutdown.clone()));
         Daemon {
             addr,
             shutdown,
@@ -56,16 +57,23 @@ impl Daemon {
             .runtime
             .block_on(tokio::net::TcpListener::bind(self.addr))
             .unwrap();
-        let config = Config::new(DeviceSource::Sim(Arc::clone(&self.robot)));
-        self.task = Some(
-            self.runtime
-                .spawn(serve(listener, config, self.shutdown.clone())),
-        );
+        let devices = DeviceSource::Sim(Arc::clone(&self.robot));
+        self.task = Some(self.runtime.spawn(serve(
+            listener,
+            Config::default(),
+            devices,
+            self.shutdown.clone(),
+        )));
     }
 }
 
-async fn serve(listener: tokio::net::TcpListener, config: Config, shutdown: CancellationToken) {
-    let _ = run(vec![listener], config, shutdown).await;
+async fn serve(
+    listener: tokio::net::TcpListener,
+    config: Config,
+    devices: DeviceSource,
+    shutdown: CancellationToken,
+) {
+    let _ = run(vec![listener], config, devices, shutdown).await;
 }
 
 impl Drop for Daemon {

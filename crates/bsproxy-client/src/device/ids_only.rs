@@ -1,6 +1,6 @@
 //! The BrainPack hand and compass: their command set was never defined beyond ids.
 
-use bsproxy_proto::device::ids_only::{IdsOnlyCmd, IdsOnlyType};
+use bsproxy_proto::device::ids_only::IdsOnlyCmd;
 use bsproxy_proto::{DevType, DeviceCommand, DeviceIds};
 
 use super::DeviceHandle;
@@ -9,7 +9,7 @@ use crate::error::Error;
 
 /// Generates the handle of an ids-only type.
 macro_rules! ids_only {
-    ($(#[$doc:meta])* $name:ident, $dev:ident, $of:ident) => {
+    ($(#[$doc:meta])* $name:ident, $dev:ident) => {
         $(#[$doc])*
         #[derive(Debug)]
         pub struct $name(DeviceHandle);
@@ -24,7 +24,7 @@ macro_rules! ids_only {
 
             /// Device id and firmware version.
             pub async fn ids(&self) -> Result<DeviceIds, Error> {
-                let command = DeviceCommand::IdsOnly(IdsOnlyCmd { of: IdsOnlyType::$of });
+                let command = DeviceCommand::$dev(IdsOnlyCmd::GetIds);
                 self.0.command(command, DeviceIds::from_body).await
             }
 
@@ -48,9 +48,9 @@ macro_rules! ids_only {
 
 ids_only!(
     /// A BrainPack hand (ids only).
-    Hand, Hand, Hand
+    Hand, Hand
 );
 ids_only!(
     /// A BrainPack compass (ids only).
-    Compass, Compass, Compass
+    Compass, Compass
 );

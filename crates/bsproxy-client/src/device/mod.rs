@@ -23,7 +23,7 @@ use bsproxy_proto::{
 
 use crate::client::Client;
 use crate::connection::Slot;
-use crate::error::Error;
+use crate::error::{Error, ProtocolError};
 
 /// An open handle: the shared part of every typed handle.
 #[derive(Debug)]
@@ -62,11 +62,14 @@ impl DeviceHandle {
             name,
         };
         let answer = client.exchange(request, None).await?;
-        let handle = handle_from_body(answer.raw.pass_body()?)
-            .map_err(|e| Error::Protocol(format!("open response: {e}")))?;
+        let handle =
+            handle_from_body(answer.raw.pass_body()?).map_err(|source| ProtocolError::Body {
+                msg: bsproxy_proto::MsgId::DevOpen,
+                source,
+            })?;
         let slot = answer
             .slot
-            .ok_or_else(|| Error::Protocol("an open passed without a handle".into()))?;
+            .ok_or_else(|| ProtocolError::Order("an open passed without a handle".into()))?;
         Ok(DeviceHandle {
             client: client.clone(),
             slot,

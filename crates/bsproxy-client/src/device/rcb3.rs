@@ -106,9 +106,7 @@ impl Rcb3 {
             ServoId::new(servo).map_err(invalid)?,
             ServoPos::new(pos).map_err(invalid)?,
         );
-        self.limits
-            .check(servo, pos)
-            .map_err(|e| Error::Invalid(e.to_string()))?;
+        self.limits.check(servo, pos).map_err(Error::outside)?;
         self.done(Rcb3Cmd::MoveServo {
             servo,
             pos,

@@ -1,76 +1,19 @@
-//! What every BrainPack device shares (SPEC §7.4, decided by this project): the type table with
-//! its device ids, the get-ids command both ways, and the firmware's errors. Each command is
-//! one combined transaction: write `[cmd_id, params…]`, then read the reply.
+//! What every BrainPack device shares (SPEC §7.4, decided by this project): the get-ids command
+//! both ways, checked against the device id each type's line of the `devices!` list gives, and
+//! the firmware's errors. Each command is one combined transaction: write `[cmd_id, params…]`,
+//! then read the reply.
 
 use bytes::BufMut;
 
 use crate::cursor::Cursor;
 use crate::device::i2c::I2cExchange;
+use crate::device::DevType;
 use crate::error::DecodeError;
-use crate::ids::DevType;
 
 /// Bytes of an ids reply: `dev_id` u16 then `version` u8.
 pub const IDS_LEN: usize = 3;
 /// The command byte of get ids, the same on every BrainPack type.
 pub const GET_IDS: u8 = b'i';
-
-/// The BrainPack types: the I2C device types that sit at an address given at open.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum BrainpackType {
-    /// A foot-pressure sensor.
-    Foot,
-    /// An accelerometer.
-    Imu,
-    /// A hand (ids only).
-    Hand,
-    /// A compass (ids only).
-    Compass,
-}
-
-impl BrainpackType {
-    /// The BrainPack type of a device type, if it is one.
-    pub fn of(dev: DevType) -> Option<BrainpackType> {
-        match dev {
-            DevType::Foot => Some(BrainpackType::Foot),
-            DevType::Imu => Some(BrainpackType::Imu),
-            DevType::Hand => Some(BrainpackType::Hand),
-            DevType::Compass => Some(BrainpackType::Compass),
-            DevType::GenericI2c | DevType::GenericSerial | DevType::Rcb3 => None,
-        }
-    }
-
-    /// The device type.
-    pub fn dev_type(self) -> DevType {
-        match self {
-            BrainpackType::Foot => DevType::Foot,
-            BrainpackType::Imu => DevType::Imu,
-            BrainpackType::Hand => DevType::Hand,
-            BrainpackType::Compass => DevType::Compass,
-        }
-    }
-
-    /// The type whose firmware reports `id`, if any.
-    pub fn from_device_id(id: u16) -> Option<BrainpackType> {
-        [
-            BrainpackType::Foot,
-            BrainpackType::Imu,
-            BrainpackType::Hand,
-            BrainpackType::Compass,
-        ]
-        .into_iter()
-        .find(|t| t.device_id() == id)
-    }
-
-    /// The device id its firmware reports.
-    pub fn device_id(self) -> u16 {
-        match self {
-            BrainpackType::Foot => 0x4246,
-            BrainpackType::Imu => 0x4249,
-            BrainpackType::Hand => 0x4248,
-            BrainpackType::Compass => 0x4243,
-        }
-    }
-}
 
 /// A device's id and firmware version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -115,10 +58,10 @@ pub enum BrainpackError {
         got: usize,
     },
     /// The device is not the type the handle was opened as.
-    #[error("device reports id 0x{got:04x}, expected 0x{expected:04x} ({kind:?}): wrong device type at this address or a corrupt reply")]
+    #[error("device reports id 0x{got:04x}, expected 0x{expected:04x} (a {dev}): wrong device type at this address or a corrupt reply")]
     WrongDeviceId {
         /// The type the handle was opened as.
-        kind: BrainpackType,
+        dev: DevType,
         /// Its id.
         expected: u16,
         /// The id received.
@@ -167,22 +110,22 @@ pub fn parse_any_ids(bytes: &[u8]) -> Result<DeviceIds, BrainpackError> {
     })
 }
 
-/// Host side: an ids reply from a device that must be of type `kind`.
-pub(crate) fn parse_ids(kind: BrainpackType, bytes: &[u8]) -> Result<DeviceIds, BrainpackError> {
+/// Host side: an ids reply from a device that must be of type `dev`.
+pub(crate) fn parse_ids(dev: DevType, bytes: &[u8]) -> Result<DeviceIds, BrainpackError> {
     let ids = parse_any_ids(bytes)?;
-    if ids.dev_id != kind.device_id() {
-        return Err(BrainpackError::WrongDeviceId {
-            kind,
-            expected: kind.device_id(),
+    match dev.brainpack_id() {
+        Some(expected) if expected == ids.dev_id => Ok(ids),
+        expected => Err(BrainpackError::WrongDeviceId {
+            dev,
+            expected: expected.unwrap_or_default(),
             got: ids.dev_id,
-        });
+        }),
     }
-    Ok(ids)
 }
 
-/// Device side: the bytes of an ids reply.
-pub fn encode_ids(kind: BrainpackType, version: u8) -> [u8; IDS_LEN] {
-    let [hi, lo] = kind.device_id().to_be_bytes();
+/// Device side: the bytes of an ids reply from a device whose firmware reports `dev_id`.
+pub fn encode_ids(dev_id: u16, version: u8) -> [u8; IDS_LEN] {
+    let [hi, lo] = dev_id.to_be_bytes();
     [hi, lo, version]
 }
 

@@ -5,13 +5,14 @@
 use bytes::BufMut;
 
 use crate::cursor::{u16_array, Cursor};
-use crate::device::brainpack::{self, BrainpackError, BrainpackType, DeviceIds};
+use crate::device::brainpack::{self, BrainpackError, DeviceIds};
 use crate::device::i2c::{I2cExchange, OnI2c};
-use crate::device::{Commands, Effect, FirmwareError};
+use crate::device::{Commands, DevType, Effect, FirmwareError};
 use crate::error::DecodeError;
-use crate::ids::DevType;
 use crate::wire::wire_enum;
 
+/// The device id a foot's firmware reports ("BF").
+pub const DEVICE_ID: u16 = 0x4246;
 /// Number of pressure sensors.
 pub const SENSORS: usize = 8;
 /// Bytes of a readings reply on the bus: 8 × big-endian u16.
@@ -111,9 +112,9 @@ impl OnI2c for FootCmd {
         }
     }
 
-    fn parse(&self, read: &[u8]) -> Result<FootReply, FirmwareError> {
+    fn parse(&self, dev: DevType, read: &[u8]) -> Result<FootReply, FirmwareError> {
         Ok(match self {
-            FootCmd::GetIds => FootReply::Ids(brainpack::parse_ids(BrainpackType::Foot, read)?),
+            FootCmd::GetIds => FootReply::Ids(brainpack::parse_ids(dev, read)?),
             FootCmd::Calibrate => {
                 brainpack::exact::<0>(read)?;
                 FootReply::Done

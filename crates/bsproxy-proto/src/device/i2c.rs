@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use crate::device::FirmwareError;
+use crate::device::{DevType, FirmwareError};
 
 /// The longest write of a device command's exchange.
 pub const MAX_EXCHANGE_WRITE: usize = 4;
@@ -40,14 +40,25 @@ impl I2cExchange {
     }
 }
 
+/// How a handle of an I2C type reaches its device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum I2cAt {
+    /// The whole bus: each raw request names its address (the generic type).
+    Bus,
+    /// One BrainPack device at the address given at open, whose firmware reports this device
+    /// id: opening the handle asks the device for it, so a missing or different device is
+    /// refused at open.
+    Brainpack(u16),
+}
+
 /// A device command that runs as one I2C exchange at the handle's address (host side).
 pub trait OnI2c {
     /// What a pass carries.
     type Reply;
     /// The transaction that carries the command.
     fn exchange(&self) -> I2cExchange;
-    /// Parses what the device sent back.
-    fn parse(&self, read: &[u8]) -> Result<Self::Reply, FirmwareError>;
+    /// Parses what a device of type `dev` sent back.
+    fn parse(&self, dev: DevType, read: &[u8]) -> Result<Self::Reply, FirmwareError>;
 }
 
 /// What a bus reports when a transfer fails, kept apart to the wire (embedded-hal's

@@ -1,48 +1,31 @@
 //! The BrainPack hand and compass (SPEC §7.3): no command set was ever defined, so they answer
-//! get ids and nothing else. Their one command, reply, DevCmd codec and firmware exchange.
+//! get ids and nothing else. Their one command, its DevCmd codec and firmware exchange, and
+//! their device ids.
 
 use bytes::BufMut;
 
 use crate::cursor::Cursor;
-use crate::device::brainpack::{self, BrainpackError, BrainpackType, DeviceIds, GET_IDS};
+use crate::device::brainpack::{self, BrainpackError, DeviceIds, GET_IDS};
 use crate::device::i2c::{I2cExchange, OnI2c};
-use crate::device::{Commands, Effect, FirmwareError};
+use crate::device::{Commands, DevType, Effect, FirmwareError};
 use crate::error::DecodeError;
-use crate::ids::{DevType, MsgId};
 
-/// Which of the two ids-only types.
+/// The device id a hand's firmware reports ("BH").
+pub const HAND_ID: u16 = 0x4248;
+/// The device id a compass's firmware reports ("BC").
+pub const COMPASS_ID: u16 = 0x4243;
+
+/// The one command of a hand or compass.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum IdsOnlyType {
-    /// A BrainPack hand.
-    Hand,
-    /// A BrainPack compass.
-    Compass,
+pub enum IdsOnlyCmd {
+    /// `'i'`: device id and firmware version.
+    GetIds,
 }
 
-impl IdsOnlyType {
-    /// The ids-only type of a device type, if it is one.
-    pub fn of(dev: DevType) -> Option<IdsOnlyType> {
-        match BrainpackType::of(dev)? {
-            BrainpackType::Hand => Some(IdsOnlyType::Hand),
-            BrainpackType::Compass => Some(IdsOnlyType::Compass),
-            BrainpackType::Foot | BrainpackType::Imu => None,
-        }
+impl std::fmt::Display for IdsOnlyCmd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("get ids")
     }
-
-    /// As a BrainPack type.
-    pub fn brainpack(self) -> BrainpackType {
-        match self {
-            IdsOnlyType::Hand => BrainpackType::Hand,
-            IdsOnlyType::Compass => BrainpackType::Compass,
-        }
-    }
-}
-
-/// The one command of a hand or compass: get ids.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct IdsOnlyCmd {
-    /// The type whose ids are asked for.
-    pub of: IdsOnlyType,
 }
 
 impl Commands for IdsOnlyCmd {
@@ -57,12 +40,8 @@ impl Commands for IdsOnlyCmd {
     }
 
     fn decode(byte: u8, _cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
-        let of = IdsOnlyType::of(dev).ok_or(DecodeError::NotSupported {
-            msg: MsgId::DevCmd,
-            dev,
-        })?;
         if byte == GET_IDS {
-            Ok(IdsOnlyCmd { of })
+            Ok(IdsOnlyCmd::GetIds)
         } else {
             Err(DecodeError::UndefinedCommandSet { dev })
         }
@@ -88,18 +67,18 @@ impl OnI2c for IdsOnlyCmd {
         brainpack::ids_exchange()
     }
 
-    fn parse(&self, read: &[u8]) -> Result<DeviceIds, FirmwareError> {
-        Ok(brainpack::parse_ids(self.of.brainpack(), read)?)
+    fn parse(&self, dev: DevType, read: &[u8]) -> Result<DeviceIds, FirmwareError> {
+        Ok(brainpack::parse_ids(dev, read)?)
     }
 }
 
 impl IdsOnlyCmd {
-    /// Device side: the command a host wrote to a device of type `of`.
-    pub fn from_written(of: IdsOnlyType, written: &[u8]) -> Result<IdsOnlyCmd, BrainpackError> {
+    /// Device side: the command a host wrote.
+    pub fn from_written(written: &[u8]) -> Result<IdsOnlyCmd, BrainpackError> {
         let (byte, params) = brainpack::split_written(written)?;
         if byte != GET_IDS {
             return Err(BrainpackError::UnknownCommand(byte));
         }
-        brainpack::no_params(IdsOnlyCmd { of }, byte, params)
+        brainpack::no_params(IdsOnlyCmd::GetIds, byte, params)
     }
 }

@@ -5,14 +5,15 @@
 use bytes::BufMut;
 
 use crate::cursor::Cursor;
-use crate::device::brainpack::{self, BrainpackError, BrainpackType, DeviceIds};
+use crate::device::brainpack::{self, BrainpackError, DeviceIds};
 use crate::device::i2c::{I2cExchange, OnI2c};
-use crate::device::{Commands, Effect, FirmwareError};
+use crate::device::{Commands, DevType, Effect, FirmwareError};
 use crate::error::DecodeError;
-use crate::ids::DevType;
 use crate::values::Orientation;
 use crate::wire::wire_enum;
 
+/// The device id an IMU's firmware reports ("BI").
+pub const DEVICE_ID: u16 = 0x4249;
 /// Number of axes.
 pub const AXES: usize = 3;
 
@@ -110,6 +111,15 @@ impl ImuCmd {
     }
 }
 
+impl std::fmt::Display for ImuCmd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.param() {
+            Some(orientation) => write!(f, "{} (orientation {orientation})", self.id().name()),
+            None => f.write_str(self.id().name()),
+        }
+    }
+}
+
 impl Commands for ImuCmd {
     type Reply = ImuReply;
 
@@ -184,9 +194,9 @@ impl OnI2c for ImuCmd {
         }
     }
 
-    fn parse(&self, read: &[u8]) -> Result<ImuReply, FirmwareError> {
+    fn parse(&self, dev: DevType, read: &[u8]) -> Result<ImuReply, FirmwareError> {
         Ok(match self {
-            ImuCmd::GetIds => ImuReply::Ids(brainpack::parse_ids(BrainpackType::Imu, read)?),
+            ImuCmd::GetIds => ImuReply::Ids(brainpack::parse_ids(dev, read)?),
             ImuCmd::SetOrientation(_) | ImuCmd::Calibrate(_) => {
                 brainpack::exact::<0>(read)?;
                 ImuReply::Done

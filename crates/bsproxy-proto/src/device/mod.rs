@@ -1,12 +1,15 @@
 //! The device types, one module each: its commands (DevCmd, SPEC §7), its replies, their DevCmd
 //! body codec, and both sides of its firmware exchange (host side for the server, device side
-//! for the simulator). The `devices!` list below registers each type's commands; everything
-//! that dispatches on a command is generated from it.
+//! for the simulator). The `devices!` list at the end is the one registration: each line is a
+//! device type with everything the type is (wire byte, name, class, how it is addressed or
+//! what line it keeps, its commands), and everything that dispatches on a type is generated
+//! from it.
 //!
 //! - [`i2c`], [`serial`]: what every type of a class shares: the shape of an exchange, the
-//!   generic types' defaults, the bus faults and their texts.
+//!   generic types' defaults, the bus faults and their texts, the rules of a line.
 //! - [`brainpack`]: what the BrainPack types share (device ids, get ids).
-//! - [`foot`], [`imu`], [`ids_only`] (hand and compass), [`rcb3`]: the types with commands.
+//! - [`foot`], [`imu`], [`ids_only`] (hand and compass), [`rcb3`]: the types with commands;
+//!   [`none`]: the command set of the generic types, which is empty.
 //! - [`servo_limits`]: how far each RCB-3 servo may be commanded.
 
 pub mod brainpack;
@@ -14,6 +17,7 @@ pub mod foot;
 pub mod i2c;
 pub mod ids_only;
 pub mod imu;
+pub mod none;
 pub mod rcb3;
 pub mod serial;
 pub mod servo_limits;
@@ -22,9 +26,10 @@ use bytes::BufMut;
 
 use crate::cursor::Cursor;
 use crate::error::DecodeError;
-use crate::ids::{DevType, MsgId};
-use i2c::{I2cExchange, OnI2c};
-use serial::{OnSerial, SerialExchange};
+use crate::ids::DevClass;
+use crate::wire::wire_enum;
+use i2c::{I2cAt, I2cExchange, OnI2c};
+use serial::{LineRule, OnSerial, SerialExchange};
 
 /// How the fail text of a device that did not answer in time begins, on both ends.
 pub const TIMEOUT_TEXT: &str = "timeout: ";
@@ -40,7 +45,7 @@ pub enum Effect {
 }
 
 /// What a device type's command enum implements: its DevCmd body codec and its reply's.
-pub(crate) trait Commands: Sized {
+pub(crate) trait Commands: Sized + std::fmt::Display {
     /// What a pass response carries.
     type Reply;
     /// The command's name in texts, e.g. "calibrate".
@@ -68,37 +73,103 @@ pub enum FirmwareError {
     Rcb3(#[from] rcb3::Rcb3Error),
 }
 
-/// Generates the command and reply enums, their codecs, and the class split the server runs
-/// them by, from one line per device type: `Variant(Command => Reply) for DevType | DevType;`.
+/// Generates, from one line per device type, the [`DevType`] wire enum, its halves by class
+/// ([`I2cType`], [`SerialType`]) with their facts (addressing, line), the command and reply
+/// enums, their codecs, and the class split the server runs them by. A line is
+/// `Variant = byte, "name", facts => CommandType;` in the section of its class, where the
+/// facts are an [`I2cAt`] or a [`LineRule`].
 macro_rules! devices {
     (
-        i2c { $( $i:ident($icmd:ty => $irep:ty) for $($idev:ident)|+ ; )+ }
-        serial { $( $s:ident($scmd:ty => $srep:ty) for $($sdev:ident)|+ ; )+ }
+        i2c { $( $(#[$imeta:meta])* $i:ident = $ib:literal, $iname:literal, $iat:expr => $icmd:ty; )+ }
+        serial { $( $(#[$smeta:meta])* $s:ident = $sb:literal, $sname:literal, $sline:expr => $scmd:ty; )+ }
     ) => {
+        wire_enum! {
+            /// A proxied device type (SPEC §5), without the `none` type, which no request may
+            /// open.
+            pub enum DevType {
+                $( $(#[$imeta])* $i = $ib => $iname, )+
+                $( $(#[$smeta])* $s = $sb => $sname, )+
+            }
+        }
+
+        /// A device type on an I2C bus.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum I2cType {
+            $( #[doc = concat!("The ", $iname, " type.")] $i, )+
+        }
+
+        /// A device type on a serial port.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum SerialType {
+            $( #[doc = concat!("The ", $sname, " type.")] $s, )+
+        }
+
+        impl DevType {
+            /// The type by its class, with the facts of its class.
+            pub fn kind(self) -> DevKind {
+                match self {
+                    $( DevType::$i => DevKind::I2c(I2cType::$i), )+
+                    $( DevType::$s => DevKind::Serial(SerialType::$s), )+
+                }
+            }
+        }
+
+        impl I2cType {
+            /// The device type.
+            pub fn dev_type(self) -> DevType {
+                match self {
+                    $( I2cType::$i => DevType::$i, )+
+                }
+            }
+
+            /// How its handles reach their device.
+            pub fn at(self) -> I2cAt {
+                match self {
+                    $( I2cType::$i => $iat, )+
+                }
+            }
+        }
+
+        impl SerialType {
+            /// The device type.
+            pub fn dev_type(self) -> DevType {
+                match self {
+                    $( SerialType::$s => DevType::$s, )+
+                }
+            }
+
+            /// The rules of its line.
+            pub fn line(self) -> LineRule {
+                match self {
+                    $( SerialType::$s => $sline, )+
+                }
+            }
+        }
+
         /// The body of a DevCmd after the handle, typed by the handle's device type.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum DeviceCommand {
-            $( #[doc = concat!("A command for a ", stringify!($($idev)or+), " handle.")] $i($icmd), )+
-            $( #[doc = concat!("A command for a ", stringify!($($sdev)or+), " handle.")] $s($scmd), )+
+            $( #[doc = concat!("A command for a ", $iname, " handle.")] $i($icmd), )+
+            $( #[doc = concat!("A command for a ", $sname, " handle.")] $s($scmd), )+
         }
 
         /// What a pass response to a device command carries.
         #[derive(Debug, Clone, PartialEq, Eq, Hash)]
         pub enum CommandReply {
-            $( #[doc = concat!("The reply of a ", stringify!($i), " command.")] $i($irep), )+
-            $( #[doc = concat!("The reply of a ", stringify!($s), " command.")] $s($srep), )+
+            $( #[doc = concat!("The reply to a ", $iname, " command.")] $i(<$icmd as OnI2c>::Reply), )+
+            $( #[doc = concat!("The reply to a ", $sname, " command.")] $s(<$scmd as OnSerial>::Reply), )+
         }
 
         /// A device command of a type on an I2C bus.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum I2cCommand {
-            $( #[doc = concat!("A ", stringify!($i), " command.")] $i($icmd), )+
+            $( #[doc = concat!("A ", $iname, " command.")] $i($icmd), )+
         }
 
         /// A device command of a type on a serial port.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum SerialCommand {
-            $( #[doc = concat!("A ", stringify!($s), " command.")] $s($scmd), )+
+            $( #[doc = concat!("A ", $sname, " command.")] $s($scmd), )+
         }
 
         /// A device command by the class of resource it runs on.
@@ -111,17 +182,6 @@ macro_rules! devices {
         }
 
         impl DeviceCommand {
-            /// Decodes the command of a handle of type `dev`.
-            pub(crate) fn decode(cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
-                let byte = cur.u8("device command id")?;
-                match dev {
-                    $( $(DevType::$idev)|+ => Ok(Self::$i(<$icmd as Commands>::decode(byte, cur, dev)?)), )+
-                    $( $(DevType::$sdev)|+ => Ok(Self::$s(<$scmd as Commands>::decode(byte, cur, dev)?)), )+
-                    #[allow(unreachable_patterns)]
-                    _ => Err(DecodeError::NotSupported { msg: MsgId::DevCmd, dev }),
-                }
-            }
-
             /// Writes the command id and its parameters.
             pub(crate) fn put(&self, out: &mut impl BufMut) {
                 match self {
@@ -136,6 +196,14 @@ macro_rules! devices {
                     $( Self::$i(cmd) => CommandReply::$i(cmd.decode_reply(cur)?), )+
                     $( Self::$s(cmd) => CommandReply::$s(cmd.decode_reply(cur)?), )+
                 })
+            }
+
+            /// The device type whose command this is.
+            pub fn dev_type(&self) -> DevType {
+                match self {
+                    $( Self::$i(_) => DevType::$i, )+
+                    $( Self::$s(_) => DevType::$s, )+
+                }
             }
 
             /// The command's name in texts, e.g. "move servo".
@@ -163,6 +231,32 @@ macro_rules! devices {
             }
         }
 
+        /// The command with its parameters, as the audit trail writes it.
+        impl std::fmt::Display for DeviceCommand {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                match self {
+                    $( Self::$i(cmd) => cmd.fmt(f), )+
+                    $( Self::$s(cmd) => cmd.fmt(f), )+
+                }
+            }
+        }
+
+        impl From<I2cCommand> for DeviceCommand {
+            fn from(cmd: I2cCommand) -> DeviceCommand {
+                match cmd {
+                    $( I2cCommand::$i(cmd) => DeviceCommand::$i(cmd), )+
+                }
+            }
+        }
+
+        impl From<SerialCommand> for DeviceCommand {
+            fn from(cmd: SerialCommand) -> DeviceCommand {
+                match cmd {
+                    $( SerialCommand::$s(cmd) => DeviceCommand::$s(cmd), )+
+                }
+            }
+        }
+
         impl CommandReply {
             /// Writes the pass body.
             pub(crate) fn put(&self, out: &mut impl BufMut) {
@@ -173,40 +267,73 @@ macro_rules! devices {
             }
         }
 
-        impl OnI2c for I2cCommand {
-            type Reply = CommandReply;
+        impl I2cCommand {
+            /// Decodes the command of a handle of I2C type `t`.
+            pub(crate) fn decode(cur: &mut Cursor<'_>, t: I2cType) -> Result<Self, DecodeError> {
+                let byte = cur.u8("device command id")?;
+                let dev = t.dev_type();
+                Ok(match t {
+                    $( I2cType::$i => Self::$i(<$icmd as Commands>::decode(byte, cur, dev)?), )+
+                })
+            }
 
-            fn exchange(&self) -> I2cExchange {
+            /// The device type whose command this is.
+            pub fn dev_type(&self) -> DevType {
                 match self {
-                    $( Self::$i(cmd) => cmd.exchange(), )+
+                    $( Self::$i(_) => DevType::$i, )+
                 }
             }
 
-            fn parse(&self, read: &[u8]) -> Result<CommandReply, FirmwareError> {
+            /// The exchange that carries the command.
+            pub fn exchange(&self) -> I2cExchange {
+                match self {
+                    $( Self::$i(cmd) => <$icmd as OnI2c>::exchange(cmd), )+
+                }
+            }
+
+            /// Parses what the device sent back.
+            pub fn parse(&self, read: &[u8]) -> Result<CommandReply, FirmwareError> {
                 Ok(match self {
-                    $( Self::$i(cmd) => CommandReply::$i(cmd.parse(read)?), )+
+                    $( Self::$i(cmd) => CommandReply::$i(<$icmd as OnI2c>::parse(cmd, DevType::$i, read)?), )+
                 })
             }
         }
 
-        impl OnSerial for SerialCommand {
-            type Reply = CommandReply;
-
-            fn exchange(&self) -> SerialExchange {
-                match self {
-                    $( Self::$s(cmd) => cmd.exchange(), )+
-                }
-            }
-
-            fn parse(&self, reply: &[u8]) -> Result<CommandReply, FirmwareError> {
-                Ok(match self {
-                    $( Self::$s(cmd) => CommandReply::$s(cmd.parse(reply)?), )+
+        impl SerialCommand {
+            /// Decodes the command of a handle of serial type `t`.
+            pub(crate) fn decode(cur: &mut Cursor<'_>, t: SerialType) -> Result<Self, DecodeError> {
+                let byte = cur.u8("device command id")?;
+                let dev = t.dev_type();
+                Ok(match t {
+                    $( SerialType::$s => Self::$s(<$scmd as Commands>::decode(byte, cur, dev)?), )+
                 })
             }
 
-            fn refusal(&self, partial: &[u8]) -> Option<FirmwareError> {
+            /// The device type whose command this is.
+            pub fn dev_type(&self) -> DevType {
                 match self {
-                    $( Self::$s(cmd) => cmd.refusal(partial), )+
+                    $( Self::$s(_) => DevType::$s, )+
+                }
+            }
+
+            /// The exchange that carries the command.
+            pub fn exchange(&self) -> SerialExchange {
+                match self {
+                    $( Self::$s(cmd) => <$scmd as OnSerial>::exchange(cmd), )+
+                }
+            }
+
+            /// Parses a whole reply.
+            pub fn parse(&self, reply: &[u8]) -> Result<CommandReply, FirmwareError> {
+                Ok(match self {
+                    $( Self::$s(cmd) => CommandReply::$s(<$scmd as OnSerial>::parse(cmd, reply)?), )+
+                })
+            }
+
+            /// What a reply that stopped short means, if more than silence (a lone NACK, say).
+            pub fn refusal(&self, partial: &[u8]) -> Option<FirmwareError> {
+                match self {
+                    $( Self::$s(cmd) => <$scmd as OnSerial>::refusal(cmd, partial), )+
                 }
             }
         }
@@ -215,11 +342,73 @@ macro_rules! devices {
 
 devices! {
     i2c {
-        Foot(foot::FootCmd => foot::FootReply) for Foot;
-        Imu(imu::ImuCmd => imu::ImuReply) for Imu;
-        IdsOnly(ids_only::IdsOnlyCmd => brainpack::DeviceIds) for Hand | Compass;
+        /// 0x01: a whole I2C bus, addressed per request.
+        GenericI2c = 0x01, "generic I2C", I2cAt::Bus => none::NoCommands;
+        /// 0x02: a BrainPack foot-pressure sensor.
+        Foot = 0x02, "BrainPack foot", I2cAt::Brainpack(foot::DEVICE_ID) => foot::FootCmd;
+        /// 0x03: a BrainPack accelerometer.
+        Imu = 0x03, "BrainPack IMU", I2cAt::Brainpack(imu::DEVICE_ID) => imu::ImuCmd;
+        /// 0x04: a BrainPack hand.
+        Hand = 0x04, "BrainPack hand", I2cAt::Brainpack(ids_only::HAND_ID) => ids_only::IdsOnlyCmd;
+        /// 0x05: a BrainPack compass.
+        Compass = 0x05, "BrainPack compass", I2cAt::Brainpack(ids_only::COMPASS_ID) => ids_only::IdsOnlyCmd;
     }
     serial {
-        Rcb3(rcb3::Rcb3Cmd => rcb3::Rcb3Reply) for Rcb3;
+        /// 0x06: a serial port, raw.
+        GenericSerial = 0x06, "generic RS-232", serial::RAW_PORT => none::NoCommands;
+        /// 0x07: an RCB-3 servo controller on a serial port.
+        Rcb3 = 0x07, "RCB-3 controller", rcb3::LINE => rcb3::Rcb3Cmd;
+    }
+}
+
+/// The byte of the `none` device type, which no request may open.
+pub const DEV_TYPE_NONE: u8 = 0x00;
+
+/// A device type by its class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DevKind {
+    /// On an I2C bus.
+    I2c(I2cType),
+    /// On a serial port.
+    Serial(SerialType),
+}
+
+impl DevType {
+    /// The class, which decides how raw I/O is addressed.
+    pub fn class(self) -> DevClass {
+        match self.kind() {
+            DevKind::I2c(_) => DevClass::I2c,
+            DevKind::Serial(_) => DevClass::Serial,
+        }
+    }
+
+    /// How a handle of an I2C type reaches its device (`None` for a serial type).
+    pub fn i2c_at(self) -> Option<I2cAt> {
+        match self.kind() {
+            DevKind::I2c(t) => Some(t.at()),
+            DevKind::Serial(_) => None,
+        }
+    }
+
+    /// The device id a BrainPack type's firmware reports (`None` for other types).
+    pub fn brainpack_id(self) -> Option<u16> {
+        match self.i2c_at()? {
+            I2cAt::Brainpack(id) => Some(id),
+            I2cAt::Bus => None,
+        }
+    }
+
+    /// The BrainPack type whose firmware reports `id`, if any.
+    pub fn from_brainpack_id(id: u16) -> Option<DevType> {
+        DevType::ALL
+            .iter()
+            .copied()
+            .find(|t| t.brainpack_id() == Some(id))
+    }
+
+    /// Whether the type sits at an I2C address given at open (the BrainPack types): its open
+    /// carries the address, and opening it asks the device who it is.
+    pub fn has_open_address(self) -> bool {
+        self.brainpack_id().is_some()
     }
 }

@@ -10,10 +10,10 @@
 use bytes::BufMut;
 
 use crate::cursor::{u16_array, Cursor};
-use crate::device::serial::{Handshake, OnSerial, SerialExchange};
-use crate::device::{Commands, Effect, FirmwareError};
+use crate::device::serial::{FramesError, Handshake, LineRule, OnSerial, SerialExchange};
+use crate::device::{Commands, DevType, DeviceCommand, Effect, FirmwareError};
 use crate::error::DecodeError;
-use crate::ids::DevType;
+use crate::line::LineSettings;
 use crate::text::AsciiZ;
 use crate::values::{PlayIndex, ServoId, ServoPos, ServoSpeed};
 use crate::wire::wire_enum;
@@ -49,6 +49,14 @@ pub const HANDSHAKE_TRIES: usize = 2;
 /// The device's name in error texts.
 const DEVICE: &str = "RCB-3";
 
+/// The board's line: 115200 8N1 and nothing else, and raw bytes only as whole frames, each
+/// read as the command it carries, so that a raw write is checked as its DevCmd would be.
+pub const LINE: LineRule = LineRule {
+    opens_at: LineSettings::RCB3,
+    settable: false,
+    frames: Some(commands_in),
+};
+
 /// All 24 raw positions.
 pub type Positions = [u16; SERVOS];
 
@@ -65,6 +73,9 @@ wire_enum! {
         Play = 0xF4 => "play",
         /// 0xF3: stop all servos.
         Stop = 0xF3 => "stop",
+        /// `'k'` 0x6B: keep the failsafe lease (the daemon answers it; the board never sees
+        /// it) \[decided\].
+        KeepAlive = b'k' => "keep alive",
     }
 }
 
@@ -88,6 +99,9 @@ pub enum Rcb3Cmd {
     Play(PlayIndex),
     /// Stop all servos.
     Stop,
+    /// Renew the failsafe lease this connection holds, without commanding the board: what a
+    /// controller that holds a pose sends to say it is alive.
+    KeepAlive,
 }
 
 /// What a pass response to an RCB-3 command carries.
@@ -99,6 +113,9 @@ pub enum Rcb3Reply {
     Positions(Positions),
     /// Carried out: nothing to return.
     Done,
+    /// A keep-alive's answer: whether this connection holds the failsafe lease (and renewed
+    /// it); false where the tty has no failsafe or another client holds it.
+    Lease(bool),
 }
 
 impl Rcb3Cmd {
@@ -110,6 +127,30 @@ impl Rcb3Cmd {
             Rcb3Cmd::MoveServo { .. } => Rcb3CmdId::MoveServo,
             Rcb3Cmd::Play(_) => Rcb3CmdId::Play,
             Rcb3Cmd::Stop => Rcb3CmdId::Stop,
+            Rcb3Cmd::KeepAlive => Rcb3CmdId::KeepAlive,
+        }
+    }
+
+    /// Whether the command makes the board move (or stop moving): what takes and renews a
+    /// failsafe lease, and what the servo limits and the allowed motions govern.
+    pub fn moves_the_board(self) -> bool {
+        match self {
+            Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => true,
+            Rcb3Cmd::Version | Rcb3Cmd::Positions | Rcb3Cmd::KeepAlive => false,
+        }
+    }
+}
+
+impl std::fmt::Display for Rcb3Cmd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Rcb3Cmd::MoveServo { servo, pos, speed } => write!(
+                f,
+                "move servo {servo} to {:+.1} deg ({pos}) at speed {speed}",
+                crate::device::servo_limits::raw_to_degrees(pos.get())
+            ),
+            Rcb3Cmd::Play(index) => write!(f, "play {index}"),
+            other => f.write_str(other.id().name()),
         }
     }
 }
@@ -140,7 +181,8 @@ impl Commands for Rcb3Cmd {
     fn effect(&self) -> Effect {
         match self {
             Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => Effect::Changes,
-            Rcb3Cmd::Version | Rcb3Cmd::Positions => Effect::Reads,
+            // A keep-alive renews a lease only its holder has; it changes nothing else.
+            Rcb3Cmd::Version | Rcb3Cmd::Positions | Rcb3Cmd::KeepAlive => Effect::Reads,
         }
     }
 
@@ -160,6 +202,7 @@ impl Commands for Rcb3Cmd {
             },
             Rcb3CmdId::Play => Rcb3Cmd::Play(PlayIndex::new(cur.u8("play index")?)?),
             Rcb3CmdId::Stop => Rcb3Cmd::Stop,
+            Rcb3CmdId::KeepAlive => Rcb3Cmd::KeepAlive,
         })
     }
 
@@ -172,7 +215,7 @@ impl Commands for Rcb3Cmd {
                 out.put_u8(speed.get());
             }
             Rcb3Cmd::Play(index) => out.put_u8(index.get()),
-            Rcb3Cmd::Version | Rcb3Cmd::Positions | Rcb3Cmd::Stop => {}
+            Rcb3Cmd::Version | Rcb3Cmd::Positions | Rcb3Cmd::Stop | Rcb3Cmd::KeepAlive => {}
         }
     }
 
@@ -183,6 +226,7 @@ impl Commands for Rcb3Cmd {
             }
             Rcb3Cmd::Positions => Rcb3Reply::Positions(u16_array(cur, "servo position")?),
             Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => Rcb3Reply::Done,
+            Rcb3Cmd::KeepAlive => Rcb3Reply::Lease(cur.u8("lease")? != 0),
         })
     }
 
@@ -191,6 +235,7 @@ impl Commands for Rcb3Cmd {
             Rcb3Reply::Version(text) => text.put(out),
             Rcb3Reply::Positions(values) => values.iter().for_each(|&v| out.put_u16(v)),
             Rcb3Reply::Done => {}
+            Rcb3Reply::Lease(held) => out.put_u8(u8::from(*held)),
         }
     }
 }
@@ -207,7 +252,8 @@ impl OnSerial for Rcb3Cmd {
         let frame = command_frame(*self);
         SerialExchange::new(
             DEVICE,
-            Some(handshake),
+            // Nothing to send, nothing to announce.
+            (!frame.as_bytes().is_empty()).then_some(handshake),
             frame.as_bytes(),
             reply_len(*self),
             reply_timeout_ms(*self),
@@ -272,6 +318,13 @@ pub struct CommandFrame {
 }
 
 impl CommandFrame {
+    fn empty() -> CommandFrame {
+        CommandFrame {
+            bytes: [0; MAX_FRAME_LEN],
+            len: 0,
+        }
+    }
+
     fn new(body: &[u8]) -> CommandFrame {
         let mut bytes = [0u8; MAX_FRAME_LEN];
         let len = body.len() + 1;
@@ -302,6 +355,8 @@ pub fn command_frame(cmd: Rcb3Cmd) -> CommandFrame {
         }
         Rcb3Cmd::Play(index) => CommandFrame::new(&[id, OPT_ACK, index.get()]),
         Rcb3Cmd::Stop => CommandFrame::new(&[id, OPT_ACK]),
+        // The daemon's own: nothing goes on the line.
+        Rcb3Cmd::KeepAlive => CommandFrame::empty(),
     }
 }
 
@@ -311,12 +366,14 @@ pub fn reply_len(cmd: Rcb3Cmd) -> usize {
         Rcb3Cmd::Version => VERSION_REPLY_LEN,
         Rcb3Cmd::Positions => POSITIONS_REPLY_LEN,
         Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => 1,
+        Rcb3Cmd::KeepAlive => 0,
     }
 }
 
 /// How long a host allows for the reply to a command, in milliseconds.
 pub fn reply_timeout_ms(cmd: Rcb3Cmd) -> u64 {
     match reply_len(cmd) {
+        0 => 0,
         1 => ACK_TIMEOUT_MS,
         _ => LONG_REPLY_TIMEOUT_MS,
     }
@@ -366,6 +423,8 @@ pub fn parse_reply(cmd: Rcb3Cmd, bytes: &[u8]) -> Result<Rcb3Reply, Rcb3Error> {
             }
             Ok(Rcb3Reply::Positions(positions))
         }
+        // Nothing went to the board; the daemon answers it.
+        Rcb3Cmd::KeepAlive => Ok(Rcb3Reply::Lease(false)),
         Rcb3Cmd::MoveServo { .. } | Rcb3Cmd::Play(_) | Rcb3Cmd::Stop => {
             match bytes.first().copied() {
                 Some(ACK) => Ok(Rcb3Reply::Done),
@@ -464,6 +523,8 @@ pub fn take_line_item(buf: &[u8]) -> Option<(LineItem, usize)> {
         Rcb3CmdId::MoveServo => 7,
         Rcb3CmdId::Play => 4,
         Rcb3CmdId::Stop => 3,
+        // The keep-alive is the daemon's, not the board's: on the line it is a stray byte.
+        Rcb3CmdId::KeepAlive => return Some((LineItem::Garbage, 1)),
     };
     let frame = buf.get(..len)?;
     let (&sum, body) = frame.split_last()?;
@@ -494,4 +555,35 @@ pub fn take_line_item(buf: &[u8]) -> Option<(LineItem, usize)> {
         Some(cmd) => (LineItem::Command { cmd, ack }, len),
         None => (LineItem::Rejected { nack }, len),
     })
+}
+
+/// Host side: raw bytes a client writes on an RCB-3's line, read as the commands they carry.
+/// Handshake bytes carry none and are allowed; anything else must be a whole, valid frame:
+/// garbage, a frame cut short, or one the board would refuse is an error that says where.
+pub fn commands_in(bytes: &[u8]) -> Result<Vec<DeviceCommand>, FramesError> {
+    let mut commands = Vec::new();
+    let mut at = 0;
+    while let Some(rest) = bytes.get(at..).filter(|rest| !rest.is_empty()) {
+        let Some((item, used)) = take_line_item(rest) else {
+            return Err(FramesError::Partial {
+                device: DEVICE,
+                at,
+                got: rest.len(),
+            });
+        };
+        match item {
+            LineItem::Handshake => {}
+            LineItem::Command { cmd, .. } => commands.push(DeviceCommand::Rcb3(cmd)),
+            LineItem::Garbage => {
+                return Err(FramesError::Garbage {
+                    device: DEVICE,
+                    at,
+                    byte: rest.first().copied().unwrap_or_default(),
+                })
+            }
+            LineItem::Rejected { .. } => return Err(FramesError::Rejected { device: DEVICE, at }),
+        }
+        at += used;
+    }
+    Ok(commands)
 }

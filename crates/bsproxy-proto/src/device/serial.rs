@@ -1,9 +1,67 @@
-//! The serial side every serial device type shares: the generic RS-232 type's default line,
-//! and the shape of a device command carried over a tty (an optional handshake, a frame, a
-//! reply of known length within a time).
+//! The serial side every serial device type shares: the rules of a line (what it opens at,
+//! whether clients may change it, how raw bytes written on it are read), the generic RS-232
+//! type's, and the shape of a device command carried over a tty (an optional handshake, a
+//! frame, a reply of known length within a time).
 
-use crate::device::FirmwareError;
+use crate::device::{DeviceCommand, FirmwareError};
 use crate::line::{DataBits, LineSettings, Parity, StopBits};
+
+/// Reads raw bytes written on a handle as the device's commands: each whole frame is the
+/// command it carries, so it can be checked as that command's DevCmd would be.
+pub type FrameReader = fn(&[u8]) -> Result<Vec<DeviceCommand>, FramesError>;
+
+/// What a serial type's line is: the settings a tty opens at for it, whether a client may
+/// change them, and how raw bytes written on it are taken.
+#[derive(Debug, Clone, Copy)]
+pub struct LineRule {
+    /// The settings a tty opens at for this type.
+    pub opens_at: LineSettings,
+    /// Whether an ioctl may change them (one that repeats them is always fine).
+    pub settable: bool,
+    /// `None`: raw bytes are the client's to send. `Some`: raw bytes must be whole frames of
+    /// the device's protocol, each read as its command.
+    pub frames: Option<FrameReader>,
+}
+
+/// A generic RS-232 port: 9600 8N1 until a client sets it, and any bytes.
+pub const RAW_PORT: LineRule = LineRule {
+    opens_at: GENERIC_DEFAULT,
+    settable: true,
+    frames: None,
+};
+
+/// Why raw bytes are not whole frames of a device's protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum FramesError {
+    /// A byte that starts no frame.
+    #[error("byte 0x{byte:02x} at offset {at} starts no {device} frame")]
+    Garbage {
+        /// The device's name.
+        device: &'static str,
+        /// Where, from the first byte written.
+        at: usize,
+        /// The byte.
+        byte: u8,
+    },
+    /// The last frame stops short.
+    #[error("the {device} frame at offset {at} is cut short ({got} bytes)")]
+    Partial {
+        /// The device's name.
+        device: &'static str,
+        /// Where it starts.
+        at: usize,
+        /// How many of its bytes were written.
+        got: usize,
+    },
+    /// A whole frame the device would refuse: a bad checksum or a value out of range.
+    #[error("the {device} frame at offset {at} has a bad checksum or a value out of range")]
+    Rejected {
+        /// The device's name.
+        device: &'static str,
+        /// Where it starts.
+        at: usize,
+    },
+}
 
 /// The line a generic RS-232 port opens with until a client sets it: 9600 8N1 \[decided\].
 pub const GENERIC_DEFAULT: LineSettings = LineSettings {

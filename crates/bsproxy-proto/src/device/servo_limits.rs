@@ -143,7 +143,7 @@ impl fmt::Display for ServoRange {
 
 /// A move outside a servo's limits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-#[error("servo {servo} to {:+.1} deg is outside its limits {range}", raw_to_degrees(pos.get()))]
+#[error("{}servo {servo} to {:+.1} deg is outside its limits {range}", crate::fail::OUTSIDE_LIMITS, raw_to_degrees(pos.get()))]
 pub struct OutOfLimits {
     /// The servo.
     pub servo: ServoId,

@@ -7,11 +7,10 @@ use std::os::unix::fs::{FileTypeExt, MetadataExt};
 
 use bsproxy_sim::SimRobot;
 
-use crate::config::{Config, DeviceSource};
-use crate::device::i2c::I2cOpener;
-use crate::device::serial::TtyOpener;
-use crate::device::ResourceKey;
-use crate::policy::DeviceKind;
+use crate::devices::i2c::I2cOpener;
+use crate::devices::policy::{DeviceKind, DevicePolicy};
+use crate::devices::serial::TtyOpener;
+use crate::devices::{DeviceSource, ResourceKey};
 
 /// One device to check.
 pub enum Candidate {
@@ -37,11 +36,11 @@ const DIRS: [&str; 4] = [
     "/dev/serial/by-path",
 ];
 
-/// The devices to check, buses first.
-pub fn candidates(config: &Config) -> Vec<Candidate> {
-    match &config.devices {
+/// The devices of `devices` that `policy` allows, buses first.
+pub fn candidates(policy: &DevicePolicy, devices: &DeviceSource) -> Vec<Candidate> {
+    match devices {
         DeviceSource::Sim(robot) => sim(robot),
-        DeviceSource::Linux => linux(config),
+        DeviceSource::Linux => linux(policy),
     }
 }
 
@@ -61,8 +60,7 @@ fn sim(robot: &std::sync::Arc<SimRobot>) -> Vec<Candidate> {
     all
 }
 
-fn linux(config: &Config) -> Vec<Candidate> {
-    let policy = &config.policy;
+fn linux(policy: &DevicePolicy) -> Vec<Candidate> {
     let mut names: Vec<String> = DIRS
         .iter()
         .filter_map(|dir| std::fs::read_dir(dir).ok())

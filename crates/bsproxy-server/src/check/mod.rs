@@ -1,8 +1,9 @@
 //! `bsproxy --check`: what a user runs on the robot before trusting it, with the daemon's own
 //! settings and backends. It lists the I2C adapters and ttys the policy allows, each adapter's
 //! name and functions and a scan with an ids read of each BrainPack device found, each tty's
-//! low-latency setting and an RCB-3 version read with its round-trip time, and whether the
-//! service user can open each device. `--json` is for bug reports.
+//! low-latency setting and, on the ttys named as RCB-3s' (and only there: a tty nobody named
+//! is sent nothing), a version read with its round-trip time, and whether the service user
+//! can open each device. `--json` is for bug reports.
 
 mod found;
 mod permissions;
@@ -11,26 +12,27 @@ mod report;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use bsproxy_proto::device::brainpack::BrainpackType;
 use bsproxy_proto::device::rcb3::Rcb3Reply;
-use bsproxy_proto::device::SerialCommand;
-use bsproxy_proto::{CommandReply, Rcb3Cmd};
+use bsproxy_proto::device::{SerialCommand, SerialType};
+use bsproxy_proto::{CommandReply, DevType, Rcb3Cmd};
 
-use crate::config::Config;
-use crate::device::i2c::{I2cEndpoint, I2cOpener};
-use crate::device::serial::{LineUse, SerialEndpoint, TtyOpener};
-use crate::device::Registry;
+use crate::devices::i2c::{I2cEndpoint, I2cOpener};
+use crate::devices::serial::{SerialEndpoint, TtyOpener};
+use crate::devices::{DeviceSource, Registry};
+use crate::session::Shared;
+use crate::settings::Config;
 use found::Candidate;
 pub use report::{BusReport, Found, Report, TtyReport};
 
 /// How long each device operation of the check may take.
 const STEP: Duration = Duration::from_secs(2);
 
-/// Runs every check under `config` (its policy, and its devices: Linux or the simulator).
-pub async fn run(config: &Config) -> Report {
+/// Runs every check under `config` (its policy, and which ttys are RCB-3s') on `devices`.
+pub async fn run(config: &Config, devices: &DeviceSource) -> Report {
     let registry = Arc::new(Registry::new(16));
-    let candidates = found::candidates(config);
-    let mut report = Report::new(config);
+    let candidates = found::candidates(&config.allow_device, devices);
+    let mut report = Report::new(config, devices);
+    let known = Shared::new(config.clone(), devices.clone());
     for candidate in candidates {
         match candidate {
             Candidate::Bus { name, key, opener } => {
@@ -46,10 +48,16 @@ pub async fn run(config: &Config) -> Report {
                     TtyOpener::Path { path, .. } => Some(permissions::of(path)),
                     TtyOpener::Sim(..) => None,
                 };
+                let probe = known.is_rcb3(config, &key);
                 let tty = registry.handle(key, || {
-                    SerialEndpoint::new(&name, opener, LineUse::Rcb3, config.serial_read_timeout)
+                    SerialEndpoint::new(
+                        &name,
+                        opener,
+                        SerialType::Rcb3,
+                        config.serial_read_timeout_ms.get(),
+                    )
                 });
-                report.ttys.push(check_tty(&name, tty, access).await);
+                report.ttys.push(check_tty(&name, tty, access, probe).await);
             }
         }
     }
@@ -62,7 +70,7 @@ pub async fn run(config: &Config) -> Report {
 
 async fn check_bus(
     name: &str,
-    bus: std::io::Result<crate::device::I2cHandle>,
+    bus: std::io::Result<crate::devices::I2cHandle>,
     access: Option<String>,
 ) -> BusReport {
     let mut report = BusReport {
@@ -97,8 +105,8 @@ async fn check_bus(
     report.busy = scan.busy.iter().map(|a| a.get()).collect();
     for addr in scan.found {
         let what = match bus.identify(STEP, addr).await {
-            Ok(Some(Ok(ids))) => match BrainpackType::from_device_id(ids.dev_id) {
-                Some(kind) => format!("{} (version {})", kind.dev_type(), ids.version),
+            Ok(Some(Ok(ids))) => match DevType::from_brainpack_id(ids.dev_id) {
+                Some(dev) => format!("{dev} (version {})", ids.version),
                 None => format!(
                     "not a BrainPack device (get ids: device id 0x{:04x})",
                     ids.dev_id
@@ -118,40 +126,46 @@ async fn check_bus(
 
 async fn check_tty(
     name: &str,
-    tty: std::io::Result<crate::device::SerialHandle>,
+    tty: std::io::Result<crate::devices::SerialHandle>,
     access: Option<String>,
+    probe: bool,
 ) -> TtyReport {
     let mut report = TtyReport {
         name: name.to_string(),
         low_latency: None,
-        rcb3: Err(String::new()),
+        rcb3: None,
         access,
     };
     let tty = match tty {
         Ok(tty) => tty.for_source(0),
         Err(e) => {
-            report.rcb3 = Err(format!("cannot start its thread: {e}"));
+            report.rcb3 = Some(Err(format!("cannot start its thread: {e}")));
             return report;
         }
     };
     match tty.low_latency(STEP).await {
         Ok(latency) => report.low_latency = latency,
         Err(e) => {
-            report.rcb3 = Err(e.to_string());
+            report.rcb3 = Some(Err(e.to_string()));
             return report;
         }
     }
+    if !probe {
+        return report;
+    }
     let started = Instant::now();
-    report.rcb3 = match tty
-        .command(STEP, SerialCommand::Rcb3(Rcb3Cmd::Version))
-        .await
-    {
-        Ok(CommandReply::Rcb3(Rcb3Reply::Version(text))) => Ok((
-            text.as_str().trim().to_string(),
-            started.elapsed().as_secs_f64() * 1000.0,
-        )),
-        Ok(other) => Err(format!("answered get version with {other:?}")),
-        Err(e) => Err(e.to_string()),
-    };
+    report.rcb3 = Some(
+        match tty
+            .command(STEP, SerialCommand::Rcb3(Rcb3Cmd::Version))
+            .await
+        {
+            Ok(CommandReply::Rcb3(Rcb3Reply::Version(text))) => Ok((
+                text.as_str().trim().to_string(),
+                started.elapsed().as_secs_f64() * 1000.0,
+            )),
+            Ok(other) => Err(format!("answered get version with {other:?}")),
+            Err(e) => Err(e.to_string()),
+        },
+    );
     report
 }

@@ -4,9 +4,10 @@ use std::fmt;
 
 use serde_json::{json, Value};
 
-use crate::config::{Config, DeviceSource};
-use crate::device::i2c::AdapterInfo;
-use crate::device::low_latency::LowLatency;
+use crate::devices::i2c::AdapterInfo;
+use crate::devices::serial::low_latency::LowLatency;
+use crate::devices::DeviceSource;
+use crate::settings::Config;
 
 /// A device found on a bus.
 #[derive(Debug, Clone)]
@@ -41,8 +42,9 @@ pub struct TtyReport {
     pub name: String,
     /// Its answer to low latency.
     pub low_latency: Option<LowLatency>,
-    /// An RCB-3's version and the round trip in ms, or why there was none.
-    pub rcb3: Result<(String, f64), String>,
+    /// An RCB-3's version and the round trip in ms, or why there was none; `None` for a tty
+    /// nobody names as an RCB-3's, which the check sends nothing to.
+    pub rcb3: Option<Result<(String, f64), String>>,
     /// Whether the service can open it.
     pub access: Option<String>,
 }
@@ -63,14 +65,14 @@ pub struct Report {
 }
 
 impl Report {
-    /// An empty report under `config`.
-    pub fn new(config: &Config) -> Report {
+    /// An empty report under `config`, of the devices of `devices`.
+    pub fn new(config: &Config, devices: &DeviceSource) -> Report {
         Report {
-            devices: match config.devices {
+            devices: match devices {
                 DeviceSource::Linux => "Linux devices",
                 DeviceSource::Sim(_) => "the simulated robot",
             },
-            allowed: config.policy.patterns().to_vec(),
+            allowed: config.allow_device.patterns().to_vec(),
             buses: Vec::new(),
             ttys: Vec::new(),
             notes: Vec::new(),
@@ -101,8 +103,9 @@ impl Report {
                 "name": t.name,
                 "low_latency": latency(&t.low_latency),
                 "rcb3": match &t.rcb3 {
-                    Ok((version, ms)) => json!({"version": version, "round_trip_ms": (ms * 100.0).round() / 100.0}),
-                    Err(e) => json!({"error": e}),
+                    Some(Ok((version, ms))) => json!({"version": version, "round_trip_ms": (ms * 100.0).round() / 100.0}),
+                    Some(Err(e)) => json!({"error": e}),
+                    None => json!("not probed"),
                 },
                 "access": t.access,
             })).collect::<Vec<_>>(),
@@ -178,8 +181,14 @@ impl fmt::Display for Report {
                 None => {}
             }
             match &tty.rcb3 {
-                Ok((version, ms)) => writeln!(f, "    RCB-3: {version} (round trip {ms:.1} ms)")?,
-                Err(e) => writeln!(f, "    RCB-3: none answered: {e}")?,
+                Some(Ok((version, ms))) => {
+                    writeln!(f, "    RCB-3: {version} (round trip {ms:.1} ms)")?
+                }
+                Some(Err(e)) => writeln!(f, "    RCB-3: none answered: {e}")?,
+                None => writeln!(
+                    f,
+                    "    not probed: not configured as an RCB-3's (list it in rcb3 to check it)"
+                )?,
             }
         }
         for note in &self.notes {

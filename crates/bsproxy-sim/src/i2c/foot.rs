@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use bsproxy_proto::device::brainpack::{self, BrainpackType};
+use bsproxy_proto::device::brainpack;
 use bsproxy_proto::device::foot::{self, FootCmd, FootReadings, SENSORS};
 
 use super::device::{DataNack, SimDevice};
@@ -54,10 +54,9 @@ impl SimFoot {
 impl SimDevice for SimFoot {
     fn write(&mut self, bytes: &[u8], now: Instant) -> Result<(), DataNack> {
         match FootCmd::from_written(bytes).map_err(|_| DataNack)? {
-            FootCmd::GetIds => self.reply.set(&brainpack::encode_ids(
-                BrainpackType::Foot,
-                FIRMWARE_VERSION,
-            )),
+            FootCmd::GetIds => self
+                .reply
+                .set(&brainpack::encode_ids(foot::DEVICE_ID, FIRMWARE_VERSION)),
             FootCmd::Calibrate => {
                 self.zero = self.raw(now);
                 self.reply.set(&[]);

@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use bsproxy_proto::device::brainpack;
-use bsproxy_proto::device::ids_only::{IdsOnlyCmd, IdsOnlyType};
+use bsproxy_proto::device::ids_only::IdsOnlyCmd;
 
 use super::device::{DataNack, SimDevice};
 use super::reply::{PendingReply, FIRMWARE_VERSION};
@@ -11,15 +11,15 @@ use super::reply::{PendingReply, FIRMWARE_VERSION};
 /// A hand or compass on the bus.
 #[derive(Debug, Clone)]
 pub struct SimIdsOnly {
-    of: IdsOnlyType,
+    dev_id: u16,
     reply: PendingReply,
 }
 
 impl SimIdsOnly {
-    /// A device of type `of`.
-    pub fn new(of: IdsOnlyType) -> SimIdsOnly {
+    /// A device whose firmware reports `dev_id` (`ids_only::HAND_ID` or `COMPASS_ID`).
+    pub fn new(dev_id: u16) -> SimIdsOnly {
         SimIdsOnly {
-            of,
+            dev_id,
             reply: PendingReply::default(),
         }
     }
@@ -27,9 +27,9 @@ impl SimIdsOnly {
 
 impl SimDevice for SimIdsOnly {
     fn write(&mut self, bytes: &[u8], _now: Instant) -> Result<(), DataNack> {
-        let IdsOnlyCmd { of } = IdsOnlyCmd::from_written(self.of, bytes).map_err(|_| DataNack)?;
+        let IdsOnlyCmd::GetIds = IdsOnlyCmd::from_written(bytes).map_err(|_| DataNack)?;
         self.reply
-            .set(&brainpack::encode_ids(of.brainpack(), FIRMWARE_VERSION));
+            .set(&brainpack::encode_ids(self.dev_id, FIRMWARE_VERSION));
         Ok(())
     }
 

@@ -4,8 +4,8 @@
 
 use std::time::Instant;
 
-use bsproxy_proto::device::brainpack::{self, BrainpackType};
-use bsproxy_proto::device::imu::{ImuCmd, AXES};
+use bsproxy_proto::device::brainpack;
+use bsproxy_proto::device::imu::{self, ImuCmd, AXES};
 use bsproxy_proto::Orientation;
 
 use super::device::{DataNack, SimDevice};
@@ -81,7 +81,7 @@ impl SimDevice for SimImu {
         match ImuCmd::from_written(bytes).map_err(|_| DataNack)? {
             ImuCmd::GetIds => self
                 .reply
-                .set(&brainpack::encode_ids(BrainpackType::Imu, FIRMWARE_VERSION)),
+                .set(&brainpack::encode_ids(imu::DEVICE_ID, FIRMWARE_VERSION)),
             ImuCmd::Raw => {
                 let raw = self.raw(now).map(clamp_byte);
                 self.reply.set(&raw);

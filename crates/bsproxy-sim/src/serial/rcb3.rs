@@ -50,6 +50,9 @@ impl Rcb3Firmware {
             }
             Rcb3Cmd::Play(index) => self.servos.play(now, index),
             Rcb3Cmd::Stop => self.servos.stop(now),
+            // The daemon's own: it never comes off the line (take_line_item reads it as a
+            // stray byte).
+            Rcb3Cmd::KeepAlive => {}
         }
     }
 }
