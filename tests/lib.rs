@@ -165,10 +165,22 @@ impl Daemon {
     /// Starts `bsproxy --sim --listen LISTEN ARGS…` (an address a test got from port 0 before,
     /// to restart a daemon where its clients know it).
     pub fn start_on(listen: &str, args: &[&str]) -> Daemon {
+        let mut all = vec!["--sim"];
+        all.extend_from_slice(args);
+        Daemon::launch(listen, &all)
+    }
+
+    /// Starts `bsproxy --listen LISTEN ARGS…` on real devices (no `--sim`): a test gives it
+    /// the ptys its simulated devices sit behind, as `/dev/ttyUSB0` would be given.
+    pub fn start_real(listen: &str, args: &[&str]) -> Daemon {
+        Daemon::launch(listen, args)
+    }
+
+    fn launch(listen: &str, args: &[&str]) -> Daemon {
         use std::os::unix::process::CommandExt;
         let mut command = Command::new(daemon_path());
         command
-            .args(["--sim", "--listen", listen])
+            .args(["--listen", listen])
             .args(args)
             .stderr(Stdio::piped());
         // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no parent memory.
@@ -183,10 +195,14 @@ impl Daemon {
         }
         let mut child = command.spawn().unwrap();
         let mut reader = BufReader::new(child.stderr.take().unwrap());
-        // Debug lines may come first; the listen line names the address.
+        // Lines may come first (debug lines, the failsafes run at start); tests may watch them
+        // too. The listen line names the address.
+        let (tx, lines) = std::sync::mpsc::channel();
         let mut line = String::new();
         while !line.contains("listening on") {
-            line.clear();
+            if !line.is_empty() {
+                let _ = tx.send(std::mem::take(&mut line));
+            }
             assert!(
                 reader.read_line(&mut line).unwrap() > 0,
                 "the daemon exited"
@@ -199,7 +215,6 @@ impl Daemon {
             .and_then(|a| a.trim_end_matches([',', ';']).parse().ok())
             .unwrap_or_else(|| panic!("no listen address in {line:?}"));
         // Keep draining stderr so the daemon never blocks on a full pipe; tests may watch it.
-        let (tx, lines) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             let mut line = String::new();
             while reader.read_line(&mut line).is_ok_and(|n| n > 0) {
@@ -266,6 +281,90 @@ impl Drop for Daemon {
 pub fn metric(page: &str, series: &str) -> Option<f64> {
     page.lines()
         .find_map(|l| l.strip_prefix(series)?.strip_prefix(' ')?.parse().ok())
+}
+
+/// A directory of this test's own, removed when it ends.
+pub struct Scratch(pub PathBuf);
+
+impl Scratch {
+    /// A fresh directory named for `tag`.
+    pub fn new(tag: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("bsproxy-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+
+    /// A file in it with `text`; its path.
+    pub fn file(&self, name: &str, text: &str) -> PathBuf {
+        let path = self.0.join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A simulated RCB-3 behind a real pseudo-terminal of this process, outliving any daemon
+/// that has it open: what a test kills a daemon beside.
+pub struct Board {
+    firmware: Arc<std::sync::Mutex<bsproxy_sim::serial::Rcb3Firmware>>,
+    pty: bsproxy_sim::PtyDevice,
+}
+
+impl Board {
+    /// A board on a fresh pty, at home.
+    pub fn new() -> Board {
+        let firmware = Arc::new(std::sync::Mutex::new(
+            bsproxy_sim::serial::Rcb3Firmware::new(std::time::Instant::now()),
+        ));
+        let pty = bsproxy_sim::PtyDevice::spawn(Arc::clone(&firmware), false).unwrap();
+        Board { firmware, pty }
+    }
+
+    /// The pty a daemon opens it by.
+    pub fn path(&self) -> String {
+        self.pty.path().to_str().unwrap().to_string()
+    }
+
+    /// The servos' positions now, read off the board itself.
+    pub fn positions(&self) -> [u16; 24] {
+        self.firmware
+            .lock()
+            .unwrap()
+            .positions(std::time::Instant::now())
+    }
+
+    /// Whether a servo is on its way.
+    pub fn moving(&self) -> bool {
+        self.firmware
+            .lock()
+            .unwrap()
+            .is_moving(std::time::Instant::now())
+    }
+
+    /// Waits up to [`ANSWER_WAIT`] for `what` to hold of the board; whether it did.
+    pub fn wait_until(&self, what: impl Fn(&Board) -> bool) -> bool {
+        let deadline = std::time::Instant::now() + ANSWER_WAIT;
+        while std::time::Instant::now() < deadline {
+            if what(self) {
+                return true;
+            }
+            // A poll of the board's own state, not a wait for time to pass.
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        false
+    }
+}
+
+impl Default for Board {
+    fn default() -> Board {
+        Board::new()
+    }
 }
 
 /// A byte-level protocol client.

@@ -18,6 +18,7 @@ mod messages;
 mod metrics;
 mod ordering;
 mod roles;
+mod safety;
 mod servos;
 mod sharing;
 mod tls;

@@ -36,6 +36,12 @@ impl Rcb3Firmware {
         self.servos.positions(now)
     }
 
+    /// Whether a servo is still on its way at `now` (a move or a motion under way).
+    pub fn is_moving(&mut self, now: Instant) -> bool {
+        self.servos.advance(now);
+        self.servos.is_moving()
+    }
+
     fn execute(&mut self, cmd: Rcb3Cmd, now: Instant, out: &mut Vec<u8>) {
         match cmd {
             Rcb3Cmd::Version => {
