@@ -53,6 +53,19 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
         client_config.tls = Some(bsproxy_client::TlsConfig::from_dir(&dir)?);
     }
     let client = Client::connect_with(addr, client_config).await?;
+    let mut tasks = tokio::task::JoinSet::new();
+    if let Some(commands) = config.commands.clone() {
+        let queryables = crate::commands::declare(&session, &config.robot, &commands)
+            .await
+            .map_err(BridgeError::Zenoh)?;
+        tasks.spawn(crate::commands::serve(
+            queryables,
+            client.clone(),
+            commands,
+            stop.clone(),
+        ));
+    }
+    // Announced once its commands are declared: whoever sees the robot reaches them.
     let robot_key = format!("bsproxy/{}", config.robot);
     let _alive = session
         .liveliness()
@@ -60,16 +73,6 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
         .await
         .map_err(BridgeError::Zenoh)?;
     tracing::info!(robot = %robot_key, streams = config.streams.len(), "bridging");
-    let mut tasks = tokio::task::JoinSet::new();
-    if let Some(commands) = config.commands.clone() {
-        tasks.spawn(crate::commands::serve(
-            session.clone(),
-            client.clone(),
-            config.robot.clone(),
-            commands,
-            stop.clone(),
-        ));
-    }
     for stream in config.streams {
         tasks.spawn(crate::stream::run(
             session.clone(),

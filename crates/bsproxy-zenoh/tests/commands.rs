@@ -1,13 +1,15 @@
-//! Commands over Zenoh: a move, a play and a stop forwarded to bsproxy, answered with the
-//! outcome; the servo limits are bsproxy's; with commands off there is nobody to answer.
+//! Commands over Zenoh: a move, a play, a stop and a keep-alive forwarded to bsproxy, answered
+//! with the outcome; the servo limits and the failsafe are bsproxy's (a commander that vanishes
+//! mid-move is stopped as a TCP controller is); with commands off there is nobody to answer.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
 mod common;
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use bsproxy_e2e::Daemon;
+use bsproxy_e2e::{Daemon, Scratch};
+use bsproxy_proto::device::servo_limits::degrees_to_raw;
 use bsproxy_zenoh::config::BridgeConfig;
 use tokio_util::sync::CancellationToken;
 
@@ -28,11 +30,37 @@ async fn ask(s: &zenoh::Session, key: &str, payload: &str) -> Vec<serde_json::Va
 }
 
 fn bridge(daemon: &Daemon, endpoint: &str, enabled: bool) -> BridgeConfig {
+    bridge_with(daemon, endpoint, enabled, "")
+}
+
+/// A bridge configuration with `streams` (TOML `[[stream]]` tables) besides the commands.
+fn bridge_with(daemon: &Daemon, endpoint: &str, enabled: bool, streams: &str) -> BridgeConfig {
     BridgeConfig::parse(&format!(
-        "robot = \"t3\"\nbsproxy = \"{}\"\n[zenoh]\nlisten = [\"{endpoint}\"]\nmulticast-scouting = false\n[commands]\nenabled = {enabled}\nrcb3 = \"/dev/ttyUSB0\"\n",
+        "robot = \"t3\"\nbsproxy = \"{}\"\n{streams}[zenoh]\nlisten = [\"{endpoint}\"]\nmulticast-scouting = false\n[commands]\nenabled = {enabled}\nrcb3 = \"/dev/ttyUSB0\"\n",
         daemon.addr
     ))
     .unwrap()
+}
+
+/// Servo 3's position, read by a client of the daemon's own.
+async fn servo_3(board: &bsproxy_client::Rcb3) -> u16 {
+    board.positions().await.unwrap()[3]
+}
+
+/// When servo 3 first showed the position it then held for 300 ms, and that position.
+async fn settled(board: &bsproxy_client::Rcb3) -> (Instant, u16) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut since = (Instant::now(), servo_3(board).await);
+    loop {
+        let now = Instant::now();
+        let p = servo_3(board).await;
+        if p != since.1 {
+            since = (now, p);
+        } else if now.duration_since(since.0) >= Duration::from_millis(300) {
+            return since;
+        }
+        assert!(now < deadline, "servo 3 never held still");
+    }
 }
 
 /// Waits until the bridge's queryable for `key` answers (its session takes a moment).
@@ -88,12 +116,22 @@ async fn moves_plays_and_stops_are_forwarded_with_bsproxys_limits() {
         .unwrap()
         .starts_with("the move payload"));
 
-    // The daemon saw the move: the servo is on its way to +20 degrees.
+    // The daemon saw the move: servo 3 went to +20 degrees, then the play moved the robot.
     let client = bsproxy_client::Client::connect(daemon.addr).await.unwrap();
     let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
         .await
         .unwrap();
-    board.positions().await.unwrap();
+    let moved = ask(
+        &s,
+        "bsproxy/t3/rcb3/move",
+        r#"{"servo":3,"degrees":21.0}"#,
+    )
+    .await;
+    assert_eq!(moved, vec![serde_json::json!({"ok": true})], "the speed defaults");
+    assert_eq!(settled(&board).await.1, degrees_to_raw(21.0).unwrap().get());
+    // A keep-alive says whether the bridge holds a lease: there is no failsafe here.
+    let kept = ask(&s, "bsproxy/t3/rcb3/keepalive", "").await;
+    assert_eq!(kept, vec![serde_json::json!({"ok": true, "lease": false})]);
     stop.cancel();
     run.await.unwrap().unwrap();
 }
@@ -108,7 +146,8 @@ async fn with_commands_off_nothing_answers() {
         stop.clone(),
     ));
     let s = common::session(&endpoint).await;
-    // The robot is there (its liveliness token), and still nobody takes a stop.
+    // The robot is there (its liveliness token, declared once any commands are), and still
+    // nobody takes a stop.
     let robots = s
         .liveliness()
         .declare_subscriber("bsproxy/t3")
@@ -120,6 +159,95 @@ async fn with_commands_off_nothing_answers() {
         .expect("the robot's token")
         .unwrap();
     assert!(ask(&s, "bsproxy/t3/rcb3/stop", "").await.is_empty());
+    stop.cancel();
+    run.await.unwrap().unwrap();
+}
+
+/// The daemon with a failsafe on the RCB-3 (stop after `LEASE` without a move or a
+/// keep-alive), on the robot's timing.
+const LEASE: Duration = Duration::from_millis(500);
+
+fn with_failsafe(scratch: &Scratch) -> Daemon {
+    let config = scratch.file(
+        "bsproxy.toml",
+        &format!(
+            "failsafe = {{ \"/dev/ttyUSB0\" = {{ timeout-ms = {}, action = \"stop\" }} }}\n",
+            LEASE.as_millis()
+        ),
+    );
+    Daemon::start(&["--config", config.to_str().unwrap()])
+}
+
+/// The bridge also samples the RCB-3's positions at 50 Hz: its polling keeps no lease.
+const POSITIONS: &str = "[[stream]]\ndevice = \"rcb3\"\nname = \"body\"\npath = \"/dev/ttyUSB0\"\nread = \"positions\"\nrate-hz = 50\n";
+
+const SLOW: &str = r#"{"servo":3,"degrees":90.0,"speed":10}"#;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_commander_that_vanishes_mid_move_is_stopped_within_the_timeout() {
+    let scratch = Scratch::new("zenoh-vanish");
+    let daemon = with_failsafe(&scratch);
+    let endpoint = common::free_endpoint();
+    let stop = CancellationToken::new();
+    let run = tokio::spawn(bsproxy_zenoh::run(
+        bridge_with(&daemon, &endpoint, true, POSITIONS),
+        stop.clone(),
+    ));
+    let client = bsproxy_client::Client::connect(daemon.addr).await.unwrap();
+    let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
+        .await
+        .unwrap();
+    let home = servo_3(&board).await;
+    let commander = common::session(&endpoint).await;
+    let moved = until_served(&commander, "bsproxy/t3/rcb3/move", SLOW).await;
+    let commanded = Instant::now();
+    assert_eq!(moved, serde_json::json!({"ok": true}));
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while servo_3(&board).await == home {
+        assert!(Instant::now() < deadline, "the servo never moved");
+    }
+    // The commander's session closes mid-move.
+    commander.close().await.unwrap();
+    let gone = Instant::now();
+    let (at, pos) = settled(&board).await;
+    assert!(pos < degrees_to_raw(90.0).unwrap().get(), "it ran to its target");
+    assert!(
+        at <= gone + LEASE + Duration::from_millis(100),
+        "stopped {:?} after the commander went",
+        at.duration_since(gone)
+    );
+    assert!(
+        at + Duration::from_millis(100) >= commanded + LEASE,
+        "stopped early, {:?} after the move",
+        at.duration_since(commanded)
+    );
+    stop.cancel();
+    run.await.unwrap().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_commander_that_keeps_the_lease_alive_keeps_control() {
+    let scratch = Scratch::new("zenoh-keepalive");
+    let daemon = with_failsafe(&scratch);
+    let endpoint = common::free_endpoint();
+    let stop = CancellationToken::new();
+    let run = tokio::spawn(bsproxy_zenoh::run(
+        bridge_with(&daemon, &endpoint, true, POSITIONS),
+        stop.clone(),
+    ));
+    let client = bsproxy_client::Client::connect(daemon.addr).await.unwrap();
+    let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
+        .await
+        .unwrap();
+    let commander = common::session(&endpoint).await;
+    until_served(&commander, "bsproxy/t3/rcb3/move", SLOW).await;
+    let target = degrees_to_raw(90.0).unwrap().get();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while servo_3(&board).await != target {
+        let kept = ask(&commander, "bsproxy/t3/rcb3/keepalive", "").await;
+        assert_eq!(kept, vec![serde_json::json!({"ok": true, "lease": true})]);
+        assert!(Instant::now() < deadline, "stopped although kept alive");
+    }
     stop.cancel();
     run.await.unwrap().unwrap();
 }

@@ -137,6 +137,16 @@ impl Rcb3 {
         self.done(Rcb3Cmd::Stop).await
     }
 
+    /// Keeps the failsafe lease: what a controller holding a pose sends, at least once per
+    /// failsafe timeout, to say it is alive (polling positions does not). Returns whether this
+    /// client holds the lease (and renewed it): `false` where the tty has no failsafe, before
+    /// this client moved the board, or after another client took the lease over or it lapsed.
+    pub async fn keep_alive(&self) -> Result<bool, Error> {
+        self.handle
+            .command(DeviceCommand::Rcb3(Rcb3Cmd::KeepAlive), rcb3::lease_from_body)
+            .await
+    }
+
     /// The underlying handle.
     pub fn handle(&self) -> &DeviceHandle {
         &self.handle

@@ -163,6 +163,14 @@ pub fn version_from_body(body: &[u8]) -> Result<AsciiZ, DecodeError> {
     Ok(text)
 }
 
+/// Decodes a keep-alive's reply body: whether the client holds the lease.
+pub fn lease_from_body(body: &[u8]) -> Result<bool, DecodeError> {
+    let mut cur = Cursor::new(body);
+    let held = cur.u8("lease")? != 0;
+    cur.finish()?;
+    Ok(held)
+}
+
 /// Decodes a positions reply body.
 pub fn positions_from_body(body: &[u8]) -> Result<Positions, DecodeError> {
     let mut cur = Cursor::new(body);
