@@ -7,7 +7,7 @@ use bsproxy_proto::device::foot::{self, FootReply};
 use bsproxy_proto::device::i2c::OnI2c;
 use bsproxy_proto::device::imu::ImuReply;
 use bsproxy_proto::device::rcb3::{self, LineItem, Rcb3Error, Rcb3Reply};
-use bsproxy_proto::device::serial::OnSerial;
+use bsproxy_proto::device::serial::{FramesError, OnSerial};
 use bsproxy_proto::*;
 
 #[test]
@@ -225,4 +225,67 @@ fn rcb3_move_with_out_of_range_servo_is_rejected() {
         rcb3::take_line_item(&frame),
         Some((LineItem::Rejected { nack: true }, 7))
     );
+}
+
+#[test]
+fn rcb3_raw_bytes_are_read_as_the_commands_their_frames_carry() {
+    let frame = |cmd| rcb3::command_frame(cmd).as_bytes().to_vec();
+    let mv = servo_move();
+    let mut bytes = vec![rcb3::HANDSHAKE];
+    bytes.extend(frame(mv));
+    bytes.push(rcb3::HANDSHAKE);
+    bytes.extend(frame(Rcb3Cmd::Stop));
+    bytes.extend(frame(Rcb3Cmd::Positions));
+    assert_eq!(
+        rcb3::commands_in(&bytes),
+        Ok(vec![
+            DeviceCommand::Rcb3(mv),
+            DeviceCommand::Rcb3(Rcb3Cmd::Stop),
+            DeviceCommand::Rcb3(Rcb3Cmd::Positions),
+        ])
+    );
+    // Handshakes alone carry no command; nothing at all is nothing.
+    assert_eq!(rcb3::commands_in(&[rcb3::HANDSHAKE; 3]), Ok(Vec::new()));
+    assert_eq!(rcb3::commands_in(&[]), Ok(Vec::new()));
+    // What the board would drop, wait on, or refuse is refused, where it is.
+    let device = "RCB-3";
+    let mut garbage = frame(Rcb3Cmd::Stop);
+    garbage.push(0x41);
+    assert_eq!(
+        rcb3::commands_in(&garbage),
+        Err(FramesError::Garbage {
+            device,
+            at: 3,
+            byte: 0x41
+        })
+    );
+    let whole = frame(mv);
+    assert_eq!(
+        rcb3::commands_in(&whole[..6]),
+        Err(FramesError::Partial {
+            device,
+            at: 0,
+            got: 6
+        })
+    );
+    let mut bad_sum = frame(mv);
+    if let Some(last) = bad_sum.last_mut() {
+        *last ^= 1;
+    }
+    assert_eq!(
+        rcb3::commands_in(&bad_sum),
+        Err(FramesError::Rejected { device, at: 0 })
+    );
+    // A keep-alive is the daemon's, not the board's: no frame carries it.
+    assert_eq!(
+        rcb3::commands_in(b"k"),
+        Err(FramesError::Garbage {
+            device,
+            at: 0,
+            byte: b'k'
+        })
+    );
+    assert!(rcb3::command_frame(Rcb3Cmd::KeepAlive)
+        .as_bytes()
+        .is_empty());
 }

@@ -68,6 +68,7 @@ fn rcb3_command() -> impl Strategy<Value = Rcb3Cmd> {
         Just(Rcb3Cmd::Version),
         Just(Rcb3Cmd::Positions),
         Just(Rcb3Cmd::Stop),
+        Just(Rcb3Cmd::KeepAlive),
         (0..=PlayIndex::MAX).prop_map(|i| Rcb3Cmd::Play(PlayIndex::new(i).unwrap())),
         (
             0..=ServoId::MAX,
@@ -235,6 +236,10 @@ fn reply() -> impl Strategy<Value = (ReplyKind, Reply)> {
         ascii(64).prop_map(move |t| command(
             DeviceCommand::Rcb3(Rcb3Cmd::Version),
             CommandReply::Rcb3(Rcb3Reply::Version(t))
+        )),
+        any::<bool>().prop_map(move |held| command(
+            DeviceCommand::Rcb3(Rcb3Cmd::KeepAlive),
+            CommandReply::Rcb3(Rcb3Reply::Lease(held))
         )),
         vec(1u16..=32767, RCB3_SERVOS).prop_map(move |v| {
             let mut positions = [0u16; RCB3_SERVOS];

@@ -121,13 +121,12 @@ async fn moves_plays_and_stops_are_forwarded_with_bsproxys_limits() {
     let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
         .await
         .unwrap();
-    let moved = ask(
-        &s,
-        "bsproxy/t3/rcb3/move",
-        r#"{"servo":3,"degrees":21.0}"#,
-    )
-    .await;
-    assert_eq!(moved, vec![serde_json::json!({"ok": true})], "the speed defaults");
+    let moved = ask(&s, "bsproxy/t3/rcb3/move", r#"{"servo":3,"degrees":21.0}"#).await;
+    assert_eq!(
+        moved,
+        vec![serde_json::json!({"ok": true})],
+        "the speed defaults"
+    );
     assert_eq!(settled(&board).await.1, degrees_to_raw(21.0).unwrap().get());
     // A keep-alive says whether the bridge holds a lease: there is no failsafe here.
     let kept = ask(&s, "bsproxy/t3/rcb3/keepalive", "").await;
@@ -210,7 +209,10 @@ async fn a_commander_that_vanishes_mid_move_is_stopped_within_the_timeout() {
     commander.close().await.unwrap();
     let gone = Instant::now();
     let (at, pos) = settled(&board).await;
-    assert!(pos < degrees_to_raw(90.0).unwrap().get(), "it ran to its target");
+    assert!(
+        pos < degrees_to_raw(90.0).unwrap().get(),
+        "it ran to its target"
+    );
     assert!(
         at <= gone + LEASE + Duration::from_millis(100),
         "stopped {:?} after the commander went",

@@ -143,7 +143,10 @@ impl Rcb3 {
     /// this client moved the board, or after another client took the lease over or it lapsed.
     pub async fn keep_alive(&self) -> Result<bool, Error> {
         self.handle
-            .command(DeviceCommand::Rcb3(Rcb3Cmd::KeepAlive), rcb3::lease_from_body)
+            .command(
+                DeviceCommand::Rcb3(Rcb3Cmd::KeepAlive),
+                rcb3::lease_from_body,
+            )
             .await
     }
 
