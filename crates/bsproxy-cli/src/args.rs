@@ -2,7 +2,7 @@
 
 use clap::{Args as ClapArgs, Parser, Subcommand};
 
-use crate::parse::{parse_addr, parse_bus, parse_byte, parse_level};
+use crate::parse::{parse_addr, parse_bus, parse_level};
 use bsproxy_proto::LogLevel;
 
 /// Diagnostics for a robot served by bsproxy.
@@ -63,17 +63,9 @@ pub enum Command {
         #[arg(value_parser = parse_bus)]
         bus: String,
     },
-    /// Raw I2C transfers.
-    #[command(subcommand)]
-    I2c(I2cAction),
-    /// A BrainPack foot.
-    Foot(FootArgs),
-    /// The BrainPack IMU.
-    Imu(ImuArgs),
-    /// The RCB-3 servo controller.
-    Rcb3(Rcb3Args),
-    /// A raw serial port.
-    Serial(SerialArgs),
+    /// The commands of each device type.
+    #[command(flatten)]
+    Device(crate::cmd::DeviceCommand),
     /// A live view of both feet, the IMU and the servos (q or Ctrl-C quits); with --json, one
     /// object per refresh. Rides out a daemon restart.
     Watch(WatchArgs),
@@ -118,207 +110,6 @@ pub enum CertAction {
         /// Where to write ca.pem, client.pem and client.key. [default: DIR/clients/NAME]
         #[arg(long, value_name = "DIR")]
         out: Option<std::path::PathBuf>,
-    },
-}
-
-#[derive(Debug, Clone, ClapArgs)]
-pub struct I2cTarget {
-    /// The bus: a number (0 is /dev/i2c-0) or a device path.
-    #[arg(long, default_value = "/dev/i2c-0", value_parser = parse_bus)]
-    pub bus: String,
-    /// The 7-bit address (0x03..0x77, hex with 0x or decimal).
-    #[arg(long, value_parser = parse_addr)]
-    pub addr: u8,
-}
-
-#[derive(Debug, Subcommand)]
-pub enum I2cAction {
-    /// Read LEN bytes.
-    Read {
-        #[command(flatten)]
-        target: I2cTarget,
-        /// Bytes to read, 0..252.
-        #[arg(long)]
-        len: usize,
-    },
-    /// Write bytes (each 0x-hex or decimal).
-    Write {
-        #[command(flatten)]
-        target: I2cTarget,
-        /// The bytes, each 0x-hex or decimal.
-        #[arg(value_parser = parse_byte, required = true)]
-        bytes: Vec<u8>,
-    },
-    /// Write bytes then read LEN, in one transaction.
-    Trans {
-        #[command(flatten)]
-        target: I2cTarget,
-        /// Bytes to read, 0..252.
-        #[arg(long)]
-        len: usize,
-        /// The bytes to write first, each 0x-hex or decimal.
-        #[arg(value_parser = parse_byte)]
-        bytes: Vec<u8>,
-    },
-}
-
-#[derive(Debug, ClapArgs)]
-pub struct FootArgs {
-    /// The bus: a number (0 is /dev/i2c-0) or a device path.
-    #[arg(long, global = true, default_value = "/dev/i2c-0", value_parser = parse_bus)]
-    pub bus: String,
-    /// The foot's address (left 0x10, right 0x11 on the KHR-2).
-    #[arg(long, global = true, value_parser = parse_addr, default_value = "0x10")]
-    pub addr: u8,
-    #[command(subcommand)]
-    pub action: FootAction,
-}
-
-#[derive(Debug, Clone, Copy, Subcommand)]
-pub enum FootAction {
-    /// Raw pressures.
-    Raw,
-    /// Calibrated pressures.
-    Cooked,
-    /// Device id and firmware version.
-    Ids,
-    /// Make the current load the zero mark.
-    Calibrate,
-}
-
-#[derive(Debug, ClapArgs)]
-pub struct ImuArgs {
-    /// The bus: a number (0 is /dev/i2c-0) or a device path.
-    #[arg(long, global = true, default_value = "/dev/i2c-0", value_parser = parse_bus)]
-    pub bus: String,
-    /// The IMU's address.
-    #[arg(long, global = true, value_parser = parse_addr, default_value = "0x71")]
-    pub addr: u8,
-    #[command(subcommand)]
-    pub action: ImuAction,
-}
-
-#[derive(Debug, Clone, Copy, Subcommand)]
-pub enum ImuAction {
-    /// Raw accelerations.
-    Raw,
-    /// Calibrated accelerations.
-    Cooked,
-    /// Device id and firmware version.
-    Ids,
-    /// Calibrate level, optionally setting the orientation.
-    Calibrate {
-        /// 0 = +z down, 1 = -z, 2 = +x, 3 = -x, 4 = +y, 5 = -y.
-        #[arg(long)]
-        orientation: Option<u8>,
-    },
-    /// Set the mounting orientation.
-    Orient {
-        /// 0 = +z down, 1 = -z, 2 = +x, 3 = -x, 4 = +y, 5 = -y.
-        orientation: u8,
-    },
-}
-
-#[derive(Debug, ClapArgs)]
-pub struct Rcb3Args {
-    /// The RCB-3's tty.
-    #[arg(long, global = true, default_value = "/dev/ttyUSB0")]
-    pub tty: String,
-    #[command(subcommand)]
-    pub action: Rcb3Action,
-}
-
-#[derive(Debug, Clone, Copy, Subcommand)]
-pub enum Rcb3Action {
-    /// The board's version.
-    Version,
-    /// The 24 servo positions, in degrees off centre.
-    Positions {
-        /// Raw positions instead of degrees.
-        #[arg(long)]
-        raw: bool,
-    },
-    /// Move one servo to an angle.
-    Move {
-        /// Servo 0..23.
-        servo: u8,
-        /// Degrees off centre.
-        #[arg(allow_negative_numbers = true)]
-        degrees: f64,
-        /// 1 (slowest) .. 127 (fastest).
-        #[arg(long, default_value_t = 60)]
-        speed: u8,
-    },
-    /// Play motion 0..84 from the board's EEPROM (not position-checked: the board holds it).
-    Play {
-        /// The motion, 0..84.
-        index: u8,
-    },
-    /// Stop every servo.
-    Stop,
-    /// The servo limits moves are checked against (the KHR-2's table; the daemon enforces its
-    /// own configured one as well).
-    Limits,
-}
-
-#[derive(Debug, ClapArgs)]
-pub struct SerialArgs {
-    /// The tty.
-    #[arg(long, global = true, default_value = "/dev/ttyS0")]
-    pub tty: String,
-    #[command(subcommand)]
-    pub action: SerialAction,
-}
-
-#[derive(Debug, Clone, Subcommand)]
-pub enum SerialAction {
-    /// Read up to LEN bytes (what arrives within the server's read timeout).
-    Read {
-        /// Bytes to read at most, 0..252.
-        #[arg(long, default_value_t = 252)]
-        len: usize,
-    },
-    /// Write bytes (each 0x-hex or decimal) or --text.
-    Write {
-        /// The bytes, each 0x-hex or decimal (or --text).
-        #[arg(value_parser = parse_byte, required_unless_present = "text")]
-        bytes: Vec<u8>,
-        /// Text to write instead of bytes.
-        #[arg(long, conflicts_with = "bytes")]
-        text: Option<String>,
-    },
-    /// Write, then read up to LEN bytes.
-    Trans {
-        /// Bytes to read at most, 0..252.
-        #[arg(long, default_value_t = 252)]
-        len: usize,
-        /// The bytes to write first, each 0x-hex or decimal (or --text).
-        #[arg(value_parser = parse_byte)]
-        bytes: Vec<u8>,
-        /// Text to write instead of bytes.
-        #[arg(long, conflicts_with = "bytes")]
-        text: Option<String>,
-    },
-    /// Set the line.
-    Config {
-        /// Baud rate, e.g. 9600 or 115200.
-        #[arg(long)]
-        baud: u32,
-        /// Data bits 5..8.
-        #[arg(long, default_value_t = 8)]
-        bits: u8,
-        /// N, E or O.
-        #[arg(long, default_value = "N")]
-        parity: char,
-        /// 1 or 2.
-        #[arg(long, default_value_t = 1)]
-        stop: u8,
-        /// Software flow control.
-        #[arg(long)]
-        xonxoff: bool,
-        /// Hardware flow control.
-        #[arg(long)]
-        rtscts: bool,
     },
 }
 

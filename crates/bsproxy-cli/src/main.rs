@@ -1,11 +1,7 @@
 //! `bsproxy-cli`: diagnostics for a robot served by bsproxy. Every read command prints a human
 //! summary, or JSON with `--json`; an error is one line on stderr and exit status 1.
 
-mod cmd;
-mod output;
-mod watch;
-
-use bsproxy_cli::{args, exit, parse};
+use bsproxy_cli::{args, cmd, exit, output, parse, watch};
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -44,10 +40,10 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         ..ClientConfig::default()
     };
     let out = output::Output::new(args.json);
-    if let Command::Rcb3(args::Rcb3Args {
-        action: args::Rcb3Action::Limits,
+    if let Command::Device(cmd::DeviceCommand::Rcb3(cmd::rcb3::Rcb3Args {
+        action: cmd::rcb3::Rcb3Action::Limits,
         ..
-    }) = &args.command
+    })) = &args.command
     {
         // A table of this program's, not a question for the server.
         cmd::rcb3::limits(&out);
@@ -89,11 +85,7 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
             cmd::server::ping(&client, &out, &server, count, size).await
         }
         Command::Scan { bus } => cmd::i2c::scan(&client, &out, &bus).await,
-        Command::I2c(action) => cmd::i2c::run(&client, &out, action).await,
-        Command::Foot(foot) => cmd::brainpack::foot(&client, &out, foot).await,
-        Command::Imu(imu) => cmd::brainpack::imu(&client, &out, imu).await,
-        Command::Rcb3(rcb3) => cmd::rcb3::run(&client, &out, rcb3).await,
-        Command::Serial(serial) => cmd::serial::run(&client, &out, serial).await,
+        Command::Device(device) => device.run(&client, &out).await,
         Command::Watch(watch) => watch::run(&client, watch, args.json).await,
         #[cfg(feature = "tls")]
         Command::Cert(_) => Ok(()),

@@ -15,7 +15,7 @@ use crossterm::{cursor, execute, terminal};
 use serde_json::json;
 
 use crate::args::WatchArgs;
-use crate::cmd::brainpack::FOOT_SENSORS;
+use crate::cmd::foot::FOOT_SENSORS;
 use crate::output::tenth;
 
 /// The widest pressure bar.

@@ -3,8 +3,58 @@
 use bsproxy_client::{Client, Error};
 use serde_json::json;
 
-use crate::args::I2cAction;
+use clap::{Args as ClapArgs, Subcommand};
+
+use super::Run;
 use crate::output::{hex, Output};
+use crate::parse::{parse_addr, parse_bus, parse_byte};
+
+#[derive(Debug, Clone, ClapArgs)]
+pub struct I2cTarget {
+    /// The bus: a number (0 is /dev/i2c-0) or a device path.
+    #[arg(long, default_value = "/dev/i2c-0", value_parser = parse_bus)]
+    pub bus: String,
+    /// The 7-bit address (0x03..0x77, hex with 0x or decimal).
+    #[arg(long, value_parser = parse_addr)]
+    pub addr: u8,
+}
+
+#[derive(Debug, ClapArgs)]
+pub struct I2cArgs {
+    #[command(subcommand)]
+    pub action: I2cAction,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum I2cAction {
+    /// Read LEN bytes.
+    Read {
+        #[command(flatten)]
+        target: I2cTarget,
+        /// Bytes to read, 0..252.
+        #[arg(long)]
+        len: usize,
+    },
+    /// Write bytes (each 0x-hex or decimal).
+    Write {
+        #[command(flatten)]
+        target: I2cTarget,
+        /// The bytes, each 0x-hex or decimal.
+        #[arg(value_parser = parse_byte, required = true)]
+        bytes: Vec<u8>,
+    },
+    /// Write bytes then read LEN, in one transaction.
+    Trans {
+        #[command(flatten)]
+        target: I2cTarget,
+        /// Bytes to read, 0..252.
+        #[arg(long)]
+        len: usize,
+        /// The bytes to write first, each 0x-hex or decimal.
+        #[arg(value_parser = parse_byte)]
+        bytes: Vec<u8>,
+    },
+}
 
 pub async fn scan(client: &Client, out: &Output, bus: &str) -> Result<(), Error> {
     let handle = bsproxy_client::I2cBus::open(client, bus).await?;
@@ -24,29 +74,32 @@ pub async fn scan(client: &Client, out: &Output, bus: &str) -> Result<(), Error>
     Ok(())
 }
 
-pub async fn run(client: &Client, out: &Output, action: I2cAction) -> Result<(), Error> {
-    let target = match &action {
-        I2cAction::Read { target, .. }
-        | I2cAction::Write { target, .. }
-        | I2cAction::Trans { target, .. } => target,
-    };
-    let out = &out.asked(json!({ "bus": target.bus, "addr": target.addr }));
-    match action {
-        I2cAction::Read { target, len } => {
-            let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
-            let data = bus.read(target.addr, len).await?;
-            out.show(|| hex(&data), || json!({ "bytes": data }));
+impl Run for I2cArgs {
+    async fn run(self, client: &Client, out: &Output) -> Result<(), Error> {
+        let action = self.action;
+        let target = match &action {
+            I2cAction::Read { target, .. }
+            | I2cAction::Write { target, .. }
+            | I2cAction::Trans { target, .. } => target,
+        };
+        let out = &out.asked(json!({ "bus": target.bus, "addr": target.addr }));
+        match action {
+            I2cAction::Read { target, len } => {
+                let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
+                let data = bus.read(target.addr, len).await?;
+                out.show(|| hex(&data), || json!({ "bytes": data }));
+            }
+            I2cAction::Write { target, bytes } => {
+                let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
+                let n = bus.write(target.addr, &bytes).await?;
+                out.show(|| format!("wrote {n} bytes"), || json!({ "written": n }));
+            }
+            I2cAction::Trans { target, len, bytes } => {
+                let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
+                let data = bus.write_read(target.addr, &bytes, len).await?;
+                out.show(|| hex(&data), || json!({ "bytes": data }));
+            }
         }
-        I2cAction::Write { target, bytes } => {
-            let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
-            let n = bus.write(target.addr, &bytes).await?;
-            out.show(|| format!("wrote {n} bytes"), || json!({ "written": n }));
-        }
-        I2cAction::Trans { target, len, bytes } => {
-            let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;
-            let data = bus.write_read(target.addr, &bytes, len).await?;
-            out.show(|| hex(&data), || json!({ "bytes": data }));
-        }
+        Ok(())
     }
-    Ok(())
 }

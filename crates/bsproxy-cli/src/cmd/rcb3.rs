@@ -5,8 +5,52 @@ use bsproxy_client::{Client, Error};
 use bsproxy_proto::device::servo_limits::{ServoLimits, KHR2_JOINTS};
 use serde_json::json;
 
-use crate::args::{Rcb3Action, Rcb3Args};
+use clap::{Args as ClapArgs, Subcommand};
+
+use super::Run;
 use crate::output::{tenth, Output};
+
+#[derive(Debug, ClapArgs)]
+pub struct Rcb3Args {
+    /// The RCB-3's tty.
+    #[arg(long, global = true, default_value = "/dev/ttyUSB0")]
+    pub tty: String,
+    #[command(subcommand)]
+    pub action: Rcb3Action,
+}
+
+#[derive(Debug, Clone, Copy, Subcommand)]
+pub enum Rcb3Action {
+    /// The board's version.
+    Version,
+    /// The 24 servo positions, in degrees off centre.
+    Positions {
+        /// Raw positions instead of degrees.
+        #[arg(long)]
+        raw: bool,
+    },
+    /// Move one servo to an angle.
+    Move {
+        /// Servo 0..23.
+        servo: u8,
+        /// Degrees off centre.
+        #[arg(allow_negative_numbers = true)]
+        degrees: f64,
+        /// 1 (slowest) .. 127 (fastest).
+        #[arg(long, default_value_t = 60)]
+        speed: u8,
+    },
+    /// Play motion 0..84 from the board's EEPROM (not position-checked: the board holds it).
+    Play {
+        /// The motion, 0..84.
+        index: u8,
+    },
+    /// Stop every servo.
+    Stop,
+    /// The servo limits moves are checked against (the KHR-2's table; the daemon enforces its
+    /// own configured one as well).
+    Limits,
+}
 
 /// The limits table, without a server.
 pub fn limits(out: &Output) {
@@ -36,57 +80,60 @@ pub fn limits(out: &Output) {
     );
 }
 
-pub async fn run(client: &Client, out: &Output, args: Rcb3Args) -> Result<(), Error> {
-    let out = &out.asked(json!({ "tty": args.tty }));
-    let rcb3 = bsproxy_client::Rcb3::open(client, &args.tty).await?;
-    match args.action {
-        Rcb3Action::Limits => limits(out),
-        Rcb3Action::Version => {
-            let v = rcb3.version().await?;
-            out.show(|| v.clone(), || json!({ "version": v }));
+impl Run for Rcb3Args {
+    async fn run(self, client: &Client, out: &Output) -> Result<(), Error> {
+        let args = self;
+        let out = &out.asked(json!({ "tty": args.tty }));
+        let rcb3 = bsproxy_client::Rcb3::open(client, &args.tty).await?;
+        match args.action {
+            Rcb3Action::Limits => limits(out),
+            Rcb3Action::Version => {
+                let v = rcb3.version().await?;
+                out.show(|| v.clone(), || json!({ "version": v }));
+            }
+            Rcb3Action::Positions { raw } => {
+                let positions = rcb3.positions().await?;
+                let degrees = positions.map(|raw| tenth(raw_to_degrees(raw)));
+                out.show(
+                    || {
+                        positions
+                            .iter()
+                            .zip(degrees)
+                            .enumerate()
+                            .map(|(i, (r, d))| {
+                                if raw {
+                                    format!("servo {i:2}: {r:5}")
+                                } else {
+                                    format!("servo {i:2}: {d:+7.1} deg")
+                                }
+                            })
+                            .collect::<Vec<_>>()
+                            .join("\n")
+                    },
+                    || json!({ "raw": positions, "degrees": degrees }),
+                );
+            }
+            Rcb3Action::Move {
+                servo,
+                degrees,
+                speed,
+            } => {
+                rcb3.move_servo_degrees(servo, degrees, speed).await?;
+                let out = out.asked(json!({ "servo": servo, "degrees": degrees, "speed": speed }));
+                out.done(&format!(
+                    "servo {servo} moving to {degrees:+.1} deg at speed {speed}"
+                ));
+            }
+            Rcb3Action::Play { index } => {
+                rcb3.play(index).await?;
+                out.asked(json!({ "motion": index }))
+                    .done(&format!("playing motion {index}"));
+            }
+            Rcb3Action::Stop => {
+                rcb3.stop().await?;
+                out.done("stopped");
+            }
         }
-        Rcb3Action::Positions { raw } => {
-            let positions = rcb3.positions().await?;
-            let degrees = positions.map(|raw| tenth(raw_to_degrees(raw)));
-            out.show(
-                || {
-                    positions
-                        .iter()
-                        .zip(degrees)
-                        .enumerate()
-                        .map(|(i, (r, d))| {
-                            if raw {
-                                format!("servo {i:2}: {r:5}")
-                            } else {
-                                format!("servo {i:2}: {d:+7.1} deg")
-                            }
-                        })
-                        .collect::<Vec<_>>()
-                        .join("\n")
-                },
-                || json!({ "raw": positions, "degrees": degrees }),
-            );
-        }
-        Rcb3Action::Move {
-            servo,
-            degrees,
-            speed,
-        } => {
-            rcb3.move_servo_degrees(servo, degrees, speed).await?;
-            let out = out.asked(json!({ "servo": servo, "degrees": degrees, "speed": speed }));
-            out.done(&format!(
-                "servo {servo} moving to {degrees:+.1} deg at speed {speed}"
-            ));
-        }
-        Rcb3Action::Play { index } => {
-            rcb3.play(index).await?;
-            out.asked(json!({ "motion": index }))
-                .done(&format!("playing motion {index}"));
-        }
-        Rcb3Action::Stop => {
-            rcb3.stop().await?;
-            out.done("stopped");
-        }
+        rcb3.close().await
     }
-    rcb3.close().await
 }
