@@ -34,10 +34,7 @@ async fn device_calls() {
     let bus = bsproxy_client::I2cBus::open(&client, "/dev/i2c-0")
         .await
         .unwrap();
-    assert_eq!(
-        bus.scan().await.unwrap(),
-        vec![0x10, 0x11, 0x1e, 0x20, 0x21, 0x50, 0x71]
-    );
+    assert_eq!(bus.scan().await.unwrap(), bsproxy_sim::robot::scan_list());
     assert_eq!(bus.write(0x50, &[0x00, 9, 8, 7]).await.unwrap(), 4);
     assert_eq!(
         bus.write_read(0x50, &[0x00], 3).await.unwrap(),

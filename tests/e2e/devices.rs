@@ -64,9 +64,10 @@ async fn generic_i2c_read_write_transaction_on_the_eeprom() {
     assert_eq!(
         c.pass(&Request::DevScan { handle: bus }).await,
         Reply::Scan(
-            [0x10, 0x11, 0x1e, 0x20, 0x21, 0x50, 0x71]
+            bsproxy_sim::robot::scan_list()
+                .into_iter()
                 .map(|a| I2cAddr::new(a).unwrap())
-                .to_vec()
+                .collect()
         )
     );
     server.stop().await;

@@ -89,15 +89,14 @@ fn version_info_and_log_level() {
 #[test]
 fn scan_and_raw_i2c() {
     let d = Daemon::start();
+    let robot = bsproxy_sim::robot::scan_list();
+    let listed: Vec<String> = robot.iter().map(|a| format!("0x{a:02x}")).collect();
     assert_eq!(
         stdout(&d.cli(&["scan", "/dev/i2c-0"])).trim(),
-        "/dev/i2c-0: 0x10 0x11 0x1e 0x20 0x21 0x50 0x71"
+        format!("/dev/i2c-0: {}", listed.join(" "))
     );
     let scan = d.json(&["scan", "/dev/i2c-0"]);
-    assert_eq!(
-        scan["addresses"],
-        serde_json::json!([16, 17, 30, 32, 33, 80, 113])
-    );
+    assert_eq!(scan["addresses"], serde_json::json!(robot));
     let w = d.json(&["i2c", "write", "--addr", "0x50", "0x10", "0xaa", "0xbb"]);
     assert_eq!(w["written"], 3);
     let t = d.json(&["i2c", "trans", "--addr", "0x50", "--len", "2", "0x10"]);

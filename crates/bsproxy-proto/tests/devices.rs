@@ -7,7 +7,7 @@ use bsproxy_proto::device::foot::{self, FootReply};
 use bsproxy_proto::device::i2c::OnI2c;
 use bsproxy_proto::device::imu::ImuReply;
 use bsproxy_proto::device::rcb3::{self, LineItem, Rcb3Error, Rcb3Reply};
-use bsproxy_proto::device::serial::{FramesError, OnSerial};
+use bsproxy_proto::device::serial::{Frames, FramesError, OnSerial};
 use bsproxy_proto::*;
 
 #[test]
@@ -238,15 +238,30 @@ fn rcb3_raw_bytes_are_read_as_the_commands_their_frames_carry() {
     bytes.extend(frame(Rcb3Cmd::Positions));
     assert_eq!(
         rcb3::commands_in(&bytes),
-        Ok(vec![
-            DeviceCommand::Rcb3(mv),
-            DeviceCommand::Rcb3(Rcb3Cmd::Stop),
-            DeviceCommand::Rcb3(Rcb3Cmd::Positions),
-        ])
+        Ok(Frames {
+            commands: vec![
+                DeviceCommand::Rcb3(mv),
+                DeviceCommand::Rcb3(Rcb3Cmd::Stop),
+                DeviceCommand::Rcb3(Rcb3Cmd::Positions),
+            ],
+            // Two echoes, two ACKs, the positions.
+            reply_len: 2 + 2 + rcb3::POSITIONS_REPLY_LEN,
+            reply_wait_ms: rcb3::LONG_REPLY_TIMEOUT_MS,
+        })
     );
-    // Handshakes alone carry no command; nothing at all is nothing.
-    assert_eq!(rcb3::commands_in(&[rcb3::HANDSHAKE; 3]), Ok(Vec::new()));
-    assert_eq!(rcb3::commands_in(&[]), Ok(Vec::new()));
+    // Handshakes alone carry no command but their echoes; nothing at all is nothing.
+    assert_eq!(
+        rcb3::commands_in(&[rcb3::HANDSHAKE; 3]),
+        Ok(Frames {
+            commands: Vec::new(),
+            reply_len: 3,
+            reply_wait_ms: rcb3::ACK_TIMEOUT_MS,
+        })
+    );
+    assert_eq!(rcb3::commands_in(&[]), Ok(Frames::default()));
+    // A frame that asks for no ACK gets none.
+    let quiet = [0xf3, 0x00, 0xf3];
+    assert_eq!(rcb3::commands_in(&quiet).map(|f| f.reply_len), Ok(0));
     // What the board would drop, wait on, or refuse is refused, where it is.
     let device = "RCB-3";
     let mut garbage = frame(Rcb3Cmd::Stop);

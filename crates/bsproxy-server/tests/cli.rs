@@ -256,13 +256,13 @@ fn check_reports_the_simulated_robot_as_found() {
     );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let bus = &report["i2c"][0];
-    let found: Vec<u64> = bus["found"]
+    let found: Vec<u8> = bus["found"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|f| f["addr"].as_u64().unwrap())
+        .map(|f| u8::try_from(f["addr"].as_u64().unwrap()).unwrap())
         .collect();
-    assert_eq!(found, vec![0x10, 0x11, 0x1E, 0x20, 0x21, 0x50, 0x71]);
+    assert_eq!(found, bsproxy_sim::robot::scan_list());
     assert!(bus["found"][0]["what"]
         .as_str()
         .unwrap()

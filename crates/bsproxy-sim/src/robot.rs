@@ -12,7 +12,7 @@ use std::time::Instant;
 use bsproxy_proto::device::ids_only;
 use bsproxy_proto::DevType;
 
-use crate::i2c::{Eeprom, SimBus, SimFoot, SimIdsOnly, SimImu};
+use crate::i2c::{Eeprom, SimBus, SimDevice, SimFoot, SimIdsOnly, SimImu};
 use crate::model::stance::Side;
 use crate::serial::{LoopbackPlug, PtyDevice, Rcb3Firmware, SerialFirmware};
 use crate::timing::SimTiming;
@@ -42,48 +42,65 @@ pub mod addr {
     pub const EEPROM: u8 = 0x50;
 }
 
-/// A device on the robot's bus.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum OnBus {
-    /// A BrainPack foot, on that side.
-    Foot(Side),
-    /// The BrainPack IMU.
-    Imu,
-    /// A BrainPack hand.
-    Hand,
-    /// The BrainPack compass.
-    Compass,
-    /// The 256-byte EEPROM.
-    Eeprom,
+/// A device on the robot's bus: where, what a client opens it as, and how it is made.
+#[derive(Clone, Copy)]
+pub struct OnBus {
+    /// Its address.
+    pub addr: u8,
+    /// The device type a client opens it as (the EEPROM is reached through a generic bus).
+    pub dev_type: DevType,
+    make: fn(Instant) -> Box<dyn SimDevice>,
 }
 
-impl OnBus {
-    /// The device type a client opens it as (the EEPROM is reached through a generic bus).
-    pub fn dev_type(self) -> DevType {
-        match self {
-            OnBus::Foot(_) => DevType::Foot,
-            OnBus::Imu => DevType::Imu,
-            OnBus::Hand => DevType::Hand,
-            OnBus::Compass => DevType::Compass,
-            OnBus::Eeprom => DevType::GenericI2c,
-        }
+impl std::fmt::Debug for OnBus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} at 0x{:02x}", self.dev_type, self.addr)
     }
 }
 
-/// The robot's bus, address by address (SPEC §9): what a scan finds and what each device is.
-pub const I2C_DEVICES: [(u8, OnBus); 7] = [
-    (addr::LEFT_FOOT, OnBus::Foot(Side::Left)),
-    (addr::RIGHT_FOOT, OnBus::Foot(Side::Right)),
-    (addr::IMU, OnBus::Imu),
-    (addr::LEFT_HAND, OnBus::Hand),
-    (addr::RIGHT_HAND, OnBus::Hand),
-    (addr::COMPASS, OnBus::Compass),
-    (addr::EEPROM, OnBus::Eeprom),
+/// The robot's bus, device by device (SPEC §9): what a scan finds, what each device is, and
+/// how the simulator makes it. A device the robot should carry is one line here.
+pub const I2C_DEVICES: &[OnBus] = &[
+    OnBus {
+        addr: addr::LEFT_FOOT,
+        dev_type: DevType::Foot,
+        make: |t| Box::new(SimFoot::new(Side::Left, t)),
+    },
+    OnBus {
+        addr: addr::RIGHT_FOOT,
+        dev_type: DevType::Foot,
+        make: |t| Box::new(SimFoot::new(Side::Right, t)),
+    },
+    OnBus {
+        addr: addr::IMU,
+        dev_type: DevType::Imu,
+        make: |t| Box::new(SimImu::new(t)),
+    },
+    OnBus {
+        addr: addr::LEFT_HAND,
+        dev_type: DevType::Hand,
+        make: |_| Box::new(SimIdsOnly::new(ids_only::HAND_ID)),
+    },
+    OnBus {
+        addr: addr::RIGHT_HAND,
+        dev_type: DevType::Hand,
+        make: |_| Box::new(SimIdsOnly::new(ids_only::HAND_ID)),
+    },
+    OnBus {
+        addr: addr::COMPASS,
+        dev_type: DevType::Compass,
+        make: |_| Box::new(SimIdsOnly::new(ids_only::COMPASS_ID)),
+    },
+    OnBus {
+        addr: addr::EEPROM,
+        dev_type: DevType::GenericI2c,
+        make: |_| Box::new(Eeprom::default()),
+    },
 ];
 
 /// The addresses a scan of the robot's bus finds, ascending.
 pub fn scan_list() -> Vec<u8> {
-    let mut found: Vec<u8> = I2C_DEVICES.iter().map(|(a, _)| *a).collect();
+    let mut found: Vec<u8> = I2C_DEVICES.iter().map(|d| d.addr).collect();
     found.sort_unstable();
     found
 }
@@ -92,8 +109,8 @@ pub fn scan_list() -> Vec<u8> {
 pub fn addresses_of(dev: DevType) -> Vec<u8> {
     let mut found: Vec<u8> = I2C_DEVICES
         .iter()
-        .filter(|(_, d)| d.dev_type() == dev)
-        .map(|(a, _)| *a)
+        .filter(|d| d.dev_type == dev)
+        .map(|d| d.addr)
         .collect();
     found.sort_unstable();
     found
@@ -133,14 +150,8 @@ pub fn brainpack_bus(epoch: Instant) -> SimBus {
 /// The bus with the BrainPack of SPEC §9 attached, with the given timing.
 pub fn brainpack_bus_with(epoch: Instant, timing: SimTiming) -> SimBus {
     let bus = SimBus::with_timing(timing);
-    for (at, device) in I2C_DEVICES {
-        match device {
-            OnBus::Foot(side) => bus.attach(at, SimFoot::new(side, epoch)),
-            OnBus::Imu => bus.attach(at, SimImu::new(epoch)),
-            OnBus::Hand => bus.attach(at, SimIdsOnly::new(ids_only::HAND_ID)),
-            OnBus::Compass => bus.attach(at, SimIdsOnly::new(ids_only::COMPASS_ID)),
-            OnBus::Eeprom => bus.attach(at, Eeprom::default()),
-        }
+    for device in I2C_DEVICES {
+        bus.attach_boxed(device.addr, (device.make)(epoch));
     }
     bus
 }

@@ -48,8 +48,9 @@ fn imu(bus: &mut SimBus, cmd: ImuCmd) -> [u8; 3] {
 fn every_brainpack_device_reports_its_id() {
     let mut bus = bus();
     let mut asked = 0;
-    for (at, device) in robot::I2C_DEVICES {
-        let Some(expected) = device.dev_type().brainpack_id() else {
+    for device in robot::I2C_DEVICES {
+        let at = device.addr;
+        let Some(expected) = device.dev_type.brainpack_id() else {
             continue;
         };
         let ex = brainpack::ids_exchange();

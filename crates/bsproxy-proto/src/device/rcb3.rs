@@ -10,7 +10,7 @@
 use bytes::BufMut;
 
 use crate::cursor::{u16_array, Cursor};
-use crate::device::serial::{FramesError, Handshake, LineRule, OnSerial, SerialExchange};
+use crate::device::serial::{Frames, FramesError, Handshake, LineRule, OnSerial, SerialExchange};
 use crate::device::{Commands, DevType, DeviceCommand, Effect, FirmwareError};
 use crate::error::DecodeError;
 use crate::line::LineSettings;
@@ -565,11 +565,13 @@ pub fn take_line_item(buf: &[u8]) -> Option<(LineItem, usize)> {
     })
 }
 
-/// Host side: raw bytes a client writes on an RCB-3's line, read as the commands they carry.
-/// Handshake bytes carry none and are allowed; anything else must be a whole, valid frame:
-/// garbage, a frame cut short, or one the board would refuse is an error that says where.
-pub fn commands_in(bytes: &[u8]) -> Result<Vec<DeviceCommand>, FramesError> {
-    let mut commands = Vec::new();
+/// Host side: raw bytes a client writes on an RCB-3's line, read as the commands they carry,
+/// with the board's answer to them (a handshake's echo, a query's reply, an ACK where the frame
+/// asks for one). Handshake bytes carry no command and are allowed; anything else must be a
+/// whole, valid frame: garbage, a frame cut short, or one the board would refuse is an error
+/// that says where.
+pub fn commands_in(bytes: &[u8]) -> Result<Frames, FramesError> {
+    let mut frames = Frames::default();
     let mut at = 0;
     while let Some(rest) = bytes.get(at..).filter(|rest| !rest.is_empty()) {
         let Some((item, used)) = take_line_item(rest) else {
@@ -580,8 +582,17 @@ pub fn commands_in(bytes: &[u8]) -> Result<Vec<DeviceCommand>, FramesError> {
             });
         };
         match item {
-            LineItem::Handshake => {}
-            LineItem::Command { cmd, .. } => commands.push(DeviceCommand::Rcb3(cmd)),
+            LineItem::Handshake => {
+                frames.reply_len += 1;
+                frames.reply_wait_ms = frames.reply_wait_ms.max(ACK_TIMEOUT_MS);
+            }
+            LineItem::Command { cmd, ack } => {
+                if ack || reply_len(cmd) > 1 {
+                    frames.reply_len += reply_len(cmd);
+                    frames.reply_wait_ms = frames.reply_wait_ms.max(reply_timeout_ms(cmd));
+                }
+                frames.commands.push(DeviceCommand::Rcb3(cmd));
+            }
             LineItem::Garbage => {
                 return Err(FramesError::Garbage {
                     device: DEVICE,
@@ -593,5 +604,5 @@ pub fn commands_in(bytes: &[u8]) -> Result<Vec<DeviceCommand>, FramesError> {
         }
         at += used;
     }
-    Ok(commands)
+    Ok(frames)
 }

@@ -6,9 +6,21 @@
 use crate::device::{DeviceCommand, FirmwareError};
 use crate::line::{DataBits, LineSettings, Parity, StopBits};
 
-/// Reads raw bytes written on a handle as the device's commands: each whole frame is the
-/// command it carries, so it can be checked as that command's DevCmd would be.
-pub type FrameReader = fn(&[u8]) -> Result<Vec<DeviceCommand>, FramesError>;
+/// Reads raw bytes written on a handle as the device's frames: each whole frame is the command
+/// it carries, so it can be checked as that command's DevCmd would be, and the device's answer
+/// to them is known, so it can be waited for with the write.
+pub type FrameReader = fn(&[u8]) -> Result<Frames, FramesError>;
+
+/// What raw bytes carry, as the device's protocol reads them.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Frames {
+    /// The commands of the whole frames, in order.
+    pub commands: Vec<DeviceCommand>,
+    /// How many bytes the device answers them with.
+    pub reply_len: usize,
+    /// How long those answers may take, in milliseconds.
+    pub reply_wait_ms: u64,
+}
 
 /// What a serial type's line is: the settings a tty opens at for it, whether a client may
 /// change them, and how raw bytes written on it are taken.

@@ -4,6 +4,7 @@
 //! DevCmd would be (the servo limits, the allowed motions, the failsafe lease), or the write
 //! is refused with what is wrong. Every write is audited, with the frames it carried.
 
+use bsproxy_proto::device::serial::Frames;
 use bsproxy_proto::device::SerialType;
 use bsproxy_proto::{DeviceCommand, I2cAddr, ReadLen, Reply};
 
@@ -12,6 +13,10 @@ use std::sync::Arc;
 
 use crate::devices::rcb3::Rcb3Guard;
 use crate::devices::{I2cHandle, SerialHandle};
+
+fn millis(ms: u64) -> std::time::Duration {
+    std::time::Duration::from_millis(ms)
+}
 
 /// How many bytes a write took, as the reply carries it.
 fn written(n: usize) -> Reply {
@@ -80,24 +85,25 @@ impl Session {
     }
 
     /// Whether raw bytes may go on a line of type `t`: on a line that takes only frames, the
-    /// commands they carry, each admitted by the device's rules; elsewhere any bytes.
+    /// frames they carry, each command admitted by the device's rules; elsewhere any bytes
+    /// (`None`).
     fn admit_bytes(
         &self,
         t: SerialType,
         guard: &Option<Arc<Rcb3Guard>>,
         data: &[u8],
-    ) -> Result<Vec<DeviceCommand>, RequestError> {
-        let Some(frames) = t.line().frames else {
-            return Ok(Vec::new());
+    ) -> Result<Option<Frames>, RequestError> {
+        let Some(read) = t.line().frames else {
+            return Ok(None);
         };
-        let commands = frames(data).map_err(|source| RequestError::NotFrames {
+        let frames = read(data).map_err(|source| RequestError::NotFrames {
             dev: t.dev_type(),
             source,
         })?;
         if let Some(guard) = guard {
-            guard.admit(&commands, &self.life)?;
+            guard.admit(&frames.commands, &self.life)?;
         }
-        Ok(commands)
+        Ok(Some(frames))
     }
 
     /// A raw write to a tty.
@@ -109,9 +115,17 @@ impl Session {
         guard: &Option<Arc<Rcb3Guard>>,
         data: Vec<u8>,
     ) -> Handled {
-        let commands = self.admit_bytes(t, guard, &data)?;
-        at.audit(&self.life, &write_text(data.len(), &commands));
-        later(tty.write(self.timeout(), data), written)
+        let frames = self.admit_bytes(t, guard, &data)?;
+        let commands = frames.as_ref().map_or(&[][..], |f| &f.commands);
+        at.audit(&self.life, &write_text(data.len(), commands));
+        let timeout = self.timeout();
+        match frames {
+            Some(f) => later(
+                tty.write_frames(timeout, data, f.reply_len, millis(f.reply_wait_ms)),
+                written,
+            ),
+            None => later(tty.write(timeout, data), written),
+        }
     }
 
     /// A raw write-then-read on a tty, with no other client's I/O between.
@@ -124,13 +138,21 @@ impl Session {
         rlen: ReadLen,
         data: Vec<u8>,
     ) -> Handled {
-        let commands = self.admit_bytes(t, guard, &data)?;
+        let frames = self.admit_bytes(t, guard, &data)?;
         if !data.is_empty() {
+            let commands = frames.as_ref().map_or(&[][..], |f| &f.commands);
             at.audit(
                 &self.life,
-                &format_args!("transaction, {}", write_text(data.len(), &commands)),
+                &format_args!("transaction, {}", write_text(data.len(), commands)),
             );
         }
-        later(tty.transaction(self.timeout(), data, rlen), Reply::Trans)
+        let timeout = self.timeout();
+        match frames {
+            Some(f) => later(
+                tty.transaction_frames(timeout, data, f.reply_len, millis(f.reply_wait_ms), rlen),
+                Reply::Trans,
+            ),
+            None => later(tty.transaction(timeout, data, rlen), Reply::Trans),
+        }
     }
 }

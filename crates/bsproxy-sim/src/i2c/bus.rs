@@ -114,7 +114,12 @@ impl SimBus {
 
     /// Attaches a device at a 7-bit address, replacing any already there.
     pub fn attach(&self, addr: u8, device: impl SimDevice + 'static) {
-        lock(&self.shared.devices).insert(addr & ADDRESS_MASK, Box::new(device));
+        self.attach_boxed(addr, Box::new(device));
+    }
+
+    /// [`attach`](Self::attach) for a device made elsewhere.
+    pub fn attach_boxed(&self, addr: u8, device: Box<dyn SimDevice>) {
+        lock(&self.shared.devices).insert(addr & ADDRESS_MASK, device);
     }
 
     /// The addresses that have a device attached.

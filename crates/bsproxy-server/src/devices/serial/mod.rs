@@ -179,6 +179,24 @@ fn write_for(
     line.write_all(data)
 }
 
+/// Reads the `reply_len` bytes a device answers the writer's frames with, within `wait`, into
+/// what is kept for the writer (at most [`MAX_KEPT`]).
+fn await_replies(
+    line: &mut dyn SerialLine,
+    ep: &mut SerialEndpoint,
+    reply_len: usize,
+    wait: Duration,
+) -> io::Result<()> {
+    let room = MAX_KEPT.saturating_sub(ep.kept.bytes.len());
+    let mut buf = vec![0u8; reply_len.min(room)];
+    if buf.is_empty() {
+        return Ok(());
+    }
+    let n = line.read_until(&mut buf, Instant::now() + wait)?;
+    ep.kept.bytes.extend(buf.iter().take(n));
+    Ok(())
+}
+
 /// Clears stale input before `source`'s exchange: input that came for another client's write
 /// is kept for it, the rest dropped.
 fn clear_for(line: &mut dyn SerialLine, ep: &mut SerialEndpoint, source: u64) -> io::Result<()> {
@@ -238,6 +256,42 @@ impl SerialHandle {
         self.call(timeout, move |line, ep, _| {
             write_for(line.as_mut(), ep, source, &data).map_err(|e| ep.link(e))?;
             Ok(data.len())
+        })
+    }
+
+    /// Writes whole frames of the line's device and waits, in the same turn, for the
+    /// `reply_len` bytes it answers them with (within `wait`): they are kept for this client's
+    /// next read, and no other client's exchange comes between a frame and its answer.
+    pub fn write_frames(
+        &self,
+        timeout: Duration,
+        data: Vec<u8>,
+        reply_len: usize,
+        wait: Duration,
+    ) -> impl Future<Output = Result<usize, DeviceError>> + Send + 'static {
+        let source = self.source();
+        self.call(timeout, move |line, ep, _| {
+            write_for(line.as_mut(), ep, source, &data).map_err(|e| ep.link(e))?;
+            await_replies(line.as_mut(), ep, reply_len, wait).map_err(|e| ep.link(e))?;
+            Ok(data.len())
+        })
+    }
+
+    /// [`write_frames`](Self::write_frames), then up to `len` bytes of what came, in one turn.
+    pub fn transaction_frames(
+        &self,
+        timeout: Duration,
+        data: Vec<u8>,
+        reply_len: usize,
+        wait: Duration,
+        len: ReadLen,
+    ) -> impl Future<Output = Result<Vec<u8>, DeviceError>> + Send + 'static {
+        let source = self.source();
+        self.call(timeout, move |line, ep, _| {
+            write_for(line.as_mut(), ep, source, &data).map_err(|e| ep.link(e))?;
+            await_replies(line.as_mut(), ep, reply_len, wait).map_err(|e| ep.link(e))?;
+            let wait = ep.read_timeout;
+            read_within(line.as_mut(), ep, source, len.len(), wait).map_err(|e| ep.link(e))
         })
     }
 
