@@ -19,8 +19,10 @@ impl Session {
         now(Reply::Version(self.shared.version.clone()))
     }
 
-    /// ProxyInfo: every device type this daemon serves.
+    /// ProxyInfo: every device type this daemon serves, by wire byte.
     pub(super) fn proxy_info(&self) -> Handled {
-        now(Reply::ProxyInfo(DevType::ALL.to_vec()))
+        let mut types = DevType::ALL.to_vec();
+        types.sort();
+        now(Reply::ProxyInfo(types))
     }
 }
