@@ -6,9 +6,9 @@
 //! - [`admission`]: what happens between accept and serving: `allow-from`, the TLS
 //!   handshake, the client's role, a slot (evicting a connection of no use when full).
 //! - [`connection`]: one client's stream: frames off it, answers onto it, in order.
+//! - [`check`]: `bsproxy --check`, the report a user runs on the robot before trusting it.
 //! - [`session`]: what each request does, one handler per request kind, against the
 //!   connection's handles and the state every connection [shares](session::Shared).
-//! - [`check`]: `bsproxy --check`, the report a user runs on the robot before trusting it.
 //! - [`settings`]: every setting declared once: flags, the TOML file, defaults, ranges.
 //! - [`devices`]: each system resource (a bus, a tty) owned by an actor on its own thread,
 //!   the I2C and serial backends, the device policy, and the RCB-3's rules and failsafe.

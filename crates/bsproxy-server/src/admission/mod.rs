@@ -193,7 +193,10 @@ impl Door {
                 self.tracker.spawn(async move {
                     let mut no = no;
                     // Only a trickler about to be evictable is worth the wait.
-                    if let Some(wait) = no.retry_in.filter(|w| *w <= slots::EVICT_TRICKLING) {
+                    if let Some(wait) = no
+                        .retry_in
+                        .filter(|w| *w <= crate::peer::life::EVICT_TRICKLING)
+                    {
                         // A connection of no use is about to be evictable: wait for it rather
                         // than turn a client away in the instant before.
                         tokio::select! {
@@ -230,7 +233,9 @@ impl Door {
         cert: &Option<String>,
     ) -> Result<(Arc<ConnLife>, Slot), NoSlot> {
         let life = ConnLife::new(peer, role, cert.clone());
-        let (slot, evictions) = self.slots.admit(&life, self.shared.config().limits())?;
+        let (slot, evictions) = self
+            .slots
+            .admit(&life, slots::Limits::of(&self.shared.config()))?;
         for evicted in evictions {
             metrics::get().evicted();
             audit::evicting(&evicted.victim, peer, evicted.unproductive);

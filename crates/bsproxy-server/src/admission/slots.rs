@@ -1,7 +1,7 @@
 //! The client slots: how many connections are served at once, how many of them observers may
 //! take (the rest are kept for controllers), and how many one address may hold. When a slot is
 //! wanted and none is free, a connection that is of no use (trickling a frame for
-//! [`EVICT_TRICKLING`], or connected without a byte for [`EVICT_SILENT`]) is evicted to make
+//! `EVICT_TRICKLING`, or connected without a byte for `EVICT_SILENT`) is evicted to make
 //! room, so a few hostile peers cannot lock a controller out; a newcomer never evicts a
 //! connection of a higher role (an observer never evicts a controller).
 
@@ -11,15 +11,8 @@ use std::time::Duration;
 
 use tokio::time::Instant;
 
-use crate::peer::life::{ConnLife, Unproductive};
+use crate::peer::life::{ConnLife, Unproductive, EVICT_SILENT, EVICT_TRICKLING};
 use crate::peer::role::Role;
-
-/// How long a connection may be half-way through a frame before it can be evicted: far longer
-/// than a real client takes to send one (one write), far shorter than a trickle.
-pub const EVICT_TRICKLING: Duration = Duration::from_millis(500);
-/// How long a connection that has sent nothing at all keeps its slot against a newcomer: long
-/// enough for a person at an interactive tool, or a controller loading its model.
-pub const EVICT_SILENT: Duration = Duration::from_secs(30);
 
 /// How long until a connection of no use may be evicted (zero: now), and how long it has been.
 fn evictable(unproductive: Unproductive) -> (Duration, Duration) {
@@ -39,6 +32,17 @@ pub struct Limits {
     pub reserved_control: usize,
     /// Connections from one address.
     pub per_address: usize,
+}
+
+impl Limits {
+    /// The limits of `config`.
+    pub fn of(config: &crate::settings::Config) -> Limits {
+        Limits {
+            max_clients: config.max_clients,
+            reserved_control: config.reserved_control,
+            per_address: config.max_per_address,
+        }
+    }
 }
 
 /// Why a connection gets no slot.

@@ -26,8 +26,7 @@ use reader::{FrameReader, Incoming};
 
 pub mod reader;
 
-/// Requests of one connection being served at once.
-pub const MAX_IN_FLIGHT: usize = 16;
+pub use crate::session::MAX_IN_FLIGHT;
 
 type Answer = std::pin::Pin<Box<dyn std::future::Future<Output = Response> + Send>>;
 
@@ -167,8 +166,8 @@ where
                     "{} for another client: this connection sent no whole request in time \
                      (half a request for {} ms, or nothing for {} s)",
                     bsproxy_proto::fail::EVICTED,
-                    crate::admission::slots::EVICT_TRICKLING.as_millis(),
-                    crate::admission::slots::EVICT_SILENT.as_secs()
+                    crate::peer::life::EVICT_TRICKLING.as_millis(),
+                    crate::peer::life::EVICT_SILENT.as_secs()
                 );
                 let _ = out.send(&Response::error_frame(&text)).await;
                 break Ending::Evicted;

@@ -337,9 +337,9 @@ pub fn lease_taken_over(device: &str, from: &ConnLife, to: &ConnLife) {
 pub fn failsafe_ran(
     device: &str,
     holder: &ConnLife,
-    reason: crate::devices::rcb3::failsafe::Reason,
-    action: crate::devices::rcb3::failsafe::Action,
-    error: Option<&crate::devices::DeviceError>,
+    reason: &dyn fmt::Display,
+    action: &dyn fmt::Display,
+    error: Option<&dyn fmt::Display>,
 ) {
     // A failsafe line is never aggregated: there is at most one per lease.
     match error {
@@ -361,7 +361,7 @@ pub fn failsafe_ran(
 /// The daemon ran a failsafe's action at its start: the robot's state after a crash is unknown.
 pub fn failsafe_at_start(
     device: &str,
-    action: crate::devices::rcb3::failsafe::Action,
+    action: &dyn fmt::Display,
     error: Option<&dyn fmt::Display>,
 ) {
     match error {

@@ -22,6 +22,13 @@ struct Progress {
     partial_since: Option<Instant>,
 }
 
+/// How long a connection may be half-way through a frame before it can be evicted: far longer
+/// than a real client takes to send one (one write), far shorter than a trickle.
+pub const EVICT_TRICKLING: Duration = Duration::from_millis(500);
+/// How long a connection that has sent nothing at all keeps its slot against a newcomer: long
+/// enough for a person at an interactive tool, or a controller loading its model.
+pub const EVICT_SILENT: Duration = Duration::from_secs(30);
+
 /// How a connection is of no use, and since when.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Unproductive {

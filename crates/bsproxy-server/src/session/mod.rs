@@ -34,6 +34,9 @@ use handles::{Device, HandleTable, OpenHandle};
 pub use open::PendingOpen;
 pub use shared::Shared;
 
+/// Requests of one connection being served at once.
+pub const MAX_IN_FLIGHT: usize = 16;
+
 /// Requests refused for the client's role (or a device's rules) after which the connection is
 /// cut off: a client that keeps sending them is probing or broken, and each is audited.
 pub const MAX_REFUSED: u32 = 100;

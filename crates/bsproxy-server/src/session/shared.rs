@@ -51,7 +51,7 @@ impl Shared {
         // that it is busy) so nothing is allocated in proportion to an extreme limit.
         let queue = config
             .max_clients
-            .saturating_mul(crate::connection::MAX_IN_FLIGHT)
+            .saturating_mul(super::MAX_IN_FLIGHT)
             .clamp(16, MAX_DEVICE_QUEUE);
         Shared {
             registry: Registry::new(queue),
@@ -153,7 +153,7 @@ impl Shared {
                 .map_or_else(|| name.clone(), |k| crate::devices::source::key_text(&k));
             crate::observe::audit::failsafe_at_start(
                 &device,
-                failsafe.action,
+                &failsafe.action,
                 outcome.as_ref().err().map(|e| e as &dyn std::fmt::Display),
             );
         }

@@ -24,7 +24,6 @@ use declare::settings;
 pub use declare::{Applies, Declared, Source};
 use values::{Failsafes, Level, Millis, Secs, SimClock};
 
-use crate::admission::slots::Limits;
 use crate::devices::policy::DevicePolicy;
 use crate::devices::rcb3::plays::PlaySet;
 use crate::peer::access::AllowFrom;
@@ -172,15 +171,6 @@ pub enum SettingsError {
 }
 
 impl Config {
-    /// The slot limits in force.
-    pub fn limits(&self) -> Limits {
-        Limits {
-            max_clients: self.max_clients,
-            reserved_control: self.reserved_control,
-            per_address: self.max_per_address,
-        }
-    }
-
     /// The simulated robot's timing.
     pub fn sim_timing(&self) -> SimTiming {
         match self.sim_timing {

@@ -207,6 +207,12 @@ impl Failsafe {
             .tty
             .command(self.device_timeout, action.command())
             .await;
-        audit::failsafe_ran(&self.device, &life, reason, action, outcome.as_ref().err());
+        audit::failsafe_ran(
+            &self.device,
+            &life,
+            &reason,
+            &action,
+            outcome.as_ref().err().map(|e| e as &dyn fmt::Display),
+        );
     }
 }
