@@ -87,6 +87,23 @@ impl Server {
     }
 }
 
+/// The daemon in this process on real Linux devices (the ptys a test made, say), with an
+/// adjusted configuration: where it listens, and its shutdown.
+pub async fn linux_server(adjust: impl FnOnce(&mut Config)) -> (SocketAddr, CancellationToken) {
+    let mut config = Config::default();
+    adjust(&mut config);
+    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let shutdown = CancellationToken::new();
+    tokio::spawn(run(
+        vec![listener],
+        config,
+        DeviceSource::Linux,
+        shutdown.clone(),
+    ));
+    (addr, shutdown)
+}
+
 /// The real `bsproxy` binary, with `--sim`.
 pub struct Daemon {
     /// Where it listens.

@@ -9,27 +9,12 @@ use bsproxy_e2e::{name, rcb3, Conn};
 use bsproxy_proto::device::rcb3::Rcb3Reply;
 use bsproxy_proto::*;
 use bsproxy_server::devices::policy::DevicePolicy;
-use bsproxy_server::{run, Config, DeviceSource};
 use bsproxy_sim::serial::Rcb3Firmware;
 use bsproxy_sim::PtyDevice;
-use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
 async fn linux_server(patterns: &[&str]) -> (std::net::SocketAddr, CancellationToken) {
-    let config = Config {
-        allow_device: DevicePolicy::new(patterns).unwrap(),
-        ..Config::default()
-    };
-    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let shutdown = CancellationToken::new();
-    tokio::spawn(run(
-        vec![listener],
-        config,
-        DeviceSource::Linux,
-        shutdown.clone(),
-    ));
-    (addr, shutdown)
+    bsproxy_e2e::linux_server(|c| c.allow_device = DevicePolicy::new(patterns).unwrap()).await
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

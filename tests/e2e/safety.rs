@@ -5,7 +5,7 @@
 
 use std::time::{Duration, Instant};
 
-use bsproxy_e2e::{name, rcb3, Board, Conn, Daemon, Scratch, Server};
+use bsproxy_e2e::{linux_server, name, rcb3, Board, Conn, Daemon, Scratch, Server};
 use bsproxy_proto::device::rcb3::{command_frame, Rcb3Reply};
 use bsproxy_proto::device::servo_limits::degrees_to_raw;
 use bsproxy_proto::*;
@@ -13,9 +13,6 @@ use bsproxy_server::devices::policy::DevicePolicy;
 use bsproxy_server::devices::rcb3::failsafe::{Action, FailsafeConfig};
 use bsproxy_server::devices::rcb3::plays::PlaySet;
 use bsproxy_server::peer::role::ControlFrom;
-use bsproxy_server::{run, Config, DeviceSource};
-use tokio::net::TcpListener;
-use tokio_util::sync::CancellationToken;
 
 const LEASE: Duration = Duration::from_millis(300);
 /// Servo 3 (left elbow) to +90 degrees at speed 10: about two seconds.
@@ -84,22 +81,6 @@ async fn settled(c: &mut Conn, h: Handle, servo: usize) -> u16 {
         }
         assert!(Instant::now() < deadline, "servo {servo} never held still");
     }
-}
-
-/// The daemon on real ttys, in this process.
-async fn on_ttys(adjust: impl FnOnce(&mut Config)) -> (std::net::SocketAddr, CancellationToken) {
-    let mut config = Config::default();
-    adjust(&mut config);
-    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let shutdown = CancellationToken::new();
-    tokio::spawn(run(
-        vec![listener],
-        config,
-        DeviceSource::Linux,
-        shutdown.clone(),
-    ));
-    (addr, shutdown)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -182,7 +163,7 @@ async fn the_board_s_tty_opens_only_as_an_rcb3_by_any_name() {
     ];
     // Known as an RCB-3's by the rcb3 setting, then by a failsafe alone.
     for by_failsafe in [false, true] {
-        let (addr, shutdown) = on_ttys(|c| {
+        let (addr, shutdown) = linux_server(|c| {
             c.allow_device = DevicePolicy::new(&patterns).unwrap();
             if by_failsafe {
                 c.failsafe.0.insert(board.path(), failsafe());
@@ -217,7 +198,7 @@ async fn the_failsafe_follows_the_device_whatever_name_it_was_opened_by() {
         "/dev/pts/*".to_string(),
         format!("{}/*", scratch.0.display()),
     ];
-    let (addr, shutdown) = on_ttys(|c| {
+    let (addr, shutdown) = linux_server(|c| {
         c.allow_device = DevicePolicy::new(&patterns).unwrap();
         // The failsafe is configured by the pty's own name; the controller uses the alias.
         c.failsafe.0.insert(board.path(), failsafe());

@@ -182,33 +182,66 @@ const POSITIONS: &str = "[[stream]]\ndevice = \"rcb3\"\nname = \"body\"\npath = 
 
 const SLOW: &str = r#"{"servo":3,"degrees":90.0,"speed":10}"#;
 
+/// The daemon with its failsafe, the bridge with commands and the positions stream, and the
+/// board as a client of the daemon's own sees it.
+struct Commanded {
+    _scratch: Scratch,
+    _daemon: Daemon,
+    endpoint: String,
+    stop: CancellationToken,
+    run: tokio::task::JoinHandle<Result<(), bsproxy_zenoh::BridgeError>>,
+    _client: bsproxy_client::Client,
+    board: bsproxy_client::Rcb3,
+}
+
+impl Commanded {
+    async fn start(tag: &str) -> Commanded {
+        let scratch = Scratch::new(tag);
+        let daemon = with_failsafe(&scratch);
+        let endpoint = common::free_endpoint();
+        let stop = CancellationToken::new();
+        let run = tokio::spawn(bsproxy_zenoh::run(
+            bridge_with(&daemon, &endpoint, true, POSITIONS),
+            stop.clone(),
+        ));
+        let client = bsproxy_client::Client::connect(daemon.addr).await.unwrap();
+        let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
+            .await
+            .unwrap();
+        Commanded {
+            _scratch: scratch,
+            _daemon: daemon,
+            endpoint,
+            stop,
+            run,
+            _client: client,
+            board,
+        }
+    }
+
+    async fn stop(self) {
+        self.stop.cancel();
+        self.run.await.unwrap().unwrap();
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_commander_that_vanishes_mid_move_is_stopped_within_the_timeout() {
-    let scratch = Scratch::new("zenoh-vanish");
-    let daemon = with_failsafe(&scratch);
-    let endpoint = common::free_endpoint();
-    let stop = CancellationToken::new();
-    let run = tokio::spawn(bsproxy_zenoh::run(
-        bridge_with(&daemon, &endpoint, true, POSITIONS),
-        stop.clone(),
-    ));
-    let client = bsproxy_client::Client::connect(daemon.addr).await.unwrap();
-    let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
-        .await
-        .unwrap();
-    let home = servo_3(&board).await;
-    let commander = common::session(&endpoint).await;
+    let robot = Commanded::start("zenoh-vanish").await;
+    let board = &robot.board;
+    let home = servo_3(board).await;
+    let commander = common::session(&robot.endpoint).await;
     let moved = until_served(&commander, "bsproxy/t3/rcb3/move", SLOW).await;
     let commanded = Instant::now();
     assert_eq!(moved, serde_json::json!({"ok": true}));
     let deadline = Instant::now() + Duration::from_secs(10);
-    while servo_3(&board).await == home {
+    while servo_3(board).await == home {
         assert!(Instant::now() < deadline, "the servo never moved");
     }
     // The commander's session closes mid-move.
     commander.close().await.unwrap();
     let gone = Instant::now();
-    let (at, pos) = settled(&board).await;
+    let (at, pos) = settled(board).await;
     assert!(
         pos < degrees_to_raw(90.0).unwrap().get(),
         "it ran to its target"
@@ -223,33 +256,20 @@ async fn a_commander_that_vanishes_mid_move_is_stopped_within_the_timeout() {
         "stopped early, {:?} after the move",
         at.duration_since(commanded)
     );
-    stop.cancel();
-    run.await.unwrap().unwrap();
+    robot.stop().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_commander_that_keeps_the_lease_alive_keeps_control() {
-    let scratch = Scratch::new("zenoh-keepalive");
-    let daemon = with_failsafe(&scratch);
-    let endpoint = common::free_endpoint();
-    let stop = CancellationToken::new();
-    let run = tokio::spawn(bsproxy_zenoh::run(
-        bridge_with(&daemon, &endpoint, true, POSITIONS),
-        stop.clone(),
-    ));
-    let client = bsproxy_client::Client::connect(daemon.addr).await.unwrap();
-    let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
-        .await
-        .unwrap();
-    let commander = common::session(&endpoint).await;
+    let robot = Commanded::start("zenoh-keepalive").await;
+    let commander = common::session(&robot.endpoint).await;
     until_served(&commander, "bsproxy/t3/rcb3/move", SLOW).await;
     let target = degrees_to_raw(90.0).unwrap().get();
     let deadline = Instant::now() + Duration::from_secs(10);
-    while servo_3(&board).await != target {
+    while servo_3(&robot.board).await != target {
         let kept = ask(&commander, "bsproxy/t3/rcb3/keepalive", "").await;
         assert_eq!(kept, vec![serde_json::json!({"ok": true, "lease": true})]);
         assert!(Instant::now() < deadline, "stopped although kept alive");
     }
-    stop.cancel();
-    run.await.unwrap().unwrap();
+    robot.stop().await;
 }

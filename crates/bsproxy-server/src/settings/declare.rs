@@ -46,14 +46,19 @@ pub trait Scalar:
 {
 }
 
-/// How a setting's type takes its flag and its file value.
+/// How a setting's type takes its flag and its file value. A type without a flag (a table,
+/// only written in the file) implements `from_file` and `show` alone.
 pub trait Value: Sized + Clone + PartialEq {
-    /// Whether the setting has a flag (some are only written in the file: tables).
-    const FLAG: bool = true;
+    /// Whether the setting has a flag.
+    const FLAG: bool = false;
     /// What the flag takes: one value (`value_name`), a value per repetition, or none.
-    fn arg(arg: Arg, value_name: &'static str) -> Arg;
+    fn arg(arg: Arg, _value_name: &'static str) -> Arg {
+        arg
+    }
     /// The flag's value, if it was given.
-    fn from_flag(matches: &ArgMatches, key: &str) -> Result<Option<Self>, String>;
+    fn from_flag(_matches: &ArgMatches, _key: &str) -> Result<Option<Self>, String> {
+        Ok(None)
+    }
     /// The value the file gives.
     fn from_file(value: toml::Value) -> Result<Self, String>;
     /// How a value reads in help and in the reload report.
@@ -77,6 +82,7 @@ macro_rules! scalars {
     ($($t:ty),+ $(,)?) => {$(
         impl $crate::settings::declare::Scalar for $t {}
         impl $crate::settings::declare::Value for $t {
+            const FLAG: bool = true;
             fn arg(arg: clap::Arg, value_name: &'static str) -> clap::Arg {
                 arg.action(clap::ArgAction::Set)
                     .value_name(value_name)
@@ -100,6 +106,7 @@ pub(crate) use scalars;
 scalars!(usize, u32, u64, String, std::net::SocketAddr);
 
 impl Value for std::path::PathBuf {
+    const FLAG: bool = true;
     fn arg(arg: Arg, value_name: &'static str) -> Arg {
         arg.action(ArgAction::Set)
             .value_name(value_name)
@@ -118,6 +125,7 @@ impl Value for std::path::PathBuf {
 
 /// A switch: `--sim` on the command line, `sim = true` in the file.
 impl Value for bool {
+    const FLAG: bool = true;
     fn arg(arg: Arg, _value_name: &'static str) -> Arg {
         arg.action(ArgAction::SetTrue)
     }
@@ -134,6 +142,7 @@ impl Value for bool {
 
 /// A setting that may be left unset.
 impl<T: Value> Value for Option<T> {
+    const FLAG: bool = T::FLAG;
     fn arg(arg: Arg, value_name: &'static str) -> Arg {
         T::arg(arg, value_name)
     }
@@ -150,6 +159,7 @@ impl<T: Value> Value for Option<T> {
 
 /// A list: the flag repeated, an array in the file.
 impl<T: Scalar> Value for Vec<T> {
+    const FLAG: bool = true;
     fn arg(arg: Arg, value_name: &'static str) -> Arg {
         arg.action(ArgAction::Append)
             .value_name(value_name)

@@ -227,6 +227,7 @@ scalars!(Net, Level, Secs, Millis, SimClock, CertMatch, PlayRange);
 macro_rules! list_backed {
     ($t:ty, $item:ty, |$items:ident| $from:expr, |$it:ident| $to:expr) => {
         impl Value for $t {
+            const FLAG: bool = true;
             fn arg(arg: Arg, value_name: &'static str) -> Arg {
                 <Vec<$item> as Value>::arg(arg, value_name)
             }
@@ -279,13 +280,6 @@ list_backed!(PlaySet, PlayRange, |items| Ok(PlaySet::new(items)), |it| it
 /// Per-servo overrides of the KHR-2's limits, only in the file:
 /// `servo-limits = { "3" = [-45.0, 90.0] }` (degrees).
 impl Value for ServoLimits {
-    const FLAG: bool = false;
-    fn arg(arg: Arg, _value_name: &'static str) -> Arg {
-        arg
-    }
-    fn from_flag(_: &ArgMatches, _: &str) -> Result<Option<Self>, String> {
-        Ok(None)
-    }
     fn from_file(value: toml::Value) -> Result<Self, String> {
         let overrides: BTreeMap<String, [f64; 2]> = value
             .try_into()
@@ -360,13 +354,6 @@ fn failsafe(tty: &str, file: &FileFailsafe) -> Result<FailsafeConfig, String> {
 }
 
 impl Value for Failsafes {
-    const FLAG: bool = false;
-    fn arg(arg: Arg, _value_name: &'static str) -> Arg {
-        arg
-    }
-    fn from_flag(_: &ArgMatches, _: &str) -> Result<Option<Self>, String> {
-        Ok(None)
-    }
     fn from_file(value: toml::Value) -> Result<Self, String> {
         let entries: BTreeMap<String, FileFailsafe> = value
             .try_into()
