@@ -14,6 +14,8 @@ use tokio::sync::Semaphore;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
+#[cfg(feature = "tls")]
+pub mod handshakes;
 pub mod slots;
 #[cfg(feature = "tls")]
 pub mod tls;
@@ -32,12 +34,6 @@ const REFUSAL_WRITE: Duration = Duration::from_secs(1);
 /// Clients being turned away, or waiting for an eviction, at once; past this they are just
 /// closed.
 const REFUSALS_IN_FLIGHT: usize = 64;
-/// TLS handshakes under way at once, and how long one may take: a peer that opens TLS
-/// connections and never finishes them holds no slot, and only this many of these.
-#[cfg(feature = "tls")]
-const HANDSHAKES_IN_FLIGHT: usize = 64;
-#[cfg(feature = "tls")]
-const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// A client's byte stream, TCP or TLS over TCP, and its two halves to serve it by.
 trait Stream: AsyncWrite + Send + Unpin + 'static {
@@ -71,7 +67,7 @@ pub struct Door {
     /// Connections waiting for an eviction, or being told why they are refused.
     refusals: Arc<Semaphore>,
     #[cfg(feature = "tls")]
-    handshakes: Arc<Semaphore>,
+    handshakes: Arc<handshakes::Handshakes>,
     tracker: TaskTracker,
     shutdown: CancellationToken,
 }
@@ -84,7 +80,7 @@ impl Door {
             slots: Arc::new(Slots::default()),
             refusals: Arc::new(Semaphore::new(REFUSALS_IN_FLIGHT)),
             #[cfg(feature = "tls")]
-            handshakes: Arc::new(Semaphore::new(HANDSHAKES_IN_FLIGHT)),
+            handshakes: Arc::default(),
             tracker,
             shutdown,
         }
@@ -129,22 +125,29 @@ impl Door {
         let Some(stream) = self.allowed(&self.shared.config(), stream, peer) else {
             return;
         };
-        let Ok(permit) = Arc::clone(&self.handshakes).try_acquire_owned() else {
-            audit::refused(
-                peer,
-                &format_args!("{HANDSHAKES_IN_FLIGHT} TLS handshakes under way"),
-            );
-            return;
+        let place = match self.handshakes.begin(peer.ip()) {
+            Ok(place) => place,
+            Err(busy) => {
+                audit::refused(peer, &busy);
+                metrics::get().refused(Refusal::TlsHandshake);
+                return;
+            }
         };
         tune(&stream);
         let door = Arc::clone(self);
         self.tracker.spawn(async move {
-            let handshake = tokio::time::timeout(HANDSHAKE_TIMEOUT, acceptor.accept(stream));
+            let handshake =
+                tokio::time::timeout(handshakes::DEADLINE, acceptor.accept(stream));
             let tls = tokio::select! {
                 _ = door.shutdown.cancelled() => return,
+                _ = place.dropped.cancelled() => {
+                    audit::refused(peer, &"TLS handshake stalled; dropped for a newcomer");
+                    metrics::get().refused(Refusal::TlsHandshake);
+                    return;
+                }
                 done = handshake => done,
             };
-            drop(permit);
+            drop(place);
             let tls = match tls {
                 Ok(Ok(tls)) => tls,
                 Ok(Err(e)) => {
@@ -157,7 +160,7 @@ impl Door {
                         peer,
                         &format_args!(
                             "TLS handshake not done in {} s",
-                            HANDSHAKE_TIMEOUT.as_secs()
+                            handshakes::DEADLINE.as_secs()
                         ),
                     );
                     metrics::get().refused(Refusal::TlsHandshake);
