@@ -5,6 +5,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 #![allow(missing_debug_implementations)]
 
+pub mod certs;
+
 /// The README's Rust examples, compiled as doc tests so they cannot go stale.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
@@ -216,13 +218,16 @@ impl Daemon {
         // too. The listen line names the address.
         let (tx, lines) = std::sync::mpsc::channel();
         let mut line = String::new();
+        let mut said = Vec::new();
         while !line.contains("listening on") {
             if !line.is_empty() {
+                said.push(line.clone());
                 let _ = tx.send(std::mem::take(&mut line));
             }
             assert!(
                 reader.read_line(&mut line).unwrap() > 0,
-                "the daemon exited"
+                "the daemon exited, saying: {}",
+                said.concat()
             );
         }
         let addr = line

@@ -9,6 +9,7 @@ mod client;
 mod devices;
 mod failsafe;
 mod faults;
+mod handshakes;
 mod hostile;
 mod limits;
 mod lines;

@@ -2,74 +2,31 @@
 //! certificate, no way in without a certificate from the robot's CA, and the plain listener
 //! beside it unchanged.
 
-use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use bsproxy_client::{Client, ClientConfig, Error, Rcb3, TlsConfig};
-use bsproxy_e2e::{cli_path, Conn, Daemon};
+use bsproxy_client::{Error, Rcb3};
+use bsproxy_e2e::certs::{cli, connect_with, text as path, Certs};
+use bsproxy_e2e::{cli_path, Conn, Daemon, Scratch};
 use bsproxy_proto::*;
 use tokio::io::AsyncReadExt;
 
-/// A scratch directory, removed at the end.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("bsproxy-tls-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        Scratch(dir)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn cli(args: &[&str]) -> std::process::Output {
-    let out = Command::new(cli_path()).args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "bsproxy-cli {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn path(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-async fn connect(addr: std::net::SocketAddr, dir: &Path) -> Result<Client, Error> {
-    let config = ClientConfig {
-        tls: Some(TlsConfig::from_dir(dir)?),
-        ..ClientConfig::default()
-    };
-    Client::connect_with(addr.to_string(), config).await
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn certified_clients_get_their_role_and_nobody_else_gets_in() {
-    let scratch = Scratch::new("roles");
-    let robot = scratch.0.join("robot");
     // The three commands of the README.
-    cli(&["cert", "init", path(&robot), "--name", "robot.local"]);
-    cli(&["cert", "client", path(&robot), "alice"]);
-    cli(&["cert", "client", path(&robot), "bob"]);
+    let certs = Certs::new("tls-roles", &["alice", "bob"]);
+    let robot = &certs.robot;
     let d = Daemon::start(&[
         "--tls-listen",
         "127.0.0.1:0",
         "--tls-dir",
-        path(&robot),
+        path(robot),
         "--tls-control",
         "alice",
     ]);
     let tls = d.tls_addr();
-    let clients = robot.join("clients");
 
     // Alice controls.
-    let alice = connect(tls, &clients.join("alice")).await.unwrap();
+    let alice = certs.connect(tls, "alice").await.unwrap();
     assert!(alice.version().await.unwrap().text.contains("bsproxy"));
     let board = Rcb3::open(&alice, "/dev/ttyUSB0").await.unwrap();
     board.stop().await.unwrap();
@@ -80,7 +37,7 @@ async fn certified_clients_get_their_role_and_nobody_else_gets_in() {
     );
 
     // Bob observes: he reads, and is refused a stop.
-    let bob = connect(tls, &clients.join("bob")).await.unwrap();
+    let bob = certs.connect(tls, "bob").await.unwrap();
     let bobs_board = Rcb3::open(&bob, "/dev/ttyUSB0").await.unwrap();
     bobs_board.positions().await.unwrap();
     match bobs_board.stop().await {
@@ -92,10 +49,10 @@ async fn certified_clients_get_their_role_and_nobody_else_gets_in() {
     }
 
     // A certificate from another CA does not get in; nor does a plain client on the TLS port.
-    let other = scratch.0.join("other");
+    let other = certs.scratch.0.join("other");
     cli(&["cert", "init", path(&other)]);
     cli(&["cert", "client", path(&other), "mallory"]);
-    match connect(tls, &other.join("clients/mallory")).await {
+    match connect_with(tls, &other.join("clients/mallory")).await {
         Ok(client) => assert!(client.version().await.is_err(), "mallory is served"),
         Err(e) => assert!(e.is_link_failure(), "{e:?}"),
     }
@@ -114,7 +71,7 @@ async fn certified_clients_get_their_role_and_nobody_else_gets_in() {
         "--server",
         &format!("bsproxy+tls://{tls}"),
         "--tls-dir",
-        path(&clients.join("alice")),
+        path(&certs.client("alice")),
         "version",
     ]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("bsproxy"));
@@ -124,7 +81,7 @@ async fn certified_clients_get_their_role_and_nobody_else_gets_in() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn cert_init_never_overwrites_a_ca() {
-    let scratch = Scratch::new("again");
+    let scratch = Scratch::new("tls-again");
     let robot = scratch.0.join("robot");
     cli(&["cert", "init", path(&robot)]);
     let before = std::fs::read(robot.join("ca.key")).unwrap();

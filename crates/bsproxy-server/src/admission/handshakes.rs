@@ -1,9 +1,11 @@
 //! The TLS handshakes under way. A handshake holds no client slot, but it holds a socket and
 //! a task, so they are bounded: at most [`PER_ADDRESS`] from one address (one IPv6 /64), and
-//! [`IN_FLIGHT`] in all, each done within [`DEADLINE`]. When the bound is reached, the
-//! handshake that has stalled longest (for at least [`STALLED_AFTER`]; a real one finishes in
-//! milliseconds) is dropped for the newcomer, so peers that open handshakes and never finish
-//! them cannot keep a certified client out, from one address or from many.
+//! [`IN_FLIGHT`] in all, each done within [`DEADLINE`]. When every place is taken, a newcomer
+//! from an address holding fewer than the busiest address takes the place of that address's
+//! oldest handshake; otherwise the handshake stalled longest (for at least [`STALLED_AFTER`]; a
+//! real one finishes in milliseconds) makes room, if any has. So peers that open handshakes and
+//! never finish them keep a certified client out only from its own address, or with more
+//! addresses than [`IN_FLIGHT`].
 
 use std::net::IpAddr;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -97,16 +99,14 @@ impl Handshakes {
             None
         };
         if let Some(busy) = full {
-            let stalled = under
-                .iter()
-                .enumerate()
-                .filter(|(_, u)| busy == Busy::Full || u.from == from)
-                .filter(|(_, u)| now.saturating_duration_since(u.since) >= STALLED_AFTER)
-                .min_by_key(|(_, u)| u.since)
-                .map(|(i, _)| i)
-                .ok_or(busy)?;
-            let gone = under.swap_remove(stalled);
-            gone.dropped.cancel();
+            let gone = match busy {
+                Busy::Address => oldest_stalled(&under, now, |u| u.from == from),
+                Busy::Full => {
+                    busiest_but(&under, from).or_else(|| oldest_stalled(&under, now, |_| true))
+                }
+            }
+            .ok_or(busy)?;
+            under.swap_remove(gone).dropped.cancel();
         }
         let id = self.next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let dropped = CancellationToken::new();
@@ -132,6 +132,32 @@ impl Handshakes {
     pub fn is_empty(&self) -> bool {
         self.lock().is_empty()
     }
+}
+
+/// The handshake (of those `of` picks) that has been under way longest, if that is at least
+/// [`STALLED_AFTER`].
+fn oldest_stalled(under: &[Under], now: Instant, of: impl Fn(&Under) -> bool) -> Option<usize> {
+    under
+        .iter()
+        .enumerate()
+        .filter(|(_, u)| of(u) && now.saturating_duration_since(u.since) >= STALLED_AFTER)
+        .min_by_key(|(_, u)| u.since)
+        .map(|(i, _)| i)
+}
+
+/// The oldest handshake of the addresses holding most, if they hold more than `from` does.
+fn busiest_but(under: &[Under], from: IpAddr) -> Option<usize> {
+    let holds = |ip: IpAddr| under.iter().filter(|u| u.from == ip).count();
+    let most = under.iter().map(|u| holds(u.from)).max()?;
+    if most <= holds(from) {
+        return None;
+    }
+    under
+        .iter()
+        .enumerate()
+        .filter(|(_, u)| holds(u.from) == most)
+        .min_by_key(|(_, u)| u.since)
+        .map(|(i, _)| i)
 }
 
 #[cfg(test)]
@@ -167,25 +193,52 @@ mod tests {
         assert_eq!(h.begin(ip("2001:db8::ff")).unwrap_err(), Busy::Address);
     }
 
-    #[tokio::test(start_paused = true)]
-    async fn when_every_place_is_taken_the_longest_stalled_goes() {
-        let h = Arc::new(Handshakes::default());
+    /// Every place taken by `addresses` addresses holding an equal share, a millisecond apart.
+    async fn filled(h: &Arc<Handshakes>, addresses: usize) -> Vec<Place> {
         let mut held = Vec::new();
         for n in 0..IN_FLIGHT {
-            let a = u8::try_from(n / PER_ADDRESS).unwrap_or(0);
-            let b = u8::try_from(n % PER_ADDRESS).unwrap_or(0);
+            let a = u8::try_from(n % addresses).unwrap_or(0);
             held.push(
-                h.begin(ip(&format!("10.{a}.{b}.1")))
+                h.begin(ip(&format!("10.0.{a}.1")))
                     .unwrap_or_else(|e| panic!("{e}")),
             );
             tokio::time::advance(Duration::from_millis(1)).await;
         }
-        assert_eq!(h.begin(ip("192.0.2.9")).unwrap_err(), Busy::Full);
-        tokio::time::advance(STALLED_AFTER).await;
+        held
+    }
+
+    fn dropped(held: &[Place]) -> Vec<usize> {
+        (0..held.len())
+            .filter(|i| held[*i].dropped.is_cancelled())
+            .collect()
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_newcomer_holding_less_than_the_busiest_address_takes_its_oldest_place() {
+        let h = Arc::new(Handshakes::default());
+        let held = filled(&h, IN_FLIGHT / PER_ADDRESS).await;
+        // From an address holding none: in at once, in place of the very first.
         let newcomer = h.begin(ip("192.0.2.9")).unwrap_or_else(|e| panic!("{e}"));
-        // The first, which has stalled longest, made room.
-        assert!(held.first().is_some_and(|p| p.dropped.is_cancelled()));
-        assert_eq!(held.iter().filter(|p| p.dropped.is_cancelled()).count(), 1);
+        assert_eq!(dropped(&held), [0]);
+        // From an address holding its share: only once one of its own has stalled.
+        assert_eq!(h.begin(ip("10.0.1.1")).unwrap_err(), Busy::Address);
+        // From the address that lost one, holding 3 beside others' 4: the next oldest goes.
+        let back = h.begin(ip("10.0.0.1")).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(dropped(&held), [0, 1]);
+        assert!(!newcomer.dropped.is_cancelled() && !back.dropped.is_cancelled());
+        assert_eq!(h.len(), IN_FLIGHT);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn among_equals_the_longest_stalled_goes() {
+        let h = Arc::new(Handshakes::default());
+        let held = filled(&h, IN_FLIGHT).await;
+        // Every address holds one, the newcomer's too: only a stalled handshake makes room.
+        let busy = h.begin(ip("10.0.5.1")).unwrap_err();
+        assert_eq!(busy, Busy::Full);
+        tokio::time::advance(STALLED_AFTER).await;
+        let newcomer = h.begin(ip("10.0.5.1")).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(dropped(&held), [0]);
         drop(newcomer);
         assert_eq!(h.len(), IN_FLIGHT - 1);
     }

@@ -136,8 +136,7 @@ impl Door {
         tune(&stream);
         let door = Arc::clone(self);
         self.tracker.spawn(async move {
-            let handshake =
-                tokio::time::timeout(handshakes::DEADLINE, acceptor.accept(stream));
+            let handshake = tokio::time::timeout(handshakes::DEADLINE, acceptor.accept(stream));
             let tls = tokio::select! {
                 _ = door.shutdown.cancelled() => return,
                 _ = place.dropped.cancelled() => {
