@@ -272,6 +272,19 @@ impl Daemon {
         }
     }
 
+    /// The stderr lines from now until none has come for `quiet` (at most a minute's worth).
+    pub fn lines_until_quiet(&self, quiet: Duration) -> Vec<String> {
+        let deadline = std::time::Instant::now() + Duration::from_secs(60);
+        let mut seen = Vec::new();
+        while std::time::Instant::now() < deadline {
+            match self.lines.recv_timeout(quiet) {
+                Ok(line) => seen.push(line),
+                Err(_) => break,
+            }
+        }
+        seen
+    }
+
     /// Drops the stderr lines seen so far.
     pub fn skip_lines(&self) {
         while self.lines.try_recv().is_ok() {}

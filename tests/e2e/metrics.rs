@@ -50,7 +50,9 @@ async fn the_counts_are_what_was_sent() {
     // A peer outside --allow-from.
     let mut outside = Conn::connect_from(d.addr, IpAddr::V4(Ipv4Addr::new(127, 0, 0, 2))).await;
     assert_eq!(outside.recv_frame().await[0], b'e');
-    assert!(d.wait_for_line("refused: not in --allow-from").is_some());
+    assert!(d
+        .wait_for_line("refused: \"not in --allow-from\"")
+        .is_some());
 
     let page = tokio::task::block_in_place(|| d.metrics_page());
     let req = |m: &str, o: &str| {

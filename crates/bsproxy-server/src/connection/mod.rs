@@ -28,6 +28,10 @@ pub mod reader;
 
 pub use crate::session::MAX_IN_FLIGHT;
 
+/// How long a connection the server closes keeps reading (and discarding) what the peer
+/// still sends, so that the peer receives the last answers and the reason.
+pub const CLOSE_LINGER: Duration = Duration::from_secs(1);
+
 type Answer = std::pin::Pin<Box<dyn std::future::Future<Output = Response> + Send>>;
 
 /// Why a connection ended.
@@ -54,6 +58,15 @@ pub enum Ending {
 }
 
 impl Ending {
+    /// Whether the server chose to end it (for the connection's own doing, or another's),
+    /// rather than the peer, the link or the daemon's end.
+    pub fn is_the_server_s(self) -> bool {
+        matches!(
+            self,
+            Ending::StalledFrame | Ending::Idle | Ending::Evicted | Ending::CutOff
+        )
+    }
+
     /// The ending an I/O error means.
     pub fn of(e: &std::io::Error) -> Ending {
         use std::io::ErrorKind;
@@ -236,5 +249,8 @@ where
         }
     };
     let _ = out.half.shutdown().await;
+    if ending.is_the_server_s() {
+        frames.discard_until_closed(CLOSE_LINGER).await;
+    }
     ending
 }

@@ -17,6 +17,8 @@ use crate::peer::life::ConnLife;
 
 /// The read buffer: a partial frame (under 256 bytes) plus a full read's worth.
 const BUFFER: usize = 2 * MAX_MESSAGE;
+/// The most bytes discarded while a closing connection lingers.
+pub const LINGER_BYTES: usize = 1 << 20;
 
 /// A whole request frame, taken off the buffer.
 #[derive(Debug)]
@@ -86,6 +88,23 @@ impl<R: AsyncRead + Unpin> FrameReader<R> {
     /// The frame timeout in force.
     pub fn frame_timeout(&self) -> Duration {
         self.frame_timeout
+    }
+
+    /// Reads and discards what the peer still sends, until it closes, `within` has passed or
+    /// [`LINGER_BYTES`] are gone: a server that closes with unread bytes resets the
+    /// connection, and the peer may lose the answers and the reason sent just before.
+    pub async fn discard_until_closed(&mut self, within: Duration) {
+        let mut discarded = 0;
+        let drain = async {
+            while discarded < LINGER_BYTES {
+                self.buf.clear();
+                match self.stream.read_buf(&mut self.buf).await {
+                    Ok(0) | Err(_) => return,
+                    Ok(n) => discarded += n,
+                }
+            }
+        };
+        let _ = tokio::time::timeout(within, drain).await;
     }
 
     /// The next frame, or why the stream ended.

@@ -9,8 +9,9 @@
 //! address not yet connected) and kind, the first [`FIRST_PER_SECOND`] lines of a second are
 //! written and the rest counted, then written as one line with the count; past
 //! [`LINES_PER_SECOND`] lines across all origins, lines are counted too, and past
-//! [`SUMMARIES_PER_SECOND`] count lines a second the rest fold into one. Every client-supplied
-//! text is escaped ([`Escaped`]), so no client can start a line.
+//! [`SUMMARIES_PER_SECOND`] count lines a second the rest fold into one: at most
+//! [`MAX_LINES_PER_SECOND`] in all. Every client-supplied text is escaped ([`Escaped`]), so no
+//! client can start a line.
 
 use std::collections::HashMap;
 use std::fmt;
@@ -27,29 +28,46 @@ pub const AUDIT_TARGET: &str = "bsproxy::audit";
 /// Lines of one kind from one origin written each second before the rest are counted.
 pub const FIRST_PER_SECOND: u32 = 5;
 /// Lines written each second across all origins before the rest are counted.
-pub const LINES_PER_SECOND: u32 = 100;
+pub const LINES_PER_SECOND: u32 = 50;
 /// Count lines written each second before the rest fold into one.
-pub const SUMMARIES_PER_SECOND: usize = 50;
-/// The longest a client-supplied text is written, before `…`.
-pub const MAX_FIELD: usize = 256;
+pub const SUMMARIES_PER_SECOND: usize = 20;
+/// The most audit lines a second, whatever clients do: the lines, the count lines, the one
+/// they fold into, and the count of log lines the budget dropped.
+pub const MAX_LINES_PER_SECOND: u64 = LINES_PER_SECOND as u64 + SUMMARIES_PER_SECOND as u64 + 2;
+/// The longest a client-supplied text is written (escapes included), before `…`.
+pub const MAX_FIELD: usize = 128;
 const WINDOW: Duration = Duration::from_secs(1);
 
 /// A client-supplied text as the trail writes it: printable ASCII as it is, every other byte
-/// (a newline, an escape, a quote) as `\xNN`, at most [`MAX_FIELD`] characters.
+/// (a newline, an escape), the quote and the backslash as `\xNN`; in quotes if it holds a
+/// space or is empty. So it can start neither a line nor a field of its own (`peer=…`).
+/// At most [`MAX_FIELD`] characters are written, then `…`.
 #[derive(Debug, Clone, Copy)]
 pub struct Escaped<'a>(pub &'a str);
 
 impl fmt::Display for Escaped<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, b) in self.0.bytes().enumerate() {
-            if i == MAX_FIELD {
-                return f.write_str("…");
+        let quoted = self.0.is_empty() || self.0.contains(' ');
+        if quoted {
+            f.write_str("\"")?;
+        }
+        let mut written = 0;
+        for b in self.0.bytes() {
+            let plain = (0x20..0x7f).contains(&b) && b != b'"' && b != b'\\';
+            let width = if plain { 1 } else { 4 };
+            if written + width > MAX_FIELD {
+                f.write_str("…")?;
+                break;
             }
-            if (0x20..0x7f).contains(&b) && b != b'"' && b != b'\\' {
+            written += width;
+            if plain {
                 write!(f, "{}", char::from(b))?;
             } else {
                 write!(f, "\\x{b:02x}")?;
             }
+        }
+        if quoted {
+            f.write_str("\"")?;
         }
         Ok(())
     }
@@ -219,7 +237,7 @@ pub fn disconnected(life: &ConnLife, why: &dyn fmt::Display) {
 /// handshake, no slot).
 pub fn refused(peer: SocketAddr, why: &dyn fmt::Display) {
     if admit(Origin::Addr(peer.ip()), "refused", || why.to_string()) {
-        tracing::info!(target: AUDIT_TARGET, %peer, "refused: {why}");
+        tracing::info!(target: AUDIT_TARGET, %peer, "refused: {}", Escaped(&why.to_string()));
     }
 }
 
@@ -259,6 +277,21 @@ pub fn open_refused(life: &ConnLife, name: &str, dev_type: DevType, error: &dyn 
             target: AUDIT_TARGET,
             peer = %life.peer(), role = %life.role(), cert = %cert(life),
             name = %Escaped(name), %dev_type, %error,
+            "open refused"
+        );
+    }
+}
+
+/// An open request that does not decode (a name that is not printable ASCII, a type not
+/// known): its body, escaped.
+pub fn open_unreadable(life: &ConnLife, body: &[u8], error: &dyn fmt::Display) {
+    let body = String::from_utf8_lossy(body);
+    let error = Escaped(&error.to_string()).to_string();
+    if admit(Origin::Conn(life.id()), "open refused", || error.clone()) {
+        tracing::info!(
+            target: AUDIT_TARGET,
+            peer = %life.peer(), role = %life.role(), cert = %cert(life),
+            body = %Escaped(&body), %error,
             "open refused"
         );
     }
@@ -308,18 +341,23 @@ pub fn denied(life: &ConnLife, msg: MsgId, why: &dyn fmt::Display) {
         tracing::info!(
             target: AUDIT_TARGET,
             peer = %life.peer(), role = %life.role(), cert = %cert(life), %msg,
-            "role denied: {why}"
+            "role denied: {}",
+            Escaped(&why)
         );
     }
 }
 
 /// A client was cut off for what it kept sending.
 pub fn cut_off(life: &ConnLife, why: &dyn fmt::Display) {
-    tracing::info!(
-        target: AUDIT_TARGET,
-        peer = %life.peer(), role = %life.role(), cert = %cert(life),
-        "cut off: {why}"
-    );
+    if admit(Origin::Addr(life.peer().ip()), "cut off", || {
+        why.to_string()
+    }) {
+        tracing::info!(
+            target: AUDIT_TARGET,
+            peer = %life.peer(), role = %life.role(), cert = %cert(life),
+            "cut off: {why}"
+        );
+    }
 }
 
 /// Another client's move took a failsafe lease over.
@@ -341,7 +379,12 @@ pub fn failsafe_ran(
     action: &dyn fmt::Display,
     error: Option<&dyn fmt::Display>,
 ) {
-    // A failsafe line is never aggregated: there is at most one per lease.
+    // At most one a lease; a controller reconnecting to move and leave again in a loop
+    // is counted like anyone else past the trail's rate.
+    let short = || format!("{action} on {}", Escaped(device));
+    if !admit(Origin::Conn(holder.id()), "failsafe", short) {
+        return;
+    }
     match error {
         None => tracing::warn!(
             target: AUDIT_TARGET,

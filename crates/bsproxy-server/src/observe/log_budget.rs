@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// Default `--log-rate`, lines a second.
-pub const DEFAULT_LOG_RATE: u32 = 1000;
+pub const DEFAULT_LOG_RATE: u32 = 100;
 const WINDOW: Duration = Duration::from_secs(1);
 
 static RATE: AtomicU32 = AtomicU32::new(DEFAULT_LOG_RATE);

@@ -2,7 +2,9 @@
 //! (diag1), 3 info (diag2, the default: connects, opens, closes), 4 debug, 5 trace, 6 trace
 //! plus a hex dump of every frame. A Log request changes it while the daemon runs, up to the
 //! operator's cap; the audit trail follows the operator's level alone, so no client can
-//! silence it. Every line written is one line: a newline inside an event is escaped.
+//! silence it. Every line written is one line of at most [`MAX_LINE`] bytes: a newline inside
+//! an event is escaped, and a longer line is cut with `…`. So the log grows by at most
+//! [`max_bytes_per_second`] whatever clients do.
 
 use std::fs::OpenOptions;
 use std::io::{self, IsTerminal};
@@ -12,7 +14,7 @@ use std::sync::Mutex;
 
 use bsproxy_proto::LogLevel;
 
-use crate::observe::audit::AUDIT_TARGET;
+use crate::observe::audit::{self, AUDIT_TARGET};
 use crate::observe::log_budget;
 use tracing::subscriber::Interest;
 use tracing::{Level, Metadata};
@@ -23,6 +25,17 @@ use tracing_subscriber::prelude::*;
 pub const FRAMES_TARGET: &str = "bsproxy::frames";
 /// The level a daemon starts at unless told otherwise.
 pub const DEFAULT_LEVEL: u8 = 3;
+/// The longest line written, its newline included.
+pub const MAX_LINE: usize = 1024;
+/// The most frame bytes a level-6 dump shows; the rest are counted.
+const DUMPED_BYTES: usize = 256;
+
+/// The most the log grows by in a second at `--log-rate log_rate`, whatever clients do: the
+/// audit trail's lines and the budget's, each at most [`MAX_LINE`] bytes. (The lines of the
+/// daemon's own start, reloads and end come on top; no client causes them.)
+pub fn max_bytes_per_second(log_rate: u32) -> u64 {
+    (audit::MAX_LINES_PER_SECOND + u64::from(log_rate)) * MAX_LINE as u64
+}
 
 static LEVEL: AtomicU8 = AtomicU8::new(DEFAULT_LEVEL);
 static OPERATOR_LEVEL: AtomicU8 = AtomicU8::new(DEFAULT_LEVEL);
@@ -197,7 +210,7 @@ impl<W: io::Write> io::Write for Line<W> {
 impl<W: io::Write> Drop for Line<W> {
     fn drop(&mut self) {
         let body = self.buf.strip_suffix(b"\n").unwrap_or(&self.buf);
-        let mut out = Vec::with_capacity(self.buf.len() + 8);
+        let mut out = Vec::with_capacity(self.buf.len().min(MAX_LINE) + 8);
         for &b in body {
             match b {
                 b'\n' => out.extend_from_slice(b"\\n"),
@@ -205,6 +218,7 @@ impl<W: io::Write> Drop for Line<W> {
                 _ => out.push(b),
             }
         }
+        cut(&mut out, MAX_LINE - 1);
         out.push(b'\n');
         // A log that cannot be written has nowhere to say so.
         let _ = self.inner.write_all(&out);
@@ -212,22 +226,63 @@ impl<W: io::Write> Drop for Line<W> {
     }
 }
 
-/// A frame as hex, for the level-6 dumps.
+/// Cuts `line` to at most `max` bytes, on a character's boundary, ending it with `…`.
+fn cut(line: &mut Vec<u8>, max: usize) {
+    const MORE: &str = "…";
+    if line.len() <= max {
+        return;
+    }
+    let mut end = max - MORE.len();
+    // A UTF-8 continuation byte is 0b10xx_xxxx: back off to the character's first byte.
+    while end > 0 && line.get(end).is_some_and(|b| b & 0xc0 == 0x80) {
+        end -= 1;
+    }
+    line.truncate(end);
+    line.extend_from_slice(MORE.as_bytes());
+}
+
+/// A frame as hex, for the level-6 dumps: its first [`DUMPED_BYTES`] bytes, then how many more.
 pub fn hex(bytes: &[u8]) -> String {
-    let mut out = String::with_capacity(bytes.len() * 3);
-    for (i, b) in bytes.iter().enumerate() {
+    let shown = bytes.get(..DUMPED_BYTES).unwrap_or(bytes);
+    let mut out = String::with_capacity(shown.len() * 3 + 24);
+    for (i, b) in shown.iter().enumerate() {
         if i > 0 {
             out.push(' ');
         }
         out.push_str(&format!("{b:02x}"));
+    }
+    if bytes.len() > shown.len() {
+        out.push_str(&format!(" … {} bytes more", bytes.len() - shown.len()));
     }
     out
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{stderr_is_journal, Line};
+    use super::{hex, stderr_is_journal, Line, DUMPED_BYTES, MAX_LINE};
     use std::io::Write;
+
+    #[test]
+    fn a_line_is_cut_at_its_longest_on_a_character_s_boundary() {
+        for filler in ["x", "é", "\n"] {
+            let mut out = Vec::new();
+            {
+                let mut line = Line {
+                    inner: &mut out,
+                    buf: Vec::new(),
+                };
+                line.write_all(filler.repeat(MAX_LINE).as_bytes())
+                    .unwrap_or_else(|e| panic!("{e}"));
+            }
+            assert!(out.len() <= MAX_LINE, "{filler:?}: {}", out.len());
+            assert!(out.len() > MAX_LINE - 8, "{filler:?}: {}", out.len());
+            let text = String::from_utf8(out).unwrap_or_else(|e| panic!("{filler:?}: {e}"));
+            assert!(text.ends_with("…\n") && text.matches('\n').count() == 1);
+        }
+        let dump = hex(&[0xab; DUMPED_BYTES + 10]);
+        assert!(dump.ends_with("ab … 10 bytes more"), "{dump}");
+        assert!(dump.len() < MAX_LINE);
+    }
 
     #[test]
     fn an_event_is_one_line_whatever_it_carries() {

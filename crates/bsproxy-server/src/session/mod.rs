@@ -195,7 +195,12 @@ impl Session {
         }
         // Every handle that a device message names is open or refused above, so this decoder
         // sees only the messages to the server, opens and closes.
-        let request = Request::decode(frame, |_| None)?;
+        let request = Request::decode(frame, |_| None).inspect_err(|e| {
+            // An open the daemon cannot read is still an attempt at a device.
+            if frame.msg == MsgId::DevOpen {
+                audit::open_unreadable(&self.life, frame.body, e);
+            }
+        })?;
         self.allow(request.changes())?;
         match request {
             Request::Log { level } => self.log(level),

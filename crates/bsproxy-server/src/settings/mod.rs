@@ -105,7 +105,7 @@ settings! {
     client_log_max: Level = Level(LogLevel::clamped(5)), "LEVEL", Reload;
     /// Log lines a second past which lines are dropped and counted (the audit trail is
     /// aggregated instead, never dropped).
-    log_rate: u32 = 1000, "LINES", Reload, in 10..=1_000_000;
+    log_rate: u32 = crate::observe::log_budget::DEFAULT_LOG_RATE, "LINES", Reload, in 10..=1_000_000;
     /// Log to this file (appended).
     log_file: Option<PathBuf> = None => "stderr, or the journal under systemd", "PATH", Restart;
     /// Seconds a partial request may stall before the client is cut off.
