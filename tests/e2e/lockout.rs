@@ -194,3 +194,58 @@ async fn a_connection_that_never_sends_a_whole_request_makes_room() {
     assert!(silent.closed().await);
     server.stop().await;
 }
+
+/// Issue 26's case: 11 observers and 5 controllers in the 16 slots of the release defaults,
+/// one controller connected and silent (a person at a tool, a controller loading its model).
+/// An observer newcomer takes the place of a trickling observer, never the silent
+/// controller's; nor does a controller newcomer while the controller's grace runs.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn newcomers_never_evict_a_silent_controller() {
+    use bsproxy_server::peer::life::EVICT_SILENT;
+    let d = Daemon::start(&["--control-from", "127.0.0.1/32"]);
+    let observer = |n: u8| IpAddr::V4(Ipv4Addr::new(127, 0, 3, n));
+    // Connected first, so accepted before everyone answered below.
+    let mut silent = Conn::connect(d.addr).await;
+    let mut controllers = Vec::new();
+    for _ in 0..4 {
+        let mut c = Conn::connect(d.addr).await;
+        c.pass(&Request::Version).await;
+        controllers.push(c);
+    }
+    let mut observers = Vec::new();
+    for n in 1..=10 {
+        let mut o = Conn::connect_from(d.addr, observer(n)).await;
+        o.pass(&Request::Version).await;
+        observers.push(o);
+    }
+    let mut trickler = Conn::connect_from(d.addr, observer(11)).await;
+    trickler.send_raw(&[0x76]).await;
+
+    // The observer newcomer gets in, in the trickler's place once it is of no use (until the
+    // daemon has read its byte it is only quiet, and the newcomer is told the server is full).
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let newcomer = loop {
+        let mut o = Conn::connect_from(d.addr, observer(12)).await;
+        let frame = o.exchange(&bsproxy_e2e::hex("76 00 00")).await;
+        if frame[0] == b'v' {
+            break o;
+        }
+        assert!(error_text(&frame).starts_with("server is full"), "{frame:?}");
+        assert!(Instant::now() < deadline, "never made room");
+    };
+    assert!(error_text(&trickler.recv_frame().await).starts_with("closed to make room"));
+
+    // Every slot now holds a client at work but the silent controller: neither an observer
+    // nor a controller newcomer takes its place within its grace.
+    let mut late = Conn::connect_from(d.addr, observer(13)).await;
+    let refusal = error_text(&late.recv_frame().await);
+    assert!(refusal.starts_with("server is full:"), "{refusal}");
+    let mut sixth = Conn::connect(d.addr).await;
+    let refusal = error_text(&sixth.recv_frame().await);
+    assert!(refusal.starts_with("server is full:"), "{refusal}");
+    assert!(Instant::now() < deadline + EVICT_SILENT, "the grace ran out first");
+
+    // The silent controller, there all along, speaks and is served.
+    silent.pass(&Request::Version).await;
+    drop((newcomer, observers, controllers));
+}
