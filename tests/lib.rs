@@ -195,21 +195,42 @@ impl Daemon {
         Daemon::launch(listen, args)
     }
 
+    /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` with at most `limit` file
+    /// descriptors (soft and hard), as a robot computer's default limit might be.
+    pub fn start_with_descriptors(limit: u64, args: &[&str]) -> Daemon {
+        let mut all = vec!["--sim"];
+        all.extend_from_slice(args);
+        Daemon::launch_limited("127.0.0.1:0", &all, Some(limit))
+    }
+
     fn launch(listen: &str, args: &[&str]) -> Daemon {
+        Daemon::launch_limited(listen, args, None)
+    }
+
+    fn launch_limited(listen: &str, args: &[&str], descriptors: Option<u64>) -> Daemon {
         use std::os::unix::process::CommandExt;
         let mut command = Command::new(daemon_path());
         command
             .args(["--listen", listen])
             .args(args)
             .stderr(Stdio::piped());
-        // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no parent memory.
+        // SAFETY: prctl(PR_SET_PDEATHSIG) and setrlimit(2) are async-signal-safe and touch no
+        // parent memory.
         unsafe {
-            command.pre_exec(|| {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == 0 {
-                    Ok(())
-                } else {
-                    Err(std::io::Error::last_os_error())
+            command.pre_exec(move || {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                    return Err(std::io::Error::last_os_error());
                 }
+                if let Some(limit) = descriptors {
+                    let limit = libc::rlimit {
+                        rlim_cur: limit,
+                        rlim_max: limit,
+                    };
+                    if libc::setrlimit(libc::RLIMIT_NOFILE, &limit) != 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                }
+                Ok(())
             });
         }
         let mut child = command.spawn().unwrap();

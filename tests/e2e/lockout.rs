@@ -230,7 +230,10 @@ async fn newcomers_never_evict_a_silent_controller() {
         if frame[0] == b'v' {
             break o;
         }
-        assert!(error_text(&frame).starts_with("server is full"), "{frame:?}");
+        assert!(
+            error_text(&frame).starts_with("server is full"),
+            "{frame:?}"
+        );
         assert!(Instant::now() < deadline, "never made room");
     };
     assert!(error_text(&trickler.recv_frame().await).starts_with("closed to make room"));
@@ -243,7 +246,10 @@ async fn newcomers_never_evict_a_silent_controller() {
     let mut sixth = Conn::connect(d.addr).await;
     let refusal = error_text(&sixth.recv_frame().await);
     assert!(refusal.starts_with("server is full:"), "{refusal}");
-    assert!(Instant::now() < deadline + EVICT_SILENT, "the grace ran out first");
+    assert!(
+        Instant::now() < deadline + EVICT_SILENT,
+        "the grace ran out first"
+    );
 
     // The silent controller, there all along, speaks and is served.
     silent.pass(&Request::Version).await;

@@ -7,6 +7,7 @@ mod audit;
 mod bad_input;
 mod binary;
 mod client;
+mod descriptors;
 mod devices;
 mod failsafe;
 mod faults;

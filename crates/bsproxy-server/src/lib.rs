@@ -14,11 +14,13 @@
 //!   the I2C and serial backends, the device policy, and the RCB-3's rules and failsafe.
 //! - [`peer`]: who a client is: its connection's life and its role.
 //! - [`observe`]: the log and its budget, the audit trail, the metrics and their endpoint.
-//! - [`version`], [`notify`]: the version reply, and systemd's readiness and watchdog.
+//! - [`version`], [`notify`], [`descriptors`]: the version reply, systemd's readiness and
+//!   watchdog, and the file descriptor limit with its reserve for the protocol's clients.
 
 pub mod admission;
 pub mod check;
 pub mod connection;
+pub mod descriptors;
 pub mod devices;
 pub mod notify;
 pub mod observe;

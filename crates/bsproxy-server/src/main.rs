@@ -13,7 +13,7 @@ use bsproxy_proto::limits::DEFAULT_PORT;
 use bsproxy_server::observe::{audit, log_budget, logging};
 use bsproxy_server::session::Shared;
 use bsproxy_server::settings::{Config, Invocation};
-use bsproxy_server::{notify, run_with_reloads, DeviceSource, Listener};
+use bsproxy_server::{descriptors, notify, run_with_reloads, DeviceSource, Listener};
 use bsproxy_sim::SimRobot;
 use tokio::net::TcpListener;
 use tokio::sync::mpsc;
@@ -87,6 +87,7 @@ async fn serve(invocation: Invocation, config: Config) -> Result<(), String> {
         }
         return Ok(());
     }
+    descriptors_for(&config);
     let mut listeners: Vec<Listener> = Vec::new();
     let mut bound: Vec<SocketAddr> = Vec::new();
     for addr in &config.listen {
@@ -134,6 +135,23 @@ async fn serve(invocation: Invocation, config: Config) -> Result<(), String> {
 }
 
 /// The line that says where the daemon listens and who controls.
+/// Raises the descriptor limit to what `config` may need, or says it falls short.
+fn descriptors_for(config: &Config) {
+    let needed = bsproxy_server::server::descriptors_needed(config);
+    match descriptors::raise_to(needed) {
+        Ok(limit) if limit.soft >= needed => {
+            tracing::debug!(soft = limit.soft, needed, "descriptor limit");
+        }
+        Ok(limit) => tracing::warn!(
+            "the descriptor limit is {} (at most {}), below the {needed} these settings may \
+             need (max-clients and the rest): raise LimitNOFILE, or lower max-clients",
+            limit.soft,
+            limit.hard
+        ),
+        Err(e) => tracing::warn!("cannot read or raise the descriptor limit: {e}"),
+    }
+}
+
 fn banner(config: &Config, bound: &[SocketAddr], tls: &[SocketAddr], metrics: &str) -> String {
     let list = |addrs: &[SocketAddr]| {
         addrs

@@ -24,6 +24,36 @@ const DEVICE_CLOSE_WAIT: Duration = Duration::from_secs(3);
 const BACKOFF_START: Duration = Duration::from_millis(10);
 const BACKOFF_MAX: Duration = Duration::from_secs(1);
 
+/// Descriptors the robot's devices may take: its buses and ttys, with room to spare.
+const DEVICE_DESCRIPTORS: u64 = 64;
+/// Descriptors the daemon takes for itself: listeners, the log, the runtime's, stdio.
+const OWN_DESCRIPTORS: u64 = 64;
+
+/// The most descriptors the daemon may hold at once with `config`: a socket per client slot,
+/// per TLS handshake, per refusal under way and per metrics connection, the devices', its own,
+/// and the reserve kept for the protocol's clients. Everything that holds one is bounded, so
+/// below this limit no peer can make an accept fail.
+pub fn descriptors_needed(config: &Config) -> u64 {
+    #[cfg(feature = "tls")]
+    let handshakes = if config.tls_listen.is_empty() {
+        0
+    } else {
+        crate::admission::handshakes::IN_FLIGHT
+    };
+    #[cfg(not(feature = "tls"))]
+    let handshakes = 0;
+    let metrics = if config.metrics_listen.is_some() {
+        crate::observe::metrics_http::CONNECTIONS
+    } else {
+        0
+    };
+    let sockets = config.max_clients + handshakes + crate::admission::REFUSALS_IN_FLIGHT + metrics;
+    u64::try_from(sockets).unwrap_or(u64::MAX)
+        + DEVICE_DESCRIPTORS
+        + OWN_DESCRIPTORS
+        + crate::descriptors::RESERVE
+}
+
 /// Why the server could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum ServerError {

@@ -24,6 +24,8 @@ use crate::connection;
 use crate::observe::audit;
 use crate::observe::metrics::{self, Refusal};
 use crate::peer::life::ConnLife;
+#[cfg(feature = "tls")]
+use crate::peer::pending::Pending;
 use crate::peer::role::Role;
 use crate::session::Shared;
 use crate::settings::Config;
@@ -33,7 +35,7 @@ use slots::{Full, NoSlot, Slot, Slots};
 const REFUSAL_WRITE: Duration = Duration::from_secs(1);
 /// Clients being turned away, or waiting for an eviction, at once; past this they are just
 /// closed.
-const REFUSALS_IN_FLIGHT: usize = 64;
+pub const REFUSALS_IN_FLIGHT: usize = 64;
 
 /// A client's byte stream, TCP or TLS over TCP, and its two halves to serve it by.
 trait Stream: AsyncWrite + Send + Unpin + 'static {
@@ -67,7 +69,7 @@ pub struct Door {
     /// Connections waiting for an eviction, or being told why they are refused.
     refusals: Arc<Semaphore>,
     #[cfg(feature = "tls")]
-    handshakes: Arc<handshakes::Handshakes>,
+    handshakes: Arc<Pending>,
     tracker: TaskTracker,
     shutdown: CancellationToken,
 }
@@ -80,7 +82,7 @@ impl Door {
             slots: Arc::new(Slots::default()),
             refusals: Arc::new(Semaphore::new(REFUSALS_IN_FLIGHT)),
             #[cfg(feature = "tls")]
-            handshakes: Arc::default(),
+            handshakes: Arc::new(handshakes::pending()),
             tracker,
             shutdown,
         }
@@ -128,7 +130,7 @@ impl Door {
         let place = match self.handshakes.begin(peer.ip()) {
             Ok(place) => place,
             Err(busy) => {
-                audit::refused(peer, &busy);
+                audit::refused(peer, &format_args!("TLS handshakes: {busy}"));
                 metrics::get().refused(Refusal::TlsHandshake);
                 return;
             }
