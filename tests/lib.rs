@@ -6,6 +6,7 @@
 #![allow(missing_debug_implementations)]
 
 pub mod certs;
+pub mod python;
 
 /// The README's Rust examples, compiled as doc tests so they cannot go stale.
 #[cfg(doctest)]

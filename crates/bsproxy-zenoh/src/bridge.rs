@@ -17,9 +17,13 @@ pub enum BridgeError {
     Bsproxy(#[from] bsproxy_client::Error),
 }
 
-/// The Zenoh configuration for `config`'s session.
+/// The Zenoh configuration for `config`'s session: its endpoints and certificates, and the
+/// access control of its robot's keys.
 pub fn zenoh_config(config: &BridgeConfig) -> Result<zenoh::Config, zenoh::Error> {
-    session_config(&config.zenoh)
+    let mut c = session_config(&config.zenoh)?;
+    let acl = crate::security::access_control(&config.robot, config.commands.as_ref());
+    c.insert_json5("access_control", &acl.to_string())?;
+    Ok(c)
 }
 
 /// The Zenoh configuration of a session as the config file describes it.
@@ -33,6 +37,12 @@ pub fn session_config(z: &crate::config::Session) -> Result<zenoh::Config, zenoh
         "scouting/multicast/enabled",
         &z.multicast_scouting.to_string(),
     )?;
+    if let Some(tls) = &z.tls {
+        c.insert_json5(
+            "transport/link/tls",
+            &crate::security::tls_config(tls).to_string(),
+        )?;
+    }
     // Samples carry the acquisition time: the session stamps nothing of its own.
     c.insert_json5(
         "timestamping/enabled",

@@ -27,6 +27,18 @@ pub struct Commands {
     pub enabled: bool,
     /// The RCB-3's tty.
     pub rcb3: String,
+    /// The certificate names (common names) of the peers whose commands are answered, over
+    /// `tls/`; nobody else's query reaches the queryables (the security module).
+    #[serde(default)]
+    pub allow: Vec<String>,
+    /// Whether peers on the bridge's loopback `tcp/` listeners command too, as bsproxy's own
+    /// loopback clients control.
+    #[serde(default = "yes")]
+    pub allow_local: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// The speed of a move that gives none, as `bsproxy-cli rcb3 move` has it.
@@ -125,11 +137,21 @@ pub async fn declare(
         return Ok(all);
     }
     for action in Action::ALL {
-        let key = format!("bsproxy/{robot}/rcb3/{}", action.key());
+        let key = key(robot, action);
         let queryable = session.declare_queryable(key.clone()).await?;
         all.push((action, key, queryable));
     }
     Ok(all)
+}
+
+/// The key of `action` on `robot`.
+fn key(robot: &str, action: Action) -> String {
+    format!("bsproxy/{robot}/rcb3/{}", action.key())
+}
+
+/// The keys of every action on `robot`.
+pub fn keys(robot: &str) -> Vec<String> {
+    Action::ALL.iter().map(|a| key(robot, *a)).collect()
 }
 
 /// Serves the declared command queryables until `stop`.

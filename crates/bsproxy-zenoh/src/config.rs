@@ -116,6 +116,8 @@ pub struct Session {
     /// wanted (and in tests).
     #[serde(default = "yes")]
     pub multicast_scouting: bool,
+    /// The certificates of `tls/` endpoints.
+    pub tls: Option<crate::security::Tls>,
 }
 
 fn peer() -> String {
@@ -133,6 +135,7 @@ impl Default for Session {
             listen: Vec::new(),
             connect: Vec::new(),
             multicast_scouting: true,
+            tls: None,
         }
     }
 }
@@ -250,6 +253,7 @@ impl BridgeConfig {
 
     fn check(&self) -> Result<(), ConfigError> {
         segment("robot", &self.robot)?;
+        crate::security::check(&self.zenoh, self.commands.as_ref())?;
         if self.bsproxy_address().1 && self.tls_dir.is_none() {
             return Err(ConfigError::Invalid(format!(
                 "bsproxy = \"{}\" needs tls-dir, the directory `bsproxy-cli cert client` made",

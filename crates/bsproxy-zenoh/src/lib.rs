@@ -10,6 +10,7 @@
 //! - [`stream`]: one stream's sampling loop.
 //! - [`commands`]: the RCB-3's move, play and stop as queryables, when enabled.
 //! - [`robots`]: the robots present on the network, from their liveliness tokens.
+//! - [`security`]: TLS and access control: who may subscribe, command, publish.
 //! - [`bridge`]: the session, the client and the streams together.
 
 pub mod bridge;
@@ -17,6 +18,7 @@ pub mod commands;
 pub mod config;
 pub mod payload;
 pub mod robots;
+pub mod security;
 pub mod stream;
 
 pub use bridge::{run, BridgeError};

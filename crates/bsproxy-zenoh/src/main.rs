@@ -30,18 +30,31 @@ enum Command {
         /// Do not look for peers by multicast (only the --connect endpoints).
         #[arg(long)]
         no_multicast: bool,
+        /// For tls/ endpoints: the directory `bsproxy-cli cert client` made for this peer.
+        #[arg(long, value_name = "DIR")]
+        tls_dir: Option<PathBuf>,
         /// One JSON object: robot name to its stream keys.
         #[arg(long)]
         json: bool,
     },
 }
 
-async fn robots(connect: Vec<String>, no_multicast: bool, json: bool) -> ExitCode {
+async fn robots(
+    connect: Vec<String>,
+    no_multicast: bool,
+    tls_dir: Option<PathBuf>,
+    json: bool,
+) -> ExitCode {
     let session = bsproxy_zenoh::config::Session {
-        mode: "peer".into(),
+        // A client: it reaches the bridges through what it connects to, and listens nowhere.
+        mode: "client".into(),
         listen: Vec::new(),
         connect,
         multicast_scouting: !no_multicast,
+        tls: tls_dir.map(|dir| bsproxy_zenoh::security::Tls {
+            dir: None,
+            client_dir: Some(dir),
+        }),
     };
     let found = match bsproxy_zenoh::bridge::session_config(&session) {
         Ok(config) => bsproxy_zenoh::robots::list(config).await,
@@ -80,10 +93,11 @@ async fn main() -> ExitCode {
     if let Some(Command::Robots {
         connect,
         no_multicast,
+        tls_dir,
         json,
     }) = args.command
     {
-        return robots(connect, no_multicast, json).await;
+        return robots(connect, no_multicast, tls_dir, json).await;
     }
     let Some(path) = args.config else {
         eprintln!("bsproxy-zenoh: --config is needed to bridge");

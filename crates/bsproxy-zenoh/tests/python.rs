@@ -1,6 +1,6 @@
 //! An independent subscriber: `examples/subscribe.py`, written against Zenoh's own Python
 //! package, receives every configured stream at its rate with increasing timestamps.
-//! Skipped, loudly, where `eclipse-zenoh` is not installed (`pip install eclipse-zenoh`).
+//! Skipped, loudly, where `eclipse-zenoh` is not installed (failed under CI).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -12,14 +12,9 @@ use tokio_util::sync::CancellationToken;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn zenohs_python_package_sees_every_stream_at_its_rate() {
-    let has_zenoh = std::process::Command::new("python3")
-        .args(["-c", "import zenoh"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !has_zenoh {
-        eprintln!("SKIPPED: Python's zenoh is not installed (pip install eclipse-zenoh)");
+    let Some(python) = bsproxy_e2e::python::with(&["zenoh"]) else {
         return;
-    }
+    };
     let daemon = Daemon::start(&[]);
     let endpoint = common::free_endpoint();
     // The example configuration, on this machine only.
@@ -39,7 +34,9 @@ async fn zenohs_python_package_sees_every_stream_at_its_rate() {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/subscribe.py");
     let out = tokio::task::spawn_blocking(move || {
         std::process::Command::new("timeout")
-            .args(["60", "python3", script, &endpoint, "khr2", "4"])
+            .arg("60")
+            .arg(python)
+            .args([script, &endpoint, "khr2", "4"])
             .output()
             .unwrap()
     })

@@ -9,8 +9,16 @@ use std::time::{Duration, Instant};
 /// An endpoint nobody listens on: a port the kernel picked for a socket bound to 127.0.0.1:0,
 /// read back and released.
 pub fn free_endpoint() -> String {
+    free_endpoint_of("tcp")
+}
+
+/// [`free_endpoint`] for `protocol` (`tcp`, `tls`).
+pub fn free_endpoint_of(protocol: &str) -> String {
     let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/127.0.0.1:{}", probe.local_addr().unwrap().port())
+    format!(
+        "{protocol}/127.0.0.1:{}",
+        probe.local_addr().unwrap().port()
+    )
 }
 
 /// A bridge configuration: `robot` in front of the daemon at `bsproxy`, listening on
@@ -34,7 +42,10 @@ pub fn robot_streams(robot: &str, bsproxy: std::net::SocketAddr, endpoint: &str)
 /// Waits (bounded) until something accepts on `endpoint`: the bridge's session is up. A
 /// subscriber that connected earlier would retry on Zenoh's backoff, seconds later.
 pub async fn wait_listening(endpoint: &str) {
-    let addr = endpoint.trim_start_matches("tcp/").to_string();
+    let addr = endpoint
+        .split_once('/')
+        .map_or(endpoint, |(_, addr)| addr)
+        .to_string();
     let until = Instant::now() + Duration::from_secs(20);
     while tokio::net::TcpStream::connect(&addr).await.is_err() {
         assert!(Instant::now() < until, "nothing listens on {endpoint}");

@@ -1,0 +1,310 @@
+//! Who may do what through the bridge's Zenoh session. On `tls/` endpoints every peer shows a
+//! certificate from the robot's CA (mutual TLS; `bsproxy-cli cert` makes them). Zenoh's access
+//! control is always on: any connected peer may subscribe to the robot's keys and see its
+//! liveliness; only peers whose certificate names `[commands] allow` lists (and, with
+//! `allow-local`, peers on the bridge's loopback `tcp/` listeners) may query its command keys;
+//! and no peer publishes, declares a queryable or a liveliness token under `bsproxy/<robot>`:
+//! the bridge's session drops those on ingress, so they reach no subscriber through it. A
+//! bridge with commands refuses plain `tcp/` endpoints off this machine.
+
+use std::net::IpAddr;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use serde_json::json;
+
+use crate::commands::Commands;
+use crate::config::{ConfigError, Session};
+
+/// `[zenoh.tls]`: the certificates of `tls/` endpoints.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct Tls {
+    /// For `tls/` listeners: the directory `bsproxy-cli cert init` made, with the CA every
+    /// peer's certificate must come from (`ca.pem`) and the bridge's own (`server.pem`,
+    /// `server.key`).
+    pub dir: Option<PathBuf>,
+    /// For `tls/` connect endpoints (a router's): a directory `bsproxy-cli cert client` made
+    /// (`ca.pem`, `client.pem`, `client.key`).
+    pub client_dir: Option<PathBuf>,
+}
+
+/// How an endpoint reaches the network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reach {
+    /// `tcp/` on a loopback address or `localhost`.
+    LocalTcp,
+    /// `tcp/` anywhere else.
+    OpenTcp,
+    /// `tls/`.
+    Tls,
+    /// Another protocol (this build has none).
+    Other,
+}
+
+/// What an endpoint (`tcp/0.0.0.0:7447`, `tls/[::1]:7448#iface=lo`) reaches.
+fn reach(endpoint: &str) -> Reach {
+    let Some((protocol, rest)) = endpoint.split_once('/') else {
+        return Reach::Other;
+    };
+    let address = rest.split(['?', '#']).next().unwrap_or(rest);
+    let host = match address.rsplit_once(':') {
+        Some((host, _port)) => host.trim_start_matches('[').trim_end_matches(']'),
+        None => address,
+    };
+    let local = host == "localhost" || host.parse::<IpAddr>().is_ok_and(|ip| ip.is_loopback());
+    match (protocol, local) {
+        ("tcp", true) => Reach::LocalTcp,
+        ("tcp", false) => Reach::OpenTcp,
+        ("tls", _) => Reach::Tls,
+        _ => Reach::Other,
+    }
+}
+
+/// Checks that a session with `commands` exposes them only as this module says.
+pub fn check(session: &Session, commands: Option<&Commands>) -> Result<(), ConfigError> {
+    let uses_tls = session
+        .listen
+        .iter()
+        .chain(&session.connect)
+        .any(|e| reach(e) == Reach::Tls);
+    if uses_tls {
+        let tls = session.tls.clone().unwrap_or_default();
+        let listens = session.listen.iter().any(|e| reach(e) == Reach::Tls);
+        let connects = session.connect.iter().any(|e| reach(e) == Reach::Tls);
+        if listens && tls.dir.is_none() {
+            return Err(ConfigError::Invalid(
+                "a tls/ listen endpoint needs [zenoh.tls] dir, the directory `bsproxy-cli cert \
+                 init` made"
+                    .into(),
+            ));
+        }
+        if connects && tls.client_dir.is_none() && tls.dir.is_none() {
+            return Err(ConfigError::Invalid(
+                "a tls/ connect endpoint needs [zenoh.tls] client-dir, a directory `bsproxy-cli \
+                 cert client` made"
+                    .into(),
+            ));
+        }
+    }
+    let Some(commands) = commands.filter(|c| c.enabled) else {
+        return Ok(());
+    };
+    let open = session
+        .listen
+        .iter()
+        .chain(&session.connect)
+        .find(|e| reach(e) == Reach::OpenTcp);
+    if let Some(open) = open {
+        return Err(ConfigError::Invalid(format!(
+            "commands are enabled, and {open} would let anyone who reaches it command the robot \
+             without a certificate. Serve commands over TLS: `bsproxy-cli cert init DIR` for the \
+             robot and `bsproxy-cli cert client DIR NAME` for each peer, then listen on \
+             tls/0.0.0.0:7448 with [zenoh.tls] dir = \"DIR\" and [commands] allow = [\"NAME\"] \
+             (README: Zenoh over TLS); or keep plain tcp/ on 127.0.0.1 only"
+        )));
+    }
+    let local_connect = session.connect.iter().find(|e| reach(e) == Reach::LocalTcp);
+    if let (true, Some(local)) = (commands.allow_local, local_connect) {
+        return Err(ConfigError::Invalid(format!(
+            "commands with allow-local, and the bridge connects to {local} over plain tcp/: \
+             whatever that router forwards would count as local and command the robot. Set \
+             [commands] allow-local = false, or connect over tls/"
+        )));
+    }
+    Ok(())
+}
+
+/// The keys under which only the bridge speaks: `bsproxy/<robot>` and everything below.
+fn robot_keys(robot: &str) -> Vec<String> {
+    vec![format!("bsproxy/{robot}"), format!("bsproxy/{robot}/**")]
+}
+
+/// Zenoh's `access_control` for `robot`'s bridge, with `commands`.
+pub fn access_control(robot: &str, commands: Option<&Commands>) -> serde_json::Value {
+    let keys = robot_keys(robot);
+    let mut rules = vec![
+        // Asking is harmless, however wide (`bsproxy/**` finds the robots): what comes back
+        // is only ever the bridge's own.
+        json!({
+            "id": "observe-in",
+            "messages": ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"],
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": ["bsproxy/**"],
+        }),
+        json!({
+            "id": "observe-out",
+            "messages": ["put", "delete", "reply", "liveliness_token", "declare_queryable"],
+            "flows": ["egress"],
+            "permission": "allow",
+            "key_exprs": keys,
+        }),
+    ];
+    let mut subjects = vec![json!({ "id": "everyone" })];
+    let mut policies = vec![json!({
+        "id": "observers",
+        "rules": ["observe-in", "observe-out"],
+        "subjects": ["everyone"],
+    })];
+    if let Some(commands) = commands.filter(|c| c.enabled) {
+        rules.push(json!({
+            "id": "command-in",
+            "messages": ["query"],
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": crate::commands::keys(robot),
+        }));
+        let mut commanders = Vec::new();
+        if !commands.allow.is_empty() {
+            subjects.push(json!({ "id": "certified", "cert_common_names": commands.allow }));
+            commanders.push("certified");
+        }
+        if commands.allow_local {
+            // Plain tcp/ is loopback only once commands are on (check): local peers.
+            subjects.push(json!({ "id": "local", "link_protocols": ["tcp"] }));
+            commanders.push("local");
+        }
+        if !commanders.is_empty() {
+            policies.push(json!({
+                "id": "commanders",
+                "rules": ["command-in"],
+                "subjects": commanders,
+            }));
+        }
+    }
+    json!({
+        "enabled": true,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    })
+}
+
+/// The TLS part of Zenoh's configuration for `tls`.
+pub fn tls_config(tls: &Tls) -> serde_json::Value {
+    let file = |dir: &Path, name: &str| dir.join(name).display().to_string();
+    let mut link = serde_json::Map::new();
+    let ca_dir = tls.dir.as_deref().or(tls.client_dir.as_deref());
+    if let Some(dir) = ca_dir {
+        link.insert("root_ca_certificate".into(), json!(file(dir, "ca.pem")));
+    }
+    if let Some(dir) = &tls.dir {
+        link.insert("listen_certificate".into(), json!(file(dir, "server.pem")));
+        link.insert("listen_private_key".into(), json!(file(dir, "server.key")));
+    }
+    if let Some(dir) = &tls.client_dir {
+        link.insert("connect_certificate".into(), json!(file(dir, "client.pem")));
+        link.insert("connect_private_key".into(), json!(file(dir, "client.key")));
+    }
+    // Both ways: a listener asks every peer for its certificate, a connector shows its own.
+    link.insert("enable_mtls".into(), json!(true));
+    serde_json::Value::Object(link)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn session(listen: &[&str], connect: &[&str]) -> Session {
+        Session {
+            listen: listen.iter().map(ToString::to_string).collect(),
+            connect: connect.iter().map(ToString::to_string).collect(),
+            tls: Some(Tls {
+                dir: Some("/robot".into()),
+                client_dir: None,
+            }),
+            ..Session::default()
+        }
+    }
+
+    fn commands(allow_local: bool) -> Commands {
+        Commands {
+            enabled: true,
+            rcb3: "/dev/ttyUSB0".into(),
+            allow: vec!["alice".into()],
+            allow_local,
+        }
+    }
+
+    #[test]
+    fn endpoints_are_local_open_or_tls() {
+        assert_eq!(reach("tcp/127.0.0.1:7447"), Reach::LocalTcp);
+        assert_eq!(reach("tcp/[::1]:7447#iface=lo"), Reach::LocalTcp);
+        assert_eq!(reach("tcp/localhost:7447"), Reach::LocalTcp);
+        assert_eq!(reach("tcp/0.0.0.0:7447"), Reach::OpenTcp);
+        assert_eq!(reach("tcp/[::]:7447"), Reach::OpenTcp);
+        assert_eq!(reach("tcp/robot.local:7447"), Reach::OpenTcp);
+        assert_eq!(reach("tls/0.0.0.0:7448"), Reach::Tls);
+        assert_eq!(reach("udp/0.0.0.0:7447"), Reach::Other);
+    }
+
+    #[test]
+    fn commands_are_refused_on_plain_tcp_off_this_machine() {
+        let on = commands(true);
+        for open in ["tcp/0.0.0.0:7447", "tcp/[::]:7447", "tcp/192.168.1.10:7447"] {
+            let e = check(&session(&[open], &[]), Some(&on)).unwrap_err();
+            assert!(e.to_string().contains("bsproxy-cli cert init"), "{e}");
+            let e = check(&session(&[], &[open]), Some(&on)).unwrap_err();
+            assert!(e.to_string().contains(open), "{e}");
+        }
+        // Off, or on loopback and TLS only, they are not.
+        let off = Commands {
+            enabled: false,
+            ..commands(true)
+        };
+        assert!(check(&session(&["tcp/0.0.0.0:7447"], &[]), Some(&off)).is_ok());
+        let safe = session(&["tcp/127.0.0.1:7447", "tls/0.0.0.0:7448"], &[]);
+        assert!(check(&safe, Some(&on)).is_ok());
+        // Connecting to a local router over plain tcp/ makes everything it forwards local.
+        let via_router = session(&["tls/0.0.0.0:7448"], &["tcp/127.0.0.1:7447"]);
+        assert!(check(&via_router, Some(&on)).is_err());
+        assert!(check(&via_router, Some(&commands(false))).is_ok());
+    }
+
+    #[test]
+    fn a_tls_endpoint_needs_its_certificates() {
+        let mut bare = session(&["tls/0.0.0.0:7448"], &[]);
+        bare.tls = None;
+        assert!(check(&bare, None)
+            .unwrap_err()
+            .to_string()
+            .contains("cert init"));
+        let mut connect = session(&[], &["tls/10.0.0.1:7448"]);
+        connect.tls = None;
+        assert!(check(&connect, None)
+            .unwrap_err()
+            .to_string()
+            .contains("cert client"));
+    }
+
+    #[test]
+    fn only_the_listed_names_and_local_peers_command() {
+        let acl = access_control("khr2", Some(&commands(true)));
+        assert_eq!(acl["default_permission"], "deny");
+        let subjects = acl["subjects"].to_string();
+        assert!(
+            subjects.contains("\"cert_common_names\":[\"alice\"]"),
+            "{subjects}"
+        );
+        assert!(
+            subjects.contains("\"link_protocols\":[\"tcp\"]"),
+            "{subjects}"
+        );
+        let acl = access_control("khr2", Some(&commands(false)));
+        assert!(!acl["subjects"].to_string().contains("link_protocols"));
+        // Without commands, nobody queries anything.
+        let acl = access_control("khr2", None);
+        assert!(!acl["rules"].to_string().contains("\"query\""));
+        // Nobody is ever allowed to put on the robot's keys.
+        for acl in [access_control("khr2", Some(&commands(true))), acl] {
+            let rules = acl["rules"].as_array().unwrap();
+            assert!(rules
+                .iter()
+                .filter(|r| r["flows"] == json!(["ingress"]))
+                .all(|r| !r["messages"].to_string().contains("\"put\"")));
+        }
+    }
+}
