@@ -13,7 +13,7 @@ import zenoh
 
 endpoint, robot, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
 conf = zenoh.Config.from_json5(json.dumps({
-    "mode": "peer",
+    "mode": "client",
     "connect": {"endpoints": [endpoint]},
     "scouting": {"multicast": {"enabled": False}},
 }))

@@ -227,3 +227,24 @@ async fn only_certified_and_allowed_peers_command_and_only_the_bridge_publishes(
     stop.cancel();
     run.await.unwrap().unwrap();
 }
+
+#[test]
+fn a_bridge_with_commands_on_plain_tcp_off_this_machine_refuses_to_start() {
+    let scratch = bsproxy_e2e::Scratch::new("zenoh-open-commands");
+    let config = scratch.file(
+        "open.toml",
+        "robot = \"khr2\"\nbsproxy = \"127.0.0.1:9\"\n[zenoh]\nlisten = [\"tcp/0.0.0.0:7447\"]\n\
+         [commands]\nenabled = true\nrcb3 = \"/dev/ttyUSB0\"\n",
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bsproxy-zenoh"))
+        .arg("--config")
+        .arg(&config)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{said}");
+    assert!(
+        said.contains("tcp/0.0.0.0:7447") && said.contains("bsproxy-cli cert init"),
+        "{said}"
+    );
+}
