@@ -374,3 +374,58 @@ fn json_says_what_was_asked_and_rounds_what_was_measured() {
         assert_eq!(v, (v * 10.0).round() / 10.0, "{key} {v}");
     }
 }
+
+/// Where servo 3 comes to rest: at +40 deg, or wherever two reads in a row agree short of it.
+fn servo_3_settled(d: &Daemon) -> f64 {
+    let servo_3 = || {
+        d.json(&["rcb3", "positions"])["degrees"][3]
+            .as_f64()
+            .unwrap()
+    };
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    let mut last = servo_3();
+    loop {
+        let now = servo_3();
+        if (now - 40.0).abs() <= 0.5 || now == last || std::time::Instant::now() > deadline {
+            return now;
+        }
+        last = now;
+    }
+}
+
+/// With a failsafe on the tty, a one-shot move says that the failsafe will stop it when the
+/// command exits (and it does: the servo stops short); `--hold` keeps the lease until the
+/// servo is there.
+#[test]
+fn a_move_under_a_failsafe_says_so_and_hold_sees_it_through() {
+    use bsproxy_server::devices::rcb3::failsafe::{Action, FailsafeConfig};
+    let d = Daemon::start_with(|c| {
+        c.failsafe.0.insert(
+            "/dev/ttyUSB0".into(),
+            FailsafeConfig {
+                timeout: std::time::Duration::from_millis(200),
+                action: Action::Stop,
+            },
+        );
+    });
+    let out = d.cli(&["rcb3", "move", "3", "40"]);
+    assert_says(&out, "servo 3 moving to +40.0 deg");
+    let warned = stderr(&out);
+    assert!(
+        warned.contains("a failsafe guards /dev/ttyUSB0") && warned.contains("--hold"),
+        "{warned}"
+    );
+    // Stopped short by the failsafe as the command left.
+    let stopped_at = servo_3_settled(&d);
+    assert!(stopped_at < 35.0, "servo 3 went on to {stopped_at}");
+    let held = d.json(&["rcb3", "move", "5", "-20", "--speed", "100", "--hold"]);
+    let at = held["at_degrees"].as_f64().unwrap();
+    assert!((at + 20.0).abs() <= 0.5, "{held}");
+    assert_eq!(held["failsafe"], true);
+    // Without a failsafe nothing is said, and the same move goes all the way.
+    let plain = Daemon::start();
+    let out = plain.cli(&["rcb3", "move", "3", "40"]);
+    assert!(stderr(&out).is_empty(), "{}", stderr(&out));
+    let there = servo_3_settled(&plain);
+    assert!((there - 40.0).abs() <= 0.5, "servo 3 at {there}");
+}

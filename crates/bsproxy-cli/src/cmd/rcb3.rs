@@ -4,6 +4,7 @@ use bsproxy_client::device::raw_to_degrees;
 use bsproxy_client::{Client, Error};
 use bsproxy_proto::device::servo_limits::{ServoLimits, KHR2_JOINTS};
 use serde_json::json;
+use std::time::{Duration, Instant};
 
 use clap::{Args as ClapArgs, Subcommand};
 
@@ -39,6 +40,10 @@ pub enum Rcb3Action {
         /// 1 (slowest) .. 127 (fastest).
         #[arg(long, default_value_t = 60)]
         speed: u8,
+        /// Keep the failsafe's lease (with keep-alives) until the servo is there; without it, a
+        /// failsafe on the tty stops the board when this command exits.
+        #[arg(long)]
+        hold: bool,
     },
     /// Play motion 0..84 from the board's EEPROM (not position-checked: the board holds it).
     Play {
@@ -50,6 +55,40 @@ pub enum Rcb3Action {
     /// The servo limits moves are checked against (the KHR-2's table; the daemon enforces its
     /// own configured one as well).
     Limits,
+}
+
+/// How near the target a held move counts as there.
+const THERE_DEG: f64 = 0.5;
+/// How long a held servo may stay still short of its target (blocked, or a limit the board
+/// keeps) before the hold ends anyway.
+const STILL: Duration = Duration::from_millis(500);
+/// The longest a hold lasts.
+const HOLD_AT_MOST: Duration = Duration::from_secs(30);
+
+/// Renews the lease and watches servo `servo` until it is at `degrees` (or has stopped short
+/// of it, or the hold's time is up); where it is then.
+async fn hold_until_there(
+    rcb3: &bsproxy_client::Rcb3,
+    servo: u8,
+    degrees: f64,
+) -> Result<f64, Error> {
+    let start = Instant::now();
+    let mut last = (f64::NAN, Instant::now());
+    loop {
+        rcb3.keep_alive().await?;
+        let positions = rcb3.positions().await?;
+        let now = positions
+            .get(usize::from(servo))
+            .map_or(f64::NAN, |raw| raw_to_degrees(*raw));
+        if (now - degrees).abs() <= THERE_DEG || start.elapsed() >= HOLD_AT_MOST {
+            return Ok(tenth(now));
+        }
+        if (now - last.0).abs() > f64::EPSILON {
+            last = (now, Instant::now());
+        } else if last.1.elapsed() >= STILL {
+            return Ok(tenth(now));
+        }
+    }
 }
 
 /// The limits table, without a server.
@@ -117,12 +156,37 @@ impl Run for Rcb3Args {
                 servo,
                 degrees,
                 speed,
+                hold,
             } => {
                 rcb3.move_servo_degrees(servo, degrees, speed).await?;
                 let out = out.asked(json!({ "servo": servo, "degrees": degrees, "speed": speed }));
-                out.done(&format!(
-                    "servo {servo} moving to {degrees:+.1} deg at speed {speed}"
-                ));
+                // A keep-alive answers whether this connection holds a failsafe's lease.
+                let guarded = rcb3.keep_alive().await?;
+                if hold {
+                    if guarded {
+                        eprintln!(
+                            "holding the failsafe's lease on {} until servo {servo} is there",
+                            args.tty
+                        );
+                    }
+                    let at = hold_until_there(&rcb3, servo, degrees).await?;
+                    out.show(
+                        || format!("servo {servo} at {at:+.1} deg"),
+                        || json!({ "ok": true, "at_degrees": at, "failsafe": guarded }),
+                    );
+                } else {
+                    if guarded {
+                        eprintln!(
+                            "note: a failsafe guards {}: it stops the board when this command \
+                             exits, so the move may not finish; --hold keeps the lease until it does",
+                            args.tty
+                        );
+                    }
+                    out.show(
+                        || format!("servo {servo} moving to {degrees:+.1} deg at speed {speed}"),
+                        || json!({ "ok": true, "failsafe": guarded }),
+                    );
+                }
             }
             Rcb3Action::Play { index } => {
                 rcb3.play(index).await?;
