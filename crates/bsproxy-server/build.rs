@@ -1,4 +1,4 @@
-//! Stamps the build date and time (UTC) into the version reply (SPEC §4). Honours
+//! Stamps the build date and time (UTC) into the version reply (protocol.md §4). Honours
 //! SOURCE_DATE_EPOCH so that a reproducible build reports its source date.
 
 use std::time::{SystemTime, UNIX_EPOCH};

@@ -1,4 +1,4 @@
-//! Bad input (SPEC §3): each gets its answer, the stream stays in sync, and other clients are
+//! Bad input (protocol.md §3): each gets its answer, the stream stays in sync, and other clients are
 //! served throughout.
 
 use std::time::Duration;

@@ -1,4 +1,4 @@
-//! The real `bsproxy --sim` binary: every frame of SPEC §8 byte-exact, SIGTERM with requests
+//! The real `bsproxy --sim` binary: every frame of protocol.md §8 byte-exact, SIGTERM with requests
 //! in flight, and SIGHUP reloading the settings.
 
 use bsproxy_e2e::{hex, Conn, Daemon};
@@ -63,12 +63,12 @@ async fn spec_section_8_frames_byte_exact() {
         .await;
     assert_eq!(&imu[..4], &hex("6f 0b 50 01")[..]);
     assert_eq!(imu[4], 2);
-    // SPEC §8's IMU example uses handle 1; here the IMU is handle 2.
+    // protocol.md §8's IMU example uses handle 1; here the IMU is handle 2.
     assert_eq!(
         c.exchange(&hex("21 0e 03 02 63 01")).await,
         hex("21 0e 50 00")
     );
-    // SPEC §8's RCB-3 example uses handle 2; here the RCB-3 is handle 1.
+    // protocol.md §8's RCB-3 example uses handle 2; here the RCB-3 is handle 1.
     assert_eq!(
         c.exchange(&hex("21 11 06 01 fe 03 40 21 32")).await,
         hex("21 11 50 00")
@@ -256,7 +256,7 @@ async fn the_log_grows_no_faster_than_its_rate() {
 }
 
 /// What a client's Log request can turn on is capped by `--client-log-max` (5 unless set); the
-/// answer is the level in force, as SPEC §4 has it.
+/// answer is the level in force, as protocol.md §4 has it.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_clients_log_level_is_capped_by_the_operator() {
     let daemon = Daemon::start(&[]);

@@ -1,4 +1,4 @@
-//! Device core messages and device commands (SPEC §6, §7) on every simulated device.
+//! Device core messages and device commands (protocol.md §6, §7) on every simulated device.
 
 use std::time::Duration;
 

@@ -1,4 +1,4 @@
-//! The client limit (SPEC §1) and the handle limit.
+//! The client limit (protocol.md §1) and the handle limit.
 
 use std::time::Duration;
 

@@ -1,4 +1,4 @@
-//! One protocol per tty (SPEC §6 [decided]): an RCB-3's line opens only as an RCB-3, keeps
+//! One protocol per tty (protocol.md §6 [decided]): an RCB-3's line opens only as an RCB-3, keeps
 //! 115200 8N1, takes no garbage from another client, and no client reads input that arrived
 //! before it opened the tty, nor takes what came for another client's write.
 

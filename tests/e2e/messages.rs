@@ -1,4 +1,4 @@
-//! Every server message of SPEC §4, and open/close, on the simulator.
+//! Every server message of protocol.md §4, and open/close, on the simulator.
 
 use bsproxy_e2e::{hex, name, Server};
 use bsproxy_proto::{AsciiZ, DevType, Handle, I2cAddr, Reply, Request};

@@ -1,4 +1,4 @@
-//! Shared, reference-counted resources (SPEC §5) and their release.
+//! Shared, reference-counted resources (protocol.md §5) and their release.
 
 use std::time::Duration;
 

@@ -1,4 +1,4 @@
-//! The client: connect, the server messages (SPEC §4), and the typed call every device handle
+//! The client: connect, the server messages (protocol.md §4), and the typed call every device handle
 //! makes its requests through.
 
 use std::time::Duration;

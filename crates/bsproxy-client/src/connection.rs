@@ -248,7 +248,7 @@ impl Actor {
     fn deliver(&mut self, frame: RawResponse) -> Result<(), Error> {
         if frame.msg == MsgId::Error {
             // This client sends nothing undecipherable, so an 'e' frame is the server turning
-            // the connection away (SPEC §1) and closing it.
+            // the connection away (protocol.md §1) and closing it.
             let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
             return Err(Error::rejected(&String::from_utf8_lossy(body)));
         }

@@ -69,7 +69,7 @@ impl<'a> Cursor<'a> {
         self.rest.is_empty()
     }
 
-    /// Ends the decode: a body with bytes after its last field is malformed (SPEC §3.2).
+    /// Ends the decode: a body with bytes after its last field is malformed (protocol.md §3.2).
     pub(crate) fn finish(self) -> Result<(), DecodeError> {
         if self.rest.is_empty() {
             Ok(())

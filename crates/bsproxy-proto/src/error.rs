@@ -7,10 +7,10 @@ use crate::values::{Handle, RangeError, Tid};
 use crate::wire::list_bytes;
 
 /// Why a frame could not be taken off the stream. Each case knows how many bytes to skip, from
-/// the start of the frame, so the reader stays in sync (SPEC §3.3).
+/// the start of the frame, so the reader stays in sync (protocol.md §3.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum FrameError {
-    /// The msg id is not in the table of SPEC §3: the request is undecipherable.
+    /// The msg id is not in the table of protocol.md §3: the request is undecipherable.
     #[error("message id 0x{id:02x} is not a known message")]
     UnknownMessage {
         /// The byte that named no message.
@@ -55,7 +55,7 @@ impl FrameError {
     }
 }
 
-/// Why a body could not be decoded (SPEC §3.1, §3.2).
+/// Why a body could not be decoded (protocol.md §3.1, §3.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum DecodeError {
     /// The body ends before a field.
@@ -125,7 +125,7 @@ pub enum DecodeError {
         /// The command bytes the type defines, in spec order.
         allowed: &'static [u8],
     },
-    /// A device type whose command set was never defined (hand, compass; SPEC §7.3).
+    /// A device type whose command set was never defined (hand, compass; protocol.md §7.3).
     #[error("the command set of {dev} is not defined; only 'i' (get ids) is")]
     UndefinedCommandSet {
         /// The device type.
@@ -169,7 +169,7 @@ pub enum DecodeError {
     },
 }
 
-/// Why a value could not be encoded: it would not fit the limits of SPEC §2.
+/// Why a value could not be encoded: it would not fit the limits of protocol.md §2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum EncodeError {
     /// The body would exceed what a message may carry.
@@ -187,7 +187,7 @@ pub enum EncodeError {
 /// Shows a list of allowed command bytes in an error text.
 struct Allowed(&'static [u8]);
 
-/// The device types' bytes: a range when they follow each other, as they do in SPEC §5.
+/// The device types' bytes: a range when they follow each other, as they do in protocol.md §5.
 struct Types;
 
 impl std::fmt::Display for Types {

@@ -1,12 +1,12 @@
-//! The enumerations of the wire's base vocabulary: message ids (SPEC §3), pass/fail (SPEC §2)
+//! The enumerations of the wire's base vocabulary: message ids (protocol.md §3), pass/fail (protocol.md §2)
 //! and the two device classes, each with its wire byte and a typed path for bytes that are
-//! none of them. The device types themselves (SPEC §5) are the `devices!` list's, in
+//! none of them. The device types themselves (protocol.md §5) are the `devices!` list's, in
 //! [`device`](crate::device).
 
 use crate::wire::wire_enum;
 
 wire_enum! {
-    /// A message id, in the order of SPEC §3.
+    /// A message id, in the order of protocol.md §3.
     pub enum MsgId {
         /// `'l'` 0x6C: set the server's diagnostics level.
         Log = b'l' => "log",
@@ -47,7 +47,7 @@ wire_enum! {
     }
 }
 
-/// How a device is reached: the class decides the body layout of raw I/O (SPEC §6).
+/// How a device is reached: the class decides the body layout of raw I/O (protocol.md §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum DevClass {
     /// On an I2C bus.

@@ -1,12 +1,12 @@
 //! The BotSense IP Proxy protocol, as bytes in and values out: this crate does no I/O, keeps no
 //! clock and spawns nothing.
 //!
-//! It holds the TCP wire protocol (framing, requests, responses; SPEC §2–§7) and, per device
+//! It holds the TCP wire protocol (framing, requests, responses; protocol.md §2–§7) and, per device
 //! type, its commands and both sides of its firmware exchange ([`device`]), so that the server,
 //! the client and the simulator share one implementation of every rule.
 //!
 //! Layout:
-//! - [`limits`]: the size limits of SPEC §2.
+//! - [`limits`]: the size limits of protocol.md §2.
 //! - [`ids`]: message ids, pass/fail and the device classes (written by one macro).
 //! - [`values`]: newtypes for the numbers a message carries (tid, handle, address, …) and
 //!   their range error.

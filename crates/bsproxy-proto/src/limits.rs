@@ -1,4 +1,4 @@
-//! The size limits of the wire (SPEC §2). Every other module takes its bounds from here.
+//! The size limits of the wire (protocol.md §2). Every other module takes its bounds from here.
 
 /// The largest whole message, request or response.
 pub const MAX_MESSAGE: usize = 256;

@@ -1,4 +1,4 @@
-//! RS-232 line settings: the body of DevIoctl (SPEC §6), with the two baud-rate layouts.
+//! RS-232 line settings: the body of DevIoctl (protocol.md §6), with the two baud-rate layouts.
 
 use bytes::BufMut;
 
@@ -60,7 +60,7 @@ pub struct LineSettings {
     pub rtscts: bool,
 }
 
-// SPEC §6 lists seven fields (handle, baud, byte size, parity, stop bits, xonxoff, rtscts), which
+// protocol.md §6 lists seven fields (handle, baud, byte size, parity, stop bits, xonxoff, rtscts), which
 // add up to 8 bytes with a u16 baud and 10 with a u32, yet it gives the bodies as 9 and 11 bytes.
 // Both counts are accepted: the fields in order, then, in the 9- and 11-byte forms, one reserved
 // byte that is ignored (most likely the read timeout that pyserial-style settings carried, which
@@ -69,11 +69,11 @@ pub struct LineSettings {
 
 /// Body length of an ioctl with a `u16` baud rate, handle included: the fields alone.
 pub const IOCTL_FIELDS_U16: usize = 8;
-/// Body length of an ioctl with a `u16` baud rate, as SPEC §6 gives it (a reserved byte last).
+/// Body length of an ioctl with a `u16` baud rate, as protocol.md §6 gives it (a reserved byte last).
 pub const IOCTL_BODY_U16: usize = 9;
 /// Body length of an ioctl with a `u32` baud rate, handle included: the fields alone.
 pub const IOCTL_FIELDS_U32: usize = 10;
-/// Body length of an ioctl with a `u32` baud rate, as SPEC §6 gives it (a reserved byte last).
+/// Body length of an ioctl with a `u32` baud rate, as protocol.md §6 gives it (a reserved byte last).
 pub const IOCTL_BODY_U32: usize = 11;
 /// The value the encoder sends in the reserved byte.
 const RESERVED: u8 = 0;

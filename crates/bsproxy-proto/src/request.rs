@@ -1,4 +1,4 @@
-//! Typed requests (SPEC §4, §6, §7): decoding from a frame, encoding to the wire, and the shape
+//! Typed requests (protocol.md §4, §6, §7): decoding from a frame, encoding to the wire, and the shape
 //! of the reply each one expects.
 
 use bytes::BufMut;
@@ -46,7 +46,7 @@ pub enum Request {
         /// The type to open.
         dev_type: DevType,
         /// The address: always present for BrainPack types, absent for all others (a generic
-        /// I2C open's optional address byte is ignored, SPEC §6).
+        /// I2C open's optional address byte is ignored, protocol.md §6).
         addr: Option<I2cAddr>,
         /// The bus or tty.
         name: AsciiZ,
@@ -108,7 +108,7 @@ pub enum Request {
 
 impl Request {
     /// Decodes a frame's body. `handle_type` says what device type a handle of this connection
-    /// has, or `None` if it is not open: the body layout of raw I/O depends on it (SPEC §6).
+    /// has, or `None` if it is not open: the body layout of raw I/O depends on it (protocol.md §6).
     pub fn decode(
         frame: &RequestFrame<'_>,
         handle_type: impl FnOnce(Handle) -> Option<DevType>,
@@ -257,7 +257,7 @@ impl Request {
     }
 
     /// Appends the whole frame to `out`. Fails only when the body would not fit in a message
-    /// (or, for a loopback, when its echo would not fit in a response, SPEC §4).
+    /// (or, for a loopback, when its echo would not fit in a response, protocol.md §4).
     pub fn encode(&self, tid: Tid, out: &mut impl FrameBuf) -> Result<(), EncodeError> {
         let msg = self.msg_id();
         let max = match self {

@@ -1,5 +1,5 @@
-//! Typed responses: a pass with its reply, or a fail with its text (SPEC §3.1), plus the `'e'`
-//! frame for undecipherable input (SPEC §3.3).
+//! Typed responses: a pass with its reply, or a fail with its text (protocol.md §3.1), plus the `'e'`
+//! frame for undecipherable input (protocol.md §3.3).
 
 use bytes::BufMut;
 
@@ -247,8 +247,8 @@ impl Response {
         }
     }
 
-    /// The `'e'`, tid 0 answer to undecipherable input (SPEC §3.3) or to a connection that
-    /// cannot be served (SPEC §1).
+    /// The `'e'`, tid 0 answer to undecipherable input (protocol.md §3.3) or to a connection that
+    /// cannot be served (protocol.md §1).
     pub fn error_frame(text: &str) -> Response {
         Response::fail(MsgId::Error, Tid(0), text)
     }
@@ -296,7 +296,7 @@ impl Response {
 }
 
 impl FrameError {
-    /// The server's answer to a bad frame (SPEC §3.3): a frame whose message is known but too
+    /// The server's answer to a bad frame (protocol.md §3.3): a frame whose message is known but too
     /// long gets a fail response echoing its id and tid; an undecipherable one gets the `'e'`
     /// frame with tid 0. Either way the reader then skips [`FrameError::skip`] bytes.
     pub fn response(&self) -> Response {

@@ -92,7 +92,7 @@ macro_rules! ranged {
 }
 
 ranged!(
-    /// A 7-bit I2C address in the usable range 0x03..0x77 (SPEC §6).
+    /// A 7-bit I2C address in the usable range 0x03..0x77 (protocol.md §6).
     I2cAddr(u8), "i2c address", 0x03, 0x77
 );
 
@@ -102,7 +102,7 @@ impl I2cAddr {
     /// The last address a scan probes.
     pub const SCAN_LAST: u8 = 0x77;
 
-    /// The addresses a scan probes, ascending (SPEC §6).
+    /// The addresses a scan probes, ascending (protocol.md §6).
     pub fn scan_range() -> impl Iterator<Item = I2cAddr> {
         (Self::SCAN_FIRST..=Self::SCAN_LAST).map(I2cAddr)
     }
@@ -163,7 +163,7 @@ ranged!(
     PlayIndex(u8), "play index", 0, 84
 );
 
-/// The server's diagnostics level (SPEC §4): 0 off, 1 error, 2..6 diag1..diag5.
+/// The server's diagnostics level (protocol.md §4): 0 off, 1 error, 2..6 diag1..diag5.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct LogLevel(u8);
 

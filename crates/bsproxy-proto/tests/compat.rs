@@ -1,4 +1,4 @@
-//! The \[compat\] and \[decided\] rules of SPEC.md, one test each.
+//! The \[compat\] and \[decided\] rules of docs/protocol.md, one test each.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 

@@ -1,4 +1,4 @@
-//! The device-side protocols: BrainPack firmware exchanges (SPEC §7.4) and RCB-3 frames (§7.5).
+//! The device-side protocols: BrainPack firmware exchanges (protocol.md §7.4) and RCB-3 frames (§7.5).
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 

@@ -1,4 +1,4 @@
-//! Malformed bodies (SPEC §3.2): each is a typed error whose text says what was wrong and what
+//! Malformed bodies (protocol.md §3.2): each is a typed error whose text says what was wrong and what
 //! is allowed, since that text goes to the client as is.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]

@@ -1,4 +1,4 @@
-//! Every example frame of SPEC §8, byte-exact in both directions.
+//! Every example frame of protocol.md §8, byte-exact in both directions.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 

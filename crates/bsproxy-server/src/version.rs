@@ -1,4 +1,4 @@
-//! The version reply (SPEC §4): name, `x.y.z`, build date `yyyy.mm.dd`, build time `hh.mm.ss`.
+//! The version reply (protocol.md §4): name, `x.y.z`, build date `yyyy.mm.dd`, build time `hh.mm.ss`.
 
 /// The server's name in the version reply.
 pub const SERVER_NAME: &str = "bsproxy";

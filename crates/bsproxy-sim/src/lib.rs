@@ -1,8 +1,8 @@
-//! The simulated robot of SPEC §9: a KHR-2 humanoid with a BrainPack, reached through the same
+//! The simulated robot of protocol.md §9: a KHR-2 humanoid with a BrainPack, reached through the same
 //! interfaces as the hardware.
 //!
 //! - [`i2c`]: a bus implementing embedded-hal 1.0's `I2c`, with two feet, an IMU, two hands, a
-//!   compass and an EEPROM attached, speaking the firmware interface of SPEC §7.4, and fault
+//!   compass and an EEPROM attached, speaking the firmware interface of protocol.md §7.4, and fault
 //!   injection for tests.
 //! - [`serial`]: an RCB-3 firmware and a loopback plug, each on the master side of a real
 //!   pseudo-terminal whose slave any program opens as a serial port.

@@ -1,4 +1,4 @@
-//! The whole simulated robot of SPEC §9 and its device names: one I2C bus under two names, an
+//! The whole simulated robot of protocol.md §9 and its device names: one I2C bus under two names, an
 //! RCB-3 on `/dev/ttyUSB0` and a loopback plug on `/dev/ttyS0`, each tty a real pty. A tty can
 //! be unplugged and plugged back in (on a new pty, with the board's state kept), as tests of a
 //! vanished device need.
@@ -58,7 +58,7 @@ impl std::fmt::Debug for OnBus {
     }
 }
 
-/// The robot's bus, device by device (SPEC §9): what a scan finds, what each device is, and
+/// The robot's bus, device by device (protocol.md §9): what a scan finds, what each device is, and
 /// how the simulator makes it. A device the robot should carry is one line here.
 pub const I2C_DEVICES: &[OnBus] = &[
     OnBus {
@@ -142,12 +142,12 @@ fn lock<T: ?Sized>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// The bus with the BrainPack of SPEC §9 attached, answering at once.
+/// The bus with the BrainPack of protocol.md §9 attached, answering at once.
 pub fn brainpack_bus(epoch: Instant) -> SimBus {
     brainpack_bus_with(epoch, SimTiming::Instant)
 }
 
-/// The bus with the BrainPack of SPEC §9 attached, with the given timing.
+/// The bus with the BrainPack of protocol.md §9 attached, with the given timing.
 pub fn brainpack_bus_with(epoch: Instant, timing: SimTiming) -> SimBus {
     let bus = SimBus::with_timing(timing);
     for device in I2C_DEVICES {

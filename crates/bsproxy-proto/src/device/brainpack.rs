@@ -1,4 +1,4 @@
-//! What every BrainPack device shares (SPEC §7.4, decided by this project): the get-ids command
+//! What every BrainPack device shares (protocol.md §7.4, decided by this project): the get-ids command
 //! both ways, checked against the device id each type's line of the `devices!` list gives, and
 //! the firmware's errors. Each command is one combined transaction: write `[cmd_id, params…]`,
 //! then read the reply.

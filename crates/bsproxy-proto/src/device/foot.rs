@@ -1,4 +1,4 @@
-//! The BrainPack foot (SPEC §7.1): eight pressure sensors, 0..255 each, six on the sole (left to
+//! The BrainPack foot (protocol.md §7.1): eight pressure sensors, 0..255 each, six on the sole (left to
 //! right, front to back) then the left and right toe. Its commands, replies, DevCmd codec, and
 //! both sides of its firmware exchange.
 

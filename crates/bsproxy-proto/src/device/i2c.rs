@@ -1,4 +1,4 @@
-//! The I2C side every I2C device type shares (SPEC §6, §7.4): the generic I2C type's scan, the
+//! The I2C side every I2C device type shares (protocol.md §6, §7.4): the generic I2C type's scan, the
 //! faults a bus reports with the fail texts both ends agree on, and the shape of a device
 //! command carried as one combined transaction at the device's address.
 
@@ -77,7 +77,7 @@ pub enum BusFault {
     Timeout,
 }
 
-/// The start of a NACK's fail text, which clients recognise (SPEC §3.1).
+/// The start of a NACK's fail text, which clients recognise (protocol.md §3.1).
 const NACK_TEXT: &str = "no acknowledge from i2c address";
 
 impl BusFault {

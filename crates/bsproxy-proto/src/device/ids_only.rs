@@ -1,4 +1,4 @@
-//! The BrainPack hand and compass (SPEC §7.3): no command set was ever defined, so they answer
+//! The BrainPack hand and compass (protocol.md §7.3): no command set was ever defined, so they answer
 //! get ids and nothing else. Their one command, its DevCmd codec and firmware exchange, and
 //! their device ids.
 

@@ -1,4 +1,4 @@
-//! The BrainPack IMU (SPEC §7.2): three accelerometer axes x, y, z (128 = 0 g, 64 counts per g)
+//! The BrainPack IMU (protocol.md §7.2): three accelerometer axes x, y, z (128 = 0 g, 64 counts per g)
 //! relabelled by the mounting orientation. Its commands, replies, DevCmd codec, and both sides
 //! of its firmware exchange.
 

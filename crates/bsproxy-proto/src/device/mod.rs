@@ -1,4 +1,4 @@
-//! The device types, one module each: its commands (DevCmd, SPEC §7), its replies, their DevCmd
+//! The device types, one module each: its commands (DevCmd, protocol.md §7), its replies, their DevCmd
 //! body codec, and both sides of its firmware exchange (host side for the server, device side
 //! for the simulator). The `devices!` list at the end is the one registration: each line is a
 //! device type with everything the type is (wire byte, name, class, how it is addressed or
@@ -84,7 +84,7 @@ macro_rules! devices {
         serial { $( $(#[$smeta:meta])* $s:ident = $sb:literal, $sname:literal, $sline:expr => $scmd:ty; )+ }
     ) => {
         wire_enum! {
-            /// A proxied device type (SPEC §5), without the `none` type, which no request may
+            /// A proxied device type (protocol.md §5), without the `none` type, which no request may
             /// open.
             pub enum DevType {
                 $( $(#[$imeta])* $i = $ib => $iname, )+

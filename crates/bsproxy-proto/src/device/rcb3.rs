@@ -1,4 +1,4 @@
-//! The RCB-3 servo controller (SPEC §7.5): its commands and replies, their DevCmd codec, and the
+//! The RCB-3 servo controller (protocol.md §7.5): its commands and replies, their DevCmd codec, and the
 //! serial protocol for both ends of the line: the host builds command frames and checks
 //! replies; the device side (the simulator's firmware) takes frames off the line,
 //! resynchronising after garbage, and builds replies.
@@ -283,7 +283,7 @@ pub fn checksum(bytes: &[u8]) -> u8 {
     bytes.iter().fold(0u8, |sum, &b| sum.wrapping_add(b))
 }
 
-/// Why an RCB-3 exchange failed: each is a distinct fail text (SPEC §7.5).
+/// Why an RCB-3 exchange failed: each is a distinct fail text (protocol.md §7.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum Rcb3Error {
     /// The reply's checksum does not match its bytes.

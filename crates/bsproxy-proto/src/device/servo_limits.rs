@@ -1,4 +1,4 @@
-//! The travel each RCB-3 servo may be commanded to, in degrees off centre (SPEC §7.5's scale:
+//! The travel each RCB-3 servo may be commanded to, in degrees off centre (protocol.md §7.5's scale:
 //! centre 16384, 300 raw per 90 degrees), with the KHR-2's table as the default. The server
 //! refuses a move outside it and the client checks before sending, with the same text.
 

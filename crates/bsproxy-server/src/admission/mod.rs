@@ -261,7 +261,7 @@ impl Door {
         });
     }
 
-    /// Answers a connection that will not be served with an `'e'` frame saying why (SPEC §1),
+    /// Answers a connection that will not be served with an `'e'` frame saying why (protocol.md §1),
     /// then closes it; past a few at once they are just closed.
     fn turn_away(&self, stream: TcpStream, text: String) {
         let Ok(permit) = Arc::clone(&self.refusals).try_acquire_owned() else {

@@ -2,7 +2,7 @@
 //! prepares each in arrival order. Requests for different resources (a bus, a tty) run at the
 //! same time, up to [`MAX_IN_FLIGHT`] of them; requests for one resource keep their order; the
 //! responses go out in the order the requests came \[compat\], each in a single write. The
-//! reader stops reading while the limit is reached. A bad frame is answered (SPEC §3.3) and
+//! reader stops reading while the limit is reached. A bad frame is answered (protocol.md §3.3) and
 //! skipped; a partial frame that stalls, a peer that does not read its responses, or
 //! (optionally) an idle peer is cut off.
 

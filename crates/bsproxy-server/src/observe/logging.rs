@@ -241,7 +241,7 @@ fn cut(line: &mut Vec<u8>, max: usize) {
     line.extend_from_slice(MORE.as_bytes());
 }
 
-/// A frame as hex, for the level-6 dumps: its first [`DUMPED_BYTES`] bytes, then how many more.
+/// A frame as hex, for the level-6 dumps: its first 256 bytes, then how many more.
 pub fn hex(bytes: &[u8]) -> String {
     let shown = bytes.get(..DUMPED_BYTES).unwrap_or(bytes);
     let mut out = String::with_capacity(shown.len() * 3 + 24);

@@ -1,4 +1,4 @@
-//! A connection's handle table (SPEC §5): handles are per connection, a `u8` from 0, the lowest
+//! A connection's handle table (protocol.md §5): handles are per connection, a `u8` from 0, the lowest
 //! free number first, reused once closed. Dropping the table (the connection ending, however it
 //! ends) releases every device it held.
 

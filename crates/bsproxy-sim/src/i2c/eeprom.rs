@@ -1,4 +1,4 @@
-//! A 256-byte EEPROM (24C02-style, SPEC §9): write `[reg, data…]` writes from `reg`; write
+//! A 256-byte EEPROM (24C02-style, protocol.md §9): write `[reg, data…]` writes from `reg`; write
 //! `[reg]` then read reads from `reg`; the pointer auto-increments and wraps.
 
 use std::time::Instant;

@@ -1,4 +1,4 @@
-//! A simulated BrainPack foot (SPEC §7.1): pressures from the robot's stance with a little
+//! A simulated BrainPack foot (protocol.md §7.1): pressures from the robot's stance with a little
 //! noise, a zero mark set by calibrate, over the firmware interface of bsproxy-proto.
 
 use std::time::Instant;

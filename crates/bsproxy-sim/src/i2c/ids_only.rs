@@ -1,4 +1,4 @@
-//! A simulated BrainPack hand or compass (SPEC §7.3): it knows its ids and nothing else.
+//! A simulated BrainPack hand or compass (protocol.md §7.3): it knows its ids and nothing else.
 
 use std::time::Instant;
 

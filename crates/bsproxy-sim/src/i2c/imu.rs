@@ -1,4 +1,4 @@
-//! A simulated BrainPack IMU (SPEC §7.2): about 1 g on the axis the orientation says is down,
+//! A simulated BrainPack IMU (protocol.md §7.2): about 1 g on the axis the orientation says is down,
 //! the robot's sway as tilt on the other two, a little noise, and a level reference set by
 //! calibrate. 128 reads 0 g and 64 counts are 1 g \[decided\].
 

@@ -1,4 +1,4 @@
-//! The RCB-3 firmware (SPEC §7.5): handshake echo, version, positions, move, play, stop, ACK
+//! The RCB-3 firmware (protocol.md §7.5): handshake echo, version, positions, move, play, stop, ACK
 //! and NACK, using the frame codec of bsproxy-proto. A partial frame is dropped after 50 ms of
 //! silence, so the line resynchronises after garbage; no input can make it panic.
 
