@@ -272,25 +272,42 @@ fn stopped(name: &str) -> DeviceError {
     DeviceError::link(name, std::io::Error::other("device thread has stopped"))
 }
 
-/// How long a device thread keeps looking for the next job, spinning, before it sleeps.
+/// The longest a device thread keeps looking for the next job, spinning, before it sleeps.
 /// Under load the next job is usually microseconds away; catching it saves a futex wake and a
 /// trip through the scheduler per request. A spin, not a yield: a yielding thread on a loaded
 /// machine can lose its core for a whole scheduler slice (BENCHMARKS.md, issue 14).
 const LINGER: Duration = Duration::from_micros(50);
+/// The spin takes a core, so it lasts at most this share of the last job's own time: after a
+/// bus transaction of milliseconds it is the whole [`LINGER`], after a job of microseconds
+/// (the simulator's instant timing, a cached answer) next to nothing, and the core goes to the
+/// threads that bring the next request (BENCHMARKS.md, issue 25).
+const LINGER_SHARE: u32 = 10;
 
-/// How long to linger here: on a single core the next job can only come once this thread
-/// stops, so it sleeps at once.
-fn linger() -> Duration {
-    static LINGER_HERE: std::sync::OnceLock<Duration> = std::sync::OnceLock::new();
-    *LINGER_HERE.get_or_init(|| match std::thread::available_parallelism() {
-        Ok(cpus) if cpus.get() > 1 => LINGER,
-        _ => Duration::ZERO,
-    })
+/// How long to linger after a job that took `took`: on a single core the next job can only
+/// come once this thread stops, so not at all.
+fn linger(took: Duration) -> Duration {
+    static MULTICORE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let multicore = *MULTICORE.get_or_init(|| {
+        std::thread::available_parallelism().is_ok_and(|cpus| cpus.get() > 1)
+    });
+    if multicore {
+        (took / LINGER_SHARE).min(LINGER)
+    } else {
+        Duration::ZERO
+    }
 }
 
-/// The next job, or `None` once every handle is gone.
-fn next_job<T>(rx: &Receiver<T>) -> Option<T> {
-    let until = Instant::now() + linger();
+/// The next job, or `None` once every handle is gone; the last one took `took`.
+fn next_job<T>(rx: &Receiver<T>, took: Duration) -> Option<T> {
+    let linger = linger(took);
+    if linger.is_zero() {
+        return match rx.try_recv() {
+            Ok(job) => Some(job),
+            Err(mpsc::TryRecvError::Disconnected) => None,
+            Err(mpsc::TryRecvError::Empty) => rx.recv().ok(),
+        };
+    }
+    let until = Instant::now() + linger;
     loop {
         match rx.try_recv() {
             Ok(job) => return Some(job),
@@ -326,10 +343,11 @@ impl<E: Endpoint> Turns<Queued<E>> {
 }
 
 /// The next job in turn, taking in what has arrived meanwhile; `None` once every handle is
-/// gone and nothing waits.
+/// gone and nothing waits. The last job took `took`.
 fn next_in_turn<E: Endpoint>(
     rx: &Receiver<Queued<E>>,
     turns: &mut Turns<Queued<E>>,
+    took: Duration,
 ) -> Option<Queued<E>> {
     while let Ok(job) = rx.try_recv() {
         turns.push(job);
@@ -337,7 +355,7 @@ fn next_in_turn<E: Endpoint>(
     if let Some(job) = turns.pop() {
         return Some(job);
     }
-    next_job(rx)
+    next_job(rx, took)
 }
 
 fn serve<E: Endpoint>(mut endpoint: E, rx: Receiver<Queued<E>>) {
@@ -345,8 +363,10 @@ fn serve<E: Endpoint>(mut endpoint: E, rx: Receiver<Queued<E>>) {
     let mut turns = Turns {
         waiting: VecDeque::new(),
     };
+    let mut took = Duration::ZERO;
     // Ends when every handle is gone: that is the reference count.
-    while let Some(Queued { work, deadline, .. }) = next_in_turn(&rx, &mut turns) {
+    while let Some(Queued { work, deadline, .. }) = next_in_turn(&rx, &mut turns, took) {
+        took = Duration::ZERO;
         let job = match work {
             Work::Ping(reply) => {
                 let _ = reply.send(());
@@ -371,9 +391,11 @@ fn serve<E: Endpoint>(mut endpoint: E, rx: Receiver<Queued<E>>) {
             },
         };
         let mut open = open;
+        let started = Instant::now();
         if !job.run(&mut open, &mut endpoint, deadline) {
             link = Some(open);
         }
+        took = started.elapsed();
     }
     tracing::debug!(device = endpoint.name(), "closed");
 }
