@@ -76,3 +76,73 @@ async fn the_board_stops_a_servo_at_its_travel() {
     }
     server.stop().await;
 }
+
+/// The raw positions at `range`'s edges: the last inside and the first beyond, low and high
+/// (300 raw per 90 degrees: a raw step is three tenths of a degree).
+fn edges(range: ServoRange) -> [(u16, u16); 2] {
+    let raw = |offset: i32| u16::try_from(i32::from(ServoPos::CENTER) + offset).unwrap();
+    let low = -(-range.min).div_euclid(3);
+    let high = range.max.div_euclid(3);
+    [(raw(low), raw(low - 1)), (raw(high), raw(high + 1))]
+}
+
+fn move_raw(handle: Handle, servo: u8, raw: u16) -> Request {
+    rcb3(
+        handle,
+        Rcb3Cmd::MoveServo {
+            servo: ServoId::new(servo).unwrap(),
+            pos: ServoPos::new(raw).unwrap(),
+            speed: ServoSpeed::new(127).unwrap(),
+        },
+    )
+}
+
+/// All 24 servos at both edges: the daemon's own check (raw requests, no client library in
+/// the way) and the client library's (against a daemon that would let anything through).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_servo_at_its_edges_through_the_daemon_and_the_client() {
+    let table = ServoLimits::khr2();
+    let server = Server::start().await;
+    let mut c = server.connect().await;
+    let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    for (servo, range) in table.iter() {
+        for (inside, beyond) in edges(range) {
+            c.pass(&move_raw(h, servo.get(), inside)).await;
+            let text = c.fail(&move_raw(h, servo.get(), beyond)).await;
+            assert!(
+                text.starts_with(&format!("servo limits: servo {} to ", servo.get())),
+                "servo {}: raw {beyond}: {text}",
+                servo.get()
+            );
+        }
+    }
+    server.stop().await;
+
+    let open = Server::start_with(|c| {
+        let mut all = ServoLimits::khr2();
+        for (servo, _) in ServoLimits::khr2().iter() {
+            all.set(servo, ServoRange::FULL);
+        }
+        c.servo_limits = all;
+    })
+    .await;
+    let client = bsproxy_client::Client::connect(open.addr).await.unwrap();
+    let board = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
+        .await
+        .unwrap();
+    for (servo, range) in table.iter() {
+        for (inside, beyond) in edges(range) {
+            board.move_servo(servo.get(), inside, 127).await.unwrap();
+            let err = board
+                .move_servo(servo.get(), beyond, 127)
+                .await
+                .unwrap_err();
+            assert!(
+                matches!(&err, bsproxy_client::Error::OutsideLimits { limits: Some(o), .. } if o.range == range && o.pos.get() == beyond),
+                "servo {}: raw {beyond}: {err:?}",
+                servo.get()
+            );
+        }
+    }
+    open.stop().await;
+}

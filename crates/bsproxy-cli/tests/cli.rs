@@ -429,3 +429,31 @@ fn a_move_under_a_failsafe_says_so_and_hold_sees_it_through() {
     let there = servo_3_settled(&plain);
     assert!((there - 40.0).abs() <= 0.5, "servo 3 at {there}");
 }
+
+/// `rcb3 limits` is the table moves are checked against, servo by servo, with the joints'
+/// names.
+#[test]
+fn rcb3_limits_lists_the_table_the_checks_use() {
+    use bsproxy_proto::device::servo_limits::{ServoLimits, KHR2_JOINTS};
+    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+        .args(["--json", "rcb3", "limits"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let listed: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let listed = listed["limits"].as_array().unwrap();
+    let table: Vec<_> = ServoLimits::khr2().iter().collect();
+    assert_eq!(listed.len(), table.len());
+    for (row, (servo, range)) in listed.iter().zip(table) {
+        assert_eq!(row["servo"], servo.get());
+        assert_eq!(row["joint"], KHR2_JOINTS[usize::from(servo.get())]);
+        assert_eq!(row["min_deg"].as_f64(), Some(range.min_degrees()), "{row}");
+        assert_eq!(row["max_deg"].as_f64(), Some(range.max_degrees()), "{row}");
+    }
+    let human = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+        .args(["rcb3", "limits"])
+        .output()
+        .unwrap();
+    assert_says(&human, "servo  9 left knee         -10.0..+130.0 deg");
+    assert_says(&human, "servo 14 right knee        -130.0..+10.0 deg");
+}

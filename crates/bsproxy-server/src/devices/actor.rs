@@ -287,9 +287,8 @@ const LINGER_SHARE: u32 = 10;
 /// come once this thread stops, so not at all.
 fn linger(took: Duration) -> Duration {
     static MULTICORE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    let multicore = *MULTICORE.get_or_init(|| {
-        std::thread::available_parallelism().is_ok_and(|cpus| cpus.get() > 1)
-    });
+    let multicore = *MULTICORE
+        .get_or_init(|| std::thread::available_parallelism().is_ok_and(|cpus| cpus.get() > 1));
     if multicore {
         (took / LINGER_SHARE).min(LINGER)
     } else {

@@ -1,0 +1,146 @@
+//! Every servo of the KHR-2 table at exactly its limits and one raw step beyond: the check
+//! accepts the first and refuses the second, at both edges of all 24 servos. The table is
+//! written out here, as the README documents it, not read back from the code under test.
+
+use bsproxy_proto::device::servo_limits::{degrees_to_raw, ServoLimits, ServoRange};
+use bsproxy_proto::{ServoId, ServoPos};
+
+/// The KHR-2's limits in tenths of a degree off centre, by RCB-3 port.
+const KHR2_TENTHS: [(i32, i32); 24] = [
+    (-900, 900),   // head
+    (-1350, 1350), // left shoulder
+    (-900, 900),   // left arm
+    (-900, 900),   // left elbow
+    (-1350, 1350), // right shoulder
+    (-900, 900),   // right arm
+    (-900, 900),   // right elbow
+    (-300, 300),   // left hip roll
+    (-900, 900),   // left hip
+    (-100, 1300),  // left knee: bends one way
+    (-600, 600),   // left ankle
+    (-300, 300),   // left ankle roll
+    (-300, 300),   // right hip roll
+    (-900, 900),   // right hip
+    (-1300, 100),  // right knee: the mirror of the left
+    (-600, 600),   // right ankle
+    (-300, 300),   // right ankle roll
+    (-900, 900),   // ports 17..23: no servo on a KHR-2
+    (-900, 900),
+    (-900, 900),
+    (-900, 900),
+    (-900, 900),
+    (-900, 900),
+    (-900, 900),
+];
+
+/// The raw positions at an edge of `tenths` off centre: the last inside (rounding toward the
+/// inside, where the edge falls between two raw steps) and the first beyond. 300 raw per 90
+/// degrees is one raw step per three tenths of a degree: the offset is `tenths / 3`.
+fn edge(tenths: i32, upper: bool) -> (u16, u16) {
+    let inside = if upper {
+        tenths.div_euclid(3)
+    } else {
+        -(-tenths).div_euclid(3)
+    };
+    let beyond = if upper { inside + 1 } else { inside - 1 };
+    let raw = |offset: i32| u16::try_from(i32::from(ServoPos::CENTER) + offset).unwrap_or(0);
+    (raw(inside), raw(beyond))
+}
+
+fn id(n: usize) -> ServoId {
+    ServoId::new(u8::try_from(n).unwrap_or(0)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn pos(raw: u16) -> ServoPos {
+    ServoPos::new(raw).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn the_khr2_table_is_the_documented_one() {
+    let limits = ServoLimits::khr2();
+    for (n, (min, max)) in KHR2_TENTHS.iter().enumerate() {
+        assert_eq!(
+            limits.range(id(n)),
+            ServoRange {
+                min: *min,
+                max: *max
+            },
+            "servo {n}"
+        );
+    }
+}
+
+#[test]
+fn every_servo_moves_to_exactly_its_limits_and_not_one_step_beyond() {
+    let limits = ServoLimits::khr2();
+    for (n, (min, max)) in KHR2_TENTHS.iter().enumerate() {
+        for (tenths, upper) in [(*min, false), (*max, true)] {
+            let (inside, beyond) = edge(tenths, upper);
+            assert!(
+                limits.check(id(n), pos(inside)).is_ok(),
+                "servo {n}: raw {inside} at its edge {tenths} tenths is refused"
+            );
+            let refused = limits.check(id(n), pos(beyond));
+            assert!(
+                refused.is_err(),
+                "servo {n}: raw {beyond} past {tenths} tenths passes"
+            );
+        }
+        // The edge asked in degrees, as the client asks it, rounds to a position inside.
+        for degrees in [f64::from(*min) / 10.0, f64::from(*max) / 10.0] {
+            let raw = degrees_to_raw(degrees).unwrap_or_else(|| panic!("{degrees}"));
+            assert!(
+                limits.check(id(n), raw).is_ok(),
+                "servo {n} to {degrees} deg"
+            );
+        }
+    }
+}
+
+#[test]
+fn an_override_has_the_same_edges() {
+    let mut limits = ServoLimits::khr2();
+    let range = ServoRange::degrees(-45.0, 90.0).unwrap_or(ServoRange::FULL);
+    assert_eq!(
+        range,
+        ServoRange {
+            min: -450,
+            max: 900
+        }
+    );
+    limits.set(id(3), range);
+    for (tenths, upper) in [(-450, false), (900, true)] {
+        let (inside, beyond) = edge(tenths, upper);
+        assert!(limits.check(id(3), pos(inside)).is_ok());
+        assert!(limits.check(id(3), pos(beyond)).is_err());
+    }
+    // Its neighbours keep the table's.
+    assert_eq!(
+        limits.range(id(2)),
+        ServoRange {
+            min: -900,
+            max: 900
+        }
+    );
+    // A range must be a range, of finite angles the board can take.
+    assert_eq!(ServoRange::degrees(10.0, -10.0), None);
+    assert_eq!(ServoRange::degrees(f64::NAN, 10.0), None);
+    assert_eq!(ServoRange::degrees(-10.0, f64::INFINITY), None);
+    // Past raw 1 and 32767 (-4915.2 and +4914.9 degrees) is no position at all.
+    assert_eq!(ServoRange::degrees(-5000.0, 10.0), None);
+    assert_eq!(ServoRange::degrees(-10.0, 5000.0), None);
+    assert_eq!(
+        ServoRange::degrees(-147.4, 147.4),
+        Some(ServoRange {
+            min: -1474,
+            max: 1474
+        })
+    );
+    // FULL is the board's whole travel, raw 1 to 32767.
+    assert!(ServoRange::FULL.contains(pos(1)) && ServoRange::FULL.contains(pos(32767)));
+    assert!(!ServoRange {
+        min: -1474,
+        max: 1474
+    }
+    .contains(pos(1)));
+}
