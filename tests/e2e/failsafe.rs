@@ -164,3 +164,97 @@ async fn another_client_takes_the_lease_by_commanding() {
     }
     server.stop().await;
 }
+
+/// The real daemon with a failsafe on the simulated RCB-3 whose action is `action`, from a
+/// config file as a user writes it.
+fn daemon_with_failsafe(scratch: &bsproxy_e2e::Scratch, action: &str) -> bsproxy_e2e::Daemon {
+    let config = scratch.file(
+        "bsproxy.toml",
+        &format!(
+            "failsafe = {{ \"/dev/ttyUSB0\" = {{ timeout-ms = 300, action = \"{action}\" }} }}\n"
+        ),
+    );
+    let daemon = bsproxy_e2e::Daemon::start(&["--config", config.to_str().unwrap()]);
+    // The failsafe at start runs first: its line is not the one a test waits for.
+    daemon.wait_for_line("failsafe at start").unwrap();
+    daemon
+}
+
+/// The failsafe's audit line for a holder that went away, once it comes.
+fn failsafe_line(daemon: &bsproxy_e2e::Daemon) -> String {
+    daemon
+        .wait_for_line("failsafe: the controlling client went away")
+        .unwrap_or_else(|| panic!("no failsafe line"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_play_action_plays_the_safe_pose_and_the_trail_says_who_and_why() {
+    let scratch = bsproxy_e2e::Scratch::new("failsafe-play");
+    // Motion 0 is the standing pose: every servo back to its centre.
+    let daemon = daemon_with_failsafe(&scratch, "play 0");
+    let mut observer = Conn::connect(daemon.addr).await;
+    let o = observer.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    let mut controller = Conn::connect(daemon.addr).await;
+    let h = controller.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    controller.pass(&rcb3(h, slow_move())).await;
+    moving(&mut observer, o).await;
+    let peer = controller.stream.local_addr().unwrap();
+    drop(controller);
+    let line = failsafe_line(&daemon);
+    assert!(
+        line.contains("its connection ended")
+            && line.contains("ran play 0")
+            && line.contains(&format!("peer={peer}"))
+            && line.contains("device=/dev/ttyUSB0"),
+        "{line}"
+    );
+    // The pose was played, not a stop: the elbow goes back to its centre.
+    let (_, at) = stopped_at(&mut observer, o).await;
+    assert_eq!(at, ServoPos::CENTER, "servo 3 left at {at}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_play_or_a_stop_takes_the_lease_too() {
+    let scratch = bsproxy_e2e::Scratch::new("failsafe-takers");
+    let daemon = daemon_with_failsafe(&scratch, "stop");
+    for command in [Rcb3Cmd::Play(PlayIndex::new(2).unwrap()), Rcb3Cmd::Stop] {
+        let mut client = Conn::connect(daemon.addr).await;
+        let h = client.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+        client.pass(&rcb3(h, command)).await;
+        // Silent past the timeout, still connected.
+        let line = failsafe_line(&daemon);
+        assert!(
+            line.contains("renewed nothing in time"),
+            "{command:?}: {line}"
+        );
+        let peer = client.stream.local_addr().unwrap();
+        assert!(line.contains(&format!("peer={peer}")), "{line}");
+    }
+    // A keep-alive is no command: it takes nothing.
+    let mut idle = Conn::connect(daemon.addr).await;
+    let h = idle.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    assert_eq!(
+        idle.pass(&rcb3(h, Rcb3Cmd::KeepAlive)).await,
+        Reply::Command(CommandReply::Rcb3(Rcb3Reply::Lease(false)))
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stopping_daemon_runs_the_actions_of_the_leases_it_drops() {
+    let scratch = bsproxy_e2e::Scratch::new("failsafe-sigterm");
+    let daemon = daemon_with_failsafe(&scratch, "stop");
+    let mut controller = Conn::connect(daemon.addr).await;
+    let h = controller.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    controller.pass(&rcb3(h, slow_move())).await;
+    daemon.terminate();
+    let lines = daemon
+        .lines_until("all connections closed")
+        .unwrap_or_else(|| panic!("the daemon did not close its connections"));
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("failsafe: the controlling client went away")
+                && l.contains("ran stop")),
+        "{lines:#?}"
+    );
+}
