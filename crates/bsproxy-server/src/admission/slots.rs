@@ -220,3 +220,166 @@ fn canonical(ip: IpAddr) -> IpAddr {
         IpAddr::V4(_) => ip,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::net::SocketAddr;
+
+    const LIMITS: Limits = Limits {
+        max_clients: 4,
+        reserved_control: 1,
+        per_address: 2,
+    };
+
+    fn peer(n: u8) -> SocketAddr {
+        SocketAddr::from(([10, 0, 0, n], 4000))
+    }
+
+    fn conn(n: u8, role: Role) -> Arc<ConnLife> {
+        ConnLife::new(peer(n), role, None)
+    }
+
+    /// A connection at work: it has sent a whole frame.
+    fn working(n: u8, role: Role) -> Arc<ConnLife> {
+        let life = conn(n, role);
+        life.frame_taken();
+        life
+    }
+
+    fn admit(slots: &Arc<Slots>, life: &Arc<ConnLife>) -> Result<(Slot, Vec<Eviction>), NoSlot> {
+        slots.admit(life, LIMITS)
+    }
+
+    fn held(slots: &Arc<Slots>, life: &Arc<ConnLife>) -> Slot {
+        match admit(slots, life) {
+            Ok((slot, evicted)) if evicted.is_empty() => slot,
+            Ok((_, evicted)) => panic!("evicted {} for a free slot", evicted.len()),
+            Err(no) => panic!("{}", no.full),
+        }
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_trickler_is_evicted_at_its_grace_not_before_and_the_newcomer_served() {
+        let slots = Arc::new(Slots::default());
+        let mut kept = vec![];
+        for n in 1..=3 {
+            let life = working(n, Role::Control);
+            kept.push((held(&slots, &life), life));
+        }
+        let trickler = conn(4, Role::Control);
+        let _slot = held(&slots, &trickler);
+        trickler.partial_began(Instant::now());
+        tokio::time::advance(EVICT_TRICKLING - Duration::from_millis(1)).await;
+        let newcomer = conn(5, Role::Control);
+        let no = admit(&slots, &newcomer)
+            .err()
+            .unwrap_or_else(|| panic!("evicted early"));
+        assert_eq!(no.full, Full::Clients { max: 4 });
+        assert_eq!(no.retry_in, Some(Duration::from_millis(1)));
+        tokio::time::advance(Duration::from_millis(1)).await;
+        let (_kept, evicted) = admit(&slots, &newcomer).unwrap_or_else(|no| panic!("{}", no.full));
+        assert_eq!(evicted.len(), 1);
+        assert_eq!(evicted[0].victim.id(), trickler.id());
+        assert_eq!(evicted[0].unproductive, EVICT_TRICKLING);
+        assert_eq!(slots.len(), 4);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_silent_connection_has_a_longer_grace_and_a_worker_none() {
+        let slots = Arc::new(Slots::default());
+        let mut kept = vec![];
+        for n in 1..=3 {
+            let life = working(n, Role::Control);
+            kept.push((held(&slots, &life), life));
+        }
+        let silent = conn(4, Role::Control);
+        let _slot = held(&slots, &silent);
+        // Long past the trickling grace, short of the silent one: not evicted.
+        tokio::time::advance(EVICT_SILENT - Duration::from_millis(1)).await;
+        let newcomer = conn(5, Role::Control);
+        let no = admit(&slots, &newcomer)
+            .err()
+            .unwrap_or_else(|| panic!("evicted early"));
+        assert_eq!(no.retry_in, Some(Duration::from_millis(1)));
+        tokio::time::advance(Duration::from_millis(1)).await;
+        let (_kept, evicted) = admit(&slots, &newcomer).unwrap_or_else(|no| panic!("{}", no.full));
+        assert_eq!(evicted.len(), 1);
+        assert_eq!(evicted[0].victim.id(), silent.id());
+        // Now every slot holds a worker: a newcomer waits for nobody.
+        newcomer.frame_taken();
+        let late = conn(6, Role::Control);
+        tokio::time::advance(EVICT_SILENT * 10).await;
+        let no = admit(&slots, &late)
+            .err()
+            .unwrap_or_else(|| panic!("a worker was evicted"));
+        assert_eq!(no.full, Full::Clients { max: 4 });
+        assert_eq!(no.retry_in, None);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn an_observer_never_evicts_a_controller_and_observers_keep_out_of_the_reserve() {
+        let slots = Arc::new(Slots::default());
+        // A silent controller past any grace, and observers at work.
+        let controller = conn(1, Role::Control);
+        let _c = held(&slots, &controller);
+        let mut kept = vec![];
+        for n in 2..=3 {
+            let life = working(n, Role::Observe);
+            kept.push((held(&slots, &life), life));
+        }
+        tokio::time::advance(EVICT_SILENT * 2).await;
+        // The observers' share (4 - 1 reserved) has one place left.
+        let third = working(4, Role::Observe);
+        let _t = held(&slots, &third);
+        let fourth = conn(5, Role::Observe);
+        let no = admit(&slots, &fourth)
+            .err()
+            .unwrap_or_else(|| panic!("an observer got in"));
+        assert_eq!(
+            no.full,
+            Full::Observers {
+                open: 3,
+                reserved: 1,
+                max: 4
+            }
+        );
+        // Full to a controller too, it takes the silent controller's place; to an observer,
+        // never.
+        let newcomer = conn(6, Role::Control);
+        let (_kept, evicted) = admit(&slots, &newcomer).unwrap_or_else(|no| panic!("{}", no.full));
+        assert_eq!(evicted.len(), 1);
+        assert_eq!(evicted[0].victim.id(), controller.id());
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn one_address_holds_its_share_and_makes_room_only_from_its_own() {
+        let slots = Arc::new(Slots::default());
+        let first = conn(1, Role::Control);
+        let _a = held(&slots, &first);
+        let second = working(1, Role::Control);
+        let _b = held(&slots, &second);
+        let other = conn(2, Role::Control);
+        let _o = held(&slots, &other);
+        tokio::time::advance(EVICT_SILENT).await;
+        // Both 10.0.0.1 and 10.0.0.2 hold a silent one; the third from 10.0.0.1 evicts its own.
+        let third = conn(1, Role::Control);
+        let (_kept, evicted) = admit(&slots, &third).unwrap_or_else(|no| panic!("{}", no.full));
+        assert_eq!(evicted.len(), 1);
+        assert_eq!(evicted[0].victim.id(), first.id());
+        // An IPv4 peer on an IPv6 socket is the same address.
+        let mapped = ConnLife::new(
+            SocketAddr::from((std::net::Ipv4Addr::new(10, 0, 0, 1).to_ipv6_mapped(), 4000)),
+            Role::Control,
+            None,
+        );
+        let no = admit(&slots, &mapped)
+            .err()
+            .unwrap_or_else(|| panic!("a third from 10.0.0.1"));
+        assert!(
+            matches!(no.full, Full::Address { max: 2, .. }),
+            "{}",
+            no.full
+        );
+    }
+}
