@@ -246,4 +246,88 @@ mod tests {
             format!("CN=bob-laptop sha256:{}", "01".repeat(32))
         );
     }
+
+    #[test]
+    fn an_observer_may_only_read_and_is_told_what_it_may_not_do() {
+        assert_eq!(Role::Control.check(None), Ok(()));
+        assert_eq!(Role::Control.check(Some("send 'stop'".into())), Ok(()));
+        assert_eq!(Role::Observe.check(None), Ok(()));
+        let denied = Role::Observe
+            .check(Some("send 'stop'".into()))
+            .err()
+            .unwrap_or_else(|| panic!("an observer may stop the board"));
+        assert_eq!(
+            denied.to_string(),
+            "forbidden: a client in the observe role may not send 'stop' (control is given by \
+             --control-from or by a control certificate)"
+        );
+        assert_eq!(Role::parse("observe"), Some(Role::Observe));
+        assert_eq!(Role::parse("control"), Some(Role::Control));
+        assert_eq!(Role::parse("Control"), None);
+        assert_eq!(Role::Observe.to_string(), "observe");
+        assert_eq!(Role::Control.to_string(), "control");
+        // The order eviction relies on: a controller outranks an observer.
+        assert!(Role::Observe < Role::Control);
+    }
+
+    #[test]
+    fn the_plain_listener_gives_control_to_its_networks_only() {
+        let ip = |text: &str| text.parse::<IpAddr>().unwrap_or_else(|e| panic!("{e}"));
+        let local = ControlFrom::default();
+        for control in ["127.0.0.1", "127.9.9.9", "::1", "::ffff:127.0.0.1"] {
+            assert_eq!(local.role(ip(control)), Role::Control, "{control}");
+        }
+        for observe in ["10.0.0.1", "128.0.0.1", "::2", "::ffff:10.0.0.1", "fe80::1"] {
+            assert_eq!(local.role(ip(observe)), Role::Observe, "{observe}");
+        }
+        let lab = ControlFrom::new(vec!["192.168.1.0/24"
+            .parse()
+            .unwrap_or_else(|e| panic!("{e}"))]);
+        assert_eq!(lab.role(ip("192.168.1.200")), Role::Control);
+        assert_eq!(lab.role(ip("192.168.2.1")), Role::Observe);
+        assert_eq!(lab.role(ip("127.0.0.1")), Role::Observe);
+        assert_eq!(lab.nets().len(), 1);
+        assert_eq!(
+            ControlFrom::new(vec![]).role(ip("127.0.0.1")),
+            Role::Observe
+        );
+    }
+
+    #[test]
+    fn certificate_entries_read_and_print_as_written() {
+        assert_eq!(
+            CertMatch::parse(" alice "),
+            Ok(CertMatch::Name("alice".into()))
+        );
+        assert!(CertMatch::parse("  ").is_err());
+        let print = format!("sha256:{}", "0f".repeat(32));
+        let parsed = CertMatch::parse(&print).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(parsed, CertMatch::Fingerprint([0x0f; 32]));
+        assert_eq!(parsed.to_string(), print);
+        assert_eq!(CertMatch::Name("bob".into()).to_string(), "bob");
+        assert_eq!(
+            "bob".parse::<CertMatch>(),
+            Ok(CertMatch::Name("bob".into()))
+        );
+        let nameless = CertIdentity {
+            name: None,
+            fingerprint: [0x0f; 32],
+        };
+        assert_eq!(nameless.to_string(), print);
+        // By name, a nameless certificate matches nothing; by fingerprint, it does.
+        assert_eq!(
+            CertRoles::new(Some(vec![CertMatch::Name("bob".into())])).role(&nameless),
+            Role::Observe
+        );
+        assert_eq!(
+            CertRoles::new(Some(vec![parsed])).role(&nameless),
+            Role::Control
+        );
+        assert_eq!(CertRoles::new(Some(vec![])).role(&nameless), Role::Observe);
+        assert!(CertRoles::default().control().is_none());
+        assert_eq!(
+            CertRoles::new(Some(vec![CertMatch::Name("bob".into())])).control(),
+            Some(&[CertMatch::Name("bob".into())][..])
+        );
+    }
 }
