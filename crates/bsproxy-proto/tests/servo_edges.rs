@@ -126,7 +126,7 @@ fn an_override_has_the_same_edges() {
     assert_eq!(ServoRange::degrees(10.0, -10.0), None);
     assert_eq!(ServoRange::degrees(f64::NAN, 10.0), None);
     assert_eq!(ServoRange::degrees(-10.0, f64::INFINITY), None);
-    // Past raw 1 and 32767 (-4915.2 and +4914.9 degrees) is no position at all.
+    // Past raw 1 and 32767 (-4914.9 and +4914.9 degrees) is no position at all.
     assert_eq!(ServoRange::degrees(-5000.0, 10.0), None);
     assert_eq!(ServoRange::degrees(-10.0, 5000.0), None);
     assert_eq!(
@@ -138,9 +138,33 @@ fn an_override_has_the_same_edges() {
     );
     // FULL is the board's whole travel, raw 1 to 32767.
     assert!(ServoRange::FULL.contains(pos(1)) && ServoRange::FULL.contains(pos(32767)));
+    assert_eq!(ServoRange::degrees(-4914.9, 4914.9), Some(ServoRange::FULL));
+    assert_eq!(ServoRange::degrees(-4915.0, 0.0), None);
     assert!(!ServoRange {
         min: -1474,
         max: 1474
     }
     .contains(pos(1)));
+}
+
+#[test]
+fn degrees_and_raw_positions_convert_both_ways() {
+    let raw = |d: f64| degrees_to_raw(d).map(ServoPos::get);
+    assert_eq!(raw(0.0), Some(16384));
+    assert_eq!(raw(90.0), Some(16684));
+    assert_eq!(raw(-90.0), Some(16084));
+    assert_eq!(raw(45.0), Some(16534));
+    // Rounded to the nearest step, a third of a degree.
+    assert_eq!(raw(0.2), Some(16385));
+    assert_eq!(raw(-0.1), Some(16384));
+    // The board's whole travel, and no further.
+    assert_eq!(raw(-4914.9), Some(1));
+    assert_eq!(raw(4914.9), Some(32767));
+    assert_eq!(raw(-4915.2), None);
+    assert_eq!(raw(4915.2), None);
+    use bsproxy_proto::device::servo_limits::raw_to_degrees;
+    assert_eq!(raw_to_degrees(16384), 0.0);
+    assert!((raw_to_degrees(16684) - 90.0).abs() < 1e-9);
+    assert!((raw_to_degrees(16084) + 90.0).abs() < 1e-9);
+    assert!((raw_to_degrees(16385) - 0.3).abs() < 1e-9);
 }

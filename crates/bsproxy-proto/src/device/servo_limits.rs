@@ -99,7 +99,7 @@ fn tenths(degrees: f64) -> i32 {
 impl ServoRange {
     /// Every position the board takes: raw 1 to 32767.
     pub const FULL: ServoRange = ServoRange {
-        min: -49152,
+        min: -49149,
         max: 49149,
     };
 
