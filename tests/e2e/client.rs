@@ -85,14 +85,20 @@ async fn device_calls() {
     assert!(rcb3.version().await.unwrap().starts_with("RCB-3"));
     let before = rcb3.positions_degrees().await.unwrap();
     rcb3.move_servo_degrees(0, 20.0, 127).await.unwrap();
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    let after = rcb3.positions_degrees().await.unwrap();
-    assert!(
-        (after[0] - 20.0).abs() < 0.5,
-        "{} -> {}",
-        before[0],
-        after[0]
-    );
+    // The board's own positions are the event: the servo gets there at its speed.
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    loop {
+        let after = rcb3.positions_degrees().await.unwrap();
+        if (after[0] - 20.0).abs() < 0.5 {
+            break;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "{} -> {}",
+            before[0],
+            after[0]
+        );
+    }
     rcb3.play(0).await.unwrap();
     rcb3.stop().await.unwrap();
     assert!(matches!(

@@ -217,6 +217,12 @@ fn bus(driver: Driver, at: &[u8]) -> (LinuxBus<Replay>, Arc<Mutex<Vec<Call>>>) {
     (LinuxBus::new(replay, driver.name).unwrap(), calls)
 }
 
+/// What a replayed device at `addr` holds from register `from` on: register `i` holds
+/// `i + addr`.
+fn registers(addr: u8, from: u8) -> [u8; 16] {
+    std::array::from_fn(|i| from.wrapping_add(addr).wrapping_add(i as u8))
+}
+
 /// A foot's raw readings: write `r`, read 16, one transaction.
 fn foot_read(bus: &mut LinuxBus<Replay>, addr: u8) -> Result<[u8; 16], BusError> {
     let mut buf = [0u8; 16];
@@ -243,7 +249,12 @@ fn scan(bus: &mut LinuxBus<Replay>) -> (Vec<u8>, Vec<u8>) {
 fn a_missing_device_is_a_nack_on_every_driver_never_a_broken_link() {
     for driver in [BCM2835, DESIGNWARE, I801] {
         let (mut bus, _) = bus(driver, &[0x10]);
-        assert!(foot_read(&mut bus, 0x10).is_ok(), "{}", driver.name);
+        assert_eq!(
+            foot_read(&mut bus, 0x10).ok(),
+            Some(registers(0x10, b'r')),
+            "{}",
+            driver.name
+        );
         match foot_read(&mut bus, 0x11) {
             Err(BusError::Fault(BusFault::NoAcknowledge)) => {}
             other => panic!("{}: {other:?}", driver.name),
@@ -360,6 +371,6 @@ fn each_errno_is_classified_as_the_fault_codes_say() {
         };
         assert_eq!(got, class, "errno {errno}");
         // The adapter still serves the next transfer (only "gone" reopens it, in the actor).
-        assert!(foot_read(&mut bus, 0x10).is_ok());
+        assert_eq!(foot_read(&mut bus, 0x10).ok(), Some(registers(0x10, b'r')));
     }
 }

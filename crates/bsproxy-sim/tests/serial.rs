@@ -52,6 +52,25 @@ fn handshake(port: &mut TTYPort) {
     assert_eq!(read_exact(port, 1), vec![rcb3::HANDSHAKE]);
 }
 
+/// Asks for the positions until the board answers the whole exchange right (its echo, then a
+/// reply with a good checksum): the event that it has dropped whatever partial frame it held
+/// and answered what it was sent before. What it said meanwhile is passed over.
+fn resynced(port: &mut TTYPort) {
+    until(|| {
+        port.clear(serialport::ClearBuffer::Input).unwrap();
+        port.write_all(&[rcb3::HANDSHAKE]).unwrap();
+        let mut echo = [0u8; 1];
+        if port.read_exact(&mut echo).is_err() || echo[0] != rcb3::HANDSHAKE {
+            return None;
+        }
+        port.write_all(rcb3::command_frame(Rcb3Cmd::Positions).as_bytes())
+            .unwrap();
+        let mut reply = vec![0u8; rcb3::reply_len(Rcb3Cmd::Positions)];
+        port.read_exact(&mut reply).ok()?;
+        rcb3::parse_reply(Rcb3Cmd::Positions, &reply).ok()
+    });
+}
+
 fn send(port: &mut TTYPort, cmd: Rcb3Cmd) -> Result<Rcb3Reply, rcb3::Rcb3Error> {
     handshake(port);
     port.write_all(rcb3::command_frame(cmd).as_bytes()).unwrap();
@@ -168,8 +187,7 @@ fn recovers_after_garbage_and_a_partial_frame() {
     // Garbage, then the start of a move that never finishes.
     port.write_all(&[0x00, 0x42, 0x99, 0xfe, 0x01, 0x03])
         .unwrap();
-    std::thread::sleep(Duration::from_millis(120));
-    port.clear(serialport::ClearBuffer::Input).unwrap();
+    resynced(&mut port);
     let p = positions(&mut port);
     assert!(p.iter().all(|&v| v > 0));
     assert_eq!(send(&mut port, Rcb3Cmd::Stop), Ok(Rcb3Reply::Done));
@@ -189,8 +207,7 @@ fn survives_random_bytes() {
         })
         .collect();
     port.write_all(&noise).unwrap();
-    std::thread::sleep(Duration::from_millis(150));
-    port.clear(serialport::ClearBuffer::Input).unwrap();
+    resynced(&mut port);
     positions(&mut port);
 }
 
