@@ -31,6 +31,13 @@ use tokio::net::{TcpListener, TcpStream};
 use tokio::task::JoinHandle;
 use tokio_util::sync::CancellationToken;
 
+/// A test cannot run here for `why` (a tool or a module missing): it says so and is skipped,
+/// or, under CI (`CI` set), where nothing may pass by not running, it fails.
+pub fn missing(why: &str) {
+    assert!(std::env::var_os("CI").is_none(), "CI: {why}");
+    eprintln!("SKIPPED: {why}");
+}
+
 /// How long a test waits for any one answer before it fails.
 pub const ANSWER_WAIT: Duration = Duration::from_secs(10);
 

@@ -25,12 +25,10 @@ pub fn with(modules: &[&str]) -> Option<PathBuf> {
     if ok {
         return Some(python);
     }
-    let why = format!(
+    crate::missing(&format!(
         "{} cannot `{imports}`: `bash .ci/run` makes target/py with them \
          (tests/python-requirements.txt), or set BSPROXY_PYTHON",
         python.display()
-    );
-    assert!(std::env::var_os("CI").is_none(), "CI: {why}");
-    eprintln!("SKIPPED: {why}");
+    ));
     None
 }

@@ -1,7 +1,8 @@
 //! The Debian package, built with `cargo deb` from the binaries of this build, unpacked in a
 //! scratch root and checked: its files, its conffile, its maintainer script, its unit
 //! (`systemd-analyze verify`, and its exposure score, offline), and its configuration read by
-//! its own daemon. Skipped, loudly, where `cargo-deb` is not installed (`.ci/run` installs it).
+//! its own daemon. Skipped, loudly, where `cargo-deb` or `systemd-analyze` is not installed
+//! (`.ci/run` installs cargo-deb), and failed instead under CI.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -56,7 +57,7 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
         .output()
         .is_ok_and(|o| o.status.success());
     if !has_cargo_deb {
-        eprintln!("SKIPPED: cargo-deb is not installed (cargo install cargo-deb --locked)");
+        bsproxy_e2e::missing("cargo-deb is not installed (cargo install cargo-deb --locked)");
         return;
     }
     let debug = root.join("target/debug");
@@ -159,11 +160,13 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
     let text = std::fs::read_to_string(&unit).unwrap();
     assert!(text.contains("LogsDirectory=bsproxy"), "{text}");
     assert!(text.contains("Documentation=man:bsproxy(1) file:///usr/share/doc/bsproxy/README.md"));
-    if Command::new("systemd-analyze")
+    let has_analyzer = Command::new("systemd-analyze")
         .arg("--version")
         .output()
-        .is_ok()
-    {
+        .is_ok_and(|o| o.status.success());
+    if !has_analyzer {
+        bsproxy_e2e::missing("systemd-analyze is not installed (apt install systemd)");
+    } else {
         // The scratch root gets what the unit relies on from the base system.
         let units = unpacked.join("usr/lib/systemd/system");
         for target in std::fs::read_dir("/usr/lib/systemd/system")
