@@ -3,7 +3,7 @@
 //! found, when there is one) and over a fixed set of inputs made here: the 2007 client's frames,
 //! each cut at every length, and a few hundred pseudo-random streams of frames and garbage.
 
-#![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
 #[path = "../fuzz/checks/connection.rs"]
 mod connection;

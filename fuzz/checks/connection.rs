@@ -28,9 +28,11 @@ fn state() -> &'static State {
     static STATE: OnceLock<State> = OnceLock::new();
     STATE.get_or_init(|| {
         let robot = Arc::new(SimRobot::start(false).expect("simulated robot"));
-        let mut config = Config::default();
         // Keep each input fast: raw serial reads wait 1 ms, not 100.
-        config.serial_read_timeout_ms = Millis::new(1);
+        let config = Config {
+            serial_read_timeout_ms: Millis::new(1),
+            ..Config::default()
+        };
         State {
             runtime: tokio::runtime::Builder::new_multi_thread()
                 .worker_threads(2)
