@@ -99,3 +99,130 @@ async fn cert_init_never_overwrites_a_ca() {
         .mode();
     assert_eq!(mode & 0o077, 0, "the CA key is its owner's only");
 }
+
+/// A TLS client as the client library will never be: trusting the robot's CA, showing the
+/// certificate and key in `identity` (none at all if `None`); whether it is served a version.
+async fn raw_tls_version(
+    addr: std::net::SocketAddr,
+    ca: &std::path::Path,
+    identity: Option<(Vec<u8>, Vec<u8>)>,
+) -> bool {
+    use rustls::pki_types::pem::PemObject;
+    use rustls::pki_types::{CertificateDer, PrivateKeyDer, ServerName};
+    use tokio::io::AsyncWriteExt;
+    let mut roots = rustls::RootCertStore::empty();
+    for cert in CertificateDer::pem_file_iter(ca).unwrap() {
+        roots.add(cert.unwrap()).unwrap();
+    }
+    let provider = std::sync::Arc::new(rustls::crypto::ring::default_provider());
+    let builder = rustls::ClientConfig::builder_with_provider(provider)
+        .with_safe_default_protocol_versions()
+        .unwrap()
+        .with_root_certificates(roots);
+    let config = match identity {
+        None => builder.with_no_client_auth(),
+        Some((cert, key)) => builder
+            .with_client_auth_cert(
+                vec![CertificateDer::from_pem_slice(&cert).unwrap()],
+                PrivateKeyDer::from_pem_slice(&key).unwrap(),
+            )
+            .unwrap(),
+    };
+    let connector = tokio_rustls::TlsConnector::from(std::sync::Arc::new(config));
+    let tcp = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let name = ServerName::try_from("localhost").unwrap();
+    let Ok(mut tls) = connector.connect(name, tcp).await else {
+        return false;
+    };
+    // TLS 1.3 reports a refused client certificate only at the first read.
+    if tls.write_all(&[0x76, 0x00, 0x00]).await.is_err() {
+        return false;
+    }
+    let mut head = [0u8; 4];
+    matches!(
+        tokio::time::timeout(bsproxy_e2e::ANSWER_WAIT, tls.read_exact(&mut head)).await,
+        Ok(Ok(_)) if head[..3] == [0x76, 0x00, b'P']
+    )
+}
+
+/// A client certificate signed by the robot's CA that expired yesterday.
+fn expired(certs: &Certs) -> (Vec<u8>, Vec<u8>) {
+    let ca_pem = std::fs::read_to_string(certs.robot.join("ca.pem")).unwrap();
+    let ca_key =
+        rcgen::KeyPair::from_pem(&std::fs::read_to_string(certs.robot.join("ca.key")).unwrap())
+            .unwrap();
+    let issuer = rcgen::Issuer::from_ca_cert_pem(&ca_pem, ca_key).unwrap();
+    let mut params = rcgen::CertificateParams::new(Vec::<String>::new()).unwrap();
+    params
+        .distinguished_name
+        .push(rcgen::DnType::CommonName, "alice");
+    params.extended_key_usages = vec![rcgen::ExtendedKeyUsagePurpose::ClientAuth];
+    params.not_before = rcgen::date_time_ymd(2020, 1, 1);
+    params.not_after = rcgen::date_time_ymd(2021, 1, 1);
+    let key = rcgen::KeyPair::generate().unwrap();
+    let cert = params.signed_by(&key, &issuer).unwrap();
+    (cert.pem().into_bytes(), key.serialize_pem().into_bytes())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn no_certificate_or_an_expired_one_gets_nothing_and_a_valid_one_everything() {
+    let certs = Certs::new("tls-edges", &["alice"]);
+    let d = Daemon::start(&["--tls-listen", "127.0.0.1:0", "--tls-dir", certs.dir()]);
+    let tls = d.tls_addr();
+    let ca = certs.robot.join("ca.pem");
+    assert!(
+        !raw_tls_version(tls, &ca, None).await,
+        "served without a certificate"
+    );
+    assert!(
+        !raw_tls_version(tls, &ca, Some(expired(&certs))).await,
+        "served on an expired certificate"
+    );
+    let alice = certs.client("alice");
+    let valid = (
+        std::fs::read(alice.join("client.pem")).unwrap(),
+        std::fs::read(alice.join("client.key")).unwrap(),
+    );
+    assert!(
+        raw_tls_version(tls, &ca, Some(valid)).await,
+        "a valid certificate is refused"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_fingerprint_gives_control_and_a_handshake_takes_no_slot() {
+    let certs = Certs::new("tls-print", &["alice", "bob"]);
+    // `cert client` prints the fingerprint: what an operator pastes into tls-control.
+    let printed =
+        String::from_utf8(cli(&["cert", "client", path(&certs.robot), "carol"]).stdout).unwrap();
+    let print = printed
+        .split_whitespace()
+        .find_map(|w| w.trim_matches(['(', ')']).strip_prefix("sha256:"))
+        .map(|hex| format!("sha256:{hex}"))
+        .unwrap_or_else(|| panic!("no fingerprint in {printed:?}"));
+    let d = Daemon::start(&[
+        "--tls-listen",
+        "127.0.0.1:0",
+        "--tls-dir",
+        certs.dir(),
+        "--tls-control",
+        &print,
+        "--max-clients",
+        "1",
+    ]);
+    let tls = d.tls_addr();
+    // A stalled handshake holds no slot: the one slot is still there for a client.
+    let mut stalled = Conn::connect(tls).await;
+    stalled.send_raw(&[0x16, 0x03, 0x01]).await;
+    let mut plain = Conn::connect(d.addr).await;
+    plain.pass(&Request::Version).await;
+    drop(plain);
+    // Carol controls by her fingerprint, alice observes.
+    let carol = certs.connect(tls, "carol").await.unwrap();
+    let board = Rcb3::open(&carol, "/dev/ttyUSB0").await.unwrap();
+    board.stop().await.unwrap();
+    drop((board, carol));
+    let alice = certs.connect(tls, "alice").await.unwrap();
+    let board = Rcb3::open(&alice, "/dev/ttyUSB0").await.unwrap();
+    assert!(matches!(board.stop().await, Err(Error::Forbidden { .. })));
+}
