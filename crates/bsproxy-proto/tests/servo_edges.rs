@@ -168,3 +168,27 @@ fn degrees_and_raw_positions_convert_both_ways() {
     assert!((raw_to_degrees(16084) + 90.0).abs() < 1e-9);
     assert!((raw_to_degrees(16385) - 0.3).abs() < 1e-9);
 }
+
+#[test]
+fn a_refusal_says_where_and_what_the_limits_are() {
+    let limits = ServoLimits::khr2();
+    let knee = limits.range(id(9));
+    assert_eq!((knee.min_degrees(), knee.max_degrees()), (-10.0, 130.0));
+    assert_eq!(knee.to_string(), "-10.0..+130.0 deg");
+    let err = limits
+        .check(id(9), pos(16084))
+        .err()
+        .unwrap_or_else(|| panic!("the knee bent backwards"));
+    assert_eq!(
+        err.to_string(),
+        "servo limits: servo 9 to -90.0 deg is outside its limits -10.0..+130.0 deg"
+    );
+    // Every servo, in port order.
+    let all: Vec<_> = limits.iter().map(|(servo, range)| (servo.get(), range)).collect();
+    assert_eq!(all.len(), 24);
+    for (n, (servo, range)) in all.iter().enumerate() {
+        assert_eq!(usize::from(*servo), n);
+        let (min, max) = KHR2_TENTHS[n];
+        assert_eq!(*range, ServoRange { min, max });
+    }
+}
