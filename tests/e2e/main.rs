@@ -20,6 +20,7 @@ mod lockout;
 mod messages;
 mod metrics;
 mod ordering;
+mod reload;
 mod roles;
 mod safety;
 mod servos;

@@ -184,7 +184,10 @@ fn a_refusal_says_where_and_what_the_limits_are() {
         "servo limits: servo 9 to -90.0 deg is outside its limits -10.0..+130.0 deg"
     );
     // Every servo, in port order.
-    let all: Vec<_> = limits.iter().map(|(servo, range)| (servo.get(), range)).collect();
+    let all: Vec<_> = limits
+        .iter()
+        .map(|(servo, range)| (servo.get(), range))
+        .collect();
     assert_eq!(all.len(), 24);
     for (n, (servo, range)) in all.iter().enumerate() {
         assert_eq!(usize::from(*servo), n);
