@@ -114,7 +114,8 @@ async fn raw_tls_version(
     for cert in CertificateDer::pem_file_iter(ca).unwrap() {
         roots.add(cert.unwrap()).unwrap();
     }
-    let provider = std::sync::Arc::new(rustls::crypto::ring::default_provider());
+    // The daemon's own provider (ring), as a peer of it would have.
+    let provider = std::sync::Arc::new(bsproxy_server::admission::tls::provider());
     let builder = rustls::ClientConfig::builder_with_provider(provider)
         .with_safe_default_protocol_versions()
         .unwrap()
