@@ -123,3 +123,102 @@ async fn the_counts_are_what_was_sent() {
     assert_eq!(status["devices"][0]["operations"], 13.0);
     assert_eq!(status["devices"][0]["failures"], 1.0);
 }
+
+/// The text of the error frame a refused or closed connection gets.
+async fn refusal(c: &mut Conn) -> String {
+    String::from_utf8_lossy(&c.recv_frame().await).into_owned()
+}
+
+/// Every refusal reason, an eviction, a role denial and dropped log lines, each moved by the
+/// traffic that should move it, and by nothing else.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn each_refusal_eviction_denial_and_drop_is_counted() {
+    let certs = bsproxy_e2e::certs::Certs::new("metrics-kinds", &[]);
+    let d = Daemon::start(&[
+        "--metrics-listen",
+        "127.0.0.1:0",
+        "--max-clients",
+        "3",
+        "--reserved-control",
+        "1",
+        "--max-per-address",
+        "2",
+        "--control-from",
+        "127.0.0.1/32",
+        "--tls-listen",
+        "127.0.0.1:0",
+        "--tls-dir",
+        certs.dir(),
+        "--log-level",
+        "diag3",
+        "--log-rate",
+        "10",
+    ]);
+    let from = |n: u8| IpAddr::V4(Ipv4Addr::new(127, 0, 0, n));
+    // Two observers at work from one address; a third from it is over its share.
+    let mut o1 = Conn::connect_from(d.addr, from(2)).await;
+    let mut o2 = Conn::connect_from(d.addr, from(2)).await;
+    o1.pass(&Request::Version).await;
+    o2.pass(&Request::Version).await;
+    let mut o3 = Conn::connect_from(d.addr, from(2)).await;
+    assert!(refusal(&mut o3).await.contains("too many connections from"));
+    // The observers' share (3 - 1 kept for control) is taken.
+    let mut o4 = Conn::connect_from(d.addr, from(3)).await;
+    assert!(refusal(&mut o4).await.contains("full for observers"));
+    // A controller trickling half a request is evicted for a controller newcomer.
+    let mut trickler = Conn::connect(d.addr).await;
+    trickler.send_raw(&[0x76]).await;
+    // Until the daemon has read its byte the trickler is only quiet (a far longer grace): a
+    // newcomer told the server is full comes back, and each time is counted.
+    let mut full_before = 0.0;
+    let mut newcomer = loop {
+        let mut c = Conn::connect(d.addr).await;
+        let frame = c.exchange(&bsproxy_e2e::hex("76 00 00")).await;
+        if frame[0] == b'v' {
+            break c;
+        }
+        assert!(
+            String::from_utf8_lossy(&frame).contains("server is full"),
+            "{frame:?}"
+        );
+        full_before += 1.0;
+    };
+    assert!(refusal(&mut trickler).await.contains("closed to make room"));
+    // Every slot at work: full.
+    let mut late = Conn::connect(d.addr).await;
+    assert!(refusal(&mut late).await.contains("server is full"));
+    // An observer's stop; a plain client on the TLS port.
+    let h = o1.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    assert!(o1
+        .fail(&bsproxy_e2e::rcb3(h, Rcb3Cmd::Stop))
+        .await
+        .starts_with("forbidden: "));
+    let mut plain_on_tls = Conn::connect(d.tls_addr()).await;
+    plain_on_tls.send_raw(&[0x76, 0x00, 0x00]).await;
+    assert!(d.wait_for_line("TLS handshake failed").is_some());
+    // Debug lines past --log-rate: dropped, counted once a second.
+    for _ in 0..50 {
+        newcomer
+            .fail(&Request::DevClose { handle: Handle(99) })
+            .await;
+    }
+    assert!(d.wait_for_line("log lines dropped").is_some());
+
+    let page = tokio::task::block_in_place(|| d.metrics_page());
+    let refused = |reason: &str| {
+        value(
+            &page,
+            &format!("bsproxy_connections_refused_total{{reason=\"{reason}\"}}"),
+        )
+    };
+    assert_eq!(refused("per_address"), 1.0);
+    assert_eq!(refused("observers"), 1.0);
+    assert_eq!(refused("full"), full_before + 1.0);
+    assert_eq!(refused("tls_handshake"), 1.0);
+    assert_eq!(value(&page, "bsproxy_connections_evicted_total"), 1.0);
+    assert_eq!(value(&page, "bsproxy_role_denials_total"), 1.0);
+    assert!(value(&page, "bsproxy_log_lines_dropped_total") >= 1.0);
+    // Every connection that got a slot: two observers, the trickler, the newcomer (refused
+    // ones took none; the TLS one never finished its handshake).
+    assert_eq!(value(&page, "bsproxy_connections_total"), 4.0);
+}
