@@ -9,6 +9,7 @@ mod binary;
 mod client;
 mod descriptors;
 mod devices;
+mod examples;
 mod failsafe;
 mod faults;
 mod handshakes;

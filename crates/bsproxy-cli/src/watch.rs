@@ -121,6 +121,8 @@ struct Frame {
     servos: Result<[u16; 24], String>,
     took: Duration,
     link: ConnectionState,
+    /// When the tick's reads went out.
+    at: std::time::SystemTime,
 }
 
 fn foot_lines(title: &str, reading: &Result<[u16; 8], String>, bar_width: usize) -> Vec<String> {
@@ -223,7 +225,13 @@ fn json_tick(args: &WatchArgs, frame: &Frame) -> serde_json::Value {
             .map(|v| json!({ "raw": v }))
             .map_err(Clone::clone)
     };
+    // Seconds since the epoch, to the millisecond: what a plot's time axis takes.
+    let time = frame
+        .at
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| (d.as_secs_f64() * 1e3).round() / 1e3);
     json!({
+        "time": time,
         "bus": args.bus,
         "tty": args.tty,
         "poll_ms": tenth(frame.took.as_secs_f64() * 1e3),
@@ -285,6 +293,7 @@ pub async fn run(client: &Client, args: WatchArgs, json: bool) -> Result<(), Err
     let mut ticks = 0u64;
     loop {
         let start = Instant::now();
+        let at = std::time::SystemTime::now();
         devices.retry().await;
         // The four reads are pipelined on the one connection.
         let (left, right, imu, servos) = tokio::join!(
@@ -300,10 +309,15 @@ pub async fn run(client: &Client, args: WatchArgs, json: bool) -> Result<(), Err
             servos,
             took: start.elapsed(),
             link: client.state(),
+            at,
         };
         let mut stdout = std::io::stdout();
         if json {
-            let _ = writeln!(stdout, "{}", json_tick(&args, &frame));
+            // Whoever reads the ticks has gone (`| head -1`): so does watch.
+            let written = writeln!(stdout, "{}", json_tick(&args, &frame));
+            if written.and_then(|()| stdout.flush()).is_err() {
+                break;
+            }
         } else {
             let width = terminal::size().map_or(TWO_COLUMNS, |(w, _)| usize::from(w));
             let _ = execute!(
@@ -344,6 +358,7 @@ mod tests {
             servos: Ok([16384 + 450; 24]),
             took: Duration::from_micros(1234),
             link: ConnectionState::Connected,
+            at: std::time::UNIX_EPOCH + Duration::from_millis(1_797_000_000_123),
         }
     }
 

@@ -177,3 +177,51 @@ fn watch_json_streams_and_rides_out_a_daemon_restart() {
     let back = next_until(&|t| t["link"] == "connected" && live(t));
     assert!(back["right_foot"]["reading"]["raw"].is_array());
 }
+
+/// `watch --json | head -1`: once the reader has gone, watch goes too; and each tick says
+/// when it was taken, for a plot's time axis.
+#[test]
+fn watch_json_leaves_when_its_reader_does_and_stamps_each_tick() {
+    use std::io::BufRead;
+    let daemon = Daemon::start();
+    let mut child = Reap(
+        Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+            .args([
+                "--server",
+                &daemon.addr.to_string(),
+                "--json",
+                "watch",
+                "--rate",
+                "50",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let mut first = String::new();
+    {
+        let mut out = std::io::BufReader::new(child.0.stdout.take().unwrap());
+        out.read_line(&mut first).unwrap();
+        // The pipe's reader closes here, as head's does after its line.
+    }
+    let tick: serde_json::Value = serde_json::from_str(&first).unwrap();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    let time = tick["time"].as_f64().unwrap();
+    assert!((now - 60.0..=now).contains(&time), "{time} against {now}");
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(status) = child.0.try_wait().unwrap() {
+            assert!(status.success(), "{status}");
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "watch went on writing to a closed pipe"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

@@ -16,6 +16,9 @@ use bsproxy_client::{Client, Error, Imu};
 const LEFT_ARM: u8 = 2;
 const RIGHT_ARM: u8 = 5;
 
+/// How far the arms are held out, in degrees.
+const CARRY: f64 = 55.0;
+
 #[tokio::main]
 async fn main() -> Result<(), Error> {
     let mut args = std::env::args().skip(1);
@@ -48,10 +51,11 @@ async fn main() -> Result<(), Error> {
         } else {
             0.5
         };
-        // Lean the arms against the weight: up to 30 degrees.
+        // Lean the arms against the weight, up to 30 degrees either way from a 55-degree
+        // carry: inside the arms' ±90 degrees whatever the feet say.
         let lean = (share - 0.5) * 60.0;
-        rcb3.move_servo_degrees(LEFT_ARM, -80.0 + lean, 90).await?;
-        rcb3.move_servo_degrees(RIGHT_ARM, 80.0 + lean, 90).await?;
+        rcb3.move_servo_degrees(LEFT_ARM, -CARRY + lean, 90).await?;
+        rcb3.move_servo_degrees(RIGHT_ARM, CARRY + lean, 90).await?;
         if n % 20 == 0 {
             println!(
                 "left {lsum:5} right {rsum:5} ({:3.0}% left)  tilt x {:+.2} g y {:+.2} g",
