@@ -226,4 +226,12 @@ async fn a_fingerprint_gives_control_and_a_handshake_takes_no_slot() {
     let alice = certs.connect(tls, "alice").await.unwrap();
     let board = Rcb3::open(&alice, "/dev/ttyUSB0").await.unwrap();
     assert!(matches!(board.stop().await, Err(Error::Forbidden { .. })));
+    // Leaving as clients do, without a TLS close_notify, is a close, not a reset.
+    drop((board, alice));
+    let lines = d
+        .lines_until("CN=alice")
+        .and_then(|_| d.lines_until("disconnected"))
+        .unwrap_or_else(|| panic!("alice's leaving is not in the trail"));
+    let left = lines.last().cloned().unwrap_or_default();
+    assert!(left.contains("the client closed the connection"), "{left}");
 }

@@ -175,6 +175,11 @@ impl<R: AsyncRead + Unpin> FrameReader<R> {
         match result {
             Some(Ok(0)) => Err(Ending::PeerClosed),
             Some(Ok(_)) => Ok(()),
+            // A TLS peer that closes its socket without a close_notify, between requests, has
+            // closed the connection as a plain one does: most clients leave so.
+            Some(Err(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof && !partial => {
+                Err(Ending::PeerClosed)
+            }
             Some(Err(e)) => Err(Ending::of(&e)),
             None if partial => Err(Ending::StalledFrame),
             None => Err(Ending::Idle),
