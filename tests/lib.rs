@@ -31,6 +31,14 @@ use tokio::net::{TcpListener, TcpStream};
 use tokio::task::JoinHandle;
 use tokio_util::sync::CancellationToken;
 
+/// A connection from `from` to `addr`, or `None` if the attempt failed (an attacker's loop
+/// tries again: under its own flood a connect may be refused).
+pub async fn try_connect_from(addr: SocketAddr, from: std::net::IpAddr) -> Option<TcpStream> {
+    let socket = tokio::net::TcpSocket::new_v4().ok()?;
+    socket.bind(SocketAddr::new(from, 0)).ok()?;
+    socket.connect(addr).await.ok()
+}
+
 /// A test cannot run here for `why` (a tool or a module missing): it says so and is skipped,
 /// or, under CI (`CI` set), where nothing may pass by not running, it fails.
 pub fn missing(why: &str) {

@@ -13,7 +13,6 @@ use bsproxy_proto::{DevType, Outcome, Request, Tid};
 use bsproxy_server::observe::logging::max_bytes_per_second;
 use bsproxy_server::session::MAX_REFUSED;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::TcpSocket;
 
 /// How long the flood goes on.
 const FLOOD: Duration = Duration::from_secs(3);
@@ -32,13 +31,7 @@ async fn flooder(addr: SocketAddr, from: IpAddr, refused: Arc<AtomicU64>, cut: A
         .collect();
     let start = Instant::now();
     while start.elapsed() < FLOOD {
-        let Ok(socket) = TcpSocket::new_v4() else {
-            continue;
-        };
-        if socket.bind(SocketAddr::new(from, 0)).is_err() {
-            continue;
-        }
-        let Ok(mut stream) = socket.connect(addr).await else {
+        let Some(mut stream) = bsproxy_e2e::try_connect_from(addr, from).await else {
             continue;
         };
         // The server may close before it has read them all.

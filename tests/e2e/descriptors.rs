@@ -10,7 +10,6 @@ use std::time::Duration;
 use bsproxy_e2e::{Conn, Daemon};
 use bsproxy_proto::Request;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::TcpSocket;
 use tokio_util::sync::CancellationToken;
 
 /// The daemon's descriptor limit: under the 1,100 of the flood, above what its settings need.
@@ -31,13 +30,7 @@ async fn half_sender(
 ) {
     let mut counted = false;
     while !stop.is_cancelled() {
-        let Ok(socket) = TcpSocket::new_v4() else {
-            continue;
-        };
-        if socket.bind(SocketAddr::new(from, 0)).is_err() {
-            continue;
-        }
-        let Ok(mut stream) = socket.connect(addr).await else {
+        let Some(mut stream) = bsproxy_e2e::try_connect_from(addr, from).await else {
             continue;
         };
         if stream.write_all(b"GET /metr").await.is_err() {

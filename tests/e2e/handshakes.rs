@@ -12,7 +12,6 @@ use bsproxy_e2e::certs::Certs;
 use bsproxy_e2e::{metric, Daemon};
 use bsproxy_server::admission::handshakes::{DEADLINE, IN_FLIGHT, PER_ADDRESS};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::TcpSocket;
 use tokio_util::sync::CancellationToken;
 
 /// The first bytes of a TLS record: a handshake, TLS 1.0's record version.
@@ -26,13 +25,7 @@ const CLIENT_EVERY: Duration = Duration::from_millis(250);
 async fn staller(addr: SocketAddr, from: IpAddr, stop: CancellationToken, held: Arc<AtomicUsize>) {
     let mut counted = false;
     while !stop.is_cancelled() {
-        let Ok(socket) = TcpSocket::new_v4() else {
-            continue;
-        };
-        if socket.bind(SocketAddr::new(from, 0)).is_err() {
-            continue;
-        }
-        let Ok(mut stream) = socket.connect(addr).await else {
+        let Some(mut stream) = bsproxy_e2e::try_connect_from(addr, from).await else {
             continue;
         };
         if stream.write_all(&CLIENT_HELLO_START).await.is_err() {
