@@ -109,3 +109,36 @@ fn device_messages_name_their_handle_and_the_rest_do_not() {
         .unwrap_or_else(|| panic!("partial"));
     assert_eq!(parsed.device_handle(), None);
 }
+
+#[test]
+fn the_host_waits_as_long_as_each_answer_needs() {
+    use bsproxy_proto::device::rcb3::{reply_len, reply_timeout_ms};
+    // At least 100 ms for an ACK, 400 ms for the 49- and 65-byte replies; the keep-alive
+    // never reaches the board.
+    assert_eq!((reply_len(move_3()), reply_timeout_ms(move_3())), (1, 100));
+    assert_eq!(
+        (reply_len(Rcb3Cmd::Stop), reply_timeout_ms(Rcb3Cmd::Stop)),
+        (1, 100)
+    );
+    assert_eq!(
+        (
+            reply_len(Rcb3Cmd::Positions),
+            reply_timeout_ms(Rcb3Cmd::Positions)
+        ),
+        (49, 400)
+    );
+    assert_eq!(
+        (
+            reply_len(Rcb3Cmd::Version),
+            reply_timeout_ms(Rcb3Cmd::Version)
+        ),
+        (65, 400)
+    );
+    assert_eq!(
+        (
+            reply_len(Rcb3Cmd::KeepAlive),
+            reply_timeout_ms(Rcb3Cmd::KeepAlive)
+        ),
+        (0, 0)
+    );
+}
