@@ -142,3 +142,47 @@ fn the_host_waits_as_long_as_each_answer_needs() {
         (0, 0)
     );
 }
+
+#[test]
+fn every_frame_the_host_sends_is_the_command_the_board_takes() {
+    use bsproxy_proto::device::rcb3::{command_frame, commands_in, take_line_item, LineItem};
+    for cmd in [
+        Rcb3Cmd::Version,
+        Rcb3Cmd::Positions,
+        move_3(),
+        play(5),
+        Rcb3Cmd::Stop,
+    ] {
+        let frame = command_frame(cmd);
+        let bytes = frame.as_bytes();
+        let taken = take_line_item(bytes);
+        assert!(
+            matches!(taken, Some((LineItem::Command { cmd: got, .. }, used)) if got == cmd && used == bytes.len()),
+            "{cmd:?}: {taken:?}"
+        );
+        // And raw bytes carrying it are read as that command, for the daemon's checks.
+        let found = commands_in(bytes).unwrap_or_else(|e| panic!("{cmd:?}: {e}"));
+        assert_eq!(
+            found.commands,
+            [DeviceCommand::from(SerialCommand::Rcb3(cmd))]
+        );
+    }
+}
+
+#[test]
+fn a_reply_is_read_to_its_length_and_no_further() {
+    use bsproxy_proto::device::rcb3::{parse_reply, Rcb3Error, Rcb3Reply, ACK};
+    assert_eq!(parse_reply(Rcb3Cmd::Stop, &[ACK]), Ok(Rcb3Reply::Done));
+    // What follows the reply is not its business.
+    assert_eq!(
+        parse_reply(Rcb3Cmd::Stop, &[ACK, 0x99]),
+        Ok(Rcb3Reply::Done)
+    );
+    assert!(matches!(
+        parse_reply(Rcb3Cmd::Positions, &[0; 48]),
+        Err(Rcb3Error::Short {
+            expected: 49,
+            got: 48
+        })
+    ));
+}
