@@ -31,15 +31,26 @@ fn write(out: &Path) -> std::io::Result<Vec<PathBuf>> {
         std::fs::write(&page, roff)?;
         written.push(page);
         for shell in [Shell::Bash, Shell::Zsh, Shell::Fish] {
-            written.push(clap_complete::generate_to(
-                shell,
-                &mut command,
-                &name,
-                &completions,
-            )?);
+            let file = clap_complete::generate_to(shell, &mut command, &name, &completions)?;
+            if shell == Shell::Bash {
+                mend_bash(&file, &name)?;
+            }
+            written.push(file);
         }
     }
     Ok(written)
+}
+
+/// clap_complete names a hyphenated binary's subcommand cases two ways (`bsproxy__cli__…`
+/// where it sets the command, `bsproxy__subcmd__cli__…` where it matches it), so no
+/// subcommand's arguments ever complete; this makes the second the first.
+fn mend_bash(file: &Path, name: &str) -> std::io::Result<()> {
+    let text = std::fs::read_to_string(file)?;
+    let (said, meant) = (name.replace('-', "__subcmd__"), name.replace('-', "__"));
+    if said != meant {
+        std::fs::write(file, text.replace(&said, &meant))?;
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {

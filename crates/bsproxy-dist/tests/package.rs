@@ -233,5 +233,31 @@ fn the_man_pages_and_completions_carry_every_flag() {
     for command in ["status", "cert", "watch", "scan"] {
         assert!(cli.contains(command), "{command} in bsproxy-cli.1");
     }
+    // In bash itself, as <TAB><TAB> asks: the commands, a subcommand's actions, their flags.
+    let complete = |words: &[&str]| {
+        let script =
+            format!(
+            "source {}; COMP_WORDS=({}); COMP_CWORD={}; _bsproxy__cli bsproxy-cli \"{}\" \"{}\"; \
+             echo \"${{COMPREPLY[@]}}\"",
+            out.join("completions/bsproxy-cli.bash").display(),
+            words.iter().map(|w| format!("\"{w}\"")).collect::<Vec<_>>().join(" "),
+            words.len() - 1,
+            words[words.len() - 1],
+            words[words.len() - 2],
+        );
+        let said = Command::new("bash").args(["-c", &script]).output().unwrap();
+        String::from_utf8_lossy(&said.stdout).into_owned()
+    };
+    assert!(complete(&["bsproxy-cli", ""]).contains("rcb3"));
+    let actions = complete(&["bsproxy-cli", "rcb3", ""]);
+    assert!(
+        actions.contains("move") && actions.contains("limits"),
+        "{actions:?}"
+    );
+    let flags = complete(&["bsproxy-cli", "rcb3", "move", "--"]);
+    assert!(
+        flags.contains("--hold") && flags.contains("--speed"),
+        "{flags:?}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
