@@ -105,7 +105,7 @@ fn servo_limits_from_the_file_override_the_khr2_table() {
         ),
         (
             "servo-limits = { \"2\" = [0.0, 6000.0] }\n",
-            "inside -4915.2..+4914.9 deg",
+            "inside -4914.9..+4914.9 deg",
         ),
     ] {
         file.write(bad);
