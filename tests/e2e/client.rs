@@ -139,6 +139,25 @@ async fn refusals_carry_the_servers_reason() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn close_ends_the_connection_for_every_clone_and_frees_its_slot() {
+    let server = Server::start_with(|c| c.max_clients = 1).await;
+    let client = Client::connect(server.addr).await.unwrap();
+    let clone = client.clone();
+    let foot = bsproxy_client::Foot::open(&client, "/dev/i2c-0", 0x10)
+        .await
+        .unwrap();
+    client.close().await;
+    let closed =
+        |e: Error| matches!(&e, Error::Link { text, .. } if text.contains("closed by this client"));
+    assert!(closed(clone.version().await.unwrap_err()));
+    assert!(closed(foot.raw().await.unwrap_err()));
+    // The handles still held here do not hold the server's only slot.
+    let next = Client::connect(server.addr).await.unwrap();
+    assert!(next.version().await.is_ok());
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn dropping_a_handle_closes_it_on_the_server() {
     let server = Server::start().await;
     let client = Client::connect(server.addr).await.unwrap();

@@ -125,7 +125,10 @@ async fn open_refusals_name_the_problem() {
         "device '/dev/i2c-0' is an I2C bus; a RCB-3 controller needs a serial port"
     );
     let text = c.fail(&open(DevType::Foot, Some(0x33), "/dev/i2c-0")).await;
-    assert_eq!(text, "no BrainPack foot answers at 0x33 on /dev/i2c-0");
+    assert_eq!(
+        text,
+        "no acknowledge from i2c address 0x33 on /dev/i2c-0: no BrainPack foot there"
+    );
     server.stop().await;
 }
 

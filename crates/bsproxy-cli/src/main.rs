@@ -1,7 +1,7 @@
 //! `bsproxy-cli`: diagnostics for a robot served by bsproxy. Every read command prints a human
 //! summary, or JSON with `--json`; an error is one line on stderr and exit status 1.
 
-use bsproxy_cli::{args, cmd, exit, output, parse, watch};
+use bsproxy_cli::{args, cmd, exit, output, watch};
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -65,7 +65,8 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         // The metrics endpoint, not the protocol.
         return cmd::status::run(&out, metrics, Duration::from_millis(args.timeout_ms)).await;
     }
-    let server = parse::server_address(&args.server).map_err(bsproxy_client::Error::Invalid)?;
+    let server = bsproxy_client::ServerAddress::parse(&args.server)
+        .map_err(|e| bsproxy_client::Error::Invalid(e.to_string()))?;
     // The live view outlasts a daemon restart: its client reconnects.
     let config = match args.command {
         Command::Watch(_) => ClientConfig {
@@ -97,7 +98,7 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
 #[cfg(feature = "tls")]
 fn tls(
     mut config: ClientConfig,
-    server: &parse::Server,
+    server: &bsproxy_client::ServerAddress,
     args: &Args,
 ) -> Result<ClientConfig, bsproxy_client::Error> {
     if !server.tls {
@@ -121,7 +122,7 @@ fn tls(
 #[cfg(not(feature = "tls"))]
 fn tls(
     config: ClientConfig,
-    server: &parse::Server,
+    server: &bsproxy_client::ServerAddress,
     _: &Args,
 ) -> Result<ClientConfig, bsproxy_client::Error> {
     if server.tls {

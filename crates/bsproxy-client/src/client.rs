@@ -200,6 +200,18 @@ impl Client {
             })?
     }
 
+    /// Closes the connection (every clone's, and the devices opened through it): calls in
+    /// flight and later ones fail with a link error that says so. Dropping the last clone
+    /// closes it too; this closes it while clones remain.
+    pub async fn close(&self) {
+        // A full queue waits; an actor already gone has closed it.
+        let _ = self.tx.send(Job::Close).await;
+        let mut states = self.states.clone();
+        let _ = states
+            .wait_for(|s| matches!(s, ConnectionState::Closed(_)))
+            .await;
+    }
+
     /// Sends any request and waits for its response (pass or fail), decoded.
     pub async fn send(&self, request: Request) -> Result<Response, Error> {
         let kind = request.reply_kind();

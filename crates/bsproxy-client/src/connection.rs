@@ -45,6 +45,8 @@ pub(crate) enum Job {
         slot: Option<Slot>,
         reply: Option<ReplyTx>,
     },
+    /// Close the connection now; every later call fails as closed.
+    Close,
 }
 
 /// The sending side, held by every clone of a client.
@@ -117,6 +119,8 @@ struct Actor {
 enum Stop {
     /// Every client handle is gone.
     Dropped,
+    /// A client closed it.
+    Closed,
     /// The link failed.
     Broken(Error),
 }
@@ -127,22 +131,30 @@ impl Actor {
         let failure = loop {
             let cause = match self.serve(&mut link).await {
                 Stop::Dropped => return,
+                Stop::Closed => break closed_here(),
                 Stop::Broken(e) => e,
             };
             self.fail_pending(&cause);
             let Some(redial) = &redial else { break cause };
             match self.reconnect(redial, cause).await {
-                Some(new) => link = new,
-                None => return,
+                Ok(new) => link = new,
+                Err(Stop::Closed) => break closed_here(),
+                Err(_) => return,
             }
         };
+        self.fail_pending(&failure);
+        // The socket closes now, while callers may still hold the client.
+        drop(link);
         let _ = ended.set(failure.clone());
         self.state
             .send_replace(ConnectionState::Closed(failure.clone()));
         // Callers still queued, and any that come, learn the same.
         self.rx.close();
-        while let Some(Job::Request { reply, .. }) = self.rx.recv().await {
-            if let Some(reply) = reply {
+        while let Some(job) = self.rx.recv().await {
+            if let Job::Request {
+                reply: Some(reply), ..
+            } = job
+            {
                 let _ = reply.send(Err(failure.clone()));
             }
         }
@@ -161,8 +173,10 @@ impl Actor {
         loop {
             tokio::select! {
                 job = self.rx.recv(), if self.pending.len() < MAX_IN_FLIGHT => {
-                    let Some(Job::Request { request, slot, reply }) = job else {
-                        return Stop::Dropped;
+                    let (request, slot, reply) = match job {
+                        Some(Job::Request { request, slot, reply }) => (request, slot, reply),
+                        Some(Job::Close) => return Stop::Closed,
+                        None => return Stop::Dropped,
                     };
                     if let Err(e) = self.send(requests, request, slot, reply).await {
                         return Stop::Broken(e);
@@ -301,9 +315,9 @@ impl Actor {
         Ok(())
     }
 
-    /// Connects again with backoff, answering callers meanwhile, and reopens every device.
-    /// `None` once every client handle is gone.
-    async fn reconnect(&mut self, redial: &Redial, cause: Error) -> Option<(Reader, Writer)> {
+    /// Connects again with backoff, answering callers meanwhile, and reopens every device;
+    /// stops once every client handle is gone or a client closes the connection.
+    async fn reconnect(&mut self, redial: &Redial, cause: Error) -> Result<(Reader, Writer), Stop> {
         let mut delay = redial.backoff.initial;
         let mut attempt = 0u32;
         let mut cause = cause;
@@ -320,7 +334,8 @@ impl Actor {
                 tokio::select! {
                     _ = &mut wait => break,
                     job = self.rx.recv() => match job {
-                        None => return None,
+                        None => return Err(Stop::Dropped),
+                        Some(Job::Close) => return Err(Stop::Closed),
                         Some(Job::Request { reply, .. }) => {
                             if let Some(reply) = reply {
                                 let _ = reply.send(Err(Error::Link {
@@ -347,7 +362,7 @@ impl Actor {
                 Ok(()) => {
                     tracing::info!(addr = %redial.dialer.addr, attempt, "reconnected");
                     self.state.send_replace(ConnectionState::Connected);
-                    return Some(link);
+                    return Ok(link);
                 }
                 Err(e) => cause = e,
             }
@@ -400,6 +415,11 @@ impl Actor {
         }
         Ok(())
     }
+}
+
+/// Why calls fail after a client closed its connection.
+fn closed_here() -> Error {
+    Error::closed("the connection was closed by this client")
 }
 
 impl RawResponse {

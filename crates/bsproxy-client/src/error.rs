@@ -248,6 +248,10 @@ mod tests {
             ),
             ("no acknowledge from i2c address 0x42", "Device"),
             (
+                "no acknowledge from i2c address 0x40 on /dev/i2c-0: no BrainPack foot there",
+                "Device",
+            ),
+            (
                 "timeout: /dev/i2c-0 did not complete within 400 ms",
                 "Device",
             ),

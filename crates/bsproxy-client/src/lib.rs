@@ -33,6 +33,7 @@
 //! is an embedded-hal 1.0 `I2c` over the network, so an embedded-hal driver crate runs on a
 //! laptop against the robot's bus.
 
+mod address;
 pub mod blocking;
 mod client;
 mod codec;
@@ -44,6 +45,7 @@ mod remote_i2c;
 #[cfg(feature = "tls")]
 mod tls;
 
+pub use address::{AddressError, ServerAddress, PLAIN_SCHEME, TLS_SCHEME};
 pub use client::{Backoff, Client, ClientConfig, ConnectionState, ServerVersion};
 pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
 pub use error::{DeviceFault, Error, ProtocolError};

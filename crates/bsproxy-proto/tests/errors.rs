@@ -187,3 +187,31 @@ fn long_fail_text_is_cut_to_fit() {
     assert_eq!(out.len(), limits::MAX_MESSAGE);
     assert!(out.ends_with(b"...\0"));
 }
+
+#[test]
+fn the_data_limits_are_what_each_request_carries() {
+    use bsproxy_proto::limits::{max_trans_data, max_write_data, MAX_LOOPBACK};
+    let encodes = |req: Request| req.encode(Tid(0), &mut Vec::new()).is_ok();
+    let addr = Some(I2cAddr::new(0x50).unwrap());
+    let rlen = ReadLen::new(1).unwrap();
+    for (i2c, addr) in [(true, addr), (false, None)] {
+        let write = |n| Request::DevWrite {
+            handle: Handle(0),
+            addr,
+            data: vec![0; n],
+        };
+        assert!(encodes(write(max_write_data(i2c))));
+        assert!(!encodes(write(max_write_data(i2c) + 1)));
+        let trans = |n| Request::DevTrans {
+            handle: Handle(0),
+            addr,
+            rlen,
+            data: vec![0; n],
+        };
+        assert!(encodes(trans(max_trans_data(i2c))));
+        assert!(!encodes(trans(max_trans_data(i2c) + 1)));
+    }
+    let loopback = |n| Request::Loopback { data: vec![0; n] };
+    assert!(encodes(loopback(MAX_LOOPBACK)));
+    assert!(!encodes(loopback(MAX_LOOPBACK + 1)));
+}

@@ -56,13 +56,15 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
     let session = zenoh::open(zenoh_config(&config).map_err(BridgeError::Zenoh)?)
         .await
         .map_err(BridgeError::Zenoh)?;
-    let (addr, tls) = config.bsproxy_address();
+    let server = config
+        .bsproxy_address()
+        .map_err(|e| bsproxy_client::Error::Invalid(e.to_string()))?;
     let mut client_config = ClientConfig::reconnecting();
-    if tls {
+    if server.tls {
         let dir = config.tls_dir.clone().unwrap_or_default();
         client_config.tls = Some(bsproxy_client::TlsConfig::from_dir(&dir)?);
     }
-    let client = Client::connect_with(addr, client_config).await?;
+    let client = Client::connect_with(server.addr, client_config).await?;
     let mut tasks = tokio::task::JoinSet::new();
     if let Some(commands) = config.commands.clone() {
         let queryables = crate::commands::declare(&session, &config.robot, &commands)

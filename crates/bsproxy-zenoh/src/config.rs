@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use bsproxy_client::ServerAddress;
 use serde::Deserialize;
 
 /// The slowest and fastest a stream may sample, in Hz.
@@ -222,39 +223,15 @@ impl BridgeConfig {
     }
 
     /// Where bsproxy is, and whether over TLS.
-    pub fn bsproxy_address(&self) -> (String, bool) {
-        let port_of = |tls| {
-            if tls {
-                bsproxy_proto::limits::DEFAULT_TLS_PORT
-            } else {
-                bsproxy_proto::limits::DEFAULT_PORT
-            }
-        };
-        let (rest, tls) = match self.bsproxy.strip_prefix("bsproxy+tls://") {
-            Some(rest) => (rest, true),
-            None => (
-                self.bsproxy
-                    .strip_prefix("bsproxy://")
-                    .unwrap_or(&self.bsproxy),
-                false,
-            ),
-        };
-        let rest = rest.trim_end_matches('/');
-        let has_port = rest.rsplit_once(':').is_some_and(|(host, port)| {
-            port.parse::<u16>().is_ok() && (!host.contains(':') || host.ends_with(']'))
-        });
-        let addr = if has_port {
-            rest.to_string()
-        } else {
-            format!("{rest}:{}", port_of(tls))
-        };
-        (addr, tls)
+    pub fn bsproxy_address(&self) -> Result<ServerAddress, ConfigError> {
+        ServerAddress::parse(&self.bsproxy)
+            .map_err(|e| ConfigError::Invalid(format!("bsproxy = \"{}\": {e}", self.bsproxy)))
     }
 
     fn check(&self) -> Result<(), ConfigError> {
         segment("robot", &self.robot)?;
         crate::security::check(&self.zenoh, self.commands.as_ref())?;
-        if self.bsproxy_address().1 && self.tls_dir.is_none() {
+        if self.bsproxy_address()?.tls && self.tls_dir.is_none() {
             return Err(ConfigError::Invalid(format!(
                 "bsproxy = \"{}\" needs tls-dir, the directory `bsproxy-cli cert client` made",
                 self.bsproxy
@@ -305,7 +282,11 @@ mod tests {
     fn the_bsproxy_address_takes_a_scheme_and_a_default_port() {
         let at = |bsproxy: &str| {
             let text = format!("robot = \"r\"\nbsproxy = \"{bsproxy}\"\ntls-dir = \"/x\"\n");
-            BridgeConfig::parse(&text).unwrap().bsproxy_address()
+            let server = BridgeConfig::parse(&text)
+                .unwrap()
+                .bsproxy_address()
+                .unwrap();
+            (server.addr, server.tls)
         };
         assert_eq!(at("127.0.0.1:9195"), ("127.0.0.1:9195".into(), false));
         assert_eq!(at("robot.local"), ("robot.local:9195".into(), false));
@@ -319,6 +300,11 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("tls-dir"));
+        let https = "robot = \"r\"\nbsproxy = \"https://robot.local\"\n";
+        assert!(BridgeConfig::parse(https)
+            .unwrap_err()
+            .to_string()
+            .contains("not a bsproxy address"));
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! the text the client reads.
 
 use bsproxy_proto::device::brainpack::BrainpackError;
+use bsproxy_proto::device::i2c::BusFault;
 use bsproxy_proto::device::serial::FramesError;
 use bsproxy_proto::fail::FORBIDDEN;
 use bsproxy_proto::{DecodeError, DevType, DeviceIds, Handle, I2cAddr, LineSettings};
@@ -47,8 +48,9 @@ pub enum RequestError {
         /// Why.
         source: DeviceError,
     },
-    /// Nothing answers at a BrainPack device's address.
-    #[error("no {dev} answers at 0x{:02x} on {name}", addr.get())]
+    /// Nothing answers at a BrainPack device's address: the text begins as a no-acknowledge
+    /// fault's, so clients read it as the device error it is.
+    #[error("{} on {name}: no {dev} there", BusFault::NoAcknowledge.text(addr.get()))]
     Absent {
         /// The type asked for.
         dev: DevType,

@@ -1,0 +1,91 @@
+//! Each call is written once and exists twice: blocking (`name`) and awaitable (`_name_async`,
+//! what `bsproxy.aio` wraps). `twins!` writes the `#[pymethods]` block from one body per call,
+//! a block that makes the call's future (checking its arguments first).
+
+/// The class's mode: how its calls run.
+pub trait Driven {
+    /// Blocking or asyncio.
+    fn mode(&self) -> &crate::drive::Mode;
+}
+
+/// `impl Class { fn name / _name_async(&self, args) -> Returns { body } … }`, then any other
+/// methods of the class, verbatim. `impl Class as device(Handle) { … }` adds what every device
+/// has: `close` and `_close_async`, the context manager, `closed` and the repr.
+macro_rules! twins {
+    (
+        impl $ty:ident as device($inner:path) { $($calls:tt)* }
+        $($rest:tt)*
+    ) => {
+        $crate::twins::twins! {
+            impl $ty {
+                $($calls)*
+
+                /// Closes the device: the server frees its handle and later calls raise
+                /// ValueError. Closing twice does nothing.
+                fn close / _close_async(&self) -> () {
+                    $crate::devices::closing(self.dev.take(), <$inner>::close)
+                }
+            }
+
+            fn __enter__(slf: pyo3::Py<Self>) -> pyo3::Py<Self> {
+                slf
+            }
+
+            fn __exit__(
+                &self,
+                py: pyo3::Python<'_>,
+                _kind: &pyo3::Bound<'_, pyo3::PyAny>,
+                _value: &pyo3::Bound<'_, pyo3::PyAny>,
+                _traceback: &pyo3::Bound<'_, pyo3::PyAny>,
+            ) -> pyo3::PyResult<()> {
+                self.close(py)
+            }
+
+            /// Whether the device has been closed.
+            #[getter]
+            fn closed(&self) -> bool {
+                self.dev.is_closed()
+            }
+
+            fn __repr__(&self) -> String {
+                self.dev.describe()
+            }
+
+            $($rest)*
+        }
+    };
+    (
+        impl $ty:ident {
+            $(
+                $(#[$meta:meta])*
+                fn $name:ident / $aname:ident (&$self_:ident $(, $arg:ident : $argty:ty)* $(,)?) -> $ret:ty $body:block
+            )*
+        }
+        $($rest:tt)*
+    ) => {
+        #[pyo3::pymethods]
+        impl $ty {
+            $(
+                $(#[$meta])*
+                fn $name(&$self_, py: pyo3::Python<'_> $(, $arg: $argty)*) -> pyo3::PyResult<$ret> {
+                    let call = $body;
+                    $crate::twins::Driven::mode($self_).wait(py, call)
+                }
+
+                $(#[$meta])*
+                fn $aname<'py>(
+                    &$self_,
+                    py: pyo3::Python<'py>
+                    $(, $arg: $argty)*
+                ) -> pyo3::PyResult<pyo3::Bound<'py, pyo3::PyAny>> {
+                    let call = $body;
+                    $crate::twins::Driven::mode($self_).awaitable::<$ret, _>(py, call)
+                }
+            )*
+
+            $($rest)*
+        }
+    };
+}
+
+pub(crate) use twins;
