@@ -21,6 +21,7 @@ mod lockout;
 mod messages;
 mod metrics;
 mod ordering;
+mod python_package;
 mod reload;
 mod roles;
 mod safety;

@@ -130,6 +130,7 @@ def gather_vs_slowest(address: str, rounds: int) -> Tuple[float, float]:
 
 
 def ctrl_c_latency(address: str, proc: "subprocess.Popen[str]", tries: int) -> List[float]:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     robot = bsproxy.connect(address, timeout=30)
     took = []
     proc.send_signal(signal.SIGSTOP)

@@ -2,7 +2,7 @@
 it writes when it listens, and a client connected to it.
 
 The daemon is ``$BSPROXY_BIN`` or the workspace's ``target/debug/bsproxy``; ``cargo build``
-makes it. Every wait here has a deadline.
+makes it. ``cargo test --workspace`` runs this suite (``tests/e2e/python_package.rs``). Every wait here has a deadline.
 """
 
 from __future__ import annotations
@@ -27,9 +27,11 @@ WAIT = 10.0
 
 
 def binary(name: str) -> str:
-    """A workspace binary: ``$BSPROXY_BIN`` for the daemon, else ``target/debug/NAME``."""
-    if name == "bsproxy" and os.environ.get("BSPROXY_BIN"):
-        return os.environ["BSPROXY_BIN"]
+    """A workspace binary: ``$BSPROXY_BIN`` for the daemon and ``$BSPROXY_SIM_BIN`` for the
+    simulator (the Rust suite sets both), else ``target/debug/NAME``."""
+    given = {"bsproxy": "BSPROXY_BIN", "bsproxy-sim": "BSPROXY_SIM_BIN"}.get(name)
+    if given and os.environ.get(given):
+        return os.environ[given]
     path = ROOT / "target" / "debug" / name
     if not path.exists():
         pytest.fail(f"{path} is missing: run `cargo build --workspace` first")
@@ -86,7 +88,7 @@ class Daemon:
 
     def pause(self) -> None:
         """Stops the daemon answering (SIGSTOP): connections stay, nothing comes back."""
-        self.proc.send_signal(signal.SIGSTOP)
+        stop(self.proc)
 
     def resume(self) -> None:
         self.proc.send_signal(signal.SIGCONT)
@@ -109,6 +111,20 @@ class Daemon:
 
 class DaemonStarter(Protocol):
     def __call__(self, *args: str, listen: str = "127.0.0.1:0") -> Daemon: ...
+
+
+def stop(proc: "subprocess.Popen[str]") -> None:
+    """SIGSTOPs ``proc`` and waits until every thread of it has stopped: the signal is only
+    pending when kill(2) returns, and a loaded machine may let it answer one more request."""
+    proc.send_signal(signal.SIGSTOP)
+    tasks = Path(f"/proc/{proc.pid}/task")
+    eventually(
+        lambda: all(
+            (t / "stat").read_text().rsplit(")", 1)[1].split()[0] == "T"
+            for t in tasks.iterdir()
+        ),
+        f"process {proc.pid} stopped",
+    )
 
 
 @pytest.fixture

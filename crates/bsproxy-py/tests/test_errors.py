@@ -183,7 +183,7 @@ def test_a_stalled_board_is_a_device_timeout(start_daemon: DaemonStarter) -> Non
     import re
     import subprocess
 
-    from conftest import binary
+    from conftest import binary, stop
 
     board = subprocess.Popen(
         [binary("bsproxy-sim"), "rcb3", "--timing", "instant"],
@@ -199,7 +199,7 @@ def test_a_stalled_board_is_a_device_timeout(start_daemon: DaemonStarter) -> Non
         with bsproxy.connect(d.address, timeout=WAIT) as robot:
             rcb3 = robot.rcb3(tty)
             assert "RCB-3" in rcb3.version()
-            board.send_signal(19)  # SIGSTOP: the board stops answering, the line stays.
+            stop(board)  # The board stops answering; the line stays.
             with pytest.raises(bsproxy.DeviceTimeoutError) as stalled:
                 rcb3.positions()
             assert isinstance(stalled.value, TimeoutError)

@@ -37,3 +37,12 @@ def test_aio_controller(start_daemon: DaemonStarter) -> None:
     d = start_daemon("--sim")
     lines = run(str(EXAMPLES / "aio_controller.py"), d.address, "--ticks", "30")
     assert lines[-1].startswith("30 ticks"), lines
+
+
+def test_the_readmes_example(daemon: Daemon) -> None:
+    readme = (Path(__file__).resolve().parents[3] / "README.md").read_text()
+    section = readme[readme.index("## Python") :]
+    code = section[section.index("```python") + len("```python") : section.index("```\n", section.index("```python") + 9)]
+    code = code.replace("127.0.0.1:9195", daemon.address)
+    lines = run("-c", code)
+    assert lines[-1] == "9 -10.0 130.0", lines

@@ -57,6 +57,9 @@ def test_the_gil_is_released_while_a_call_waits(daemon: Daemon) -> None:
 
 @pytest.mark.skipif(threading.current_thread() is not threading.main_thread(), reason="signals")
 def test_ctrl_c_interrupts_a_blocking_call(daemon: Daemon) -> None:
+    # Python installs its Ctrl-C handler only where SIGINT is not ignored (a background job's
+    # is): a terminal's user has it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     robot = bsproxy.connect(daemon.address, timeout=30)
     daemon.pause()
     sent = []
@@ -75,6 +78,7 @@ def test_ctrl_c_interrupts_a_blocking_call(daemon: Daemon) -> None:
     finally:
         timer.cancel()
         daemon.resume()
+        signal.signal(signal.SIGINT, previous)
     # Interrupted, not timed out: a 30 s call ended a moment after Ctrl-C (the bound itself,
     # 100 ms, is measured by the benchmark, not asserted on this shared machine).
     assert sent and interrupted - started < 10
