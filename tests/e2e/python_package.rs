@@ -21,7 +21,10 @@ fn newest(dir: &Path) -> Option<(SystemTime, PathBuf)> {
         let path = entry.path();
         let found = if path.is_dir() {
             newest(&path)
-        } else if path.extension().is_some_and(|e| e == "rs" || e == "py" || e == "pyi") {
+        } else if path
+            .extension()
+            .is_some_and(|e| e == "rs" || e == "py" || e == "pyi")
+        {
             entry.metadata().ok()?.modified().ok().map(|t| (t, path))
         } else {
             None
@@ -61,7 +64,14 @@ fn the_python_packages_suite_passes_on_this_build() {
     let daemon = bsproxy_e2e::daemon_path();
     let sim = daemon.with_file_name("bsproxy-sim");
     let run = Command::new(&python)
-        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "crates/bsproxy-py/tests"])
+        .args([
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "crates/bsproxy-py/tests",
+        ])
         .current_dir(&root)
         .env("BSPROXY_BIN", &daemon)
         .env("BSPROXY_SIM_BIN", &sim)

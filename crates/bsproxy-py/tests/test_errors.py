@@ -209,3 +209,21 @@ def test_a_stalled_board_is_a_device_timeout(start_daemon: DaemonStarter) -> Non
     finally:
         board.kill()
         board.wait(timeout=WAIT)
+
+
+def test_injected_bus_faults(start_daemon: DaemonStarter) -> None:
+    d = start_daemon(
+        "--sim", "--sim-timing", "instant", "--device-timeout-ms", "300",
+        "--sim-fault", "0x11=arbitration", "--sim-fault", "0x50=stall",
+    )
+    with bsproxy.connect(d.address, timeout=WAIT) as robot:
+        bus = robot.i2c(BUS)
+        with pytest.raises(bsproxy.BusFaultError) as lost:
+            bus.read(0x11, 2)
+        assert lost.value.fault == "arbitration_lost"
+        assert isinstance(lost.value, bsproxy.DeviceError)
+        assert len(bus.read(0x10, 2)) == 2
+        # A transfer that never ends holds the bus, as a stuck device does.
+        with pytest.raises(bsproxy.DeviceTimeoutError):
+            bus.read(0x50, 1)
+        assert robot.ping() > 0

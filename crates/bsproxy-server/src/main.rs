@@ -69,6 +69,10 @@ async fn serve(invocation: Invocation, config: Config) -> Result<(), String> {
         let trace = logging::frames_enabled();
         let robot = SimRobot::start_with(trace, config.sim_timing())
             .map_err(|e| format!("cannot start the simulated robot: {e}"))?;
+        for fault in &config.sim_fault {
+            robot.bus().inject(fault.target, fault.fault);
+            tracing::warn!("simulated fault: {fault}");
+        }
         for (name, path) in robot.tty_paths() {
             if let Some(path) = path {
                 tracing::debug!("simulated {name} is {}", path.display());

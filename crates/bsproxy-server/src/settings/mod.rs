@@ -22,7 +22,7 @@ use clap::{Arg, ArgAction};
 
 use declare::settings;
 pub use declare::{Applies, Declared, Source};
-use values::{Failsafes, Level, Millis, Secs, SimClock};
+use values::{Failsafes, Level, Millis, Secs, SimClock, SimFault};
 
 use crate::devices::policy::DevicePolicy;
 use crate::devices::rcb3::plays::PlaySet;
@@ -65,6 +65,10 @@ settings! {
     sim_timing: SimClock = SimClock::Real, "HOW", Restart;
     /// With sim and real timing, the I2C bus clock in Hz.
     sim_i2c_clock: u32 = DEFAULT_I2C_CLOCK_HZ, "HZ", Restart, in 1000..=3_400_000;
+    /// With sim, a fault the I2C bus has from the start: ADDR=FAULT or bus=FAULT, FAULT one of
+    /// nack, stall, corrupt, vanish, arbitration (to try a controller's error handling);
+    /// repeat for several.
+    sim_fault: Vec<SimFault> = Vec::new() => "none", "ADDR=FAULT", Restart;
     /// Clients served at once; one more gets an 'e' frame and is closed, unless a connection of
     /// no use is evicted for it.
     max_clients: usize = 16, "N", Restart, in 1..=4096;

@@ -329,3 +329,29 @@ fn the_example_file_parses_with_its_commented_keys_too() {
         }
     }
 }
+
+#[test]
+fn simulated_faults_by_address_or_bus() {
+    use bsproxy_sim::{Fault, FaultTarget};
+    let s = resolve(&["--sim-fault", "0x11=arbitration", "--sim-fault", "bus=nack"]).unwrap();
+    let faults: Vec<_> = s.sim_fault.iter().map(|f| (f.target, f.fault)).collect();
+    assert_eq!(
+        faults,
+        vec![
+            (FaultTarget::Device(0x11), Fault::ArbitrationLoss),
+            (FaultTarget::Bus, Fault::Nack)
+        ]
+    );
+    assert_eq!(s.sim_fault[0].to_string(), "0x11=arbitration");
+    for (bad, says) in [
+        ("0x80=nack", "not a 7-bit address"),
+        ("0x10", "is not ADDR=FAULT"),
+        ("0x10=melt", "nack, stall, corrupt, vanish, arbitration"),
+    ] {
+        let err = resolve(&["--sim-fault", bad]).unwrap_err().to_string();
+        assert!(err.contains(says), "{bad}: {err}");
+    }
+    let file = TempFile::new("faults", "sim-fault = [\"0x50=stall\"]\n");
+    let s = resolve(&["--config", file.path()]).unwrap();
+    assert_eq!(s.sim_fault[0].fault, Fault::Stall(std::time::Duration::MAX));
+}

@@ -10,6 +10,7 @@ use std::time::Duration;
 
 use bsproxy_proto::device::servo_limits::{ServoLimits, ServoRange};
 use bsproxy_proto::{LogLevel, PlayIndex, ServoId};
+use bsproxy_sim::{Fault, FaultTarget};
 use clap::{Arg, ArgMatches};
 use ipnet::IpNet;
 use serde::{Deserialize, Deserializer};
@@ -221,7 +222,79 @@ impl<'de> Deserialize<'de> for CertMatch {
     }
 }
 
-scalars!(Net, Level, Secs, Millis, SimClock, CertMatch, PlayRange);
+/// A fault the simulated robot's I2C bus has from the start, for trying a controller's error
+/// handling: `ADDR=FAULT` or `bus=FAULT`, FAULT one of `nack` (nothing acknowledges), `stall`
+/// (every transfer hangs: a device timeout), `corrupt` (the next reply comes back inverted),
+/// `vanish` (the device is gone) and `arbitration` (another master wins the bus).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SimFault {
+    /// Where.
+    pub target: FaultTarget,
+    /// What.
+    pub fault: Fault,
+}
+
+/// The faults by the names `--sim-fault` takes.
+const SIM_FAULTS: [(&str, Fault); 5] = [
+    ("nack", Fault::Nack),
+    ("stall", Fault::Stall(Duration::MAX)),
+    ("corrupt", Fault::CorruptNextReply),
+    ("vanish", Fault::Vanish),
+    ("arbitration", Fault::ArbitrationLoss),
+];
+
+impl FromStr for SimFault {
+    type Err = String;
+    fn from_str(text: &str) -> Result<SimFault, String> {
+        let usage = || {
+            format!(
+                "'{text}' is not ADDR=FAULT or bus=FAULT, FAULT one of {}",
+                SIM_FAULTS.map(|(name, _)| name).join(", ")
+            )
+        };
+        let (at, name) = text.split_once('=').ok_or_else(usage)?;
+        let target = if at == "bus" {
+            FaultTarget::Bus
+        } else {
+            let addr = match at.strip_prefix("0x") {
+                Some(hex) => u8::from_str_radix(hex, 16),
+                None => at.parse(),
+            };
+            match addr {
+                Ok(addr) if addr < 0x80 => FaultTarget::Device(addr),
+                _ => return Err(format!("'{at}' is not a 7-bit address (0x10) or bus")),
+            }
+        };
+        let fault = SIM_FAULTS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, f)| *f)
+            .ok_or_else(usage)?;
+        Ok(SimFault { target, fault })
+    }
+}
+
+impl fmt::Display for SimFault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.target {
+            FaultTarget::Bus => f.write_str("bus")?,
+            FaultTarget::Device(addr) => write!(f, "{addr:#04x}")?,
+        }
+        let name = SIM_FAULTS
+            .iter()
+            .find(|(_, fault)| *fault == self.fault)
+            .map_or("?", |(n, _)| n);
+        write!(f, "={name}")
+    }
+}
+
+impl<'de> Deserialize<'de> for SimFault {
+    fn deserialize<D: Deserializer<'de>>(de: D) -> Result<SimFault, D::Error> {
+        from_text(de)
+    }
+}
+
+scalars!(Net, Level, Secs, Millis, SimClock, CertMatch, PlayRange, SimFault);
 
 /// Implements [`Value`] for a policy held as a list of scalars.
 macro_rules! list_backed {

@@ -23,6 +23,9 @@ pub enum SimI2cError {
     /// The address is not 7-bit.
     #[error("address 0x{0:02x} is not a 7-bit address")]
     BadAddress(u8),
+    /// Another master won the bus (an injected fault).
+    #[error("arbitration lost at address 0x{0:02x}")]
+    ArbitrationLoss(u8),
 }
 
 impl embedded_hal::i2c::Error for SimI2cError {
@@ -31,6 +34,7 @@ impl embedded_hal::i2c::Error for SimI2cError {
             SimI2cError::AddressNack(_) => ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address),
             SimI2cError::DataNack(_) => ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data),
             SimI2cError::BadAddress(_) => ErrorKind::Other,
+            SimI2cError::ArbitrationLoss(_) => ErrorKind::ArbitrationLoss,
         }
     }
 }
@@ -184,6 +188,7 @@ impl SimBus {
                 merged.nack |= f.nack;
                 merged.vanished |= f.vanished;
                 merged.corrupt_next |= f.corrupt_next;
+                merged.arbitration_lost |= f.arbitration_lost;
                 merged.stall = merged.stall.max(f.stall);
             }
         }
@@ -276,6 +281,9 @@ impl SimBus {
         operations: &mut [Operation<'_>],
     ) -> Result<(), SimI2cError> {
         let faults = self.faults_for(address);
+        if faults.arbitration_lost {
+            return Err(SimI2cError::ArbitrationLoss(address));
+        }
         let device = match devices.get_mut(&address) {
             Some(device) if !faults.vanished && !faults.nack => device,
             _ => return Err(SimI2cError::AddressNack(address)),

@@ -14,6 +14,9 @@ pub enum Fault {
     CorruptNextReply,
     /// The device is gone: it acknowledges nothing until cleared (it comes back).
     Vanish,
+    /// Every transfer to the address loses arbitration (another master on the bus), until
+    /// cleared.
+    ArbitrationLoss,
 }
 
 /// Where a fault applies.
@@ -32,6 +35,7 @@ pub(crate) struct Faults {
     pub(crate) stall: Option<Duration>,
     pub(crate) corrupt_next: bool,
     pub(crate) vanished: bool,
+    pub(crate) arbitration_lost: bool,
 }
 
 impl Faults {
@@ -41,6 +45,7 @@ impl Faults {
             Fault::Stall(d) => self.stall = Some(d),
             Fault::CorruptNextReply => self.corrupt_next = true,
             Fault::Vanish => self.vanished = true,
+            Fault::ArbitrationLoss => self.arbitration_lost = true,
         }
     }
 }
