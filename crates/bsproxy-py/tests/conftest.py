@@ -15,7 +15,7 @@ import subprocess
 import threading
 import time
 from pathlib import Path
-from typing import Callable, Iterator, List, Protocol
+from typing import Callable, Iterator, List, Optional, Protocol
 
 import pytest
 
@@ -50,6 +50,7 @@ class Daemon:
             text=True,
         )
         self.lines: "queue.Queue[str]" = queue.Queue()
+        self.tls_address: Optional[str] = None
         self.address = self._listening()
         threading.Thread(target=self._drain, daemon=True).start()
 
@@ -64,6 +65,8 @@ class Daemon:
             said.append(line)
             found = re.search(r"listening on (\S+?)[,;]?\s", line + " ")
             if found:
+                tls = re.search(r"TLS on (\S+?)[,;]?\s", line + " ")
+                self.tls_address = tls.group(1).rstrip(",;") if tls else None
                 return found.group(1).rstrip(",;")
         pytest.fail("the daemon did not say where it listens")
 

@@ -7,54 +7,7 @@ use std::path::Path;
 use bsproxy_client::ServerAddress;
 use serde::Deserialize;
 
-/// The slowest and fastest a stream may sample, in Hz.
-pub const RATE_HZ: std::ops::RangeInclusive<f64> = 0.1..=1000.0;
-
-/// A BrainPack or RCB-3 device a stream reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Device {
-    /// A BrainPack foot (8 pressures).
-    Foot,
-    /// The BrainPack IMU (3 axes).
-    Imu,
-    /// The RCB-3 (24 servo positions).
-    Rcb3,
-}
-
-impl Device {
-    /// Its segment in key expressions.
-    pub fn key(self) -> &'static str {
-        match self {
-            Device::Foot => "foot",
-            Device::Imu => "imu",
-            Device::Rcb3 => "rcb3",
-        }
-    }
-}
-
-/// What a stream reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Read {
-    /// Raw readings (foot, IMU).
-    Raw,
-    /// Calibrated readings (foot, IMU).
-    Calibrated,
-    /// Servo positions (RCB-3).
-    Positions,
-}
-
-impl Read {
-    /// Its segment in key expressions.
-    pub fn key(self) -> &'static str {
-        match self {
-            Read::Raw => "raw",
-            Read::Calibrated => "calibrated",
-            Read::Positions => "positions",
-        }
-    }
-}
+pub use bsproxy_sampler::{Device, Read, RATE_HZ};
 
 /// How samples are encoded.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
@@ -91,12 +44,19 @@ pub struct Stream {
 impl Stream {
     /// `bsproxy/<robot>/<device>/<name>/<read>`.
     pub fn key(&self, robot: &str) -> String {
-        format!(
-            "bsproxy/{robot}/{}/{}/{}",
-            self.device.key(),
-            self.name,
-            self.read.key()
-        )
+        format!("bsproxy/{robot}/{}", self.spec().path_key())
+    }
+
+    /// What the sampler takes of it.
+    pub fn spec(&self) -> bsproxy_sampler::Stream {
+        bsproxy_sampler::Stream {
+            device: self.device,
+            name: self.name.clone(),
+            path: self.path.clone(),
+            addr: self.addr,
+            read: self.read,
+            rate_hz: self.rate_hz,
+        }
     }
 }
 
@@ -241,28 +201,9 @@ impl BridgeConfig {
         for s in &self.streams {
             let which = s.key(&self.robot);
             segment("stream name", &s.name)?;
-            if !RATE_HZ.contains(&s.rate_hz) {
-                return Err(ConfigError::Invalid(format!(
-                    "{which}: rate-hz {} is outside {}..{}",
-                    s.rate_hz,
-                    RATE_HZ.start(),
-                    RATE_HZ.end()
-                )));
-            }
-            let fits = matches!(
-                (s.device, s.read, s.addr),
-                (
-                    Device::Foot | Device::Imu,
-                    Read::Raw | Read::Calibrated,
-                    Some(_)
-                ) | (Device::Rcb3, Read::Positions, None)
-            );
-            if !fits {
-                return Err(ConfigError::Invalid(format!(
-                    "{which}: a foot or IMU reads raw or calibrated at an addr; an RCB-3 reads \
-                     positions, without one"
-                )));
-            }
+            s.spec()
+                .check()
+                .map_err(|e| ConfigError::Invalid(format!("{which}: {e}")))?;
             if !keys.insert(which.clone()) {
                 return Err(ConfigError::Invalid(format!(
                     "{which}: two streams with this key"

@@ -1,0 +1,210 @@
+//! The bridge: a channel and a status channel per stream in one Foxglove context, the
+//! WebSocket server and the recording as its sinks, and a sampler per stream logging each
+//! reading at its acquisition time (when its request left). Statuses are logged when they
+//! change and once a second, so a late viewer and every rotated file have them.
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use bsproxy_client::{Client, ClientConfig, TlsConfig};
+use bsproxy_sampler::{Event, Stream};
+use foxglove::{
+    ChannelBuilder, Context, FoxgloveError, PartialMetadata, RawChannel, Schema, WebSocketServer,
+};
+use tokio_util::sync::CancellationToken;
+
+use crate::config::BridgeConfig;
+use crate::messages;
+use crate::record::Recorder;
+
+/// How often statuses are logged again, and a recording's rotation looked at.
+const EVERY: Duration = Duration::from_secs(1);
+
+/// Why the bridge stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// The Foxglove SDK refused (a port in use, a file that cannot be made).
+    #[error("foxglove: {0}")]
+    Foxglove(#[from] FoxgloveError),
+    /// bsproxy could not be reached at the start.
+    #[error(transparent)]
+    Bsproxy(#[from] bsproxy_client::Error),
+}
+
+fn nanos(t: SystemTime) -> u64 {
+    t.duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+fn channel(
+    ctx: &Arc<Context>,
+    topic: &str,
+    (name, schema): (&str, serde_json::Value),
+) -> Result<Arc<RawChannel>, FoxgloveError> {
+    ChannelBuilder::new(topic)
+        .context(ctx)
+        .message_encoding("json")
+        .schema(Schema::new(
+            name,
+            "jsonschema",
+            schema.to_string().into_bytes(),
+        ))
+        .build_raw()
+}
+
+/// What to say of a WebSocket server on `addr`: off loopback, anyone who reaches it reads.
+fn exposed(addr: SocketAddr) -> Option<String> {
+    (!addr.ip().is_loopback()).then(|| {
+        format!(
+            "listening on {addr}: the Foxglove protocol has no authentication, so anyone who \
+             reaches this port reads the robot's data"
+        )
+    })
+}
+
+/// A stream's channels and last status.
+struct Channels {
+    data: Arc<RawChannel>,
+    status: Arc<RawChannel>,
+    last: Mutex<Option<String>>,
+}
+
+impl Channels {
+    fn log_status(&self) {
+        let last = self
+            .last
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone();
+        let bytes = messages::status(last.as_deref()).to_string();
+        self.status.log(bytes.as_bytes());
+    }
+}
+
+/// What the bridge serves, once started: the WebSocket server's address and the file being
+/// recorded, for its banner.
+#[derive(Debug, Clone)]
+pub struct Started {
+    /// Where the WebSocket server listens.
+    pub listening: Option<SocketAddr>,
+    /// The first file recorded.
+    pub recording: Option<std::path::PathBuf>,
+}
+
+/// Runs the bridge until `stop`; `started` learns where it serves once it does.
+pub async fn run(
+    config: BridgeConfig,
+    stop: CancellationToken,
+    started: impl FnOnce(Started),
+) -> Result<(), BridgeError> {
+    let mut client_config = ClientConfig::reconnecting();
+    if config.bsproxy.tls {
+        let dir = config.tls_dir.clone().unwrap_or_default();
+        client_config.tls = Some(TlsConfig::from_dir(&dir)?);
+    }
+    let client = Client::connect_with(config.bsproxy.addr.clone(), client_config).await?;
+    let ctx = Context::new();
+    let mut streams: BTreeMap<String, (Stream, Arc<Channels>)> = BTreeMap::new();
+    for s in &config.streams {
+        let topic = format!("/{}", s.path_key());
+        let channels = Channels {
+            data: channel(&ctx, &topic, messages::schema(s.device))?,
+            status: channel(&ctx, &format!("{topic}/status"), messages::status_schema())?,
+            last: Mutex::new(None),
+        };
+        streams.insert(topic, (s.clone(), Arc::new(channels)));
+    }
+    let server = match config.listen {
+        Some(addr) => {
+            if let Some(warning) = exposed(addr) {
+                tracing::warn!("{warning}");
+            }
+            Some(
+                WebSocketServer::new()
+                    .name("bsproxy")
+                    .bind(addr.ip().to_string(), addr.port())
+                    .context(&ctx)
+                    .start()
+                    .await?,
+            )
+        }
+        None => None,
+    };
+    let mut recorder = config
+        .record
+        .clone()
+        .map(|r| Recorder::start(&ctx, r))
+        .transpose()?;
+    started(Started {
+        listening: server
+            .as_ref()
+            .zip(config.listen)
+            .map(|(s, addr)| SocketAddr::new(addr.ip(), s.port())),
+        recording: recorder.as_ref().map(|r| r.path().to_path_buf()),
+    });
+    let mut tasks = tokio::task::JoinSet::new();
+    for (stream, channels) in streams.values().cloned() {
+        let (client, stop) = (client.clone(), stop.clone());
+        tasks.spawn(async move {
+            let device = stream.device;
+            bsproxy_sampler::sample(&client, &stream, &stop, SystemTime::now, |event| {
+                match event {
+                    Event::Sample { values, stamp, rtt } => {
+                        let bytes = messages::reading(device, &values, rtt).to_string();
+                        channels.data.log_with_meta(
+                            bytes.as_bytes(),
+                            PartialMetadata::with_log_time(nanos(stamp)),
+                        );
+                    }
+                    Event::Status(error) => {
+                        *channels.last.lock().unwrap_or_else(PoisonError::into_inner) = error;
+                        channels.log_status();
+                    }
+                }
+                std::future::ready(Ok::<(), std::convert::Infallible>(()))
+            })
+            .await
+        });
+    }
+    let mut every = tokio::time::interval(EVERY);
+    loop {
+        tokio::select! {
+            () = stop.cancelled() => break,
+            _ = every.tick() => {
+                for (_, channels) in streams.values() {
+                    channels.log_status();
+                }
+                if let Some(r) = recorder.as_mut() {
+                    if let Err(e) = r.rotate_if_due() {
+                        tracing::error!("cannot rotate the recording: {e}");
+                    }
+                }
+            }
+        }
+    }
+    while tasks.join_next().await.is_some() {}
+    if let Some(r) = recorder {
+        let path = r.close()?;
+        tracing::info!("recording closed: {}", path.display());
+    }
+    if let Some(server) = server {
+        server.stop().wait().await;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn off_loopback_the_server_says_anyone_can_read() {
+        let at = |a: &str| exposed(a.parse().unwrap_or_else(|_| SocketAddr::from(([0; 4], 0))));
+        assert!(at("0.0.0.0:8765").is_some_and(|w| w.contains("no authentication")));
+        assert!(at("192.168.1.20:8765").is_some());
+        assert_eq!(at("127.0.0.1:8765"), None);
+        assert_eq!(at("[::1]:8765"), None);
+    }
+}

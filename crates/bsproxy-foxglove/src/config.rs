@@ -1,0 +1,210 @@
+//! What the bridge does: where bsproxy is, the streams (as `bsproxy-zenoh`'s `[[stream]]`s,
+//! or the KHR-2's four by default), where the WebSocket server listens, and the recording.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use bsproxy_client::ServerAddress;
+use bsproxy_sampler::{Device, Read, Stream};
+use serde::Deserialize;
+
+/// Where the WebSocket server listens unless told otherwise: Foxglove's default, on loopback.
+pub const DEFAULT_LISTEN: &str = "127.0.0.1:8765";
+
+/// The TOML file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct FileConfig {
+    /// bsproxy: `host:port` or `bsproxy+tls://host[:port]`.
+    #[serde(default = "default_bsproxy")]
+    pub bsproxy: String,
+    /// With a `bsproxy+tls://` daemon: the directory `bsproxy-cli cert client` made.
+    pub tls_dir: Option<PathBuf>,
+    /// The WebSocket server's address.
+    pub listen: Option<SocketAddr>,
+    /// The streams.
+    #[serde(default, rename = "stream")]
+    pub streams: Vec<Stream>,
+}
+
+fn default_bsproxy() -> String {
+    "127.0.0.1:9195".into()
+}
+
+/// A recording: the file, and when to start the next.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    /// `run.mcap`; with rotation, `run-0001.mcap`, `run-0002.mcap`, …
+    pub path: PathBuf,
+    /// Start a new file past this many bytes.
+    pub max_bytes: Option<u64>,
+    /// Start a new file after this long.
+    pub max_duration: Option<Duration>,
+}
+
+/// The bridge's whole configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BridgeConfig {
+    /// bsproxy.
+    pub bsproxy: ServerAddress,
+    /// Its client certificates, over TLS.
+    pub tls_dir: Option<PathBuf>,
+    /// The WebSocket server's address, or none (recording only).
+    pub listen: Option<SocketAddr>,
+    /// The streams.
+    pub streams: Vec<Stream>,
+    /// The recording, if any.
+    pub record: Option<Recording>,
+}
+
+/// A configuration that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It is not the bridge's TOML.
+    #[error("{0}")]
+    Parse(String),
+    /// It does not make sense.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// The KHR-2's four streams: both feet and the IMU calibrated at 100 Hz, the joints at 50 Hz.
+pub fn khr2_streams() -> Vec<Stream> {
+    let stream = |device, name: &str, path: &str, addr, read, rate_hz| Stream {
+        device,
+        name: name.into(),
+        path: path.into(),
+        addr,
+        read,
+        rate_hz,
+    };
+    vec![
+        stream(
+            Device::Foot,
+            "left",
+            "/dev/i2c-0",
+            Some(0x10),
+            Read::Calibrated,
+            100.0,
+        ),
+        stream(
+            Device::Foot,
+            "right",
+            "/dev/i2c-0",
+            Some(0x11),
+            Read::Calibrated,
+            100.0,
+        ),
+        stream(
+            Device::Imu,
+            "body",
+            "/dev/i2c-0",
+            Some(0x71),
+            Read::Calibrated,
+            100.0,
+        ),
+        stream(
+            Device::Rcb3,
+            "body",
+            "/dev/ttyUSB0",
+            None,
+            Read::Positions,
+            50.0,
+        ),
+    ]
+}
+
+impl FileConfig {
+    /// Reads the TOML file at `path`.
+    pub fn load(path: &Path) -> Result<FileConfig, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        toml::from_str(&text).map_err(|e| ConfigError::Parse(format!("{}: {e}", path.display())))
+    }
+}
+
+impl BridgeConfig {
+    /// Checks the whole: every stream, no two with one topic, TLS with its certificates.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        let mut topics = std::collections::BTreeSet::new();
+        if self.streams.is_empty() {
+            return Err(ConfigError::Invalid("no [[stream]] to sample".into()));
+        }
+        for s in &self.streams {
+            let topic = s.path_key();
+            s.check()
+                .map_err(|e| ConfigError::Invalid(format!("stream {topic}: {e}")))?;
+            if !topics.insert(topic.clone()) {
+                return Err(ConfigError::Invalid(format!(
+                    "stream {topic}: two streams with this topic"
+                )));
+            }
+        }
+        if self.bsproxy.tls && self.tls_dir.is_none() {
+            return Err(ConfigError::Invalid(format!(
+                "bsproxy = \"{}\" needs tls-dir, the directory `bsproxy-cli cert client` made",
+                self.bsproxy
+            )));
+        }
+        if self.listen.is_none() && self.record.is_none() {
+            return Err(ConfigError::Invalid(
+                "neither a WebSocket server nor a recording: nothing would see the streams".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn config(streams: Vec<Stream>) -> BridgeConfig {
+        BridgeConfig {
+            bsproxy: ServerAddress::parse("127.0.0.1").unwrap(),
+            tls_dir: None,
+            listen: DEFAULT_LISTEN.parse().ok(),
+            streams,
+            record: None,
+        }
+    }
+
+    #[test]
+    fn the_khr2_default_is_sound_and_mistakes_are_named() {
+        assert!(config(khr2_streams()).check().is_ok());
+        let mut twice = khr2_streams();
+        twice.push(twice[0].clone());
+        let err = config(twice).check().unwrap_err().to_string();
+        assert!(err.contains("foot/left/calibrated: two streams"), "{err}");
+        let mut fast = khr2_streams();
+        fast[2].rate_hz = 5000.0;
+        let err = config(fast).check().unwrap_err().to_string();
+        assert!(err.contains("imu/body/calibrated: rate-hz 5000"), "{err}");
+        let mut none = config(khr2_streams());
+        none.listen = None;
+        assert!(none
+            .check()
+            .unwrap_err()
+            .to_string()
+            .contains("nothing would see"));
+        let file: FileConfig = toml::from_str(
+            "bsproxy = \"bsproxy+tls://robot.local\"\n[[stream]]\ndevice = \"imu\"\nname = \"b\"\n\
+             path = \"/dev/i2c-0\"\naddr = 0x71\nread = \"raw\"\nrate-hz = 10\n",
+        )
+        .unwrap();
+        assert_eq!(file.streams.len(), 1);
+        assert!(toml::from_str::<FileConfig>("colour = 1\n").is_err());
+    }
+}

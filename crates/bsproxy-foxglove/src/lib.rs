@@ -1,0 +1,12 @@
+//! `bsproxy-foxglove`: a bsproxy robot in Foxglove. The streams `bsproxy-sampler` reads become
+//! Foxglove channels, each with a JSON Schema so the Plot panel can pick fields, served live by
+//! a Foxglove WebSocket server (`foxglove.websocket.v1`, on loopback unless told otherwise) and
+//! recorded to MCAP files with rotation. Read-only: no commands.
+
+pub mod bridge;
+pub mod config;
+pub mod messages;
+pub mod record;
+
+pub use bridge::{run, BridgeError};
+pub use config::{BridgeConfig, Recording};

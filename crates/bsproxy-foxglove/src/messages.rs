@@ -1,0 +1,166 @@
+//! What each channel carries, as JSON with a JSON Schema (so Foxglove's Plot panel offers the
+//! fields): a foot's eight pressures with their total and centre of pressure, the IMU in g,
+//! the servos as joint states in degrees with the KHR-2's joint names, and each stream's status.
+
+use std::time::Duration;
+
+use bsproxy_client::device::raw_to_degrees;
+use bsproxy_client::proto::device::servo_limits::KHR2_JOINTS;
+use bsproxy_sampler::Device;
+use serde_json::{json, Value};
+
+/// Where each of a foot's sensors sits, in sensor spacings from the sole's centre (x to the
+/// right, y to the front): six on the sole, left to right and front to heel, then the left and
+/// right toe (protocol.md §7.1).
+pub const FOOT_LAYOUT: [(f64, f64); 8] = [
+    (-1.0, 1.0),
+    (1.0, 1.0),
+    (-1.0, 0.0),
+    (1.0, 0.0),
+    (-1.0, -1.0),
+    (1.0, -1.0),
+    (-1.0, 2.0),
+    (1.0, 2.0),
+];
+
+/// 128 counts is 0 g, 64 counts a g.
+fn g(raw: u16) -> f64 {
+    (f64::from(raw) - 128.0) / 64.0
+}
+
+fn micros(d: Duration) -> u64 {
+    u64::try_from(d.as_micros()).unwrap_or(u64::MAX)
+}
+
+/// The message of one reading of `device`.
+pub fn reading(device: Device, values: &[u16], rtt: Duration) -> Value {
+    match device {
+        Device::Foot => {
+            let total: u32 = values.iter().map(|&v| u32::from(v)).sum();
+            let cop = (total > 0).then(|| {
+                let (x, y) = values
+                    .iter()
+                    .zip(FOOT_LAYOUT)
+                    .fold((0.0, 0.0), |(x, y), (&p, (px, py))| {
+                        (x + f64::from(p) * px, y + f64::from(p) * py)
+                    });
+                json!({ "x": x / f64::from(total), "y": y / f64::from(total) })
+            });
+            json!({ "pressures": values, "total": total, "cop": cop, "rtt_us": micros(rtt) })
+        }
+        Device::Imu => {
+            let axis = |i: usize| values.get(i).copied().map(g);
+            json!({ "x": axis(0), "y": axis(1), "z": axis(2), "raw": values, "rtt_us": micros(rtt) })
+        }
+        Device::Rcb3 => {
+            let degrees: Vec<f64> = values.iter().map(|&v| raw_to_degrees(v)).collect();
+            json!({ "name": KHR2_JOINTS, "position": degrees, "rtt_us": micros(rtt) })
+        }
+    }
+}
+
+/// A stream's status message.
+pub fn status(error: Option<&str>) -> Value {
+    json!({ "ok": error.is_none(), "error": error })
+}
+
+/// The schema's name and its JSON Schema, for a reading of `device`.
+pub fn schema(device: Device) -> (&'static str, Value) {
+    let rtt = json!({ "type": "integer", "description": "how long the read took, in µs: the reading was taken within it after the message's time" });
+    match device {
+        Device::Foot => (
+            "bsproxy.FootPressures",
+            json!({
+                "type": "object",
+                "title": "A BrainPack foot's pressures",
+                "properties": {
+                    "pressures": { "type": "array", "items": { "type": "integer", "minimum": 0, "maximum": 255 },
+                        "minItems": 8, "maxItems": 8,
+                        "description": "six on the sole, left to right and front to heel, then the left and right toe" },
+                    "total": { "type": "integer", "description": "the sum of the eight" },
+                    "cop": { "type": ["object", "null"], "description": "centre of pressure in sensor spacings (x right, y front); null with no load",
+                        "properties": { "x": { "type": "number" }, "y": { "type": "number" } } },
+                    "rtt_us": rtt
+                },
+                "required": ["pressures", "total", "cop", "rtt_us"]
+            }),
+        ),
+        Device::Imu => (
+            "bsproxy.Acceleration",
+            json!({
+                "type": "object",
+                "title": "The BrainPack accelerometer, in g",
+                "properties": {
+                    "x": { "type": "number", "description": "g" },
+                    "y": { "type": "number", "description": "g" },
+                    "z": { "type": "number", "description": "g" },
+                    "raw": { "type": "array", "items": { "type": "integer" }, "description": "the three bytes: 128 is 0 g, 64 a g" },
+                    "rtt_us": rtt
+                },
+                "required": ["x", "y", "z", "raw", "rtt_us"]
+            }),
+        ),
+        Device::Rcb3 => (
+            "bsproxy.JointState",
+            json!({
+                "type": "object",
+                "title": "The KHR-2's 24 servos as joint states, in degrees",
+                "properties": {
+                    "name": { "type": "array", "items": { "type": "string" }, "description": "the joint on each RCB-3 port" },
+                    "position": { "type": "array", "items": { "type": "number" }, "description": "degrees from centre, by port" },
+                    "rtt_us": rtt
+                },
+                "required": ["name", "position", "rtt_us"]
+            }),
+        ),
+    }
+}
+
+/// The status channels' schema.
+pub fn status_schema() -> (&'static str, Value) {
+    (
+        "bsproxy.StreamStatus",
+        json!({
+            "type": "object",
+            "title": "Whether a stream is sampling",
+            "properties": {
+                "ok": { "type": "boolean" },
+                "error": { "type": ["string", "null"], "description": "why not" }
+            },
+            "required": ["ok", "error"]
+        }),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn readings_in_the_robots_units() {
+        let foot = reading(
+            Device::Foot,
+            &[10, 10, 0, 0, 0, 0, 0, 0],
+            Duration::from_micros(7),
+        );
+        assert_eq!(foot["total"], 20);
+        assert_eq!(foot["cop"], json!({ "x": 0.0, "y": 1.0 }));
+        assert_eq!(foot["rtt_us"], 7);
+        assert_eq!(
+            reading(Device::Foot, &[0; 8], Duration::ZERO)["cop"],
+            Value::Null
+        );
+        let imu = reading(Device::Imu, &[128, 192, 64], Duration::ZERO);
+        assert_eq!(
+            (imu["x"].as_f64(), imu["y"].as_f64(), imu["z"].as_f64()),
+            (Some(0.0), Some(1.0), Some(-1.0))
+        );
+        let joints = reading(Device::Rcb3, &[16384, 16684], Duration::ZERO);
+        assert_eq!(joints["position"], json!([0.0, 90.0]));
+        assert_eq!(joints["name"][3], KHR2_JOINTS[3]);
+        assert_eq!(
+            status(Some("gone")),
+            json!({ "ok": false, "error": "gone" })
+        );
+    }
+}

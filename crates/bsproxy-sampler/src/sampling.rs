@@ -1,0 +1,116 @@
+//! One stream's loop: its device opened through bsproxy, read once per period on its own
+//! schedule, each reading stamped just before its request left; a device that fails is a
+//! status, yielded when it changes (and logged), not silence. A device the server refuses is
+//! opened afresh the next period; a broken link waits for the client's reconnecting.
+
+use std::future::Future;
+use std::time::{Duration, Instant};
+
+use bsproxy_client::{Client, Error, Foot, Imu, Rcb3};
+use tokio::time::MissedTickBehavior;
+use tokio_util::sync::CancellationToken;
+
+use crate::spec::{Device, Read, Stream};
+
+/// What sampling yields.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event<S> {
+    /// A reading.
+    Sample {
+        /// The values: 8 pressures, 3 IMU bytes, or 24 raw servo positions.
+        values: Vec<u16>,
+        /// The stamp taken just before the request left.
+        stamp: S,
+        /// How long the request took: the reading was taken within it after `stamp`.
+        rtt: Duration,
+    },
+    /// The stream's health changed: `None` is sampling, `Some` why not.
+    Status(Option<String>),
+}
+
+/// An open device of a stream.
+enum Opened {
+    Foot(Foot),
+    Imu(Imu),
+    Rcb3(Rcb3),
+}
+
+async fn open(client: &Client, s: &Stream) -> Result<Opened, Error> {
+    let addr = s.addr.unwrap_or_default();
+    Ok(match s.device {
+        Device::Foot => Opened::Foot(Foot::open(client, &s.path, addr).await?),
+        Device::Imu => Opened::Imu(Imu::open(client, &s.path, addr).await?),
+        Device::Rcb3 => Opened::Rcb3(Rcb3::open(client, &s.path).await?),
+    })
+}
+
+async fn read(device: &Opened, what: Read) -> Result<Vec<u16>, Error> {
+    Ok(match (device, what) {
+        (Opened::Foot(f), Read::Calibrated) => f.calibrated().await?.to_vec(),
+        (Opened::Foot(f), _) => f.raw().await?.to_vec(),
+        (Opened::Imu(i), Read::Calibrated) => i.calibrated().await?.map(u16::from).to_vec(),
+        (Opened::Imu(i), _) => i.raw().await?.map(u16::from).to_vec(),
+        (Opened::Rcb3(r), _) => r.positions().await?.to_vec(),
+    })
+}
+
+/// Samples `stream` until `stop`, handing each event to `on`; `stamp` makes the stamp of a
+/// reading (a Zenoh timestamp, a wall-clock time) just before its request leaves. Ends early
+/// with `on`'s error.
+pub async fn sample<S, E, F, Fut>(
+    client: &Client,
+    stream: &Stream,
+    stop: &CancellationToken,
+    mut stamp: impl FnMut() -> S,
+    mut on: F,
+) -> Result<(), E>
+where
+    F: FnMut(Event<S>) -> Fut,
+    Fut: Future<Output = Result<(), E>>,
+{
+    let name = stream.path_key();
+    let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / stream.rate_hz));
+    tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
+    let mut device: Option<Opened> = None;
+    let mut last_error: Option<Option<String>> = None;
+    loop {
+        tokio::select! {
+            _ = stop.cancelled() => return Ok(()),
+            _ = tick.tick() => {}
+        }
+        let result = async {
+            if device.is_none() {
+                device = Some(open(client, stream).await?);
+            }
+            let Some(opened) = &device else {
+                return Err(Error::Invalid("no device".into()));
+            };
+            let stamp = stamp();
+            let sent = Instant::now();
+            let values = read(opened, stream.read).await?;
+            Ok((values, stamp, sent.elapsed()))
+        }
+        .await;
+        let error = match result {
+            Ok((values, stamp, rtt)) => {
+                on(Event::Sample { values, stamp, rtt }).await?;
+                None
+            }
+            Err(e) => {
+                // A device the server refuses now may come back: open it afresh next time.
+                if !e.is_link_failure() {
+                    device = None;
+                }
+                Some(e.to_string())
+            }
+        };
+        if last_error.as_ref() != Some(&error) {
+            match &error {
+                Some(e) => tracing::warn!(stream = %name, "{e}"),
+                None => tracing::info!(stream = %name, "sampling"),
+            }
+            on(Event::Status(error.clone())).await?;
+            last_error = Some(error);
+        }
+    }
+}
