@@ -1,13 +1,13 @@
 //! The client: connect, the server messages (protocol.md §4), and the typed call every device handle
 //! makes its requests through.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use bsproxy_proto::{DecodeError, DevType, LogLevel, Request, Response, ResponseFrame};
 use tokio::net::ToSocketAddrs;
-use tokio::sync::{oneshot, watch};
+use tokio::sync::{mpsc, oneshot, watch};
 
-use crate::connection::{self, Answer, Ended, Job, Redial, Sender, Slot};
+use crate::connection::{self, Answer, Deadline, Ended, Job, Redial, Sender, Slot};
 use crate::dial::Dialer;
 use crate::error::{Error, ProtocolError};
 
@@ -144,7 +144,7 @@ impl Client {
         };
         let link = dialer.dial().await?;
         let redial = config.reconnect.map(|backoff| Redial { dialer, backoff });
-        let (tx, ended, states) = connection::spawn(link, redial);
+        let (tx, ended, states) = connection::spawn(link, redial, config.request_timeout);
         Ok(Client {
             tx,
             ended,
@@ -174,30 +174,40 @@ impl Client {
         slot: Option<Slot>,
     ) -> Result<Answer, Error> {
         let (reply, rx) = oneshot::channel();
-        let timeout = self.config.request_timeout;
+        let after = self.config.request_timeout;
+        let deadline = Deadline {
+            at: Instant::now() + after,
+            after,
+        };
         let closed = || {
             self.ended
                 .get()
                 .cloned()
                 .unwrap_or_else(|| Error::closed("the connection has closed"))
         };
-        let exchange = async {
-            self.tx
-                .send(Job::Request {
-                    request,
-                    slot,
-                    reply: Some(reply),
-                })
-                .await
-                .map_err(|_| closed())?;
-            rx.await.map_err(|_| closed())?
+        let timed_out = Error::Timeout {
+            what: "the request",
+            after,
         };
-        tokio::time::timeout(timeout, exchange)
-            .await
-            .map_err(|_| Error::Timeout {
-                what: "the request",
-                after: timeout,
-            })?
+        let job = Job::Request {
+            request,
+            slot,
+            reply: Some(reply),
+            deadline: Some(deadline),
+        };
+        // The actor answers a request past its deadline; only a wait for room in the queue
+        // needs a timer here.
+        match self.tx.try_send(job) {
+            Ok(()) => {}
+            Err(mpsc::error::TrySendError::Full(job)) => {
+                tokio::time::timeout_at(deadline.at.into(), self.tx.send(job))
+                    .await
+                    .map_err(|_| timed_out.clone())?
+                    .map_err(|_| closed())?;
+            }
+            Err(mpsc::error::TrySendError::Closed(_)) => return Err(closed()),
+        }
+        rx.await.map_err(|_| closed())?
     }
 
     /// Closes the connection (every clone's, and the devices opened through it): calls in
@@ -253,6 +263,7 @@ impl Client {
             request,
             slot: Some(slot),
             reply: None,
+            deadline: None,
         });
     }
 

@@ -3,11 +3,13 @@
 //! tid and message are checked). It keeps the table of the devices this client has open, by a
 //! slot that outlives the server's handle number, so that with reconnecting on, a broken link
 //! is re-established with backoff and every device reopened. Requests in flight when the link
-//! breaks get a typed link error, never a hang.
+//! breaks get a typed link error, never a hang. The actor also times requests out: a caller
+//! past its deadline is answered with a timeout and its late response discarded. One periodic
+//! check does it rather than a timer per request, which cost a tenth of a fast loop's rate.
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, OnceLock};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use bsproxy_proto::response::handle_from_body;
 use bsproxy_proto::{Handle, MsgId, PassFail, Request, Tid};
@@ -44,10 +46,25 @@ pub(crate) enum Job {
         request: Request,
         slot: Option<Slot>,
         reply: Option<ReplyTx>,
+        /// When the caller stops waiting, and its timeout (for the error).
+        deadline: Option<Deadline>,
     },
     /// Close the connection now; every later call fails as closed.
     Close,
 }
+
+/// When a caller stops waiting: the instant, and the timeout it came from.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Deadline {
+    pub(crate) at: Instant,
+    pub(crate) after: Duration,
+}
+
+/// How often the deadlines of requests in flight are looked at, as a share of the request
+/// timeout (so a request times out at most a tenth of its timeout late), within these bounds.
+const DEADLINE_CHECKS_PER_TIMEOUT: u32 = 10;
+const DEADLINE_CHECK: std::ops::RangeInclusive<Duration> =
+    Duration::from_millis(1)..=Duration::from_millis(100);
 
 /// The sending side, held by every clone of a client.
 pub(crate) type Sender = mpsc::Sender<Job>;
@@ -65,6 +82,7 @@ pub(crate) struct Redial {
 pub(crate) fn spawn(
     link: (Reader, Writer),
     redial: Option<Redial>,
+    request_timeout: Duration,
 ) -> (Sender, Ended, watch::Receiver<ConnectionState>) {
     let (tx, rx) = mpsc::channel(QUEUE);
     let ended = Ended::default();
@@ -76,6 +94,8 @@ pub(crate) fn spawn(
         next_slot: 0,
         next_tid: Tid(0),
         state,
+        check_every: (request_timeout / DEADLINE_CHECKS_PER_TIMEOUT)
+            .clamp(*DEADLINE_CHECK.start(), *DEADLINE_CHECK.end()),
     };
     tokio::spawn(actor.run(link, redial, Arc::clone(&ended)));
     (tx, ended, states)
@@ -104,6 +124,7 @@ struct Pending {
     msg: MsgId,
     purpose: Purpose,
     reply: Option<ReplyTx>,
+    deadline: Option<Deadline>,
 }
 
 struct Actor {
@@ -113,6 +134,7 @@ struct Actor {
     next_slot: u64,
     next_tid: Tid,
     state: watch::Sender<ConnectionState>,
+    check_every: Duration,
 }
 
 /// How a session on one connection ended.
@@ -168,17 +190,38 @@ impl Actor {
         }
     }
 
+    /// Answers every caller past its deadline with a timeout; its request stays pending, so
+    /// the late response is matched and dropped.
+    fn expire(&mut self, now: Instant) {
+        for p in &mut self.pending {
+            if let Some(d) = p.deadline.filter(|d| d.at <= now) {
+                if let Some(reply) = p.reply.take() {
+                    let _ = reply.send(Err(Error::Timeout {
+                        what: "the request",
+                        after: d.after,
+                    }));
+                }
+                p.deadline = None;
+            }
+        }
+    }
+
     /// Serves callers on one connection until it breaks.
     async fn serve(&mut self, (responses, requests): &mut (Reader, Writer)) -> Stop {
+        let mut check = tokio::time::interval(self.check_every);
+        check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         loop {
             tokio::select! {
+                _ = check.tick(), if !self.pending.is_empty() => self.expire(Instant::now()),
                 job = self.rx.recv(), if self.pending.len() < MAX_IN_FLIGHT => {
-                    let (request, slot, reply) = match job {
-                        Some(Job::Request { request, slot, reply }) => (request, slot, reply),
+                    let (request, slot, reply, deadline) = match job {
+                        Some(Job::Request { request, slot, reply, deadline }) => {
+                            (request, slot, reply, deadline)
+                        }
                         Some(Job::Close) => return Stop::Closed,
                         None => return Stop::Dropped,
                     };
-                    if let Err(e) = self.send(requests, request, slot, reply).await {
+                    if let Err(e) = self.send(requests, request, slot, reply, deadline).await {
                         return Stop::Broken(e);
                     }
                 }
@@ -203,6 +246,7 @@ impl Actor {
         request: Request,
         slot: Option<Slot>,
         reply: Option<ReplyTx>,
+        deadline: Option<Deadline>,
     ) -> Result<(), Error> {
         let answer = |reply: Option<ReplyTx>, e: Error| {
             if let Some(reply) = reply {
@@ -243,6 +287,7 @@ impl Actor {
                     msg,
                     purpose,
                     reply,
+                    deadline,
                 });
                 Ok(())
             }

@@ -133,19 +133,22 @@ pub fn connect(
     mode.clone().wait(py, open(plan, mode))
 }
 
-/// `connect`, awaitable: the client's calls are awaitables (`bsproxy.aio` wraps it).
+/// `connect`, started as `port`'s call `id`: the client's calls are started the same way
+/// (`bsproxy.aio` awaits them).
 #[pyfunction]
-#[pyo3(name = "_connect_async", signature = (address="127.0.0.1", *, tls_dir=None, server_name=None, reconnect=false, timeout=None))]
-pub fn connect_async<'py>(
-    py: Python<'py>,
+#[pyo3(name = "_connect_async", signature = (port, id, address="127.0.0.1", *, tls_dir=None, server_name=None, reconnect=false, timeout=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn connect_async(
+    port: &crate::port::Port,
+    id: u64,
     address: &str,
     tls_dir: Option<PathBuf>,
     server_name: Option<&str>,
     reconnect: bool,
     timeout: Option<&Bound<'_, PyAny>>,
-) -> PyResult<Bound<'py, PyAny>> {
+) -> PyResult<()> {
     let plan = plan(address, tls_dir, server_name, reconnect, timeout)?;
-    Mode::Async.awaitable(py, open(plan, Mode::Async))
+    Mode::Async.start(port, id, open(plan, Mode::Async))
 }
 
 /// A bus as a path, or a bus number as i2cdetect takes it (0 is `/dev/i2c-0`).
@@ -194,7 +197,7 @@ twins! {
         }
 
         /// Echoes `size` bytes through the server; returns the round trip in seconds.
-        #[pyo3(signature = (size=None))]
+        sig(size=None)
         fn ping / _ping_async(&self, size: Option<&Bound<'_, PyAny>>) -> f64 {
             let size = match size {
                 Some(s) => args::length(s)?.min(bsproxy_client::proto::limits::MAX_LOOPBACK),

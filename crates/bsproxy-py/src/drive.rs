@@ -1,7 +1,8 @@
 //! How a call waits. A blocking client has a current-thread runtime of its own that the
 //! calling thread drives, with the GIL released and Ctrl-C looked for every 50 ms, so a call
 //! costs no thread hop; while its link is down a thread of its own drives the reconnecting, so
-//! that goes on between calls. An asyncio client's calls are awaitables on one shared runtime.
+//! that goes on between calls. An asyncio client's calls run on one shared runtime and finish
+//! through the event loop's port (`port.rs`).
 
 use std::future::Future;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,6 +16,7 @@ use tokio::runtime::{Builder, Runtime};
 use tokio::sync::watch;
 
 use crate::errors::Outcome;
+use crate::port::Port;
 
 /// How often a blocking call looks for a pending signal: Ctrl-C interrupts within this.
 const SIGNAL_CHECK: Duration = Duration::from_millis(50);
@@ -23,8 +25,7 @@ const SIGNAL_CHECK: Duration = Duration::from_millis(50);
 static SHARED: OnceLock<Runtime> = OnceLock::new();
 const SHARED_WORKERS: usize = 1;
 
-/// Builds the asyncio clients' runtime and hands it to pyo3-async-runtimes (whose own builder
-/// would panic on failure).
+/// Builds the asyncio clients' runtime.
 pub fn start_shared() -> PyResult<()> {
     if SHARED.get().is_none() {
         let runtime = Builder::new_multi_thread()
@@ -34,10 +35,6 @@ pub fn start_shared() -> PyResult<()> {
             .build()
             .map_err(|e| PyRuntimeError::new_err(format!("cannot start a runtime: {e}")))?;
         let _ = SHARED.set(runtime);
-    }
-    if let Some(runtime) = SHARED.get() {
-        // Already handed over when the module is loaded twice: nothing to do.
-        let _ = pyo3_async_runtimes::tokio::init_with_runtime(runtime);
     }
     Ok(())
 }
@@ -161,8 +158,8 @@ impl Mode {
         outcome.map_err(|f| f.into_py(py))
     }
 
-    /// `call` as an asyncio awaitable, on the shared runtime; cancelling it drops the call.
-    pub fn awaitable<'py, T, F>(&self, py: Python<'py>, call: F) -> PyResult<Bound<'py, PyAny>>
+    /// Starts `call` on the shared runtime as `port`'s call `id`: `bsproxy.aio` awaits it.
+    pub fn start<T, F>(&self, port: &Port, id: u64, call: F) -> PyResult<()>
     where
         F: Future<Output = Outcome<T>> + Send + 'static,
         T: for<'a> IntoPyObject<'a> + Send + 'static,
@@ -172,10 +169,8 @@ impl Mode {
                 "this object belongs to a blocking client: connect with bsproxy.aio.connect",
             ));
         }
-        shared()?;
-        pyo3_async_runtimes::tokio::future_into_py(py, async move {
-            call.await.map_err(|f| Python::attach(|py| f.into_py(py)))
-        })
+        port.start(shared()?, id, call);
+        Ok(())
     }
 }
 

@@ -1,6 +1,6 @@
 //! The native module of the Python package `bsproxy` (`bsproxy._native`): the Rust client
 //! library as Python classes. Every call exists blocking (the GIL released, Ctrl-C heard) and
-//! as an asyncio awaitable (`_*_async`, wrapped by `bsproxy.aio`); arguments are checked before
+//! started for asyncio (`_*_async`, awaited by `bsproxy.aio` through a `Port`); arguments are checked before
 //! anything is sent, and the client's typed errors become the exceptions of `bsproxy._errors`.
 
 mod args;
@@ -8,6 +8,7 @@ mod client;
 mod devices;
 mod drive;
 mod errors;
+mod port;
 mod readings;
 mod twins;
 
@@ -20,6 +21,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     drive::start_shared()?;
     m.add_function(wrap_pyfunction!(client::connect, m)?)?;
     m.add_function(wrap_pyfunction!(client::connect_async, m)?)?;
+    m.add_class::<port::Port>()?;
     m.add_class::<client::Client>()?;
     m.add_class::<devices::Foot>()?;
     m.add_class::<devices::Imu>()?;

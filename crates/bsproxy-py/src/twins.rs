@@ -1,5 +1,5 @@
-//! Each call is written once and exists twice: blocking (`name`) and awaitable (`_name_async`,
-//! what `bsproxy.aio` wraps). `twins!` writes the `#[pymethods]` block from one body per call,
+//! Each call is written once and exists twice: blocking (`name`) and started (`_name_async`,
+//! which `bsproxy.aio` awaits through its port). `twins!` writes the `#[pymethods]` block from one body per call,
 //! a block that makes the call's future (checking its arguments first).
 
 /// The class's mode: how its calls run.
@@ -8,7 +8,8 @@ pub trait Driven {
     fn mode(&self) -> &crate::drive::Mode;
 }
 
-/// `impl Class { fn name / _name_async(&self, args) -> Returns { body } … }`, then any other
+/// `impl Class { sig(args with defaults) fn name / _name_async(&self, args) -> Returns { body } … }`
+/// (the `sig`, pyo3's signature, is optional), then any other
 /// methods of the class, verbatim. `impl Class as device(Handle) { … }` adds what every device
 /// has: `close` and `_close_async`, the context manager, `closed` and the repr.
 macro_rules! twins {
@@ -58,6 +59,7 @@ macro_rules! twins {
         impl $ty:ident {
             $(
                 $(#[$meta:meta])*
+                $(sig($($sig:tt)*))?
                 fn $name:ident / $aname:ident (&$self_:ident $(, $arg:ident : $argty:ty)* $(,)?) -> $ret:ty $body:block
             )*
         }
@@ -67,19 +69,22 @@ macro_rules! twins {
         impl $ty {
             $(
                 $(#[$meta])*
+                $(#[pyo3(signature = ($($sig)*))])?
                 fn $name(&$self_, py: pyo3::Python<'_> $(, $arg: $argty)*) -> pyo3::PyResult<$ret> {
                     let call = $body;
                     $crate::twins::Driven::mode($self_).wait(py, call)
                 }
 
                 $(#[$meta])*
-                fn $aname<'py>(
+                $(#[pyo3(signature = (port, id, $($sig)*))])?
+                fn $aname(
                     &$self_,
-                    py: pyo3::Python<'py>
+                    port: &$crate::port::Port,
+                    id: u64
                     $(, $arg: $argty)*
-                ) -> pyo3::PyResult<pyo3::Bound<'py, pyo3::PyAny>> {
+                ) -> pyo3::PyResult<()> {
                     let call = $body;
-                    $crate::twins::Driven::mode($self_).awaitable::<$ret, _>(py, call)
+                    $crate::twins::Driven::mode($self_).start::<$ret, _>(port, id, call)
                 }
             )*
 

@@ -111,5 +111,44 @@ def test_a_cancelled_call_leaves_the_client_working(daemon: Daemon) -> None:
 
 
 def test_a_blocking_clients_objects_are_not_awaitable(robot: bsproxy.Client) -> None:
-    with pytest.raises(RuntimeError, match="bsproxy.aio.connect"):
-        robot._version_async()
+    import os
+
+    from bsproxy import _native
+
+    read, write = os.pipe()
+    try:
+        with pytest.raises(RuntimeError, match="bsproxy.aio.connect"):
+            robot._version_async(_native._Port(write), 0)
+    finally:
+        os.close(read)
+
+
+def test_calls_finish_on_the_loops_thread_and_the_process_exits_cleanly(
+    start_daemon: DaemonStarter,
+) -> None:
+    # Nothing on the runtime's threads touches Python: a busy asyncio program that ends at
+    # once exits with 0, every time (pyo3-async-runtimes' hand-over crashed some such exits).
+    import subprocess
+    import sys
+
+    program = (
+        "import asyncio, sys\n"
+        "from bsproxy import aio\n"
+        "async def main():\n"
+        "    robot = await aio.connect(sys.argv[1])\n"
+        "    feet = [await robot.foot('/dev/i2c-0', a) for a in (0x10, 0x11)]\n"
+        "    for _ in range(20):\n"
+        "        await asyncio.gather(*(f.raw() for f in feet), robot.ping())\n"
+        "    pending = [asyncio.ensure_future(f.raw()) for f in feet]\n"
+        "asyncio.run(main())\n"
+    )
+    d = start_daemon("--sim", "--sim-timing", "instant", "--max-per-address", "16")
+    for _ in range(3):
+        runs = [
+            subprocess.Popen(
+                [sys.executable, "-c", program, d.address], stderr=subprocess.PIPE, text=True
+            )
+            for _ in range(8)
+        ]
+        ended = [(r.wait(timeout=120), r.stderr.read() if r.stderr else "") for r in runs]
+        assert all(code == 0 for code, _ in ended), ended

@@ -18,15 +18,18 @@
 
     asyncio.run(main())
 
-The calls run on the Rust client's runtime, off the event loop; cancelling a task drops its
+The calls run on the Rust client's runtime, off the event loop, and finish through a pipe the
+loop watches (nothing on the runtime's threads touches Python); cancelling a task drops its
 call. Readings and errors are those of :mod:`bsproxy`.
 """
 
 from __future__ import annotations
 
+import asyncio
 import os
+import weakref
 from types import TracebackType
-from typing import Awaitable, Generic, Optional, Protocol, Tuple, Type, TypeVar, Union
+from typing import Any, Callable, Dict, Generic, Optional, Protocol, Tuple, Type, TypeVar, Union
 
 from . import _native
 from ._native import Acceleration, DeviceIds, Pressures, ServoLimit, Version
@@ -47,6 +50,74 @@ __all__ = [
 ]
 
 
+T = TypeVar("T")
+
+
+class _LoopPort:
+    """One event loop's end of the completion port: a pipe the loop reads, and the futures of
+    the calls in flight by number."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
+        read, write = os.pipe()
+        os.set_blocking(read, False)
+        os.set_blocking(write, False)
+        # The native port owns the write end: a late call never writes to a reused descriptor.
+        self.native = _native._Port(write)
+        self.read = read
+        self.loop = loop
+        self.futures: Dict[int, "asyncio.Future[Any]"] = {}
+        self.next = 0
+        loop.add_reader(read, self._drain)
+        weakref.finalize(self, _close_reader, loop, read)
+
+    def _drain(self) -> None:
+        try:
+            while os.read(self.read, 4096):
+                pass
+        except BlockingIOError:
+            pass
+        for call, ok, value in self.native.drain():
+            future = self.futures.pop(call, None)
+            if future is None or future.done():
+                continue
+            if ok:
+                future.set_result(value)
+            else:
+                future.set_exception(value)
+
+    def call(self, start: Callable[..., None], *args: Any, **kwargs: Any) -> "asyncio.Future[Any]":
+        call, self.next = self.next, self.next + 1
+        future = self.loop.create_future()
+        # Bad arguments raise here, before anything is registered or sent.
+        start(self.native, call, *args, **kwargs)
+        self.futures[call] = future
+        future.add_done_callback(lambda f: self._done(call, f))
+        return future
+
+    def _done(self, call: int, future: "asyncio.Future[Any]") -> None:
+        if future.cancelled():
+            self.futures.pop(call, None)
+            self.native.cancel(call)
+
+
+def _close_reader(loop: asyncio.AbstractEventLoop, read: int) -> None:
+    if not loop.is_closed():
+        loop.remove_reader(read)
+    os.close(read)
+
+
+_ports: "weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, _LoopPort]" = weakref.WeakKeyDictionary()
+
+
+def _call(start: Callable[..., None], *args: Any, **kwargs: Any) -> "asyncio.Future[Any]":
+    """Starts a native call on the running loop's port; the future of its outcome."""
+    loop = asyncio.get_running_loop()
+    port = _ports.get(loop)
+    if port is None:
+        port = _ports[loop] = _LoopPort(loop)
+    return port.call(start, *args, **kwargs)
+
+
 async def connect(
     address: str = "127.0.0.1",
     *,
@@ -56,7 +127,8 @@ async def connect(
     timeout: Optional[float] = None,
 ) -> Client:
     """Connects to a bsproxy daemon; the arguments are :func:`bsproxy.connect`'s."""
-    native = await _native._connect_async(
+    native: _native.Client = await _call(
+        _native._connect_async,
         address,
         tls_dir=None if tls_dir is None else os.fspath(tls_dir),
         server_name=server_name,
@@ -72,7 +144,7 @@ class _Native(Protocol):
     @property
     def closed(self) -> bool: ...
 
-    def _close_async(self) -> Awaitable[None]: ...
+    def _close_async(self, port: _native._Port, id: int) -> None: ...
 
 
 N = TypeVar("N", bound=_Native)
@@ -89,7 +161,7 @@ class _Device(Generic[N]):
 
     async def close(self) -> None:
         """Closes the device: the server frees its handle; closing twice does nothing."""
-        await self._native._close_async()
+        await _call(self._native._close_async)
 
     @property
     def closed(self) -> bool:
@@ -118,19 +190,22 @@ class Foot(_Device[_native.Foot]):
 
     async def raw(self) -> Pressures:
         """The eight pressures as the sensors read them."""
-        return await self._native._raw_async()
+        value: Pressures = await _call(self._native._raw_async)
+        return value
 
     async def calibrated(self) -> Pressures:
         """The eight pressures less the zero mark ``calibrate`` set."""
-        return await self._native._calibrated_async()
+        value: Pressures = await _call(self._native._calibrated_async)
+        return value
 
     async def ids(self) -> DeviceIds:
         """The device id and firmware version."""
-        return await self._native._ids_async()
+        value: DeviceIds = await _call(self._native._ids_async)
+        return value
 
     async def calibrate(self) -> None:
         """Makes the current pressures the zero mark of calibrated readings."""
-        await self._native._calibrate_async()
+        await _call(self._native._calibrate_async)
 
 
 class Imu(_Device[_native.Imu]):
@@ -140,23 +215,26 @@ class Imu(_Device[_native.Imu]):
 
     async def raw(self) -> Acceleration:
         """The acceleration as the sensor reads it."""
-        return await self._native._raw_async()
+        value: Acceleration = await _call(self._native._raw_async)
+        return value
 
     async def calibrated(self) -> Acceleration:
         """The acceleration less the offsets ``calibrate`` measured."""
-        return await self._native._calibrated_async()
+        value: Acceleration = await _call(self._native._calibrated_async)
+        return value
 
     async def ids(self) -> DeviceIds:
         """The device id and firmware version."""
-        return await self._native._ids_async()
+        value: DeviceIds = await _call(self._native._ids_async)
+        return value
 
     async def set_orientation(self, orientation: int) -> None:
         """Says which axis points down (0 = +z, flat .. 5 = -y)."""
-        await self._native._set_orientation_async(orientation)
+        await _call(self._native._set_orientation_async, orientation)
 
     async def calibrate(self, orientation: Optional[int] = None) -> None:
         """Measures the offsets at rest, in the given orientation or the one set."""
-        await self._native._calibrate_async(orientation)
+        await _call(self._native._calibrate_async, orientation)
 
 
 class Hand(_Device[_native.Hand]):
@@ -166,11 +244,13 @@ class Hand(_Device[_native.Hand]):
 
     async def ids(self) -> DeviceIds:
         """The device id and firmware version."""
-        return await self._native._ids_async()
+        value: DeviceIds = await _call(self._native._ids_async)
+        return value
 
     async def transfer(self, data: bytes, length: int) -> bytes:
         """Writes ``data`` to the device, then reads ``length`` bytes."""
-        return await self._native._transfer_async(data, length)
+        value: bytes = await _call(self._native._transfer_async, data, length)
+        return value
 
 
 class Compass(_Device[_native.Compass]):
@@ -180,11 +260,13 @@ class Compass(_Device[_native.Compass]):
 
     async def ids(self) -> DeviceIds:
         """The device id and firmware version."""
-        return await self._native._ids_async()
+        value: DeviceIds = await _call(self._native._ids_async)
+        return value
 
     async def transfer(self, data: bytes, length: int) -> bytes:
         """Writes ``data`` to the device, then reads ``length`` bytes."""
-        return await self._native._transfer_async(data, length)
+        value: bytes = await _call(self._native._transfer_async, data, length)
+        return value
 
 
 class Rcb3(_Device[_native.Rcb3]):
@@ -194,30 +276,33 @@ class Rcb3(_Device[_native.Rcb3]):
 
     async def version(self) -> str:
         """The board's firmware version text."""
-        return await self._native._version_async()
+        value: str = await _call(self._native._version_async)
+        return value
 
     async def positions(self) -> Tuple[float, ...]:
         """The 24 servos' positions, in degrees from centre, in port order."""
-        return await self._native._positions_async()
+        value: Tuple[float, ...] = await _call(self._native._positions_async)
+        return value
 
     async def move_servo(
         self, servo: int, degrees: float, speed: Optional[int] = None
     ) -> None:
         """Moves ``servo`` to ``degrees`` at ``speed`` (1..127, default 60), inside its
         limits (else OutsideLimitsError, and nothing is sent)."""
-        await self._native._move_servo_async(servo, degrees, speed)
+        await _call(self._native._move_servo_async, servo, degrees, speed)
 
     async def play(self, motion: int) -> None:
         """Plays motion or scenario ``motion`` (0..84) from the board's memory."""
-        await self._native._play_async(motion)
+        await _call(self._native._play_async, motion)
 
     async def stop(self) -> None:
         """Stops what the board is playing."""
-        await self._native._stop_async()
+        await _call(self._native._stop_async)
 
     async def keep_alive(self) -> bool:
         """Renews this client's failsafe lease; returns whether a failsafe guards the board."""
-        return await self._native._keep_alive_async()
+        value: bool = await _call(self._native._keep_alive_async)
+        return value
 
     def limits(self) -> Tuple[ServoLimit, ...]:
         """Every servo's limits as this library checks them (no call to the daemon)."""
@@ -231,19 +316,23 @@ class I2cBus(_Device[_native.I2cBus]):
 
     async def read(self, address: int, length: int) -> bytes:
         """Reads ``length`` bytes from the device at ``address``."""
-        return await self._native._read_async(address, length)
+        value: bytes = await _call(self._native._read_async, address, length)
+        return value
 
     async def write(self, address: int, data: bytes) -> int:
         """Writes ``data`` to the device at ``address``; returns the bytes written."""
-        return await self._native._write_async(address, data)
+        value: int = await _call(self._native._write_async, address, data)
+        return value
 
     async def transfer(self, address: int, data: bytes, length: int) -> bytes:
         """Writes ``data``, then reads ``length`` bytes, in one transaction."""
-        return await self._native._transfer_async(address, data, length)
+        value: bytes = await _call(self._native._transfer_async, address, data, length)
+        return value
 
     async def scan(self) -> Tuple[int, ...]:
         """The addresses 0x08..0x77 that acknowledge, ascending."""
-        return await self._native._scan_async()
+        value: Tuple[int, ...] = await _call(self._native._scan_async)
+        return value
 
 
 class SerialPort(_Device[_native.SerialPort]):
@@ -253,15 +342,18 @@ class SerialPort(_Device[_native.SerialPort]):
 
     async def read(self, length: int) -> bytes:
         """Reads up to ``length`` bytes."""
-        return await self._native._read_async(length)
+        value: bytes = await _call(self._native._read_async, length)
+        return value
 
     async def write(self, data: bytes) -> int:
         """Writes ``data``; returns the bytes written."""
-        return await self._native._write_async(data)
+        value: int = await _call(self._native._write_async, data)
+        return value
 
     async def transaction(self, data: bytes, length: int) -> bytes:
         """Writes ``data``, then reads up to ``length`` bytes of the answer."""
-        return await self._native._transaction_async(data, length)
+        value: bytes = await _call(self._native._transaction_async, data, length)
+        return value
 
     async def configure(
         self,
@@ -273,7 +365,7 @@ class SerialPort(_Device[_native.SerialPort]):
         rtscts: bool = False,
     ) -> None:
         """Sets the line (8 data bits, no parity, 1 stop bit unless given)."""
-        await self._native._configure_async(
+        await _call(self._native._configure_async, 
             baud, data_bits, parity, stop_bits, xonxoff, rtscts
         )
 
@@ -288,55 +380,60 @@ class Client:
 
     async def version(self) -> Version:
         """The server's version."""
-        return await self._native._version_async()
+        value: Version = await _call(self._native._version_async)
+        return value
 
     async def info(self) -> Tuple[str, ...]:
         """The device types the server supports, by name."""
-        return await self._native._info_async()
+        value: Tuple[str, ...] = await _call(self._native._info_async)
+        return value
 
     async def ping(self, size: Optional[int] = None) -> float:
         """Echoes ``size`` bytes (default 32) through the server; the round trip in seconds."""
-        return await self._native._ping_async(size)
+        value: float = await _call(self._native._ping_async, size)
+        return value
 
     async def loopback(self, data: bytes) -> bytes:
         """Echoes ``data`` through the server."""
-        return await self._native._loopback_async(data)
+        value: bytes = await _call(self._native._loopback_async, data)
+        return value
 
     async def set_log_level(self, level: Union[int, str]) -> int:
         """Sets the server's diagnostics level; returns the level now in force."""
-        return await self._native._set_log_level_async(level)
+        value: int = await _call(self._native._set_log_level_async, level)
+        return value
 
     async def foot(self, bus: Bus, address: int) -> Foot:
         """Opens the BrainPack foot at ``address`` on ``bus``."""
-        return Foot(await self._native._foot_async(bus, address))
+        return Foot(await _call(self._native._foot_async, bus, address))
 
     async def imu(self, bus: Bus, address: int) -> Imu:
         """Opens the BrainPack accelerometer at ``address`` on ``bus``."""
-        return Imu(await self._native._imu_async(bus, address))
+        return Imu(await _call(self._native._imu_async, bus, address))
 
     async def hand(self, bus: Bus, address: int) -> Hand:
         """Opens the BrainPack hand at ``address`` on ``bus``."""
-        return Hand(await self._native._hand_async(bus, address))
+        return Hand(await _call(self._native._hand_async, bus, address))
 
     async def compass(self, bus: Bus, address: int) -> Compass:
         """Opens the BrainPack compass at ``address`` on ``bus``."""
-        return Compass(await self._native._compass_async(bus, address))
+        return Compass(await _call(self._native._compass_async, bus, address))
 
     async def rcb3(self, tty: str) -> Rcb3:
         """Opens the RCB-3 on serial port ``tty``."""
-        return Rcb3(await self._native._rcb3_async(tty))
+        return Rcb3(await _call(self._native._rcb3_async, tty))
 
     async def i2c(self, bus: Bus) -> I2cBus:
         """Opens the whole I2C bus ``bus`` for raw I/O."""
-        return I2cBus(await self._native._i2c_async(bus))
+        return I2cBus(await _call(self._native._i2c_async, bus))
 
     async def serial(self, tty: str) -> SerialPort:
         """Opens serial port ``tty`` for raw I/O."""
-        return SerialPort(await self._native._serial_async(tty))
+        return SerialPort(await _call(self._native._serial_async, tty))
 
     async def close(self) -> None:
         """Closes the connection and its devices; later calls raise LinkLostError."""
-        await self._native._close_async()
+        await _call(self._native._close_async)
 
     @property
     def state(self) -> str:

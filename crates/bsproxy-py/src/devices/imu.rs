@@ -44,7 +44,7 @@ twins! {
 
         /// Measures the offsets at rest (the robot still), in the given orientation or the
         /// one set.
-        #[pyo3(signature = (orientation=None))]
+        sig(orientation=None)
         fn calibrate / _calibrate_async(&self, orientation: Option<&Bound<'_, PyAny>>) -> () {
             let orientation = orientation.map(args::orientation).transpose()?;
             let imu = self.dev.get()?;

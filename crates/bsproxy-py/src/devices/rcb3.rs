@@ -35,7 +35,7 @@ twins! {
 
         /// Moves `servo` (0..23) to `degrees` at `speed` (1 slowest ..127 fastest). A move
         /// outside the servo's limits raises OutsideLimitsError and nothing is sent.
-        #[pyo3(signature = (servo, degrees, speed=None))]
+        sig(servo, degrees, speed=None)
         fn move_servo / _move_servo_async(
             &self,
             servo: &Bound<'_, PyAny>,

@@ -82,7 +82,7 @@ twins! {
         /// (1 or 2, default 1), software and hardware flow control.
         // The line's six settings as keyword arguments, as pyserial takes them.
         #[allow(clippy::too_many_arguments)]
-        #[pyo3(signature = (baud, data_bits=None, parity="N", stop_bits=None, xonxoff=false, rtscts=false))]
+        sig(baud, data_bits=None, parity="N", stop_bits=None, xonxoff=false, rtscts=false)
         fn configure / _configure_async(
             &self,
             baud: &Bound<'_, PyAny>,
