@@ -42,9 +42,16 @@ fn channel(
     ctx: &Arc<Context>,
     topic: &str,
     (name, schema): (&str, serde_json::Value),
+    stream: &Stream,
 ) -> Result<Arc<RawChannel>, FoxgloveError> {
+    // Where the readings came from: `bsproxy --sim --replay` matches devices by it.
+    let mut metadata = BTreeMap::from([("path".to_string(), stream.path.clone())]);
+    if let Some(addr) = stream.addr {
+        metadata.insert("addr".into(), format!("{addr:#04x}"));
+    }
     ChannelBuilder::new(topic)
         .context(ctx)
+        .metadata(metadata)
         .message_encoding("json")
         .schema(Schema::new(
             name,
@@ -110,8 +117,13 @@ pub async fn run(
     for s in &config.streams {
         let topic = format!("/{}", s.path_key());
         let channels = Channels {
-            data: channel(&ctx, &topic, messages::schema(s.device))?,
-            status: channel(&ctx, &format!("{topic}/status"), messages::status_schema())?,
+            data: channel(&ctx, &topic, messages::schema(s.device), s)?,
+            status: channel(
+                &ctx,
+                &format!("{topic}/status"),
+                messages::status_schema(),
+                s,
+            )?,
             last: Mutex::new(None),
         };
         streams.insert(topic, (s.clone(), Arc::new(channels)));

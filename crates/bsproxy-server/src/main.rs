@@ -65,9 +65,32 @@ fn main() -> ExitCode {
 }
 
 async fn serve(invocation: Invocation, config: Config) -> Result<(), String> {
+    if config.replay.is_some() && !config.sim {
+        return Err("--replay plays a recording into the simulated robot: add --sim".into());
+    }
     let devices = if config.sim {
         let trace = logging::frames_enabled();
-        let robot = SimRobot::start_with(trace, config.sim_timing())
+        let epoch = std::time::Instant::now();
+        let replay = config
+            .replay
+            .as_deref()
+            .map(|path| bsproxy_sim::Replay::load(path, config.replay_loop, epoch))
+            .transpose()
+            .map_err(|e| e.to_string())?;
+        if let (Some(r), Some(path)) = (&replay, &config.replay) {
+            let how = if config.replay_loop {
+                "looping"
+            } else {
+                "once"
+            };
+            tracing::info!(
+                "replaying {} ({:.1} s, {how})",
+                path.display(),
+                r.duration().as_secs_f64()
+            );
+        }
+        let power = bsproxy_sim::robot::Power { epoch, replay };
+        let robot = SimRobot::start_powered(trace, config.sim_timing(), power)
             .map_err(|e| format!("cannot start the simulated robot: {e}"))?;
         for fault in &config.sim_fault {
             robot.bus().inject(fault.target, fault.fault);

@@ -10,15 +10,18 @@
 //! - [`robot`]: the whole robot, with its device names.
 //! - [`cli`]: the `bsproxy-sim` binary's command line.
 //! - [`timing`]: how long the devices take (the I2C bit times, the serial character times).
+//! - [`replay`]: the sensors and servos following a recording instead of the models.
 
 pub mod cli;
 pub mod i2c;
 pub mod model;
+pub mod replay;
 pub mod robot;
 pub mod serial;
 pub mod timing;
 
 pub use i2c::{Fault, FaultTarget, SimBus, SimI2cError};
+pub use replay::{Replay, ReplayError};
 pub use robot::SimRobot;
 pub use serial::{PtyDevice, SerialFirmware};
 pub use timing::SimTiming;

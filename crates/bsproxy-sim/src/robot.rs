@@ -14,6 +14,7 @@ use bsproxy_proto::DevType;
 
 use crate::i2c::{Eeprom, SimBus, SimDevice, SimFoot, SimIdsOnly, SimImu};
 use crate::model::stance::Side;
+use crate::replay::Replay;
 use crate::serial::{LoopbackPlug, PtyDevice, Rcb3Firmware, SerialFirmware};
 use crate::timing::SimTiming;
 
@@ -49,7 +50,16 @@ pub struct OnBus {
     pub addr: u8,
     /// The device type a client opens it as (the EEPROM is reached through a generic bus).
     pub dev_type: DevType,
-    make: fn(Instant) -> Box<dyn SimDevice>,
+    make: fn(&Power) -> Box<dyn SimDevice>,
+}
+
+/// What a device is made with: when the robot powered on, and the recording it follows.
+#[derive(Debug, Clone)]
+pub struct Power {
+    /// Power-on: the models' time zero.
+    pub epoch: Instant,
+    /// The recording the sensors and servos follow, if any.
+    pub replay: Option<Replay>,
 }
 
 impl std::fmt::Debug for OnBus {
@@ -64,17 +74,23 @@ pub const I2C_DEVICES: &[OnBus] = &[
     OnBus {
         addr: addr::LEFT_FOOT,
         dev_type: DevType::Foot,
-        make: |t| Box::new(SimFoot::new(Side::Left, t)),
+        make: |p| {
+            Box::new(SimFoot::new(Side::Left, p.epoch).replaying(p.replay.clone(), addr::LEFT_FOOT))
+        },
     },
     OnBus {
         addr: addr::RIGHT_FOOT,
         dev_type: DevType::Foot,
-        make: |t| Box::new(SimFoot::new(Side::Right, t)),
+        make: |p| {
+            Box::new(
+                SimFoot::new(Side::Right, p.epoch).replaying(p.replay.clone(), addr::RIGHT_FOOT),
+            )
+        },
     },
     OnBus {
         addr: addr::IMU,
         dev_type: DevType::Imu,
-        make: |t| Box::new(SimImu::new(t)),
+        make: |p| Box::new(SimImu::new(p.epoch).replaying(p.replay.clone(), addr::IMU)),
     },
     OnBus {
         addr: addr::LEFT_HAND,
@@ -149,9 +165,20 @@ pub fn brainpack_bus(epoch: Instant) -> SimBus {
 
 /// The bus with the BrainPack of protocol.md §9 attached, with the given timing.
 pub fn brainpack_bus_with(epoch: Instant, timing: SimTiming) -> SimBus {
+    brainpack_bus_powered(
+        &Power {
+            epoch,
+            replay: None,
+        },
+        timing,
+    )
+}
+
+/// The bus with the BrainPack attached, its devices made with `power`.
+pub fn brainpack_bus_powered(power: &Power, timing: SimTiming) -> SimBus {
     let bus = SimBus::with_timing(timing);
     for device in I2C_DEVICES {
-        bus.attach_boxed(device.addr, (device.make)(epoch));
+        bus.attach_boxed(device.addr, (device.make)(power));
     }
     bus
 }
@@ -164,16 +191,30 @@ impl SimRobot {
 
     /// Powers the robot on with the given timing (see [`crate::timing`]).
     pub fn start_with(trace: bool, timing: SimTiming) -> io::Result<SimRobot> {
-        let now = Instant::now();
+        SimRobot::start_powered(
+            trace,
+            timing,
+            Power {
+                epoch: Instant::now(),
+                replay: None,
+            },
+        )
+    }
+
+    /// Powers the robot on as `power` says: from its epoch, following its recording if any.
+    pub fn start_powered(trace: bool, timing: SimTiming, power: Power) -> io::Result<SimRobot> {
+        let now = power.epoch;
         let mut ttys: BTreeMap<&'static str, Tty> = BTreeMap::new();
-        let rcb3: Arc<Mutex<dyn SerialFirmware>> = Arc::new(Mutex::new(Rcb3Firmware::new(now)));
+        let rcb3: Arc<Mutex<dyn SerialFirmware>> = Arc::new(Mutex::new(
+            Rcb3Firmware::new(now).replaying(power.replay.clone()),
+        ));
         let plug: Arc<Mutex<dyn SerialFirmware>> = Arc::new(Mutex::new(LoopbackPlug));
         for (name, firmware) in [(RCB3_TTY, rcb3), (LOOPBACK_TTY, plug)] {
             let device = Some(PtyDevice::spawn_with(Arc::clone(&firmware), trace, timing)?);
             ttys.insert(name, Tty { firmware, device });
         }
         Ok(SimRobot {
-            bus: brainpack_bus_with(now, timing),
+            bus: brainpack_bus_powered(&power, timing),
             ttys: Mutex::new(ttys),
             trace,
             timing,

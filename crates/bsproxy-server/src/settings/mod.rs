@@ -69,6 +69,12 @@ settings! {
     /// nack, stall, corrupt, vanish, arbitration (to try a controller's error handling);
     /// repeat for several.
     sim_fault: Vec<SimFault> = Vec::new() => "none", "ADDR=FAULT", Restart;
+    /// With sim, the feet, IMU and servo positions follow this recording (an MCAP file
+    /// `bsproxy-foxglove --record` made) at its own pace from start; a servo a client moves
+    /// follows the client from then.
+    replay: Option<PathBuf> = None => "none", "FILE.mcap", Restart;
+    /// With replay, start the recording again at its end (else hold its last readings).
+    replay_loop: bool = false, "", Restart;
     /// Clients served at once; one more gets an 'e' frame and is closed, unless a connection of
     /// no use is evicted for it.
     max_clients: usize = 16, "N", Restart, in 1..=4096;

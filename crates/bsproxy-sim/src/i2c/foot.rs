@@ -10,6 +10,7 @@ use super::device::{DataNack, SimDevice};
 use super::reply::{clamp_byte, PendingReply, FIRMWARE_VERSION};
 use crate::model::noise::Noise;
 use crate::model::stance::{self, Side};
+use crate::replay::Replay;
 
 /// Noise amplitude of a sensor, in counts.
 const NOISE: i32 = 2;
@@ -22,6 +23,7 @@ pub struct SimFoot {
     epoch: Instant,
     noise: Noise,
     reply: PendingReply,
+    replay: Option<(Replay, u8)>,
 }
 
 impl SimFoot {
@@ -37,10 +39,24 @@ impl SimFoot {
             epoch,
             noise: Noise::new(seed),
             reply: PendingReply::default(),
+            replay: None,
         }
     }
 
+    /// The foot following `replay`'s foot at `addr` where the recording has one.
+    pub fn replaying(mut self, replay: Option<Replay>, addr: u8) -> SimFoot {
+        self.replay = replay.map(|r| (r, addr));
+        self
+    }
+
     fn raw(&mut self, now: Instant) -> [i32; SENSORS] {
+        if let Some(recorded) = self
+            .replay
+            .as_ref()
+            .and_then(|(r, addr)| r.foot(*addr, now))
+        {
+            return recorded.map(i32::from);
+        }
         let pressures =
             stance::foot_pressures(self.side, now.saturating_duration_since(self.epoch));
         pressures.map(|p| (p.round() as i32 + self.noise.jitter(NOISE)).clamp(0, 255))

@@ -12,6 +12,7 @@ use super::device::{DataNack, SimDevice};
 use super::reply::{clamp_byte, PendingReply, FIRMWARE_VERSION};
 use crate::model::noise::Noise;
 use crate::model::stance;
+use crate::replay::Replay;
 
 /// The reading for 0 g.
 pub const IMU_ZERO: f64 = 128.0;
@@ -28,6 +29,7 @@ pub struct SimImu {
     epoch: Instant,
     noise: Noise,
     reply: PendingReply,
+    replay: Option<(Replay, u8)>,
 }
 
 impl SimImu {
@@ -39,7 +41,15 @@ impl SimImu {
             epoch,
             noise: Noise::new(0x3f00),
             reply: PendingReply::default(),
+            replay: None,
         }
+    }
+
+    /// The IMU following `replay`'s IMU at `addr` where the recording has one (its bytes as
+    /// recorded, whatever orientation is set now).
+    pub fn replaying(mut self, replay: Option<Replay>, addr: u8) -> SimImu {
+        self.replay = replay.map(|r| (r, addr));
+        self
     }
 
     /// What a perfect accelerometer reads in `orientation` at `tilt` (in g on the two axes
@@ -70,6 +80,9 @@ impl SimImu {
     }
 
     fn raw(&mut self, now: Instant) -> [i32; AXES] {
+        if let Some(recorded) = self.replay.as_ref().and_then(|(r, addr)| r.imu(*addr, now)) {
+            return recorded.map(i32::from);
+        }
         let tilt = stance::tilt(now.saturating_duration_since(self.epoch));
         Self::ideal(self.orientation, tilt)
             .map(|v| (v.round() as i32 + self.noise.jitter(NOISE)).clamp(0, 255))

@@ -128,6 +128,25 @@ impl Servos {
         self.target = self.pos;
     }
 
+    /// Puts the servos `which` says at `positions` at once, standing (where a replayed
+    /// recording had them when a client takes them over).
+    pub fn place(
+        &mut self,
+        now: Instant,
+        positions: &[u16; RCB3_SERVOS],
+        which: impl Fn(usize) -> bool,
+    ) {
+        self.advance(now);
+        for (i, &p) in positions.iter().enumerate() {
+            if which(i) {
+                if let (Some(pos), Some(target)) = (self.pos.get_mut(i), self.target.get_mut(i)) {
+                    *pos = f64::from(p);
+                    *target = f64::from(p);
+                }
+            }
+        }
+    }
+
     /// The positions now, in raw units.
     pub fn positions(&mut self, now: Instant) -> [u16; RCB3_SERVOS] {
         self.advance(now);

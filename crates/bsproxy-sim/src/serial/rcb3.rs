@@ -9,6 +9,7 @@ use bsproxy_proto::Rcb3Cmd;
 
 use super::firmware::SerialFirmware;
 use crate::model::servo::Servos;
+use crate::replay::Replay;
 
 /// The version text the simulated board reports.
 pub const RCB3_VERSION_TEXT: &str = "RCB-3 Ver 1.0 KHR-2HV (bsproxy-sim)";
@@ -19,6 +20,9 @@ pub struct Rcb3Firmware {
     line: Vec<u8>,
     last_byte: Option<Instant>,
     servos: Servos,
+    replay: Option<Replay>,
+    /// Which servos follow the replay still (none has been moved by a client).
+    following: [bool; 24],
 }
 
 impl Rcb3Firmware {
@@ -28,12 +32,46 @@ impl Rcb3Firmware {
             line: Vec::new(),
             last_byte: None,
             servos: Servos::new(now),
+            replay: None,
+            following: [false; 24],
         }
     }
 
-    /// The servo positions at `now` (for tests and views).
+    /// The board's servos following `replay`'s joints, each until a client moves it.
+    pub fn replaying(mut self, replay: Option<Replay>) -> Rcb3Firmware {
+        self.following = [replay.is_some(); 24];
+        self.replay = replay;
+        self
+    }
+
+    /// The servo positions at `now` (for tests and views): the recording's for the servos
+    /// that follow it.
     pub fn positions(&mut self, now: Instant) -> [u16; 24] {
-        self.servos.positions(now)
+        let mut positions = self.servos.positions(now);
+        if let Some(recorded) = self.replay.as_ref().and_then(|r| r.joints(now)) {
+            for ((p, r), follows) in positions.iter_mut().zip(recorded).zip(self.following) {
+                if follows {
+                    *p = r;
+                }
+            }
+        }
+        positions
+    }
+
+    /// A client takes the servos `which` says over: they stand where the recording has them
+    /// now, and follow the client from then.
+    fn take_over(&mut self, now: Instant, which: impl Fn(usize) -> bool) {
+        if let Some(recorded) = self.replay.as_ref().and_then(|r| r.joints(now)) {
+            let following = self.following;
+            self.servos.place(now, &recorded, |i| {
+                following.get(i).copied().unwrap_or(false) && which(i)
+            });
+        }
+        for (i, f) in self.following.iter_mut().enumerate() {
+            if which(i) {
+                *f = false;
+            }
+        }
     }
 
     /// Whether a servo is still on its way at `now` (a move or a motion under way).
@@ -48,14 +86,21 @@ impl Rcb3Firmware {
                 out.extend_from_slice(&rcb3::encode_version_reply(RCB3_VERSION_TEXT))
             }
             Rcb3Cmd::Positions => {
-                let positions = self.servos.positions(now);
+                let positions = self.positions(now);
                 out.extend_from_slice(&rcb3::encode_positions_reply(&positions));
             }
             Rcb3Cmd::MoveServo { servo, pos, speed } => {
+                self.take_over(now, |i| i == usize::from(servo.get()));
                 self.servos.move_servo(now, servo, pos, speed)
             }
-            Rcb3Cmd::Play(index) => self.servos.play(now, index),
-            Rcb3Cmd::Stop => self.servos.stop(now),
+            Rcb3Cmd::Play(index) => {
+                self.take_over(now, |_| true);
+                self.servos.play(now, index)
+            }
+            Rcb3Cmd::Stop => {
+                self.take_over(now, |_| true);
+                self.servos.stop(now)
+            }
             // The daemon's own: it never comes off the line (take_line_item reads it as a
             // stray byte).
             Rcb3Cmd::KeepAlive => {}
