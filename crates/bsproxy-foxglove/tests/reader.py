@@ -51,7 +51,8 @@ def main():
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        for schema, channel, message in reader.iter_messages():
+        # In the order written, not sorted by log time: the times must increase as written.
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
             schemas[schema.id] = {"name": schema.name, "encoding": schema.encoding,
                                   "data": json.loads(schema.data)}
             channels[channel.id] = {"topic": channel.topic, "encoding": channel.message_encoding,
