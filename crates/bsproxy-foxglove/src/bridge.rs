@@ -10,6 +10,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use bsproxy_client::{Client, ClientConfig, TlsConfig};
 use bsproxy_sampler::{Event, Stream};
+use foxglove::websocket::TlsIdentity;
 use foxglove::{
     ChannelBuilder, Context, FoxgloveError, PartialMetadata, RawChannel, Schema, WebSocketServer,
 };
@@ -28,6 +29,14 @@ pub enum BridgeError {
     /// The Foxglove SDK refused (a port in use, a file that cannot be made).
     #[error("foxglove: {0}")]
     Foxglove(#[from] FoxgloveError),
+    /// The server's certificate or key could not be read.
+    #[error("cannot read {path}: {source}")]
+    Certificate {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
     /// bsproxy could not be reached at the start.
     #[error(transparent)]
     Bsproxy(#[from] bsproxy_client::Error),
@@ -96,6 +105,8 @@ impl Channels {
 pub struct Started {
     /// Where the WebSocket server listens.
     pub listening: Option<SocketAddr>,
+    /// `ws` or `wss`.
+    pub scheme: &'static str,
     /// The first file recorded.
     pub recording: Option<std::path::PathBuf>,
 }
@@ -130,17 +141,25 @@ pub async fn run(
     }
     let server = match config.listen {
         Some(addr) => {
+            let mut server = WebSocketServer::new()
+                .name("bsproxy")
+                .bind(addr.ip().to_string(), addr.port())
+                .context(&ctx);
+            if let Some(dir) = &config.server_tls_dir {
+                let read = |name: &str| {
+                    let path = dir.join(name);
+                    std::fs::read(&path).map_err(|source| BridgeError::Certificate { path, source })
+                };
+                server = server.tls(TlsIdentity {
+                    cert: read("server.pem")?,
+                    key: read("server.key")?,
+                });
+            }
+            // TLS keeps the stream private on the way, not who may open it.
             if let Some(warning) = exposed(addr) {
                 tracing::warn!("{warning}");
             }
-            Some(
-                WebSocketServer::new()
-                    .name("bsproxy")
-                    .bind(addr.ip().to_string(), addr.port())
-                    .context(&ctx)
-                    .start()
-                    .await?,
-            )
+            Some(server.start().await?)
         }
         None => None,
     };
@@ -155,6 +174,11 @@ pub async fn run(
             .zip(config.listen)
             .map(|(s, addr)| SocketAddr::new(addr.ip(), s.port())),
         recording: recorder.as_ref().map(|r| r.path().to_path_buf()),
+        scheme: if config.server_tls_dir.is_some() {
+            "wss"
+        } else {
+            "ws"
+        },
     });
     let mut tasks = tokio::task::JoinSet::new();
     for (stream, channels) in streams.values().cloned() {

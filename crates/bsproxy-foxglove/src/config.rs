@@ -52,6 +52,9 @@ pub struct BridgeConfig {
     pub tls_dir: Option<PathBuf>,
     /// The WebSocket server's address, or none (recording only).
     pub listen: Option<SocketAddr>,
+    /// Serve over TLS (wss://) with the certificate and key in this directory (server.pem and
+    /// server.key, as `bsproxy-cli cert init` writes them).
+    pub server_tls_dir: Option<PathBuf>,
     /// The streams.
     pub streams: Vec<Stream>,
     /// The recording, if any.
@@ -176,6 +179,7 @@ mod tests {
             bsproxy: ServerAddress::parse("127.0.0.1").unwrap(),
             tls_dir: None,
             listen: DEFAULT_LISTEN.parse().ok(),
+            server_tls_dir: None,
             streams,
             record: None,
         }

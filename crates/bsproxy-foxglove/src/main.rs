@@ -33,6 +33,10 @@ struct Args {
     /// No WebSocket server: only record.
     #[arg(long, conflicts_with = "listen")]
     no_server: bool,
+    /// Serve wss:// with server.pem and server.key from DIR (`bsproxy-cli cert init DIR`); the
+    /// viewer must trust the CA (ca.pem in the same DIR).
+    #[arg(long, value_name = "DIR", conflicts_with = "no_server")]
+    server_tls_dir: Option<PathBuf>,
     /// Record every channel to this MCAP file (with rotation, FILE-0001.mcap, …).
     #[arg(long, value_name = "FILE.mcap")]
     record: Option<PathBuf>,
@@ -65,6 +69,7 @@ fn config(args: Args) -> Result<BridgeConfig, String> {
         } else {
             args.listen.or(file.listen).or(default_listen)
         },
+        server_tls_dir: args.server_tls_dir,
         streams: file.streams,
         record: args.record.map(|path| Recording {
             path,
@@ -112,7 +117,7 @@ fn main() -> ExitCode {
         let banner = |s: bsproxy_foxglove::bridge::Started| {
             let ws = s
                 .listening
-                .map_or_else(|| "no WebSocket server".into(), |a| format!("Foxglove WebSocket on ws://{a}"));
+                .map_or_else(|| "no WebSocket server".into(), |a| format!("Foxglove WebSocket on {}://{a}", s.scheme));
             let rec = s
                 .recording
                 .map_or_else(String::new, |p| format!("; recording to {}", p.display()));

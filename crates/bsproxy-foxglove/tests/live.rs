@@ -7,7 +7,7 @@
 mod common;
 
 use bsproxy_e2e::Daemon;
-use common::{python, report, Bridge, RATES};
+use common::{python, report, report_with, Bridge, RATES};
 use serde_json::Value;
 
 fn check_rates(seen: &Value, seconds: f64) {
@@ -75,4 +75,39 @@ fn hostile_and_stalled_viewers_slow_nobody() {
     check_rates(&seen, seen["seconds"].as_f64().unwrap());
     let again = report(&py, "viewer.py", &[&ws, "1"]);
     assert!(again["counts"]["/foot/left/calibrated"].as_u64().unwrap() > 50);
+}
+
+#[test]
+fn over_tls_a_viewer_that_trusts_the_robots_ca_sees_the_streams() {
+    let Some(py) = python(&["websockets"]) else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("bsproxy-foxglove-tls-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let robot_dir = dir.join("robot");
+    bsproxy_e2e::certs::cli(&["cert", "init", robot_dir.to_str().unwrap()]);
+    let daemon = Daemon::start(&[]);
+    let bridge = Bridge::start(
+        &daemon,
+        &[
+            "--listen",
+            "127.0.0.1:0",
+            "--server-tls-dir",
+            robot_dir.to_str().unwrap(),
+        ],
+    );
+    let ws = bridge.ws.clone().unwrap();
+    assert!(ws.starts_with("wss://"), "{ws}");
+    let ca = robot_dir.join("ca.pem");
+    let seen = report_with(
+        &py,
+        "viewer.py",
+        &[&ws, "1"],
+        &[("BSPROXY_CA", ca.to_str().unwrap())],
+    );
+    assert!(
+        seen["counts"]["/foot/left/calibrated"].as_u64().unwrap() > 50,
+        "{seen}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

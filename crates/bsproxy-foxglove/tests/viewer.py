@@ -9,6 +9,8 @@ everything and never read."""
 
 import asyncio
 import json
+import os
+import ssl
 import struct
 import sys
 import time
@@ -19,6 +21,8 @@ import websockets
 # foxglove.sdk.v1 (and refuses a client offering only the older foxglove.websocket.v1); the
 # Foxglove app offers both.
 PROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+# wss:// against the robot's CA (BSPROXY_CA, the ca.pem `bsproxy-cli cert init` wrote).
+TLS = ssl.create_default_context(cafile=os.environ["BSPROXY_CA"]) if os.environ.get("BSPROXY_CA") else None
 MESSAGE_DATA = 0x01
 
 
@@ -38,7 +42,7 @@ async def stalled(url, n):
 
 async def hostile(url):
     answers = []
-    async with websockets.connect(url, subprotocols=PROTOCOLS, max_size=None) as ws:
+    async with websockets.connect(url, subprotocols=PROTOCOLS, max_size=None, ssl=TLS if url.startswith('wss') else None) as ws:
         await ws.recv()
         await ws.recv()
         for bad in [
@@ -72,7 +76,7 @@ async def main():
     n_stalled = int(sys.argv[sys.argv.index("--stalled") + 1]) if "--stalled" in sys.argv else 0
     held = await stalled(url, n_stalled) if n_stalled else []
     hostile_answers = await hostile(url) if "--hostile" in sys.argv else None
-    async with websockets.connect(url, subprotocols=PROTOCOLS, max_size=None) as ws:
+    async with websockets.connect(url, subprotocols=PROTOCOLS, max_size=None, ssl=TLS if url.startswith('wss') else None) as ws:
         server_info = json.loads(await ws.recv())
         advertise = json.loads(await ws.recv())
         assert server_info["op"] == "serverInfo", server_info

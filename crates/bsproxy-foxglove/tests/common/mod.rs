@@ -49,7 +49,7 @@ impl Bridge {
         let banner = bridge.wait_for("serving:");
         bridge.ws = banner
             .split_whitespace()
-            .find(|w| w.starts_with("ws://"))
+            .find(|w| w.starts_with("ws://") || w.starts_with("wss://"))
             .map(|w| w.trim_end_matches(';').to_string());
         bridge
     }
@@ -90,10 +90,20 @@ pub fn python(modules: &[&str]) -> Option<PathBuf> {
 
 /// Runs `script` (next to this file) with `args`; its JSON report.
 pub fn report(python: &Path, script: &str, args: &[&str]) -> Value {
+    report_with(python, script, args, &[])
+}
+
+/// [`report`] with environment variables.
+pub fn report_with(python: &Path, script: &str, args: &[&str], env: &[(&str, &str)]) -> Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests")
         .join(script);
-    let out = Command::new(python).arg(path).args(args).output().unwrap();
+    let out = Command::new(python)
+        .arg(path)
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
