@@ -87,6 +87,7 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
             "--no-build",
             "--profile",
             "dev",
+            "--strip",
             "-o",
         ])
         .arg(&scratch);
@@ -131,6 +132,28 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
     assert!(
         conffiles.lines().any(|l| l == "/etc/bsproxy/bsproxy.toml"),
         "{conffiles}"
+    );
+    // Stripped, as dist/build-deb makes it: no debug sections in any binary, and a size a
+    // robot's disk does not notice (the release package is about 15 MB installed; these are
+    // the debug builds, stripped).
+    for bin in ["bsproxy", "bsproxy-cli", "bsproxy-sim"] {
+        let mut sections = Command::new("readelf");
+        sections.arg("-S").arg(unpacked.join("usr/bin").join(bin));
+        let sections = ok(&run(sections, Duration::from_secs(30)), "readelf -S");
+        assert!(
+            !sections.contains(".debug_info"),
+            "usr/bin/{bin} is not stripped"
+        );
+    }
+    let control = std::fs::read_to_string(unpacked.join("DEBIAN/control")).unwrap();
+    let installed_kib: u64 = control
+        .lines()
+        .find_map(|l| l.strip_prefix("Installed-Size: "))
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or(u64::MAX);
+    assert!(
+        installed_kib < 80_000,
+        "Installed-Size: {installed_kib} KiB"
     );
     let postinst = std::fs::read_to_string(unpacked.join("DEBIAN/postinst")).unwrap();
     assert!(postinst.contains("systemd-sysusers"), "{postinst}");
