@@ -66,3 +66,8 @@ pub fn hex(bytes: &[u8]) -> String {
         .collect::<Vec<_>>()
         .join(" ")
 }
+
+/// An I2C address as i2cdetect writes it, for the JSON beside the number: `0x10`.
+pub fn hex_addr(addr: u8) -> String {
+    format!("0x{addr:02x}")
+}

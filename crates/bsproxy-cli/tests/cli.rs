@@ -97,6 +97,8 @@ fn scan_and_raw_i2c() {
     );
     let scan = d.json(&["scan", "/dev/i2c-0"]);
     assert_eq!(scan["addresses"], serde_json::json!(robot));
+    // Beside the numbers, as i2cdetect writes them.
+    assert_eq!(scan["addresses_hex"], serde_json::json!(listed));
     let w = d.json(&["i2c", "write", "--addr", "0x50", "0x10", "0xaa", "0xbb"]);
     assert_eq!(w["written"], 3);
     let t = d.json(&["i2c", "trans", "--addr", "0x50", "--len", "2", "0x10"]);
@@ -107,6 +109,10 @@ fn scan_and_raw_i2c() {
 fn foot_and_imu_json() {
     let d = Daemon::start();
     let raw = d.json(&["foot", "raw", "--addr", "0x11"]);
+    assert_eq!(
+        (&raw["addr"], &raw["addr_hex"]),
+        (&serde_json::json!(17), &serde_json::json!("0x11"))
+    );
     let values = raw["values"].as_array().unwrap();
     assert_eq!(values.len(), 8);
     assert!(values.iter().all(|v| v.as_u64().unwrap() <= 255));

@@ -49,7 +49,7 @@ pub enum FootAction {
 impl Run for FootArgs {
     async fn run(self, client: &Client, out: &Output) -> Result<(), Error> {
         let args = self;
-        let out = &out.asked(json!({ "bus": args.bus, "addr": args.addr }));
+        let out = &out.asked(json!({ "bus": args.bus, "addr": args.addr, "addr_hex": crate::output::hex_addr(args.addr) }));
         let foot = bsproxy_client::Foot::open(client, &args.bus, args.addr).await?;
         match args.action {
             FootAction::Raw | FootAction::Calibrated => {

@@ -69,7 +69,10 @@ pub async fn scan(client: &Client, out: &Output, bus: &str) -> Result<(), Error>
                 format!("{bus}: {}", list.join(" "))
             }
         },
-        || json!({ "bus": bus, "addresses": found }),
+        || {
+            let hex: Vec<String> = found.iter().map(|&a| crate::output::hex_addr(a)).collect();
+            json!({ "bus": bus, "addresses": found, "addresses_hex": hex })
+        },
     );
     Ok(())
 }
@@ -82,7 +85,7 @@ impl Run for I2cArgs {
             | I2cAction::Write { target, .. }
             | I2cAction::Trans { target, .. } => target,
         };
-        let out = &out.asked(json!({ "bus": target.bus, "addr": target.addr }));
+        let out = &out.asked(json!({ "bus": target.bus, "addr": target.addr, "addr_hex": crate::output::hex_addr(target.addr) }));
         match action {
             I2cAction::Read { target, len } => {
                 let bus = bsproxy_client::I2cBus::open(client, &target.bus).await?;

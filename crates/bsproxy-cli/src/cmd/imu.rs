@@ -46,7 +46,7 @@ pub enum ImuAction {
 impl Run for ImuArgs {
     async fn run(self, client: &Client, out: &Output) -> Result<(), Error> {
         let args = self;
-        let out = &out.asked(json!({ "bus": args.bus, "addr": args.addr }));
+        let out = &out.asked(json!({ "bus": args.bus, "addr": args.addr, "addr_hex": crate::output::hex_addr(args.addr) }));
         let imu = bsproxy_client::Imu::open(client, &args.bus, args.addr).await?;
         match args.action {
             ImuAction::Raw | ImuAction::Calibrated => {
