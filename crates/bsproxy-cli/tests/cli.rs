@@ -91,10 +91,16 @@ fn scan_and_raw_i2c() {
     let d = Daemon::start();
     let robot = bsproxy_sim::robot::scan_list();
     let listed: Vec<String> = robot.iter().map(|a| format!("0x{a:02x}")).collect();
-    assert_eq!(
-        stdout(&d.cli(&["scan", "/dev/i2c-0"])).trim(),
-        format!("/dev/i2c-0: {}", listed.join(" "))
-    );
+    // The grid i2cdetect prints: each device in its row and column.
+    let grid = stdout(&d.cli(&["scan", "/dev/i2c-0"]));
+    for &a in &robot {
+        let row = grid
+            .lines()
+            .find(|l| l.starts_with(&format!("{:02x}:", a & 0xf0)))
+            .unwrap();
+        let cell = row.get(4 + 3 * usize::from(a & 0x0f)..6 + 3 * usize::from(a & 0x0f));
+        assert_eq!(cell, Some(format!("{a:02x}").as_str()), "{grid}");
+    }
     let scan = d.json(&["scan", "/dev/i2c-0"]);
     assert_eq!(scan["addresses"], serde_json::json!(robot));
     // Beside the numbers, as i2cdetect writes them.

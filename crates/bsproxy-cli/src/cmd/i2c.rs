@@ -65,8 +65,7 @@ pub async fn scan(client: &Client, out: &Output, bus: &str) -> Result<(), Error>
             if found.is_empty() {
                 format!("{bus}: no device acknowledged")
             } else {
-                let list: Vec<String> = found.iter().map(|a| format!("0x{a:02x}")).collect();
-                format!("{bus}: {}", list.join(" "))
+                grid(&found)
             }
         },
         || {
@@ -104,5 +103,50 @@ impl Run for I2cArgs {
             }
         }
         Ok(())
+    }
+}
+
+/// What i2cdetect prints: a row per 16 addresses, each found address in hex, `--` for one
+/// probed that did not acknowledge, blank for one not probed.
+fn grid(found: &[u8]) -> String {
+    use bsproxy_proto::I2cAddr;
+    let mut out = String::from("     0  1  2  3  4  5  6  7  8  9  a  b  c  d  e  f");
+    for row in (0u8..0x80).step_by(16) {
+        let trimmed = out.trim_end().len();
+        out.truncate(trimmed);
+        out.push_str(&format!("\n{row:02x}:"));
+        for addr in row..row + 16 {
+            let cell = if found.contains(&addr) {
+                format!("{addr:02x}")
+            } else if (I2cAddr::SCAN_FIRST..=I2cAddr::SCAN_LAST).contains(&addr) {
+                "--".to_string()
+            } else {
+                "  ".to_string()
+            };
+            out.push(' ');
+            out.push_str(&cell);
+        }
+    }
+    out.trim_end().to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_scan_grid_is_i2cdetects() {
+        let grid = super::grid(&[0x10, 0x50]);
+        let rows: Vec<&str> = grid.lines().collect();
+        assert_eq!(
+            rows[0],
+            "     0  1  2  3  4  5  6  7  8  9  a  b  c  d  e  f"
+        );
+        assert_eq!(
+            rows[1],
+            "00:                         -- -- -- -- -- -- -- --"
+        );
+        assert!(rows[2].starts_with("10: 10 -- --"));
+        assert!(rows[6].starts_with("50: 50 --"));
+        assert_eq!(rows[8], "70: -- -- -- -- -- -- -- --");
+        assert_eq!(rows.len(), 9);
     }
 }
