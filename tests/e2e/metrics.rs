@@ -116,12 +116,17 @@ async fn the_counts_are_what_was_sent() {
         String::from_utf8_lossy(&out.stderr)
     );
     let status: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(status["connections"]["open"], 1.0);
-    assert_eq!(status["connections"]["refused"]["allow_from"], 1.0);
-    assert_eq!(status["requests"]["passed"], 14.0);
-    assert_eq!(status["requests"]["failed"], 3.0);
-    assert_eq!(status["devices"][0]["operations"], 13.0);
-    assert_eq!(status["devices"][0]["failures"], 1.0);
+    // Counts are whole numbers in the JSON, not floats.
+    assert_eq!(status["connections"]["open"], serde_json::json!(1));
+    assert_eq!(
+        status["connections"]["refused"]["allow_from"],
+        serde_json::json!(1)
+    );
+    assert_eq!(status["requests"]["passed"], serde_json::json!(14));
+    assert_eq!(status["requests"]["failed"], serde_json::json!(3));
+    assert_eq!(status["devices"][0]["operations"], serde_json::json!(13));
+    assert_eq!(status["devices"][0]["failures"], serde_json::json!(1));
+    assert_eq!(status["log_lines_dropped"], serde_json::json!(0));
 }
 
 /// The text of the error frame a refused or closed connection gets.

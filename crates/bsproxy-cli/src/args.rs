@@ -71,14 +71,9 @@ pub enum Command {
     Watch(WatchArgs),
     /// The daemon at a glance, from its metrics endpoint (bsproxy --metrics-listen).
     Status {
-        /// The metrics address, HOST:PORT.
-        #[arg(
-            long,
-            env = "BSPROXY_METRICS",
-            default_value_t = default_metrics(),
-            value_name = "ADDR"
-        )]
-        metrics: String,
+        /// The metrics address, HOST:PORT [default: the --server's host, port 9197]
+        #[arg(long, env = "BSPROXY_METRICS", value_name = "ADDR")]
+        metrics: Option<String>,
     },
     /// Certificates for the TLS listener: a CA and the server's (init), then one per client.
     #[cfg(feature = "tls")]
@@ -139,10 +134,25 @@ pub struct WatchArgs {
 }
 
 /// Where the shipped configuration serves the daemon's metrics.
-fn default_metrics() -> String {
-    std::net::SocketAddr::from((
-        std::net::Ipv4Addr::LOCALHOST,
-        bsproxy_proto::limits::DEFAULT_METRICS_PORT,
-    ))
-    .to_string()
+/// The metrics endpoint of the daemon at `server`: its host, the shipped metrics port.
+pub fn metrics_of(server: &str) -> String {
+    let port = bsproxy_proto::limits::DEFAULT_METRICS_PORT;
+    match bsproxy_client::ServerAddress::parse(server) {
+        Ok(s) => match s.addr.rsplit_once(':') {
+            Some((host, _)) => format!("{host}:{port}"),
+            None => format!("{}:{port}", s.addr),
+        },
+        Err(_) => format!("127.0.0.1:{port}"),
+    }
+}
+
+#[cfg(test)]
+mod metrics_tests {
+    #[test]
+    fn status_asks_the_servers_host_by_default() {
+        assert_eq!(super::metrics_of("robot.local"), "robot.local:9197");
+        assert_eq!(super::metrics_of("10.0.0.7:9195"), "10.0.0.7:9197");
+        assert_eq!(super::metrics_of("bsproxy+tls://[::1]:9196"), "[::1]:9197");
+        assert_eq!(super::metrics_of(""), "127.0.0.1:9197");
+    }
 }

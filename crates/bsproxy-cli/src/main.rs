@@ -62,8 +62,11 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         };
     }
     if let Command::Status { metrics } = &args.command {
-        // The metrics endpoint, not the protocol.
-        return cmd::status::run(&out, metrics, Duration::from_millis(args.timeout_ms)).await;
+        // The metrics endpoint, not the protocol: on the --server's host unless given.
+        let at = metrics
+            .clone()
+            .unwrap_or_else(|| bsproxy_cli::args::metrics_of(&args.server));
+        return cmd::status::run(&out, &at, Duration::from_millis(args.timeout_ms)).await;
     }
     let server = bsproxy_client::ServerAddress::parse(&args.server)
         .map_err(|e| bsproxy_client::Error::Invalid(e.to_string()))?;

@@ -56,7 +56,15 @@ async fn fetch(addr: &str, timeout: Duration) -> Result<String, Error> {
         kind,
         reason,
     };
-    let broke = |e: std::io::Error| unreachable(e.kind(), e.to_string());
+    let broke = |e: std::io::Error| {
+        let hint = if e.kind() == std::io::ErrorKind::ConnectionRefused {
+            " (is the daemon's metrics endpoint on? bsproxy --metrics-listen 127.0.0.1:9197, \
+             or metrics-listen in its config; the shipped config has it)"
+        } else {
+            ""
+        };
+        unreachable(e.kind(), format!("{e}{hint}"))
+    };
     let get = async {
         let mut stream = tokio::net::TcpStream::connect(addr).await.map_err(broke)?;
         let request = format!("GET /metrics HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n");
@@ -83,6 +91,15 @@ async fn fetch(addr: &str, timeout: Duration) -> Result<String, Error> {
         return Err(ProtocolError::Order(format!("{addr}/metrics answered {status}")).into());
     }
     Ok(body.to_string())
+}
+
+/// A counter or gauge as the whole number it is (an empty sum of floats is -0.0).
+fn whole(x: f64) -> u64 {
+    if x.is_finite() && x > 0.0 {
+        x.round() as u64
+    } else {
+        0
+    }
 }
 
 /// The sum of the samples named `name` whose labels include `with`.
@@ -113,20 +130,20 @@ fn label_values(samples: &[Sample], name: &str, key: &str) -> Vec<String> {
 pub async fn run(out: &Output, addr: &str, timeout: Duration) -> Result<(), Error> {
     let page = fetch(addr, timeout).await?;
     let s = parse(&page);
-    let open = sum(&s, "bsproxy_connections_open", &[]);
-    let admitted = sum(&s, "bsproxy_connections_total", &[]);
-    let refused: Vec<(String, f64)> =
+    let open = whole(sum(&s, "bsproxy_connections_open", &[]));
+    let admitted = whole(sum(&s, "bsproxy_connections_total", &[]));
+    let refused: Vec<(String, u64)> =
         label_values(&s, "bsproxy_connections_refused_total", "reason")
             .into_iter()
             .map(|r| {
                 let n = sum(&s, "bsproxy_connections_refused_total", &[("reason", &r)]);
-                (r, n)
+                (r, whole(n))
             })
             .collect();
-    let pass = sum(&s, "bsproxy_requests_total", &[("outcome", "pass")]);
-    let fail = sum(&s, "bsproxy_requests_total", &[("outcome", "fail")]);
-    let handles = sum(&s, "bsproxy_open_handles", &[]);
-    let dropped = sum(&s, "bsproxy_log_lines_dropped_total", &[]);
+    let pass = whole(sum(&s, "bsproxy_requests_total", &[("outcome", "pass")]));
+    let fail = whole(sum(&s, "bsproxy_requests_total", &[("outcome", "fail")]));
+    let handles = whole(sum(&s, "bsproxy_open_handles", &[]));
+    let dropped = whole(sum(&s, "bsproxy_log_lines_dropped_total", &[]));
     let devices: Vec<_> = label_values(&s, "bsproxy_device_operations_total", "resource")
         .into_iter()
         .map(|r| {
@@ -140,7 +157,7 @@ pub async fn run(out: &Output, addr: &str, timeout: Duration) -> Result<(), Erro
             } else {
                 0.0
             };
-            (r, ops, failures, queued, mean_ms)
+            (r, whole(ops), whole(failures), whole(queued), mean_ms)
         })
         .collect();
     out.show(
@@ -201,5 +218,9 @@ mod tests {
             label_values(&s, "bsproxy_requests_total", "outcome"),
             vec!["pass"]
         );
+        // Nothing failed is 0, not -0 (the empty sum of floats).
+        let none = sum(&s, "bsproxy_requests_total", &[("outcome", "fail")]);
+        assert_eq!(format!("{}", whole(none)), "0");
+        assert_eq!(whole(2.9999999), 3);
     }
 }
