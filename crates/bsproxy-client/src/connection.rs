@@ -66,6 +66,9 @@ const DEADLINE_CHECKS_PER_TIMEOUT: u32 = 10;
 const DEADLINE_CHECK: std::ops::RangeInclusive<Duration> =
     Duration::from_millis(1)..=Duration::from_millis(100);
 
+/// How long a connection whose every handle is gone waits for the answers still due.
+const DRAIN: Duration = Duration::from_secs(1);
+
 /// The sending side, held by every clone of a client.
 pub(crate) type Sender = mpsc::Sender<Job>;
 
@@ -210,16 +213,27 @@ impl Actor {
     async fn serve(&mut self, (responses, requests): &mut (Reader, Writer)) -> Stop {
         let mut check = tokio::time::interval(self.check_every);
         check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        // Once every handle is gone: until when the answers still due are read (the closes a
+        // dropped device queued), so the connection ends cleanly rather than in a reset.
+        let mut draining: Option<Instant> = None;
         loop {
+            if let Some(until) = draining {
+                if self.pending.is_empty() || Instant::now() >= until {
+                    return Stop::Dropped;
+                }
+            }
             tokio::select! {
                 _ = check.tick(), if !self.pending.is_empty() => self.expire(Instant::now()),
-                job = self.rx.recv(), if self.pending.len() < MAX_IN_FLIGHT => {
+                job = self.rx.recv(), if draining.is_none() && self.pending.len() < MAX_IN_FLIGHT => {
                     let (request, slot, reply, deadline) = match job {
                         Some(Job::Request { request, slot, reply, deadline }) => {
                             (request, slot, reply, deadline)
                         }
                         Some(Job::Close) => return Stop::Closed,
-                        None => return Stop::Dropped,
+                        None => {
+                            draining = Some(Instant::now() + DRAIN);
+                            continue;
+                        }
                     };
                     if let Err(e) = self.send(requests, request, slot, reply, deadline).await {
                         return Stop::Broken(e);
