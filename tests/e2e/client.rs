@@ -151,9 +151,19 @@ async fn close_ends_the_connection_for_every_clone_and_frees_its_slot() {
         |e: Error| matches!(&e, Error::Link { text, .. } if text.contains("closed by this client"));
     assert!(closed(clone.version().await.unwrap_err()));
     assert!(closed(foot.raw().await.unwrap_err()));
-    // The handles still held here do not hold the server's only slot.
-    let next = Client::connect(server.addr).await.unwrap();
-    assert!(next.version().await.is_ok());
+    // The handles still held here do not hold the server's only slot: it is freed as soon as
+    // the server reads the close (a newcomer racing that read may still find it full).
+    let deadline = std::time::Instant::now() + Duration::from_secs(5);
+    loop {
+        let next = Client::connect(server.addr).await.unwrap();
+        match next.version().await {
+            Ok(_) => break,
+            Err(Error::Rejected { .. }) if std::time::Instant::now() < deadline => {
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+            Err(e) => panic!("the slot stayed taken: {e}"),
+        }
+    }
     server.stop().await;
 }
 
