@@ -1,10 +1,15 @@
 //! The bridge: a bsproxy client that reconnects (so a daemon restart shows as a status, then
-//! recovers) and a Zenoh session, a liveliness token for the robot, and one task per stream.
+//! recovers) and a Zenoh session, a liveliness token for the robot, one task per stream, and
+//! with `[ros2]` a ROS 2 node whose topics the streams also publish on.
+
+use std::collections::HashMap;
 
 use bsproxy_client::{Client, ClientConfig};
 use tokio_util::sync::CancellationToken;
+use zenoh::liveliness::LivelinessToken;
 
 use crate::config::BridgeConfig;
+use crate::ros2::Topic;
 
 /// Why the bridge stopped.
 #[derive(Debug, thiserror::Error)]
@@ -21,7 +26,9 @@ pub enum BridgeError {
 /// access control of its robot's keys.
 pub fn zenoh_config(config: &BridgeConfig) -> Result<zenoh::Config, zenoh::Error> {
     let mut c = session_config(&config.zenoh)?;
-    let acl = crate::security::access_control(&config.robot, config.commands.as_ref());
+    let ros2 = config.ros2().map(|r| r.access(&config.streams));
+    let acl =
+        crate::security::access_control(&config.robot, config.commands.as_ref(), ros2.as_ref());
     c.insert_json5("access_control", &acl.to_string())?;
     Ok(c)
 }
@@ -84,13 +91,18 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
         .declare_token(robot_key.clone())
         .await
         .map_err(BridgeError::Zenoh)?;
+    let (_node, mut topics) = declare_ros2(&session, &config)
+        .await
+        .map_err(BridgeError::Zenoh)?;
     tracing::info!(robot = %robot_key, streams = config.streams.len(), "bridging");
     for stream in config.streams {
+        let topic = topics.remove(&stream.spec().path_key());
         tasks.spawn(crate::stream::run(
             session.clone(),
             client.clone(),
             config.robot.clone(),
             stream,
+            topic,
             stop.clone(),
         ));
     }
@@ -115,6 +127,26 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
     }
     let _ = session.close().await;
     failure.map_or(Ok(()), Err)
+}
+
+/// The ROS 2 node's token and its topics by the stream they carry, when `[ros2]` is on.
+async fn declare_ros2(
+    session: &zenoh::Session,
+    config: &BridgeConfig,
+) -> Result<(Option<LivelinessToken>, HashMap<String, Topic>), zenoh::Error> {
+    let mut topics = HashMap::new();
+    let Some(ros2) = config.ros2() else {
+        return Ok((None, topics));
+    };
+    let node = ros2.node(session.zid().to_string());
+    let token = session.liveliness().declare_token(node.token()).await?;
+    for (topic, publisher) in ros2.publishers(&config.streams) {
+        let frame_id = crate::ros2::Ros2::frame_id(topic, publisher.kind);
+        let declared = Topic::declare(session, &node, &publisher, frame_id).await?;
+        topics.insert(topic.stream.clone(), declared);
+    }
+    tracing::info!(node = %node.name, namespace = %node.namespace, domain = node.domain, "ROS 2 node");
+    Ok((Some(token), topics))
 }
 
 /// A task's end as the bridge's error, if it failed.

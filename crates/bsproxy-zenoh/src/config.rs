@@ -120,6 +120,15 @@ pub struct BridgeConfig {
     pub streams: Vec<Stream>,
     /// The command queryables (off unless enabled).
     pub commands: Option<crate::commands::Commands>,
+    /// The streams as ROS 2 topics (off without the section).
+    pub ros2: Option<crate::ros2::Ros2>,
+}
+
+impl BridgeConfig {
+    /// `[ros2]`, if it is on.
+    pub fn ros2(&self) -> Option<&crate::ros2::Ros2> {
+        self.ros2.as_ref().filter(|r| r.enabled)
+    }
 }
 
 /// Why a configuration cannot be used.
@@ -209,6 +218,9 @@ impl BridgeConfig {
                     "{which}: two streams with this key"
                 )));
             }
+        }
+        if let Some(ros2) = &self.ros2 {
+            ros2.check(&self.streams)?;
         }
         Ok(())
     }

@@ -3,7 +3,7 @@
 //! whatever the number of subscribers, and published on `bsproxy/<robot>/<device>/<name>/<read>`
 //! with the Zenoh timestamp of its request; a failing device is a status on `…/status`; a
 //! liveliness token per robot and per stream says who is there; with commands enabled, the
-//! RCB-3's actions are queryables.
+//! RCB-3's actions are queryables; with `[ros2]`, the streams are also ROS 2 topics.
 //!
 //! - [`config`]: the TOML file.
 //! - [`payload`]: what samples and statuses carry.
@@ -11,6 +11,7 @@
 //! - [`commands`]: the RCB-3's move, play and stop as queryables, when enabled.
 //! - [`robots`]: the robots present on the network, from their liveliness tokens.
 //! - [`security`]: TLS and access control: who may subscribe, command, publish.
+//! - [`ros2`]: the streams as ROS 2 topics in rmw_zenoh's format, when `[ros2]` says so.
 //! - [`bridge`]: the session, the client and the streams together.
 
 pub mod bridge;
@@ -18,6 +19,7 @@ pub mod commands;
 pub mod config;
 pub mod payload;
 pub mod robots;
+pub mod ros2;
 pub mod security;
 pub mod stream;
 

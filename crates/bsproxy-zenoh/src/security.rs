@@ -120,8 +120,21 @@ fn robot_keys(robot: &str) -> Vec<String> {
     vec![format!("bsproxy/{robot}"), format!("bsproxy/{robot}/**")]
 }
 
-/// Zenoh's `access_control` for `robot`'s bridge, with `commands`.
-pub fn access_control(robot: &str, commands: Option<&Commands>) -> serde_json::Value {
+/// The keys of the bridge's ROS 2 node: its topics' data keys, and its domain's graph.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Ros2Keys {
+    /// `ROS_DOMAIN_ID`.
+    pub domain: u16,
+    /// Where its topics' samples go.
+    pub data_keys: Vec<String>,
+}
+
+/// Zenoh's `access_control` for `robot`'s bridge, with `commands` and a ROS 2 node.
+pub fn access_control(
+    robot: &str,
+    commands: Option<&Commands>,
+    ros2: Option<&Ros2Keys>,
+) -> serde_json::Value {
     let keys = robot_keys(robot);
     let mut rules = vec![
         // Asking is harmless, however wide (`bsproxy/**` finds the robots): what comes back
@@ -141,10 +154,46 @@ pub fn access_control(robot: &str, commands: Option<&Commands>) -> serde_json::V
             "key_exprs": keys,
         }),
     ];
+    let mut observe = vec!["observe-in", "observe-out"];
+    if let Some(ros2) = ros2 {
+        // ROS 2 nodes subscribe to the topics and read the domain's graph; the bridge alone
+        // publishes the topics and announces its node through this session: nothing a peer
+        // puts or declares as a token comes in.
+        let graph = format!("@ros2_lv/{}/**", ros2.domain);
+        rules.push(json!({
+            "id": "ros2-in",
+            "messages": ["declare_subscriber"],
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": ros2.data_keys,
+        }));
+        rules.push(json!({
+            "id": "ros2-graph-in",
+            "messages": ["declare_liveliness_subscriber", "liveliness_query"],
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": [graph],
+        }));
+        rules.push(json!({
+            "id": "ros2-out",
+            "messages": ["put"],
+            "flows": ["egress"],
+            "permission": "allow",
+            "key_exprs": ros2.data_keys,
+        }));
+        rules.push(json!({
+            "id": "ros2-graph-out",
+            "messages": ["liveliness_token", "reply"],
+            "flows": ["egress"],
+            "permission": "allow",
+            "key_exprs": [graph],
+        }));
+        observe.extend(["ros2-in", "ros2-graph-in", "ros2-out", "ros2-graph-out"]);
+    }
     let mut subjects = vec![json!({ "id": "everyone" })];
     let mut policies = vec![json!({
         "id": "observers",
-        "rules": ["observe-in", "observe-out"],
+        "rules": observe,
         "subjects": ["everyone"],
     })];
     if let Some(commands) = commands.filter(|c| c.enabled) {
@@ -282,7 +331,7 @@ mod tests {
 
     #[test]
     fn only_the_listed_names_and_local_peers_command() {
-        let acl = access_control("khr2", Some(&commands(true)));
+        let acl = access_control("khr2", Some(&commands(true)), None);
         assert_eq!(acl["default_permission"], "deny");
         let subjects = acl["subjects"].to_string();
         assert!(
@@ -293,13 +342,13 @@ mod tests {
             subjects.contains("\"link_protocols\":[\"tcp\"]"),
             "{subjects}"
         );
-        let acl = access_control("khr2", Some(&commands(false)));
+        let acl = access_control("khr2", Some(&commands(false)), None);
         assert!(!acl["subjects"].to_string().contains("link_protocols"));
         // Without commands, nobody queries anything.
-        let acl = access_control("khr2", None);
+        let acl = access_control("khr2", None, None);
         assert!(!acl["rules"].to_string().contains("\"query\""));
         // Nobody is ever allowed to put on the robot's keys.
-        for acl in [access_control("khr2", Some(&commands(true))), acl] {
+        for acl in [access_control("khr2", Some(&commands(true)), None), acl] {
             let rules = acl["rules"].as_array().unwrap();
             assert!(rules
                 .iter()

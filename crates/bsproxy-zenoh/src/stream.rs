@@ -1,6 +1,7 @@
 //! One stream on Zenoh: what `bsproxy-sampler` reads (once per period, whatever the number of
 //! subscribers) published with the Zenoh timestamp taken as its request left; a device that
 //! fails is a status on the stream's `status` key, published when it changes, not silence.
+//! With a ROS 2 topic, each sample goes there too, with the same stamp.
 
 use bsproxy_client::Client;
 use bsproxy_sampler::Event;
@@ -8,6 +9,7 @@ use tokio_util::sync::CancellationToken;
 
 use crate::config::Stream;
 use crate::payload;
+use crate::ros2::Topic;
 
 /// Samples `stream` until `stop`, publishing on `session` under `robot`.
 pub async fn run(
@@ -15,6 +17,7 @@ pub async fn run(
     client: Client,
     robot: String,
     stream: Stream,
+    ros2: Option<Topic>,
     stop: CancellationToken,
 ) -> Result<(), zenoh::Error> {
     let key = stream.key(&robot);
@@ -43,7 +46,11 @@ pub async fn run(
                         .put(bytes)
                         .encoding(encoding)
                         .timestamp(stamp)
-                        .await
+                        .await?;
+                    match &ros2 {
+                        Some(topic) => topic.publish(&values, &stamp).await,
+                        None => Ok(()),
+                    }
                 }
                 Event::Status(error) => status.put(payload::status(error.as_deref())).await,
             }

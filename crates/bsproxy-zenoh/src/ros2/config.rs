@@ -1,0 +1,204 @@
+//! `[ros2]`: the bridge as one ROS 2 node (a domain, a name, a namespace) and which streams it
+//! publishes as which topics. Checked with the rest of the file: a topic names a configured
+//! stream, every name is a valid ROS 2 name, no two topics share a name.
+
+use serde::Deserialize;
+
+use super::messages::MessageType;
+use super::names::{Node, Publisher, DEFAULT_DEPTH};
+use crate::config::{ConfigError, Stream};
+
+/// The highest domain id ROS 2 maps to ports on every platform.
+const MAX_DOMAIN: u16 = 232;
+/// How long a frame id may be.
+const MAX_FRAME_ID: usize = 256;
+
+/// The `[ros2]` section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct Ros2 {
+    /// Whether the topics are published (the section can sit in the file, off).
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// `ROS_DOMAIN_ID`.
+    #[serde(default)]
+    pub domain_id: u16,
+    /// The node's name.
+    #[serde(default = "bsproxy")]
+    pub node: String,
+    /// The node's namespace; relative topic names are under it.
+    #[serde(default = "root")]
+    pub namespace: String,
+    /// The topics.
+    #[serde(default, rename = "topic")]
+    pub topics: Vec<Topic>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn bsproxy() -> String {
+    "bsproxy".into()
+}
+
+fn root() -> String {
+    "/".into()
+}
+
+/// One `[[ros2.topic]]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct Topic {
+    /// The stream it carries, by its key below the robot: `imu/body/calibrated`.
+    pub stream: String,
+    /// The topic: relative to the namespace (`imu`) or absolute (`/khr2/imu`).
+    pub name: String,
+    /// The messages' `header.frame_id` (IMU: `imu_link` unless said; joints: empty).
+    pub frame_id: Option<String>,
+    /// The history depth its QoS announces.
+    pub depth: Option<u16>,
+}
+
+/// A ROS 2 name's tokens: letters, digits and `_`, not starting with a digit.
+fn valid_tokens(name: &str) -> bool {
+    name.split('/').all(|token| {
+        token.chars().next().is_some_and(|c| !c.is_ascii_digit())
+            && token.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+    })
+}
+
+impl Ros2 {
+    /// The fully qualified name of `topic`.
+    pub fn qualified(&self, topic: &str) -> String {
+        if topic.starts_with('/') {
+            topic.to_string()
+        } else {
+            format!("{}/{topic}", self.namespace.trim_end_matches('/'))
+        }
+    }
+
+    /// The node as the session with `zid` announces it.
+    pub fn node(&self, zid: String) -> Node {
+        Node {
+            domain: self.domain_id,
+            zid,
+            name: self.node.clone(),
+            namespace: self.namespace.clone(),
+        }
+    }
+
+    /// The publisher of each topic, with the stream it carries, in the file's order.
+    pub fn publishers<'a>(
+        &'a self,
+        streams: &'a [Stream],
+    ) -> impl Iterator<Item = (&'a Topic, Publisher)> + 'a {
+        self.topics
+            .iter()
+            .zip(1..)
+            .filter_map(move |(topic, entity)| {
+                let stream = streams
+                    .iter()
+                    .find(|s| s.spec().path_key() == topic.stream)?;
+                Some((
+                    topic,
+                    Publisher {
+                        entity,
+                        topic: self.qualified(&topic.name),
+                        kind: MessageType::of(stream.device),
+                        depth: topic.depth.unwrap_or(DEFAULT_DEPTH),
+                    },
+                ))
+            })
+    }
+
+    /// What the session's access control lets through for the topics.
+    pub fn access(&self, streams: &[Stream]) -> crate::security::Ros2Keys {
+        crate::security::Ros2Keys {
+            domain: self.domain_id,
+            data_keys: self
+                .publishers(streams)
+                .map(|(_, p)| p.data_key(self.domain_id))
+                .collect(),
+        }
+    }
+
+    /// The frame id of `topic`'s messages.
+    pub fn frame_id(topic: &Topic, kind: MessageType) -> String {
+        match (&topic.frame_id, kind) {
+            (Some(frame), _) => frame.clone(),
+            (None, MessageType::Imu) => "imu_link".into(),
+            (None, _) => String::new(),
+        }
+    }
+
+    /// Checks the section against the file's `streams`.
+    pub fn check(&self, streams: &[Stream]) -> Result<(), ConfigError> {
+        let invalid = |m: String| Err(ConfigError::Invalid(format!("[ros2] {m}")));
+        if self.domain_id > MAX_DOMAIN {
+            return invalid(format!(
+                "domain-id {} is above {MAX_DOMAIN}",
+                self.domain_id
+            ));
+        }
+        if !valid_tokens(&self.node) || self.node.contains('/') {
+            return invalid(format!(
+                "node \"{}\" is not a ROS 2 node name (letters, digits, '_'; not starting with a digit)",
+                self.node
+            ));
+        }
+        let ns = &self.namespace;
+        if ns != "/" && !ns.strip_prefix('/').is_some_and(valid_tokens) {
+            return invalid(format!(
+                "namespace \"{ns}\" is not a ROS 2 namespace (\"/\" or \"/name\", \"/a/b\")"
+            ));
+        }
+        if self.enabled && self.topics.is_empty() {
+            return invalid("is enabled with no [[ros2.topic]]: nothing to publish".into());
+        }
+        let mut names = std::collections::BTreeSet::new();
+        for topic in &self.topics {
+            let Some(stream) = streams.iter().find(|s| s.spec().path_key() == topic.stream) else {
+                let known: Vec<String> = streams.iter().map(|s| s.spec().path_key()).collect();
+                return invalid(format!(
+                    "topic \"{}\": no stream \"{}\" (the streams: {})",
+                    topic.name,
+                    topic.stream,
+                    known.join(", ")
+                ));
+            };
+            let relative = topic.name.trim_start_matches('/');
+            if relative.is_empty() || !valid_tokens(relative) {
+                return invalid(format!(
+                    "topic \"{}\" is not a ROS 2 topic name (tokens of letters, digits, '_' \
+                     between '/', not starting with a digit)",
+                    topic.name
+                ));
+            }
+            let qualified = self.qualified(&topic.name);
+            if !names.insert(qualified.clone()) {
+                return invalid(format!("two topics are named {qualified}"));
+            }
+            let kind = MessageType::of(stream.device);
+            if let Some(frame) = &topic.frame_id {
+                if !kind.has_header() {
+                    return invalid(format!(
+                        "topic {qualified}: {} has no header, so no frame-id",
+                        kind.ros_name()
+                    ));
+                }
+                if frame.len() > MAX_FRAME_ID || frame.contains('\0') {
+                    return invalid(format!(
+                        "topic {qualified}: frame-id is over {MAX_FRAME_ID} bytes or holds a NUL"
+                    ));
+                }
+            }
+            if topic.depth == Some(0) {
+                return invalid(format!(
+                    "topic {qualified}: depth 0 keeps nothing (1 or more)"
+                ));
+            }
+        }
+        Ok(())
+    }
+}

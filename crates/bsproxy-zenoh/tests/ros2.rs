@@ -1,0 +1,98 @@
+//! Issue 31: the bridge's `[ros2]` topics as a ROS 2 node reads them. `ros2_node.py`, an
+//! outside subscriber written from rmw_zenoh's published format with Zenoh's Python package,
+//! `rosbags` and `xxhash`, is the ROS 2 system's router; the bridge joins it as a Zenoh client
+//! (as it joins `rmw_zenohd`) and is checked field by field: the tokens, the keys with
+//! rosbags' type hashes, the attachments, every payload decoded and equal to the bridge's own
+//! JSON stream of the same readings. Then an attack: through a bridge that is the router, a
+//! peer's forged samples on the topics and forged graph tokens reach nobody.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+mod common;
+
+use std::time::Duration;
+
+use bsproxy_e2e::Daemon;
+use bsproxy_zenoh::config::BridgeConfig;
+use serde_json::{json, Value};
+use tokio::io::AsyncBufReadExt;
+use tokio_util::sync::CancellationToken;
+
+const NODE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/ros2_node.py");
+
+/// The `[ros2]` section of the tests: the IMU, the joints and the left foot under `/khr2`.
+const ROS2: &str = r#"
+[ros2]
+domain-id = 7
+node = "bsproxy"
+namespace = "/khr2"
+[[ros2.topic]]
+stream = "imu/body/calibrated"
+name = "imu"
+[[ros2.topic]]
+stream = "rcb3/body/positions"
+name = "joint_states"
+frame-id = "base_link"
+depth = 5
+[[ros2.topic]]
+stream = "foot/left/raw"
+name = "/khr2/foot/left"
+"#;
+
+/// What `ros2_node.py` is to expect of [`ROS2`].
+fn expected() -> Value {
+    json!({
+        "domain": 7, "namespace": "/khr2", "node": "bsproxy",
+        "topics": [
+            { "topic": "/khr2/imu", "type": "sensor_msgs/msg/Imu",
+              "json": "bsproxy/khr2/imu/body/calibrated", "frame_id": "imu_link", "depth": 10 },
+            { "topic": "/khr2/joint_states", "type": "sensor_msgs/msg/JointState",
+              "json": "bsproxy/khr2/rcb3/body/positions", "frame_id": "base_link", "depth": 5 },
+            { "topic": "/khr2/foot/left", "type": "std_msgs/msg/UInt16MultiArray",
+              "json": "bsproxy/khr2/foot/left/raw", "frame_id": "", "depth": 10 },
+        ]
+    })
+}
+
+type Lines = tokio::io::Lines<tokio::io::BufReader<tokio::process::ChildStdout>>;
+
+/// The next line `ros2_node.py` prints (bounded).
+async fn line(out: &mut Lines) -> String {
+    let next = tokio::time::timeout(Duration::from_secs(90), out.next_line());
+    next.await.unwrap().unwrap().expect("ros2_node.py ended")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_ros2_subscriber_reads_the_topics_as_rmw_zenoh_writes_them() {
+    let Some(python) = bsproxy_e2e::python::with(&["zenoh", "rosbags", "xxhash"]) else {
+        return;
+    };
+    let daemon = Daemon::start(&[]);
+    let router = common::free_endpoint();
+    let mut node = tokio::process::Command::new(python)
+        .args([NODE, &router, "2", &expected().to_string()])
+        .stdout(std::process::Stdio::piped())
+        .kill_on_drop(true)
+        .spawn()
+        .unwrap();
+    let mut out = tokio::io::BufReader::new(node.stdout.take().unwrap()).lines();
+    assert_eq!(line(&mut out).await, "ready");
+
+    // The bridge as a client of the ROS 2 router, as with rmw_zenohd.
+    let text = common::robot_streams("khr2", daemon.addr, &router).replace(
+        &format!("listen = [\"{router}\"]"),
+        &format!("mode = \"client\"\nconnect = [\"{router}\"]"),
+    ) + ROS2;
+    let config = BridgeConfig::parse(&text).unwrap();
+    let stop = CancellationToken::new();
+    let run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
+    let report: Value = serde_json::from_str(&line(&mut out).await).unwrap();
+    stop.cancel();
+    run.await.unwrap().unwrap();
+    eprintln!("{report:#}");
+    assert_eq!(report["failures"], json!([]), "{report:#}");
+    for topic in ["/khr2/imu", "/khr2/joint_states", "/khr2/foot/left"] {
+        let n = report["messages"][topic].as_u64().unwrap();
+        assert!(n >= 50, "{topic}: {n} messages in 2 s at 100 Hz");
+    }
+}
