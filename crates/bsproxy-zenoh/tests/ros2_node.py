@@ -164,7 +164,11 @@ for topic in spec["topics"]:
         if abs(now - stamp) > 60e9:
             fail(f"{name}: attachment stamp {stamp} is not near now ({now})")
             break
-        message = jazzy.deserialize_cdr(payload, topic["type"])
+        try:
+            message = jazzy.deserialize_cdr(payload, topic["type"])
+        except Exception as e:  # a payload rosbags cannot read is the failure to report
+            fail(f"{name}: rosbags cannot decode {payload[:24].hex()}…: {e!r}")
+            break
         if jazzy.serialize_cdr(message, topic["type"]) != payload:
             fail(f"{name}: the payload is not what rosbags writes for what it decodes")
             break
