@@ -96,3 +96,83 @@ async fn a_ros2_subscriber_reads_the_topics_as_rmw_zenoh_writes_them() {
         assert!(n >= 50, "{topic}: {n} messages in 2 s at 100 Hz");
     }
 }
+
+/// A Zenoh client of `endpoint` only.
+async fn client_of(endpoint: &str) -> zenoh::Session {
+    common::wait_listening(endpoint).await;
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"client\"").unwrap();
+    c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
+        .unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    zenoh::open(c).await.unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
+    let daemon = Daemon::start(&["--sim-timing", "instant"]);
+    let endpoint = common::free_endpoint();
+    let text = common::robot_streams("khr2", daemon.addr, &endpoint)
+        .replace("[zenoh]\n", "[zenoh]\nmode = \"router\"\n")
+        + ROS2;
+    let config = BridgeConfig::parse(&text).unwrap();
+    let imu_key = {
+        let ros2 = config.ros2().unwrap();
+        let (_, imu) = ros2.publishers(&config.streams).next().unwrap();
+        imu.data_key(7)
+    };
+    let stop = CancellationToken::new();
+    let run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
+
+    // The watcher is a ROS 2 subscriber of the IMU; mallory, beside it on the same router,
+    // puts her own IMU messages and announces a publisher and a node of her own.
+    let watcher = client_of(&endpoint).await;
+    let samples = watcher.declare_subscriber(&imu_key).await.unwrap();
+    let mallory = client_of(&endpoint).await;
+    let fake_node = "@ros2_lv/7/0123456789abcdef0123456789abcdef/0/0/NN/%/%khr2/fake";
+    let _token = mallory
+        .liveliness()
+        .declare_token(fake_node)
+        .await
+        .unwrap();
+    let forged = b"forged".to_vec();
+    let mut puts = 0;
+    let until = tokio::time::Instant::now() + Duration::from_secs(2);
+    while tokio::time::Instant::now() < until {
+        mallory
+            .put(&imu_key, forged.clone())
+            .attachment(vec![0u8; 33])
+            .await
+            .unwrap();
+        puts += 1;
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let (mut real, mut fake) = (0, 0);
+    while let Ok(Some(sample)) = samples.try_recv() {
+        if sample.payload().to_bytes().as_ref() == forged.as_slice() {
+            fake += 1;
+        } else {
+            real += 1;
+        }
+    }
+    let graph = watcher
+        .liveliness()
+        .get("@ros2_lv/7/**")
+        .timeout(Duration::from_secs(2))
+        .await
+        .unwrap();
+    let mut tokens = Vec::new();
+    while let Ok(reply) = graph.recv_async().await {
+        if let Ok(sample) = reply.result() {
+            tokens.push(sample.key_expr().to_string());
+        }
+    }
+    stop.cancel();
+    run.await.unwrap().unwrap();
+    eprintln!("{puts} forged puts; the watcher got {real} real, {fake} forged; tokens {tokens:#?}");
+    assert!(real > 50, "the watcher got {real} of the bridge's messages");
+    assert_eq!(fake, 0, "{fake} of mallory's {puts} messages reached the watcher");
+    assert_eq!(tokens.len(), 4, "the bridge's node and its 3 publishers: {tokens:#?}");
+    assert!(!tokens.iter().any(|t| t.contains("fake")), "{tokens:#?}");
+}
