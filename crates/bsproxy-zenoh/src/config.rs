@@ -265,6 +265,112 @@ mod tests {
         let text = include_str!("../bsproxy-zenoh.toml");
         let config = BridgeConfig::parse(text).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(config.streams.len(), 4);
+        assert!(config.ros2().is_none(), "[ros2] ships off");
+        let on = BridgeConfig::parse(
+            &text.replace("enabled = false\ndomain-id", "enabled = true\ndomain-id"),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let ros2 = on.ros2().unwrap();
+        let topics: Vec<String> = ros2.publishers(&on.streams).map(|(_, p)| p.topic).collect();
+        assert_eq!(
+            topics,
+            [
+                "/khr2/imu",
+                "/khr2/joint_states",
+                "/khr2/foot/left",
+                "/khr2/foot/right"
+            ]
+        );
+    }
+
+    #[test]
+    fn a_bad_ros2_section_is_named() {
+        let base = r#"
+robot = "khr2"
+bsproxy = "127.0.0.1:9195"
+[[stream]]
+device = "foot"
+name = "left"
+path = "/dev/i2c-0"
+addr = 0x10
+read = "raw"
+rate-hz = 100
+[ros2]
+namespace = "/khr2"
+[[ros2.topic]]
+stream = "foot/left/raw"
+name = "foot/left"
+"#;
+        assert!(BridgeConfig::parse(base).unwrap().ros2().is_some());
+        let error = |from: &str, to: &str| {
+            let text = base.replace(from, to);
+            assert_ne!(text, base, "{from}");
+            BridgeConfig::parse(&text).unwrap_err().to_string()
+        };
+        let cases = [
+            (
+                "stream = \"foot/left/raw\"",
+                "stream = \"foot/right/raw\"",
+                "no stream \"foot/right/raw\" (the streams: foot/left/raw)",
+            ),
+            (
+                "name = \"foot/left\"",
+                "name = \"foot/1eft\"",
+                "not a ROS 2 topic name",
+            ),
+            (
+                "name = \"foot/left\"",
+                "name = \"foot//left\"",
+                "not a ROS 2 topic name",
+            ),
+            (
+                "name = \"foot/left\"",
+                "name = \"foot left\"",
+                "not a ROS 2 topic name",
+            ),
+            (
+                "name = \"foot/left\"",
+                "name = \"foot/left\"\nframe-id = \"x\"",
+                "has no header, so no frame-id",
+            ),
+            (
+                "name = \"foot/left\"",
+                "name = \"foot/left\"\ndepth = 0",
+                "depth 0",
+            ),
+            (
+                "namespace = \"/khr2\"",
+                "namespace = \"khr2\"",
+                "not a ROS 2 namespace",
+            ),
+            (
+                "namespace = \"/khr2\"",
+                "namespace = \"/khr2\"\nnode = \"2d\"",
+                "not a ROS 2 node name",
+            ),
+            (
+                "namespace = \"/khr2\"",
+                "namespace = \"/khr2\"\ndomain-id = 233",
+                "domain-id 233 is above 232",
+            ),
+            ("[[ros2.topic]]", "[[ros2.topc]]", "unknown field"),
+        ];
+        for (from, to, want) in cases {
+            let e = error(from, to);
+            assert!(e.contains(want), "{to}: {e}");
+        }
+        let twice = format!(
+            "{base}[[ros2.topic]]\nstream = \"foot/left/raw\"\nname = \"/khr2/foot/left\"\n"
+        );
+        assert!(BridgeConfig::parse(&twice)
+            .unwrap_err()
+            .to_string()
+            .contains("two topics are named /khr2/foot/left"));
+        let none = base.split("[[ros2.topic]]").next().unwrap_or_default();
+        assert!(BridgeConfig::parse(none)
+            .unwrap_err()
+            .to_string()
+            .contains("nothing to publish"));
     }
 
     #[test]

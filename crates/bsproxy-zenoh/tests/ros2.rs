@@ -131,11 +131,7 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
     let samples = watcher.declare_subscriber(&imu_key).await.unwrap();
     let mallory = client_of(&endpoint).await;
     let fake_node = "@ros2_lv/7/0123456789abcdef0123456789abcdef/0/0/NN/%/%khr2/fake";
-    let _token = mallory
-        .liveliness()
-        .declare_token(fake_node)
-        .await
-        .unwrap();
+    let _token = mallory.liveliness().declare_token(fake_node).await.unwrap();
     let forged = b"forged".to_vec();
     let mut puts = 0;
     let until = tokio::time::Instant::now() + Duration::from_secs(2);
@@ -172,7 +168,14 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
     run.await.unwrap().unwrap();
     eprintln!("{puts} forged puts; the watcher got {real} real, {fake} forged; tokens {tokens:#?}");
     assert!(real > 50, "the watcher got {real} of the bridge's messages");
-    assert_eq!(fake, 0, "{fake} of mallory's {puts} messages reached the watcher");
-    assert_eq!(tokens.len(), 4, "the bridge's node and its 3 publishers: {tokens:#?}");
+    assert_eq!(
+        fake, 0,
+        "{fake} of mallory's {puts} messages reached the watcher"
+    );
+    assert_eq!(
+        tokens.len(),
+        4,
+        "the bridge's node and its 3 publishers: {tokens:#?}"
+    );
     assert!(!tokens.iter().any(|t| t.contains("fake")), "{tokens:#?}");
 }
