@@ -131,6 +131,28 @@ impl BridgeConfig {
     }
 }
 
+/// What the command line says over the file: each given flag replaces the file's value.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Overrides {
+    /// `--bsproxy`.
+    pub bsproxy: Option<String>,
+    /// `--mode`.
+    pub mode: Option<String>,
+    /// `--listen`, every one.
+    pub listen: Vec<String>,
+    /// `--connect`, every one.
+    pub connect: Vec<String>,
+    /// `--no-multicast`.
+    pub no_multicast: bool,
+}
+
+/// The configuration without a file: the example's (the KHR-2's feet, IMU and joints from the
+/// daemon on this machine, a router on 127.0.0.1:7447, no multicast).
+pub const BUILTIN: &str = include_str!("../bsproxy-zenoh.toml");
+
+/// The Zenoh modes.
+const MODES: [&str; 3] = ["peer", "client", "router"];
+
 /// Why a configuration cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -168,21 +190,51 @@ fn segment(what: &str, text: &str) -> Result<(), ConfigError> {
 impl BridgeConfig {
     /// Parses and checks `text`.
     pub fn parse(text: &str) -> Result<BridgeConfig, ConfigError> {
-        let config: BridgeConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        BridgeConfig::parse_with(text, &Overrides::default())
+    }
+
+    /// Parses `text`, applies `overrides`, and checks the result (so a flag cannot make what
+    /// the file may not: commands on an open endpoint are refused either way).
+    pub fn parse_with(text: &str, overrides: &Overrides) -> Result<BridgeConfig, ConfigError> {
+        let mut config: BridgeConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
             path: "config".into(),
             message: e.message().to_string(),
         })?;
+        config.apply(overrides);
         config.check()?;
         Ok(config)
     }
 
+    fn apply(&mut self, o: &Overrides) {
+        if let Some(bsproxy) = &o.bsproxy {
+            self.bsproxy.clone_from(bsproxy);
+        }
+        if let Some(mode) = &o.mode {
+            self.zenoh.mode.clone_from(mode);
+        }
+        if !o.listen.is_empty() {
+            self.zenoh.listen.clone_from(&o.listen);
+        }
+        if !o.connect.is_empty() {
+            self.zenoh.connect.clone_from(&o.connect);
+        }
+        if o.no_multicast {
+            self.zenoh.multicast_scouting = false;
+        }
+    }
+
     /// Reads, parses and checks the file at `path`.
     pub fn load(path: &Path) -> Result<BridgeConfig, ConfigError> {
+        BridgeConfig::load_with(path, &Overrides::default())
+    }
+
+    /// [`BridgeConfig::load`] with `overrides`.
+    pub fn load_with(path: &Path, overrides: &Overrides) -> Result<BridgeConfig, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
             path: path.display().to_string(),
             source,
         })?;
-        BridgeConfig::parse(&text).map_err(|e| match e {
+        BridgeConfig::parse_with(&text, overrides).map_err(|e| match e {
             ConfigError::Parse { message, .. } => ConfigError::Parse {
                 path: path.display().to_string(),
                 message,
@@ -199,6 +251,12 @@ impl BridgeConfig {
 
     fn check(&self) -> Result<(), ConfigError> {
         segment("robot", &self.robot)?;
+        if !MODES.contains(&self.zenoh.mode.as_str()) {
+            return Err(ConfigError::Invalid(format!(
+                "mode \"{}\" is not a Zenoh mode (peer, client or router)",
+                self.zenoh.mode
+            )));
+        }
         crate::security::check(&self.zenoh, self.commands.as_ref())?;
         if self.bsproxy_address()?.tls && self.tls_dir.is_none() {
             return Err(ConfigError::Invalid(format!(

@@ -1,20 +1,42 @@
-//! `bsproxy-zenoh --config FILE`: bridges a bsproxy robot to Zenoh until SIGINT or SIGTERM.
+//! `bsproxy-zenoh [--config FILE] [flags]`: bridges a bsproxy robot to Zenoh until SIGINT or
+//! SIGTERM; without a file, the KHR-2's streams from the daemon on this machine.
 //! `bsproxy-zenoh robots`: lists the robots (and their streams) present on the network.
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use bsproxy_zenoh::config::{Overrides, BUILTIN};
 use bsproxy_zenoh::BridgeConfig;
 use clap::Parser;
 use tokio_util::sync::CancellationToken;
 
-/// Bridge a bsproxy robot's readings to Zenoh.
+/// Bridge a bsproxy robot's readings to Zenoh (and, with [ros2], to ROS 2).
 #[derive(Debug, Parser)]
 #[command(name = "bsproxy-zenoh", version, about)]
 struct Args {
-    /// The TOML file: robot, bsproxy, [zenoh], [[stream]]s, [commands].
+    /// The TOML file: robot, bsproxy, [zenoh], [[stream]]s, [commands], [ros2]. Without one,
+    /// the example's: the KHR-2's feet, IMU and joints from 127.0.0.1:9195, a router on
+    /// tcp/127.0.0.1:7447, no multicast.
     #[arg(long, value_name = "PATH")]
     config: Option<PathBuf>,
+    /// The bsproxy daemon: HOST[:PORT] or bsproxy+tls://HOST[:PORT] (replaces the file's).
+    #[arg(long, value_name = "ADDR")]
+    bsproxy: Option<String>,
+    /// The Zenoh mode: peer, client or router (replaces the file's).
+    #[arg(short, long, value_name = "MODE")]
+    mode: Option<String>,
+    /// An endpoint to listen on, e.g. tcp/127.0.0.1:7447; repeat for several (replace the
+    /// file's).
+    #[arg(short, long, value_name = "ENDPOINT")]
+    listen: Vec<String>,
+    /// An endpoint to connect to (a router, a peer), e.g. tcp/127.0.0.1:7447; repeat for
+    /// several (replace the file's).
+    #[arg(short = 'e', long, value_name = "ENDPOINT")]
+    connect: Vec<String>,
+    /// Do not look for peers by multicast, whatever the file says.
+    #[arg(long, alias = "no-multicast-scouting")]
+    no_multicast: bool,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -25,10 +47,10 @@ enum Command {
     Robots {
         /// An endpoint to connect to (a bridge, a router), e.g. tcp/192.168.1.10:7447; repeat
         /// for several.
-        #[arg(long, value_name = "ENDPOINT")]
+        #[arg(short = 'e', long, value_name = "ENDPOINT")]
         connect: Vec<String>,
         /// Do not look for peers by multicast (only the --connect endpoints).
-        #[arg(long)]
+        #[arg(long, alias = "no-multicast-scouting")]
         no_multicast: bool,
         /// For tls/ endpoints: the directory `bsproxy-cli cert client` made for this peer.
         #[arg(long, value_name = "DIR")]
@@ -84,10 +106,25 @@ async fn robots(
     }
 }
 
+fn config(args: &Args) -> Result<BridgeConfig, bsproxy_zenoh::config::ConfigError> {
+    let overrides = Overrides {
+        bsproxy: args.bsproxy.clone(),
+        mode: args.mode.clone(),
+        listen: args.listen.clone(),
+        connect: args.connect.clone(),
+        no_multicast: args.no_multicast,
+    };
+    match &args.config {
+        Some(path) => BridgeConfig::load_with(path, &overrides),
+        None => BridgeConfig::parse_with(BUILTIN, &overrides),
+    }
+}
+
 #[tokio::main]
 async fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .init();
     let args = Args::parse();
     if let Some(Command::Robots {
@@ -99,17 +136,16 @@ async fn main() -> ExitCode {
     {
         return robots(connect, no_multicast, tls_dir, json).await;
     }
-    let Some(path) = args.config else {
-        eprintln!("bsproxy-zenoh: --config is needed to bridge");
-        return ExitCode::from(2);
-    };
-    let config = match BridgeConfig::load(&path) {
+    let config = match config(&args) {
         Ok(config) => config,
         Err(e) => {
             eprintln!("bsproxy-zenoh: {e}");
             return ExitCode::from(2);
         }
     };
+    if let Some(warning) = bsproxy_zenoh::security::exposed(&config.zenoh) {
+        tracing::warn!("{warning}");
+    }
     let stop = CancellationToken::new();
     let on_signal = stop.clone();
     tokio::spawn(async move {

@@ -1,7 +1,7 @@
 //! Who may do what through the bridge's Zenoh session. On `tls/` endpoints every peer shows a
 //! certificate from the robot's CA (mutual TLS; `bsproxy-cli cert` makes them). Zenoh's access
 //! control is always on: any connected peer may subscribe to the robot's keys and see its
-//! liveliness; only peers whose certificate names `[commands] allow` lists (and, with
+//! liveliness, and ask for its streams' statuses; only peers whose certificate names `[commands] allow` lists (and, with
 //! `allow-local`, peers on the bridge's loopback `tcp/` listeners) may query its command keys;
 //! and no peer publishes, declares a queryable or a liveliness token under `bsproxy/<robot>`:
 //! the bridge's session drops those on ingress, so they reach no subscriber through it. A
@@ -59,6 +59,24 @@ fn reach(endpoint: &str) -> Reach {
         ("tls", _) => Reach::Tls,
         _ => Reach::Other,
     }
+}
+
+/// The warning a session deserves for its plain `tcp/` listeners off this machine: anyone who
+/// reaches them reads the robot, with no certificate asked.
+pub fn exposed(session: &Session) -> Option<String> {
+    let open: Vec<&str> = session
+        .listen
+        .iter()
+        .filter(|e| reach(e) == Reach::OpenTcp)
+        .map(String::as_str)
+        .collect();
+    (!open.is_empty()).then(|| {
+        format!(
+            "listening on {} over plain tcp/: anyone who reaches it reads the robot's streams, \
+             with no certificate asked; for the network, listen on tls/ (README: Who may do what)",
+            open.join(", ")
+        )
+    })
 }
 
 /// Checks that a session with `commands` exposes them only as this module says.
@@ -154,7 +172,15 @@ pub fn access_control(
             "key_exprs": keys,
         }),
     ];
-    let mut observe = vec!["observe-in", "observe-out"];
+    // Statuses are queryable: a subscriber that came late asks what it missed.
+    rules.push(json!({
+        "id": "status-in",
+        "messages": ["query"],
+        "flows": ["ingress"],
+        "permission": "allow",
+        "key_exprs": [format!("bsproxy/{robot}/**/status")],
+    }));
+    let mut observe = vec!["observe-in", "observe-out", "status-in"];
     if let Some(ros2) = ros2 {
         // ROS 2 nodes subscribe to the topics and read the domain's graph; the bridge alone
         // publishes the topics and announces its node through this session: nothing a peer
@@ -291,6 +317,17 @@ mod tests {
     }
 
     #[test]
+    fn an_open_plain_listener_is_warned_of() {
+        let warning = exposed(&session(&["tcp/0.0.0.0:7447", "tls/0.0.0.0:7448"], &[]));
+        assert!(warning.is_some_and(|w| w.starts_with("listening on tcp/0.0.0.0:7447 over")));
+        let quiet = session(
+            &["tcp/127.0.0.1:7447", "tls/0.0.0.0:7448"],
+            &["tcp/10.0.0.1:7447"],
+        );
+        assert_eq!(exposed(&quiet), None);
+    }
+
+    #[test]
     fn commands_are_refused_on_plain_tcp_off_this_machine() {
         let on = commands(true);
         for open in ["tcp/0.0.0.0:7447", "tcp/[::]:7447", "tcp/192.168.1.10:7447"] {
@@ -344,9 +381,16 @@ mod tests {
         );
         let acl = access_control("khr2", Some(&commands(false)), None);
         assert!(!acl["subjects"].to_string().contains("link_protocols"));
-        // Without commands, nobody queries anything.
+        // Without commands, nobody queries anything but the statuses.
         let acl = access_control("khr2", None, None);
-        assert!(!acl["rules"].to_string().contains("\"query\""));
+        let queried: Vec<&serde_json::Value> = acl["rules"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["messages"].to_string().contains("\"query\""))
+            .map(|r| &r["key_exprs"])
+            .collect();
+        assert_eq!(queried, [&json!(["bsproxy/khr2/**/status"])]);
         // Nobody is ever allowed to put on the robot's keys.
         for acl in [access_control("khr2", Some(&commands(true)), None), acl] {
             let rules = acl["rules"].as_array().unwrap();

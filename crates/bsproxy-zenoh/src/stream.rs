@@ -1,15 +1,22 @@
 //! One stream on Zenoh: what `bsproxy-sampler` reads (once per period, whatever the number of
 //! subscribers) published with the Zenoh timestamp taken as its request left; a device that
-//! fails is a status on the stream's `status` key, published when it changes, not silence.
+//! fails is a status on the stream's `status` key, published when it changes, not silence,
+//! and answered to a `get` on that key (a subscriber that came late asks).
 //! With a ROS 2 topic, each sample goes there too, with the same stamp.
+
+use std::sync::{Arc, Mutex, PoisonError};
 
 use bsproxy_client::Client;
 use bsproxy_sampler::Event;
 use tokio_util::sync::CancellationToken;
+use zenoh::Wait;
 
 use crate::config::Stream;
 use crate::payload;
 use crate::ros2::Topic;
+
+/// The status before the first reading.
+const STARTING: &str = "starting: no reading yet";
 
 /// Samples `stream` until `stop`, publishing on `session` under `robot`.
 pub async fn run(
@@ -29,6 +36,23 @@ pub async fn run(
         .declare_publisher(format!("{key}/status"))
         .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
         .congestion_control(zenoh::qos::CongestionControl::Block)
+        .await?;
+    // A late subscriber asks for the status it missed: `get` on the status key answers it.
+    let current = Arc::new(Mutex::new(payload::status(Some(STARTING))));
+    let answers = Arc::clone(&current);
+    let status_key = format!("{key}/status");
+    let own_key = status_key.clone();
+    let _asked = session
+        .declare_queryable(status_key)
+        .callback(move |query| {
+            let now = answers
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .clone();
+            if let Err(e) = query.reply(own_key.clone(), now).wait() {
+                tracing::debug!("a status query went unanswered: {e}");
+            }
+        })
         .await?;
     let _alive = session.liveliness().declare_token(key.clone()).await?;
     let spec = stream.spec();
@@ -52,7 +76,14 @@ pub async fn run(
                         None => Ok(()),
                     }
                 }
-                Event::Status(error) => status.put(payload::status(error.as_deref())).await,
+                Event::Status(error) => {
+                    let now = payload::status(error.as_deref());
+                    current
+                        .lock()
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .clone_from(&now);
+                    status.put(now).await
+                }
             }
         },
     )

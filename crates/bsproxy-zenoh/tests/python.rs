@@ -17,11 +17,10 @@ async fn zenohs_python_package_sees_every_stream_at_its_rate() {
     };
     let daemon = Daemon::start(&[]);
     let endpoint = common::free_endpoint();
-    // The example configuration, on this machine only.
+    // The example configuration, on a port of the kernel's choosing.
     let example = include_str!("../bsproxy-zenoh.toml")
         .replace("127.0.0.1:9195", &daemon.addr.to_string())
-        .replace("tcp/0.0.0.0:7447", &endpoint)
-        .replace("multicast-scouting = true", "multicast-scouting = false");
+        .replace("tcp/127.0.0.1:7447", &endpoint);
     let config = BridgeConfig::parse(&example).unwrap();
     let rates: Vec<(String, f64)> = config
         .streams

@@ -57,6 +57,7 @@ encoding = "binary"
         addr = daemon.addr
     ))
     .unwrap();
+    let streams = config.streams.len();
     let stop = CancellationToken::new();
     let bridge = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
 
@@ -105,6 +106,18 @@ encoding = "binary"
         (45.0..=55.0).contains(&rate),
         "foot at {rate:.1} Hz, not 50 ±10 %"
     );
+    // A subscriber that came late asks for every stream's status: all sampling.
+    let statuses = asked(&session, "bsproxy/t1/**/status").await;
+    assert_eq!(
+        statuses.len(),
+        streams,
+        "one status per stream: {statuses:?}"
+    );
+    assert!(
+        statuses.iter().all(|(_, v)| v["ok"] == true),
+        "{statuses:?}"
+    );
+
     // The binary positions: 24 values near the servos' centre.
     let positions = payload::values_of_binary(&next(&body).await.payload().to_bytes());
     assert_eq!(positions.len(), 24);
@@ -120,6 +133,12 @@ encoding = "binary"
             break;
         }
     }
+    let now = asked(&session, "bsproxy/t1/rcb3/body/positions/status").await;
+    assert_eq!(now.len(), 1, "{now:?}");
+    assert_eq!(
+        now[0].1["ok"], false,
+        "a get says what the status key said: {now:?}"
+    );
     let daemon = Daemon::start_on(&addr, &[]);
     loop {
         if json(&next(&status).await)["ok"] == true {
@@ -142,6 +161,22 @@ encoding = "binary"
     .await;
     assert!(gone.is_ok(), "the robot's token is withdrawn");
     drop(daemon);
+}
+
+/// The replies to a `get` on `key`: each key and its JSON.
+async fn asked(session: &zenoh::Session, key: &str) -> Vec<(String, serde_json::Value)> {
+    let replies = session
+        .get(key)
+        .timeout(Duration::from_secs(5))
+        .await
+        .unwrap();
+    let mut got = Vec::new();
+    while let Ok(reply) = replies.recv_async().await {
+        let sample = reply.result().expect("a status, not an error");
+        got.push((sample.key_expr().to_string(), json(&sample)));
+    }
+    got.sort_by(|a, b| a.0.cmp(&b.0));
+    got
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
