@@ -247,4 +247,20 @@ fn a_bridge_with_commands_on_plain_tcp_off_this_machine_refuses_to_start() {
         said.contains("tcp/0.0.0.0:7447") && said.contains("bsproxy-cli cert init"),
         "{said}"
     );
+
+    // Nor can a flag open what the file keeps on this machine.
+    let local = scratch.file(
+        "local.toml",
+        "robot = \"khr2\"\nbsproxy = \"127.0.0.1:9\"\n[zenoh]\nlisten = [\"tcp/127.0.0.1:7447\"]\n\
+         [commands]\nenabled = true\nrcb3 = \"/dev/ttyUSB0\"\n",
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bsproxy-zenoh"))
+        .arg("--config")
+        .arg(&local)
+        .args(["--listen", "tcp/0.0.0.0:7447"])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{said}");
+    assert!(said.contains("tcp/0.0.0.0:7447 would let anyone"), "{said}");
 }
