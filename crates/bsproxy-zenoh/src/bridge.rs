@@ -20,6 +20,43 @@ pub enum BridgeError {
     /// bsproxy could not be reached at the start.
     #[error(transparent)]
     Bsproxy(#[from] bsproxy_client::Error),
+    /// A certificate or key the configuration names cannot be read.
+    #[error("cannot read {path}: {source}")]
+    File {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+}
+
+/// What a start checks before it opens anything, and `--check` too: the session's Zenoh
+/// configuration, every certificate and key it names, bsproxy's TLS directory.
+pub fn preflight(config: &BridgeConfig) -> Result<(zenoh::Config, ClientConfig), BridgeError> {
+    let zenoh = zenoh_config(config).map_err(BridgeError::Zenoh)?;
+    if let Some(tls) = &config.zenoh.tls {
+        let files = crate::security::tls_config(tls);
+        let paths = files
+            .as_object()
+            .into_iter()
+            .flat_map(|o| o.values())
+            .filter_map(serde_json::Value::as_str);
+        for path in paths {
+            std::fs::read(path).map_err(|source| BridgeError::File {
+                path: path.to_string(),
+                source,
+            })?;
+        }
+    }
+    let mut client = ClientConfig::reconnecting();
+    let server = config
+        .bsproxy_address()
+        .map_err(|e| bsproxy_client::Error::Invalid(e.to_string()))?;
+    if server.tls {
+        let dir = config.tls_dir.clone().unwrap_or_default();
+        client.tls = Some(bsproxy_client::TlsConfig::from_dir(&dir)?);
+    }
+    Ok((zenoh, client))
 }
 
 /// The Zenoh configuration for `config`'s session: its endpoints and certificates, and the
@@ -60,17 +97,13 @@ pub fn session_config(z: &crate::config::Session) -> Result<zenoh::Config, zenoh
 
 /// Runs the bridge until `stop`.
 pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), BridgeError> {
-    let session = zenoh::open(zenoh_config(&config).map_err(BridgeError::Zenoh)?)
-        .await
-        .map_err(BridgeError::Zenoh)?;
+    let (zenoh_config, client_config) = preflight(&config)?;
     let server = config
         .bsproxy_address()
         .map_err(|e| bsproxy_client::Error::Invalid(e.to_string()))?;
-    let mut client_config = ClientConfig::reconnecting();
-    if server.tls {
-        let dir = config.tls_dir.clone().unwrap_or_default();
-        client_config.tls = Some(bsproxy_client::TlsConfig::from_dir(&dir)?);
-    }
+    let session = zenoh::open(zenoh_config)
+        .await
+        .map_err(BridgeError::Zenoh)?;
     let client = Client::connect_with(server.addr, client_config).await?;
     let mut tasks = tokio::task::JoinSet::new();
     if let Some(commands) = config.commands.clone() {

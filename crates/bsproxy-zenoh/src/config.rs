@@ -243,6 +243,49 @@ impl BridgeConfig {
         })
     }
 
+    /// What the bridge would do, a line each: `--check` prints it.
+    pub fn summary(&self) -> String {
+        let z = &self.zenoh;
+        let mut out = format!(
+            "robot {} from bsproxy {}\nzenoh {}: listen [{}], connect [{}], multicast {}\n",
+            self.robot,
+            self.bsproxy,
+            z.mode,
+            z.listen.join(", "),
+            z.connect.join(", "),
+            if z.multicast_scouting { "on" } else { "off" },
+        );
+        for s in &self.streams {
+            out += &format!("stream {} at {} Hz\n", s.key(&self.robot), s.rate_hz);
+        }
+        match self.commands.as_ref().filter(|c| c.enabled) {
+            Some(c) => {
+                out += &format!(
+                    "commands on {}, for [{}]{}\n",
+                    c.rcb3,
+                    c.allow.join(", "),
+                    if c.allow_local {
+                        " and local peers"
+                    } else {
+                        ""
+                    }
+                )
+            }
+            None => out += "commands off\n",
+        }
+        if let Some(ros2) = self.ros2() {
+            for (_, p) in ros2.publishers(&self.streams) {
+                out += &format!(
+                    "ros2 topic {} ({}) on domain {}\n",
+                    p.topic,
+                    p.kind.ros_name(),
+                    ros2.domain_id
+                );
+            }
+        }
+        out
+    }
+
     /// Where bsproxy is, and whether over TLS.
     pub fn bsproxy_address(&self) -> Result<ServerAddress, ConfigError> {
         ServerAddress::parse(&self.bsproxy)

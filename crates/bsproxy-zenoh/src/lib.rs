@@ -6,6 +6,7 @@
 //! RCB-3's actions are queryables; with `[ros2]`, the streams are also ROS 2 topics.
 //!
 //! - [`config`]: the TOML file.
+//! - [`cli`]: the command line.
 //! - [`payload`]: what samples and statuses carry.
 //! - [`stream`]: one stream's sampling loop.
 //! - [`commands`]: the RCB-3's move, play and stop as queryables, when enabled.
@@ -15,6 +16,7 @@
 //! - [`bridge`]: the session, the client and the streams together.
 
 pub mod bridge;
+pub mod cli;
 pub mod commands;
 pub mod config;
 pub mod payload;

@@ -6,60 +6,11 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use bsproxy_zenoh::cli::{Args, Command};
 use bsproxy_zenoh::config::{Overrides, BUILTIN};
 use bsproxy_zenoh::BridgeConfig;
 use clap::Parser;
 use tokio_util::sync::CancellationToken;
-
-/// Bridge a bsproxy robot's readings to Zenoh (and, with [ros2], to ROS 2).
-#[derive(Debug, Parser)]
-#[command(name = "bsproxy-zenoh", version, about)]
-struct Args {
-    /// The TOML file: robot, bsproxy, [zenoh], [[stream]]s, [commands], [ros2]. Without one,
-    /// the example's: the KHR-2's feet, IMU and joints from 127.0.0.1:9195, a router on
-    /// tcp/127.0.0.1:7447, no multicast.
-    #[arg(long, value_name = "PATH")]
-    config: Option<PathBuf>,
-    /// The bsproxy daemon: HOST[:PORT] or bsproxy+tls://HOST[:PORT] (replaces the file's).
-    #[arg(long, value_name = "ADDR")]
-    bsproxy: Option<String>,
-    /// The Zenoh mode: peer, client or router (replaces the file's).
-    #[arg(short, long, value_name = "MODE")]
-    mode: Option<String>,
-    /// An endpoint to listen on, e.g. tcp/127.0.0.1:7447; repeat for several (replace the
-    /// file's).
-    #[arg(short, long, value_name = "ENDPOINT")]
-    listen: Vec<String>,
-    /// An endpoint to connect to (a router, a peer), e.g. tcp/127.0.0.1:7447; repeat for
-    /// several (replace the file's).
-    #[arg(short = 'e', long, value_name = "ENDPOINT")]
-    connect: Vec<String>,
-    /// Do not look for peers by multicast, whatever the file says.
-    #[arg(long, alias = "no-multicast-scouting")]
-    no_multicast: bool,
-    #[command(subcommand)]
-    command: Option<Command>,
-}
-
-#[derive(Debug, clap::Subcommand)]
-enum Command {
-    /// List the robots present on the Zenoh network, each with its streams.
-    Robots {
-        /// An endpoint to connect to (a bridge, a router), e.g. tcp/192.168.1.10:7447; repeat
-        /// for several.
-        #[arg(short = 'e', long, value_name = "ENDPOINT")]
-        connect: Vec<String>,
-        /// Do not look for peers by multicast (only the --connect endpoints).
-        #[arg(long, alias = "no-multicast-scouting")]
-        no_multicast: bool,
-        /// For tls/ endpoints: the directory `bsproxy-cli cert client` made for this peer.
-        #[arg(long, value_name = "DIR")]
-        tls_dir: Option<PathBuf>,
-        /// One JSON object: robot name to its stream keys.
-        #[arg(long)]
-        json: bool,
-    },
-}
 
 async fn robots(
     connect: Vec<String>,
@@ -145,6 +96,14 @@ async fn main() -> ExitCode {
     };
     if let Some(warning) = bsproxy_zenoh::security::exposed(&config.zenoh) {
         tracing::warn!("{warning}");
+    }
+    if args.check {
+        if let Err(e) = bsproxy_zenoh::bridge::preflight(&config) {
+            eprintln!("bsproxy-zenoh: {e}");
+            return ExitCode::from(2);
+        }
+        print!("{}", config.summary());
+        return ExitCode::SUCCESS;
     }
     let stop = CancellationToken::new();
     let on_signal = stop.clone();

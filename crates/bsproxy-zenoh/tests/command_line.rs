@@ -73,3 +73,41 @@ fn a_bad_flag_is_named() {
     assert_eq!(code, Some(2), "{said}");
     assert!(said.contains("not a bsproxy address"), "{said}");
 }
+
+#[test]
+fn check_validates_as_a_start_would_and_opens_nothing() {
+    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-zenoh"))
+        .arg("--check")
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{said}");
+    assert!(
+        said.contains("stream bsproxy/khr2/imu/body/calibrated at 100 Hz"),
+        "{said}"
+    );
+    assert!(said.contains("listen [tcp/127.0.0.1:7447]"), "{said}");
+    // A certificate directory that is not there fails the check, as it fails a start.
+    let scratch = bsproxy_e2e::Scratch::new("zenoh-check");
+    let missing = scratch.0.join("no-such-dir");
+    let config = scratch.file(
+        "tls.toml",
+        &format!(
+            "robot = \"r\"\nbsproxy = \"127.0.0.1:9\"\n[zenoh]\nlisten = [\"tls/127.0.0.1:7448\"]\n\
+             [zenoh.tls]\ndir = \"{}\"\n",
+            missing.display()
+        ),
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-zenoh"))
+        .arg("--config")
+        .arg(&config)
+        .arg("--check")
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{said}");
+    assert!(
+        said.contains("cannot read") && said.contains("no-such-dir"),
+        "{said}"
+    );
+}
