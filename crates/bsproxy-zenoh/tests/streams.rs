@@ -173,7 +173,7 @@ async fn asked(session: &zenoh::Session, key: &str) -> Vec<(String, serde_json::
     let mut got = Vec::new();
     while let Ok(reply) = replies.recv_async().await {
         let sample = reply.result().expect("a status, not an error");
-        got.push((sample.key_expr().to_string(), json(&sample)));
+        got.push((sample.key_expr().to_string(), json(sample)));
     }
     got.sort_by(|a, b| a.0.cmp(&b.0));
     got
