@@ -6,6 +6,7 @@
 mod audit;
 mod bad_input;
 mod binary;
+mod check;
 mod client;
 mod descriptors;
 mod devices;

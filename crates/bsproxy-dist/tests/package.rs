@@ -114,6 +114,8 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
         "./usr/share/man/man1/bsproxy.1.gz",
         "./usr/share/man/man1/bsproxy-cli.1.gz",
         "./usr/share/man/man1/bsproxy-sim.1.gz",
+        "./usr/share/man/man1/bsproxy-cli-rcb3-move.1.gz",
+        "./usr/share/man/man5/bsproxy.toml.5.gz",
         "./usr/share/bash-completion/completions/bsproxy-cli",
         "./usr/share/zsh/vendor-completions/_bsproxy",
         "./usr/share/fish/vendor_completions.d/bsproxy.fish",
@@ -168,62 +170,204 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
         "{rule}"
     );
 
-    // The installed daemon reads the installed configuration (a check run binds nothing).
-    let mut check = Command::new(unpacked.join("usr/bin/bsproxy"));
-    check
-        .arg("--config")
-        .arg(unpacked.join("etc/bsproxy/bsproxy.toml"))
-        .args(["--check", "--sim", "--sim-timing", "instant"]);
-    ok(
-        &run(check, Duration::from_secs(60)),
-        "bsproxy --check with the installed config",
+    // The installed daemon checks the installed configuration as a start would (binding
+    // nothing): without the certificates postinst makes it names the missing CA and fails;
+    // with them (what postinst runs, into the scratch root) it passes.
+    let tls = unpacked.join("etc/bsproxy/tls");
+    let check = || {
+        let mut check = Command::new(unpacked.join("usr/bin/bsproxy"));
+        check
+            .arg("--config")
+            .arg(unpacked.join("etc/bsproxy/bsproxy.toml"))
+            .arg("--tls-dir")
+            .arg(&tls)
+            .args(["--check", "--sim", "--sim-timing", "instant"]);
+        run(check, Duration::from_secs(60))
+    };
+    let before = check();
+    assert_eq!(before.status.code(), Some(1), "{before:?}");
+    assert!(
+        String::from_utf8_lossy(&before.stdout).contains("ca.pem"),
+        "{before:?}"
     );
+    let mut init = Command::new(unpacked.join("usr/bin/bsproxy-cli"));
+    init.args(["cert", "init"]).arg(&tls);
+    ok(&run(init, Duration::from_secs(60)), "bsproxy-cli cert init");
+    ok(&check(), "bsproxy --check with the installed config");
 
     let unit = unpacked.join("usr/lib/systemd/system/bsproxy.service");
     let text = std::fs::read_to_string(&unit).unwrap();
     assert!(text.contains("LogsDirectory=bsproxy"), "{text}");
     assert!(text.contains("Documentation=man:bsproxy(1) file:///usr/share/doc/bsproxy/README.md"));
+    if let Some(report) = analyze(&unpacked, &unit) {
+        assert!(
+            report.contains("Overall exposure level for bsproxy.service: 1."),
+            "{report}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+}
+
+/// `systemd-analyze verify` and the offline exposure score of `unit` in the scratch `root`;
+/// `None` where systemd-analyze is missing (said), else the score's report.
+fn analyze(root: &Path, unit: &Path) -> Option<String> {
     let has_analyzer = Command::new("systemd-analyze")
         .arg("--version")
         .output()
         .is_ok_and(|o| o.status.success());
     if !has_analyzer {
         bsproxy_e2e::missing("systemd-analyze is not installed (apt install systemd)");
-    } else {
-        // The scratch root gets what the unit relies on from the base system.
-        let units = unpacked.join("usr/lib/systemd/system");
-        for target in std::fs::read_dir("/usr/lib/systemd/system")
-            .unwrap()
-            .flatten()
-        {
-            if target.path().extension().is_some_and(|e| e == "target") {
-                let _ = std::fs::copy(target.path(), units.join(target.file_name()));
-            }
+        return None;
+    }
+    // The scratch root gets what the unit relies on from the base system.
+    let units = root.join("usr/lib/systemd/system");
+    for target in std::fs::read_dir("/usr/lib/systemd/system")
+        .unwrap()
+        .flatten()
+    {
+        if target.path().extension().is_some_and(|e| e == "target") {
+            let _ = std::fs::copy(target.path(), units.join(target.file_name()));
         }
-        std::fs::create_dir_all(unpacked.join("bin")).unwrap();
-        std::fs::copy("/bin/kill", unpacked.join("bin/kill")).unwrap();
-        let mut verify = Command::new("systemd-analyze");
-        verify
-            .args(["verify", "--man=no"])
-            .arg(format!("--root={}", unpacked.display()))
-            .arg(&unit);
-        ok(
-            &run(verify, Duration::from_secs(60)),
-            "systemd-analyze verify",
-        );
-        let mut security = Command::new("systemd-analyze");
-        security
-            .args(["security", "--offline=yes", "--threshold=20"])
-            .arg(format!("--root={}", unpacked.display()))
-            .arg(&unit);
-        let report = ok(
-            &run(security, Duration::from_secs(60)),
-            "systemd-analyze security",
-        );
-        assert!(
-            report.contains("Overall exposure level for bsproxy.service: 1."),
-            "{report}"
-        );
+    }
+    std::fs::create_dir_all(root.join("bin")).unwrap();
+    std::fs::copy("/bin/kill", root.join("bin/kill")).unwrap();
+    let mut verify = Command::new("systemd-analyze");
+    verify
+        .args(["verify", "--man=no"])
+        .arg(format!("--root={}", root.display()))
+        .arg(unit);
+    ok(
+        &run(verify, Duration::from_secs(60)),
+        "systemd-analyze verify",
+    );
+    let mut security = Command::new("systemd-analyze");
+    security
+        .args(["security", "--offline=yes", "--threshold=20"])
+        .arg(format!("--root={}", root.display()))
+        .arg(unit);
+    Some(ok(
+        &run(security, Duration::from_secs(60)),
+        "systemd-analyze security",
+    ))
+}
+
+#[test]
+fn the_zenoh_package_holds_the_bridge_and_its_unit() {
+    let root = workspace();
+    let has_cargo_deb = Command::new("cargo")
+        .args(["deb", "--version"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_cargo_deb {
+        bsproxy_e2e::missing("cargo-deb is not installed (cargo install cargo-deb --locked)");
+        return;
+    }
+    assert!(
+        root.join("target/debug/bsproxy-zenoh").exists(),
+        "target/debug/bsproxy-zenoh is missing: run the whole suite (cargo test --workspace)"
+    );
+    let mut dist = Command::new(env!("CARGO_BIN_EXE_bsproxy-dist"));
+    dist.arg("--zenoh")
+        .arg(root.join("crates/bsproxy-zenoh/dist/generated"));
+    ok(&run(dist, Duration::from_secs(30)), "bsproxy-dist --zenoh");
+    let scratch = std::env::temp_dir().join(format!("bsproxy-zenoh-deb-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&scratch);
+    std::fs::create_dir_all(&scratch).unwrap();
+    let mut deb = Command::new("cargo");
+    deb.current_dir(&root)
+        .args([
+            "deb",
+            "--locked",
+            "-p",
+            "bsproxy-zenoh",
+            "--no-build",
+            "--profile",
+            "dev",
+            "--strip",
+            "-o",
+        ])
+        .arg(&scratch);
+    ok(
+        &run(deb, Duration::from_secs(300)),
+        "cargo deb -p bsproxy-zenoh",
+    );
+    let package = std::fs::read_dir(&scratch)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "deb"))
+        .expect("a .deb");
+    let unpacked = scratch.join("root");
+    for (flag, to) in [("-x", unpacked.clone()), ("-e", unpacked.join("DEBIAN"))] {
+        let mut x = Command::new("dpkg-deb");
+        x.arg(flag).arg(&package).arg(&to);
+        ok(&run(x, Duration::from_secs(60)), "dpkg-deb");
+    }
+    for path in [
+        "usr/bin/bsproxy-zenoh",
+        "usr/lib/systemd/system/bsproxy-zenoh.service",
+        "usr/lib/sysusers.d/bsproxy-zenoh.conf",
+        "etc/bsproxy-zenoh/bsproxy-zenoh.toml",
+        "usr/share/doc/bsproxy-zenoh/README.md",
+        "usr/share/man/man1/bsproxy-zenoh.1.gz",
+        "usr/share/man/man1/bsproxy-zenoh-robots.1.gz",
+        "usr/share/bash-completion/completions/bsproxy-zenoh",
+    ] {
+        assert!(unpacked.join(path).exists(), "{path} not in the package");
+    }
+    let conffiles = std::fs::read_to_string(unpacked.join("DEBIAN/conffiles")).unwrap();
+    assert!(
+        conffiles
+            .lines()
+            .any(|l| l == "/etc/bsproxy-zenoh/bsproxy-zenoh.toml"),
+        "{conffiles}"
+    );
+    let mut sections = Command::new("readelf");
+    sections
+        .arg("-S")
+        .arg(unpacked.join("usr/bin/bsproxy-zenoh"));
+    let sections = ok(&run(sections, Duration::from_secs(30)), "readelf -S");
+    assert!(
+        !sections.contains(".debug_info"),
+        "usr/bin/bsproxy-zenoh is not stripped"
+    );
+    let control = std::fs::read_to_string(unpacked.join("DEBIAN/control")).unwrap();
+    assert!(control.contains("Recommends: bsproxy"), "{control}");
+    let postinst = std::fs::read_to_string(unpacked.join("DEBIAN/postinst")).unwrap();
+    assert!(
+        postinst.contains("systemd-sysusers bsproxy-zenoh.conf"),
+        "{postinst}"
+    );
+
+    // The installed bridge checks the installed configuration as its unit's ExecStartPre does.
+    let mut check = Command::new(unpacked.join("usr/bin/bsproxy-zenoh"));
+    check
+        .arg("--config")
+        .arg(unpacked.join("etc/bsproxy-zenoh/bsproxy-zenoh.toml"))
+        .arg("--check");
+    let said = ok(
+        &run(check, Duration::from_secs(60)),
+        "bsproxy-zenoh --check",
+    );
+    assert!(
+        said.contains("listen [tcp/127.0.0.1:7447]") && said.contains("multicast off"),
+        "{said}"
+    );
+
+    let unit = unpacked.join("usr/lib/systemd/system/bsproxy-zenoh.service");
+    let text = std::fs::read_to_string(&unit).unwrap();
+    assert!(text.contains("ExecStartPre=/usr/bin/bsproxy-zenoh --config /etc/bsproxy-zenoh/bsproxy-zenoh.toml --check"), "{text}");
+    if let Some(report) = analyze(&unpacked, &unit) {
+        let level = report
+            .lines()
+            .find_map(|l| l.strip_prefix("→ Overall exposure level for bsproxy-zenoh.service: "))
+            .unwrap_or_else(|| panic!("no exposure level: {report}"));
+        let score: f64 = level
+            .split_whitespace()
+            .next()
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(10.0);
+        assert!(score < 2.0, "exposure {level}");
     }
     let _ = std::fs::remove_dir_all(&scratch);
 }
@@ -250,6 +394,62 @@ fn the_man_pages_and_completions_carry_every_flag() {
         assert!(
             bash.contains(&format!("--{flag}")),
             "{flag} in the bash completion"
+        );
+    }
+    // Every page a page names is there; groff reads every one without a warning.
+    let pages: Vec<String> = std::fs::read_dir(out.join("man"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    for page in &pages {
+        let text = std::fs::read_to_string(out.join("man").join(page)).unwrap();
+        for named in text.split(|c: char| c.is_whitespace() || c == ',') {
+            let Some(stem) = named.strip_suffix("(1)") else {
+                continue;
+            };
+            let file = format!("{}.1", stem.replace("\\-", "-").trim_start_matches("\\fB"));
+            if file.starts_with("bsproxy") {
+                assert!(
+                    pages.contains(&file),
+                    "{page} names {file}, which is not generated"
+                );
+            }
+        }
+        let groff = Command::new("groff")
+            .args(["-man", "-Tutf8", "-ww", "-z"])
+            .arg(out.join("man").join(page))
+            .output();
+        if let Ok(groff) = groff {
+            let said = String::from_utf8_lossy(&groff.stderr);
+            assert!(said.is_empty(), "groff on {page}: {said}");
+        }
+    }
+    assert!(
+        pages.contains(&"bsproxy-cli-rcb3-move.1".to_string()),
+        "{pages:?}"
+    );
+    let daemon = std::fs::read_to_string(out.join("man/bsproxy.1")).unwrap();
+    for section in [
+        "CONFIGURATION",
+        "SIGNALS",
+        "EXIT STATUS",
+        "FILES",
+        "EXAMPLES",
+    ] {
+        assert!(
+            daemon.contains(&format!(".SH {section}")),
+            "bsproxy.1 has no {section}"
+        );
+    }
+    let file_page = std::fs::read_to_string(out.join("man/bsproxy.toml.5")).unwrap();
+    for setting in bsproxy_server::settings::declared() {
+        let key = setting.key.replace('-', "\\-");
+        assert!(
+            file_page.contains(&format!("\\fB{key}"))
+                || file_page.contains(&format!("\\fB[{key}]")),
+            "bsproxy.toml.5 has no {}",
+            setting.key
         );
     }
     let cli = std::fs::read_to_string(out.join("man/bsproxy-cli.1")).unwrap();

@@ -112,7 +112,10 @@ async fn serve(invocation: Invocation, config: Config) -> Result<(), String> {
         } else {
             print!("{report}");
         }
-        return Ok(());
+        return match report.problems().len() {
+            0 => Ok(()),
+            n => Err(format!("--check found {n} problem(s)")),
+        };
     }
     descriptors_for(&config);
     let mut listeners: Vec<Listener> = Vec::new();

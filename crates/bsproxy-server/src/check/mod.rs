@@ -1,10 +1,13 @@
 //! `bsproxy --check`: what a user runs on the robot before trusting it, with the daemon's own
-//! settings and backends. It lists the I2C adapters and ttys the policy allows, each adapter's
+//! settings and backends. It checks the configuration as a start would (the TLS files read
+//! and parsed, nothing bound), lists the I2C adapters and ttys the policy allows, each adapter's
 //! name and functions and a scan with an ids read of each BrainPack device found, each tty's
 //! low-latency setting and, on the ttys named as RCB-3s' (and only there: a tty nobody named
 //! is sent nothing), a version read with its round-trip time, and whether the service user
-//! can open each device. `--json` is for bug reports.
+//! can open each device. It counts what would stop a start or a device from working, and the
+//! daemon exits 1 when there is any. `--json` is for bug reports.
 
+mod configuration;
 mod found;
 mod permissions;
 mod report;
@@ -32,6 +35,7 @@ pub async fn run(config: &Config, devices: &DeviceSource) -> Report {
     let registry = Arc::new(Registry::new(16));
     let candidates = found::candidates(&config.allow_device, devices);
     let mut report = Report::new(config, devices);
+    report.configuration = configuration::lines(config);
     let known = Shared::new(config.clone(), devices.clone());
     for candidate in candidates {
         match candidate {
@@ -44,9 +48,9 @@ pub async fn run(config: &Config, devices: &DeviceSource) -> Report {
                 report.buses.push(check_bus(&name, bus, access).await);
             }
             Candidate::Tty { name, key, opener } => {
-                let access = match &opener {
-                    TtyOpener::Path { path, .. } => Some(permissions::of(path)),
-                    TtyOpener::Sim(..) => None,
+                let (access, simulated) = match &opener {
+                    TtyOpener::Path { path, .. } => (Some(permissions::of(path)), false),
+                    TtyOpener::Sim(..) => (None, true),
                 };
                 let probe = known.is_rcb3(config, &key);
                 let tty = registry.handle(key, || {
@@ -57,7 +61,9 @@ pub async fn run(config: &Config, devices: &DeviceSource) -> Report {
                         config.serial_read_timeout_ms.get(),
                     )
                 });
-                report.ttys.push(check_tty(&name, tty, access, probe).await);
+                let mut checked = check_tty(&name, tty, access, probe).await;
+                checked.simulated = simulated;
+                report.ttys.push(checked);
             }
         }
     }
@@ -135,6 +141,7 @@ async fn check_tty(
         low_latency: None,
         rcb3: None,
         access,
+        simulated: false,
     };
     let tty = match tty {
         Ok(tty) => tty.for_source(0),

@@ -47,6 +47,8 @@ pub struct TtyReport {
     pub rcb3: Option<Result<(String, f64), String>>,
     /// Whether the service can open it.
     pub access: Option<String>,
+    /// The simulator's pseudo-terminal, not a serial port.
+    pub simulated: bool,
 }
 
 /// Everything the check found.
@@ -54,6 +56,8 @@ pub struct TtyReport {
 pub struct Report {
     /// Real devices or the simulator.
     pub devices: &'static str,
+    /// What a start would do with the configuration, or what would stop it.
+    pub configuration: Vec<super::configuration::Line>,
     /// The policy's patterns.
     pub allowed: Vec<String>,
     /// The buses.
@@ -72,11 +76,28 @@ impl Report {
                 DeviceSource::Linux => "Linux devices",
                 DeviceSource::Sim(_) => "the simulated robot",
             },
+            configuration: Vec::new(),
             allowed: config.allow_device.patterns().to_vec(),
             buses: Vec::new(),
             ttys: Vec::new(),
             notes: Vec::new(),
         }
+    }
+
+    /// What would stop a start or a device from working: configuration errors, buses that
+    /// could not be checked, RCB-3s that did not answer. Access warnings are not among them
+    /// (the policy may allow ttys the robot does not use).
+    pub fn problems(&self) -> Vec<String> {
+        let config = self.configuration.iter().filter_map(|l| l.clone().err());
+        let buses = self
+            .buses
+            .iter()
+            .filter_map(|b| b.error.as_ref().map(|e| format!("{}: {e}", b.name)));
+        let ttys = self.ttys.iter().filter_map(|t| match &t.rcb3 {
+            Some(Err(e)) => Some(format!("{}: {e}", t.name)),
+            _ => None,
+        });
+        config.chain(buses).chain(ttys).collect()
     }
 
     /// The report as one JSON document.
@@ -89,6 +110,11 @@ impl Report {
         json!({
             "version": crate::version::version_text(),
             "devices": self.devices,
+            "configuration": self.configuration.iter().map(|l| match l {
+                Ok(line) => json!({ "ok": line }),
+                Err(e) => json!({ "error": e }),
+            }).collect::<Vec<_>>(),
+            "problems": self.problems(),
             "allowed": self.allowed,
             "i2c": self.buses.iter().map(|b| json!({
                 "name": b.name,
@@ -122,7 +148,14 @@ impl fmt::Display for Report {
             crate::version::version_text(),
             self.devices
         )?;
-        writeln!(f, "allowed devices: {}", self.allowed.join(" "))?;
+        writeln!(f, "\nconfiguration")?;
+        for line in &self.configuration {
+            match line {
+                Ok(line) => writeln!(f, "  {line}")?,
+                Err(e) => writeln!(f, "  error: {e}")?,
+            }
+        }
+        writeln!(f, "  allowed devices: {}", self.allowed.join(" "))?;
         writeln!(f, "\nI2C buses")?;
         if self.buses.is_empty() {
             writeln!(
@@ -172,6 +205,7 @@ impl fmt::Display for Report {
                 writeln!(f, "    access: {access}")?;
             }
             match tty.low_latency {
+                Some(_) if tty.simulated => {}
                 Some(LowLatency::On) => writeln!(f, "    low latency: on")?,
                 Some(LowLatency::NotOffered(errno)) => writeln!(
                     f,
@@ -194,6 +228,10 @@ impl fmt::Display for Report {
         for note in &self.notes {
             writeln!(f, "\nnote: {note}")?;
         }
-        Ok(())
+        match self.problems().len() {
+            0 => writeln!(f, "\nnothing wrong: a start would serve this"),
+            1 => writeln!(f, "\n1 problem (above)"),
+            n => writeln!(f, "\n{n} problems (above)"),
+        }
     }
 }

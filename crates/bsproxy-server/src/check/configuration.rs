@@ -1,0 +1,51 @@
+//! The check's first part: what a start would do with the configuration before it serves
+//! anyone, done the same way short of binding (the check must run beside a serving daemon):
+//! the listeners it would bind, the TLS listener's certificate, key and client CA read and
+//! parsed by the same code a start uses, the metrics endpoint.
+
+use crate::settings::Config;
+
+/// One line of the configuration's part: what holds, or what would stop a start.
+pub type Line = Result<String, String>;
+
+/// The configuration's lines.
+pub fn lines(config: &Config) -> Vec<Line> {
+    let mut lines = Vec::new();
+    for addr in &config.listen {
+        lines.push(Ok(format!("listens on {addr} (the plain protocol)")));
+    }
+    if !config.tls_listen.is_empty() {
+        lines.push(tls(config));
+    }
+    if let Some(addr) = config.metrics_listen {
+        lines.push(Ok(format!("metrics on http://{addr}/metrics")));
+    }
+    lines
+}
+
+#[cfg(feature = "tls")]
+fn tls(config: &Config) -> Line {
+    let listens: Vec<String> = config.tls_listen.iter().map(ToString::to_string).collect();
+    let files = config
+        .tls_files()
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| "tls-listen is set, and no certificate".to_string())?;
+    crate::admission::tls::acceptor(&files)
+        .map_err(|e| format!("TLS on {}: {e}; a start would fail", listens.join(", ")))?;
+    Ok(format!(
+        "TLS on {}: certificate {}, key {}, client CA {} read",
+        listens.join(", "),
+        files.cert.display(),
+        files.key.display(),
+        files.client_ca.display()
+    ))
+}
+
+#[cfg(not(feature = "tls"))]
+fn tls(_: &Config) -> Line {
+    Err(
+        "tls-listen is set, but this bsproxy was built without TLS: build it with \
+         `cargo build --release -p bsproxy-server --features tls`"
+            .into(),
+    )
+}
