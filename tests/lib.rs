@@ -179,16 +179,25 @@ impl Daemon {
 
     /// The body of `GET /metrics` from the daemon's `--metrics-listen`, within [`ANSWER_WAIT`].
     pub fn metrics_page(&self) -> String {
+        let (head, body) = self.metrics_get("/metrics", None);
+        assert!(head.starts_with("HTTP/1.1 200 OK"), "{head}");
+        body
+    }
+
+    /// The head and body of `GET path` from the metrics endpoint, with `accept` as `Accept`.
+    pub fn metrics_get(&self, path: &str, accept: Option<&str>) -> (String, String) {
         use std::io::{Read, Write};
         let mut s = std::net::TcpStream::connect(self.metrics_addr()).unwrap();
         s.set_read_timeout(Some(ANSWER_WAIT)).unwrap();
-        s.write_all(b"GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n")
+        let accept = accept
+            .map(|a| format!("Accept: {a}\r\n"))
+            .unwrap_or_default();
+        s.write_all(format!("GET {path} HTTP/1.1\r\nHost: x\r\n{accept}\r\n").as_bytes())
             .unwrap();
         let mut page = String::new();
         s.read_to_string(&mut page).unwrap();
         let (head, body) = page.split_once("\r\n\r\n").unwrap();
-        assert!(head.starts_with("HTTP/1.1 200 OK"), "{head}");
-        body.to_string()
+        (head.to_string(), body.to_string())
     }
 
     /// Starts `bsproxy --sim --listen 127.0.0.1:0 ARGS…` and reads its listen address. The

@@ -227,3 +227,82 @@ async fn each_refusal_eviction_denial_and_drop_is_counted() {
     // ones took none; the TLS one never finished its handshake).
     assert_eq!(value(&page, "bsproxy_connections_total"), 4.0);
 }
+
+/// promtool: `BSPROXY_PROMTOOL`, else the one `.ci/run` unpacks into `target/tools`, else
+/// `promtool` on `PATH`; `None` (said, failed under CI) without one.
+fn promtool() -> Option<std::path::PathBuf> {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let found = std::env::var_os("BSPROXY_PROMTOOL")
+        .map(std::path::PathBuf::from)
+        .or_else(|| Some(root.join("target/tools/promtool")).filter(|p| p.exists()))
+        .unwrap_or_else(|| "promtool".into());
+    let runs = std::process::Command::new(&found)
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !runs {
+        bsproxy_e2e::missing(
+            "promtool is missing (Debian's prometheus package; `bash .ci/run` unpacks it into target/tools)",
+        );
+        return None;
+    }
+    Some(found)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_page_comes_in_the_format_asked_and_promtool_reads_it() {
+    let d = Daemon::start(&["--sim-timing", "instant", "--metrics-listen", "127.0.0.1:0"]);
+    let mut c = Conn::connect(d.addr).await;
+    let h = c.open(DevType::Foot, Some(0x10), "/dev/i2c-0").await;
+    c.pass(&foot(h, FootCmd::Raw)).await;
+    c.fail(&Request::DevClose { handle: Handle(99) }).await;
+
+    let (head, text) = tokio::task::block_in_place(|| d.metrics_get("/metrics", None));
+    assert!(
+        head.contains("Content-Type: text/plain; version=0.0.4; charset=utf-8"),
+        "{head}"
+    );
+    assert!(!text.contains("# EOF"), "{text}");
+    assert!(
+        text.contains("# TYPE bsproxy_requests_total counter"),
+        "{text}"
+    );
+    if let Some(promtool) = promtool() {
+        use std::io::Write;
+        let mut check = std::process::Command::new(promtool)
+            .args(["check", "metrics"])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        check
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(text.as_bytes())
+            .unwrap();
+        let out = check.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "promtool check metrics: {}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
+    // Prometheus asks for OpenMetrics first, and gets it.
+    let prometheus =
+        "application/openmetrics-text;version=1.0.0,text/plain;version=0.0.4;q=0.5,*/*;q=0.1";
+    let (head, open) = tokio::task::block_in_place(|| d.metrics_get("/metrics", Some(prometheus)));
+    assert!(
+        head.contains("Content-Type: application/openmetrics-text; version=1.0.0; charset=utf-8"),
+        "{head}"
+    );
+    assert!(open.ends_with("# EOF\n"), "{open}");
+    assert!(open.contains("# TYPE bsproxy_requests counter"), "{open}");
+
+    let (head, index) = tokio::task::block_in_place(|| d.metrics_get("/", None));
+    assert!(head.starts_with("HTTP/1.1 200 OK"), "{head}");
+    assert!(index.contains("href=\"/metrics\""), "{index}");
+}

@@ -1,5 +1,6 @@
 //! The metrics endpoint: `GET /metrics` over plain HTTP/1.1 on `--metrics-listen`, one
-//! response per connection. Small on purpose: a scraper's request is a few hundred bytes, and
+//! response per connection, in the format the scraper's `Accept` asks for (`exposition.rs`),
+//! and a page at `/` that links it. Small on purpose: a scraper's request is a few hundred bytes, and
 //! anything else gets a 404 or is dropped, bounded in size and time. At most
 //! [`CONNECTIONS`] are served at once ([`PER_ADDRESS`] from one address), a stalled one making
 //! room for a newcomer, so this side door never takes the descriptors the protocol's clients
@@ -13,7 +14,12 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio_util::sync::CancellationToken;
 
+use crate::observe::exposition;
 use crate::peer::pending::{Bounds, Pending, Place};
+
+/// The page at `/`, as exporters have one: where the metrics are.
+const INDEX: &str = "<html><head><title>bsproxy</title></head><body><h1>bsproxy</h1>\
+                     <p><a href=\"/metrics\">Metrics</a></p></body></html>\n";
 
 /// The longest request head read.
 const MAX_HEAD: usize = 8 * 1024;
@@ -82,19 +88,33 @@ async fn answer(mut stream: TcpStream, place: &Place) -> std::io::Result<()> {
         head.extend_from_slice(buf.get(..n).unwrap_or_default());
     }
     place.settle();
-    let line = head.split(|b| *b == b'\r').next().unwrap_or_default();
-    let (status, kind, body) = if line.starts_with(b"GET /metrics ") || line == b"GET /metrics" {
-        (
-            "200 OK",
-            "text/plain; version=0.0.4; charset=utf-8",
-            crate::observe::metrics::get().encode(),
-        )
-    } else {
-        (
+    let text = String::from_utf8_lossy(&head);
+    let mut lines = text.split("\r\n");
+    let line = lines.next().unwrap_or_default();
+    let accept = lines.find_map(|h| {
+        let (name, value) = h.split_once(':')?;
+        name.trim()
+            .eq_ignore_ascii_case("accept")
+            .then(|| value.trim())
+    });
+    let path = line
+        .strip_prefix("GET ")
+        .map(|rest| rest.split(' ').next().unwrap_or_default());
+    let (status, kind, body) = match path {
+        Some("/metrics") => {
+            let format = exposition::negotiate(accept);
+            (
+                "200 OK",
+                format.content_type(),
+                format.render(crate::observe::metrics::get().encode()),
+            )
+        }
+        Some("/") => ("200 OK", "text/html; charset=utf-8", INDEX.to_string()),
+        _ => (
             "404 Not Found",
-            "text/plain",
+            "text/plain; charset=utf-8",
             "only /metrics here\n".to_string(),
-        )
+        ),
     };
     let response = format!(
         "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
