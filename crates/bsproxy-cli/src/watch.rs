@@ -24,6 +24,10 @@ const BAR_WIDTH: usize = 20;
 const TWO_COLUMNS: usize = 80;
 /// Width of one foot's column: name, value, bar.
 const FOOT_COLUMN: usize = 13 + 1 + 3 + 1 + BAR_WIDTH;
+/// The height assumed when the terminal does not say.
+const FULL_HEIGHT: usize = 24;
+/// The sensors' order where the feet are drawn as numbers.
+const FOOT_ORDER: &str = "front L R, mid L R, heel L R, toe L R";
 
 /// Puts the terminal back however the view ends.
 struct Screen;
@@ -151,21 +155,84 @@ fn link_line(link: &ConnectionState) -> Option<String> {
     }
 }
 
-/// The screen, laid out for a terminal `width` columns wide.
-fn render(args: &WatchArgs, frame: &Frame, width: usize) -> String {
-    let mut lines: Vec<String> = vec![
-        format!(
-            "bsproxy watch  {} {}  {:.0} Hz  poll {:.1} ms  q quits",
-            args.bus,
-            args.tty,
-            args.rate,
-            frame.took.as_secs_f64() * 1e3
-        ),
-        link_line(&frame.link).unwrap_or_default(),
-    ];
+/// `text` in lines of at most `width` columns, broken between words.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = vec![String::new()];
+    for word in text.split(' ') {
+        let line = lines.last_mut().map_or(0, |l| l.chars().count());
+        if line > 0 && line + 1 + word.chars().count() > width {
+            lines.push(String::new());
+        }
+        if let Some(last) = lines.last_mut() {
+            if !last.is_empty() {
+                last.push(' ');
+            }
+            last.push_str(word);
+        }
+    }
+    lines
+}
+
+/// How the feet are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Feet {
+    /// A line per sensor, with its bar.
+    Bars,
+    /// A line per foot, the eight numbers (a short terminal).
+    Numbers,
+}
+
+/// A foot on one line: its title and its eight values.
+fn foot_numbers(title: &str, reading: &Result<[u16; 8], String>) -> String {
+    match reading {
+        Ok(values) => {
+            let values: Vec<String> = values.iter().map(|v| format!("{v:3}")).collect();
+            format!("{title} {}", values.join(" "))
+        }
+        Err(e) => format!("{title} unavailable: {e}"),
+    }
+}
+
+/// The screen for a terminal `width` columns wide and `height` lines high: the feet as bars
+/// where they fit, as numbers where the terminal is too short for bars; never a line wider
+/// than the terminal (the link's line broken between words, the others cut) nor more lines.
+fn render(args: &WatchArgs, frame: &Frame, width: usize, height: usize) -> String {
+    let mut lines = layout(args, frame, width, Feet::Bars);
+    if lines.len() > height {
+        lines = layout(args, frame, width, Feet::Numbers);
+    }
+    lines.truncate(height.max(1));
+    let mut out = String::new();
+    for line in lines {
+        let cut: String = line.chars().take(width.max(1)).collect();
+        out.push_str(&cut);
+        out.push_str("\r\n");
+    }
+    out
+}
+
+fn layout(args: &WatchArgs, frame: &Frame, width: usize, feet: Feet) -> Vec<String> {
+    let mut lines: Vec<String> = vec![format!(
+        "bsproxy watch  {} {}  {:.0} Hz  poll {:.1} ms  q quits",
+        args.bus,
+        args.tty,
+        args.rate,
+        frame.took.as_secs_f64() * 1e3
+    )];
+    match link_line(&frame.link) {
+        Some(link) => lines.extend(wrap(&link, width.max(1))),
+        None => lines.push(String::new()),
+    }
     let left = format!("left foot 0x{:02x} (raw, 0..255)", args.left);
     let right = format!("right foot 0x{:02x} (raw, 0..255)", args.right);
-    if width >= TWO_COLUMNS {
+    if feet == Feet::Numbers {
+        lines.push(format!(
+            "feet 0x{:02x} 0x{:02x} (raw, 0..255): {}",
+            args.left, args.right, FOOT_ORDER
+        ));
+        lines.push(foot_numbers("left ", &frame.left));
+        lines.push(foot_numbers("right", &frame.right));
+    } else if width >= TWO_COLUMNS {
         let l = foot_lines(&left, &frame.left, BAR_WIDTH);
         let r = foot_lines(&right, &frame.right, BAR_WIDTH);
         for i in 0..l.len().max(r.len()) {
@@ -204,14 +271,7 @@ fn render(args: &WatchArgs, frame: &Frame, width: usize) -> String {
         }
         Err(e) => lines.push(format!("  unavailable: {e}")),
     }
-    // A line never wraps: cut at the width.
-    let mut out = String::new();
-    for line in lines {
-        let cut: String = line.chars().take(width.max(1)).collect();
-        out.push_str(&cut);
-        out.push_str("\r\n");
-    }
-    out
+    lines
 }
 
 /// One tick as a JSON object, each reading with its unit.
@@ -319,13 +379,15 @@ pub async fn run(client: &Client, args: WatchArgs, json: bool) -> Result<(), Err
                 break;
             }
         } else {
-            let width = terminal::size().map_or(TWO_COLUMNS, |(w, _)| usize::from(w));
+            let (width, height) = terminal::size().map_or((TWO_COLUMNS, FULL_HEIGHT), |(w, h)| {
+                (usize::from(w), usize::from(h))
+            });
             let _ = execute!(
                 stdout,
                 cursor::MoveTo(0, 0),
                 terminal::Clear(terminal::ClearType::All)
             );
-            let _ = stdout.write_all(render(&args, &frame, width).as_bytes());
+            let _ = stdout.write_all(render(&args, &frame, width, height).as_bytes());
         }
         let _ = stdout.flush();
         ticks += 1;
@@ -370,16 +432,30 @@ mod tests {
     }
 
     #[test]
-    fn the_screen_fits_80_by_24_and_narrows_without_wrapping() {
-        for width in [80usize, 60, 40, 20] {
-            let screen = render(&args(), &frame(), width);
-            let lines: Vec<&str> = screen.split("\r\n").filter(|l| !l.is_empty()).collect();
+    fn the_screen_fits_its_terminal_without_wrapping_or_scrolling() {
+        for (width, height) in [(80usize, 24usize), (60, 20), (60, 40), (40, 24), (20, 10)] {
+            let screen = render(&args(), &frame(), width, height);
+            let lines: Vec<&str> = screen.split("\r\n").collect();
+            let lines = &lines[..lines.len() - 1];
             assert!(
                 lines.iter().all(|l| l.chars().count() <= width),
                 "{width} columns:\n{screen}"
             );
-            if width == 80 {
-                assert!(lines.len() <= 24, "{} lines at 80 columns", lines.len());
+            assert!(
+                lines.len() <= height,
+                "{} lines in {width}x{height}:\n{screen}",
+                lines.len()
+            );
+            assert!(
+                lines[0].starts_with("bsproxy watch"),
+                "the title stays: {screen}"
+            );
+            if height >= 20 {
+                assert!(
+                    screen.contains("left") && screen.contains("right"),
+                    "{screen}"
+                );
+                assert!(screen.contains("IMU"), "{screen}");
             }
             if width >= 40 {
                 assert!(
@@ -396,6 +472,28 @@ mod tests {
             },
             ..frame()
         };
-        assert!(render(&args(), &reconnecting, 80).contains("reconnecting (attempt 3)"));
+        let screen = render(&args(), &reconnecting, 80, 24);
+        assert!(screen.contains("reconnecting (attempt 3)"), "{screen}");
+        // A long cause is broken between words, never cut mid-word.
+        let long = Frame {
+            link: ConnectionState::Reconnecting {
+                attempt: 12,
+                cause: Error::closed(
+                    "cannot connect to 192.168.100.200:9195: Connection refused (os error 111) \
+                     (is the daemon running?)",
+                ),
+            },
+            ..frame()
+        };
+        let screen = render(&args(), &long, 80, 24);
+        let said = link_line(&long.link).unwrap();
+        let lines: Vec<&str> = screen.split("\r\n").collect();
+        let link = &lines[1..=wrap(&said, 80).len()];
+        assert!(
+            link.len() > 1 && link.iter().all(|l| l.chars().count() <= 80),
+            "{screen}"
+        );
+        assert_eq!(link.join(" "), said, "nothing of it cut: {screen}");
+        assert!(wrap("aaa bbb ccc", 7) == ["aaa bbb", "ccc"]);
     }
 }
