@@ -226,12 +226,15 @@ fn layout(args: &WatchArgs, frame: &Frame, width: usize, feet: Feet) -> Vec<Stri
     let left = format!("left foot 0x{:02x} (raw, 0..255)", args.left);
     let right = format!("right foot 0x{:02x} (raw, 0..255)", args.right);
     if feet == Feet::Numbers {
-        lines.push(format!(
-            "feet 0x{:02x} 0x{:02x} (raw, 0..255): {}",
-            args.left, args.right, FOOT_ORDER
+        lines.push(format!("feet (raw, 0..255): {FOOT_ORDER}"));
+        lines.push(foot_numbers(
+            &format!("left  0x{:02x}", args.left),
+            &frame.left,
         ));
-        lines.push(foot_numbers("left ", &frame.left));
-        lines.push(foot_numbers("right", &frame.right));
+        lines.push(foot_numbers(
+            &format!("right 0x{:02x}", args.right),
+            &frame.right,
+        ));
     } else if width >= TWO_COLUMNS {
         let l = foot_lines(&left, &frame.left, BAR_WIDTH);
         let r = foot_lines(&right, &frame.right, BAR_WIDTH);
