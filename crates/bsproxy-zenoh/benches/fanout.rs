@@ -3,7 +3,9 @@
 //! session, on 127.0.0.1, multicast off). Over a window they all listen through: the samples
 //! each subscriber got of each stream and how many fewer than the best of them (lost), the
 //! bus operations the daemon counted, and the bridge's CPU time per sample published.
-//! `FANOUT_SECONDS` sets the window (default 10); `BSPROXY_BIN` the daemon.
+//! `FANOUT_SECONDS` sets the window (default 10); `BSPROXY_BIN` the daemon. `FANOUT_ROS2=1`
+//! publishes the four streams as ROS 2 topics too (`[ros2]`), and every subscriber takes
+//! those as well: the cost of the second publication of each reading.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
@@ -48,7 +50,19 @@ fn main() {
         .unwrap_or(10);
     let daemon = Daemon::start(&["--metrics-listen", "127.0.0.1:0"]);
     let endpoint = common::free_endpoint();
-    let config = common::robot_streams("bench", daemon.addr, &endpoint);
+    let ros2 = std::env::var("FANOUT_ROS2").is_ok_and(|v| v == "1");
+    let mut config = common::robot_streams("bench", daemon.addr, &endpoint);
+    if ros2 {
+        config += "[ros2]\nnamespace = \"/bench\"\n";
+        for (stream, topic) in [
+            ("foot/left/raw", "foot/left"),
+            ("foot/right/raw", "foot/right"),
+            ("imu/body/calibrated", "imu"),
+            ("rcb3/body/positions", "joint_states"),
+        ] {
+            config += &format!("[[ros2.topic]]\nstream = \"{stream}\"\nname = \"{topic}\"\n");
+        }
+    }
     let file = std::env::temp_dir().join(format!("bsproxy-fanout-{}.toml", std::process::id()));
     std::fs::write(&file, config).unwrap();
     let mut bridge = std::process::Command::new(env!("CARGO_BIN_EXE_bsproxy-zenoh"))
@@ -65,20 +79,32 @@ fn main() {
         let mut sessions = Vec::new();
         for i in 0..10 {
             let session = common::session(&endpoint).await;
-            let sub = session
-                .declare_subscriber("bsproxy/bench/*/*/*")
-                .await
-                .unwrap();
-            let (counting, counts) = (Arc::clone(&counting), Arc::clone(&counts));
-            tokio::spawn(async move {
-                while let Ok(s) = sub.recv_async().await {
-                    if counting.load(Ordering::Acquire) {
-                        *counts.lock().unwrap()[i]
-                            .entry(s.key_expr().to_string())
-                            .or_default() += 1;
+            let keys: &[&str] = if ros2 {
+                &["bsproxy/bench/*/*/*", "0/bench/**"]
+            } else {
+                &["bsproxy/bench/*/*/*"]
+            };
+            for key in keys {
+                let sub = session.declare_subscriber(*key).await.unwrap();
+                let (counting, counts) = (Arc::clone(&counting), Arc::clone(&counts));
+                tokio::spawn(async move {
+                    while let Ok(s) = sub.recv_async().await {
+                        if counting.load(Ordering::Acquire) {
+                            // A ROS 2 topic by its name, not its 120-character key.
+                            let key = s.key_expr().as_str();
+                            let name = match key.strip_prefix("0/") {
+                                Some(rest) => {
+                                    let topic: Vec<&str> =
+                                        rest.split('/').take_while(|p| !p.contains("::")).collect();
+                                    format!("ros2 /{}", topic.join("/"))
+                                }
+                                None => key.to_string(),
+                            };
+                            *counts.lock().unwrap()[i].entry(name).or_default() += 1;
+                        }
                     }
-                }
-            });
+                });
+            }
             sessions.push(session);
         }
         // Settle: every stream flowing to every subscriber.
@@ -114,6 +140,7 @@ fn main() {
         "stream", "min/sub", "max/sub", "rate Hz"
     );
     let mut published = 0;
+    let mut readings = 0;
     for key in &keys {
         let got: Vec<u64> = counts
             .iter()
@@ -121,6 +148,9 @@ fn main() {
             .collect();
         let (min, max) = (*got.iter().min().unwrap(), *got.iter().max().unwrap());
         published += max;
+        if !key.starts_with("ros2 ") {
+            readings += max;
+        }
         println!(
             "{key:<36} {min:>9} {max:>9} {:>9.1}",
             max as f64 / seconds as f64
@@ -143,7 +173,7 @@ fn main() {
     );
     println!(
         "bus operations on /dev/i2c-0 in the window: {ops} (the three I2C streams published {})",
-        published
+        readings
             - counts
                 .iter()
                 .filter_map(|c| c.get("bsproxy/bench/rcb3/body/positions"))
@@ -152,8 +182,9 @@ fn main() {
                 .unwrap_or(0)
     );
     println!(
-        "bridge CPU: {:.0} ms in {seconds} s, {:.1} us per sample published ({samples} max per stream)",
+        "bridge CPU: {:.0} ms in {seconds} s, {:.1} us per sample published, {:.1} us per reading ({samples} max per stream)",
         cpu_used.as_secs_f64() * 1000.0,
-        cpu_used.as_secs_f64() * 1e6 / published.max(1) as f64
+        cpu_used.as_secs_f64() * 1e6 / published.max(1) as f64,
+        cpu_used.as_secs_f64() * 1e6 / readings.max(1) as f64
     );
 }

@@ -1,5 +1,8 @@
 //! The command line of `bsproxy-zenoh`, in the library so that its man page and completions
-//! are generated from the same definition (`bsproxy-dist`).
+//! are generated from the same definition (`bsproxy-dist`). Its doc comments are the help
+//! text clap prints, written for a terminal, so rustdoc's link syntax does not apply to them.
+
+#![allow(rustdoc::broken_intra_doc_links)]
 
 use std::path::PathBuf;
 
