@@ -186,12 +186,14 @@ pub fn access_control(
         // publishes the topics and announces its node through this session: nothing a peer
         // puts or declares as a token comes in.
         let graph = format!("@ros2_lv/{}/**", ros2.domain);
+        // Subscribing is harmless, however wide (`0/**` from a Zenoh tool): what comes back
+        // is only ever the bridge's own topics.
         rules.push(json!({
             "id": "ros2-in",
             "messages": ["declare_subscriber"],
             "flows": ["ingress"],
             "permission": "allow",
-            "key_exprs": ros2.data_keys,
+            "key_exprs": [format!("{}/**", ros2.domain)],
         }));
         rules.push(json!({
             "id": "ros2-graph-in",

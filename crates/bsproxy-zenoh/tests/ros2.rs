@@ -129,6 +129,8 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
     // puts her own IMU messages and announces a publisher and a node of her own.
     let watcher = client_of(&endpoint).await;
     let samples = watcher.declare_subscriber(&imu_key).await.unwrap();
+    // As a Zenoh tool watches a domain: every topic, by wildcard.
+    let domain = watcher.declare_subscriber("7/**").await.unwrap();
     let mallory = client_of(&endpoint).await;
     let fake_node = "@ros2_lv/7/0123456789abcdef0123456789abcdef/0/0/NN/%/%khr2/fake";
     let _token = mallory.liveliness().declare_token(fake_node).await.unwrap();
@@ -152,6 +154,14 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
             real += 1;
         }
     }
+    let (mut wide, mut wide_forged) = (0, 0);
+    while let Ok(Some(sample)) = domain.try_recv() {
+        if sample.payload().to_bytes().as_ref() == forged.as_slice() {
+            wide_forged += 1;
+        } else {
+            wide += 1;
+        }
+    }
     let graph = watcher
         .liveliness()
         .get("@ros2_lv/7/**")
@@ -171,6 +181,14 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
     assert_eq!(
         fake, 0,
         "{fake} of mallory's {puts} messages reached the watcher"
+    );
+    assert!(
+        wide > 150,
+        "the domain's wildcard got {wide} of the bridge's messages"
+    );
+    assert_eq!(
+        wide_forged, 0,
+        "{wide_forged} forged messages on the wildcard"
     );
     assert_eq!(
         tokens.len(),
