@@ -197,3 +197,36 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
     );
     assert!(!tokens.iter().any(|t| t.contains("fake")), "{tokens:#?}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_peer_watching_the_domain_by_wildcard_gets_the_topics() {
+    let daemon = Daemon::start(&["--sim-timing", "instant"]);
+    let endpoint = common::free_endpoint();
+    // The bridge a peer, as the example's [zenoh] mode may say.
+    let text = common::robot_streams("khr2", daemon.addr, &endpoint) + ROS2;
+    let config = BridgeConfig::parse(&text).unwrap();
+    let stop = CancellationToken::new();
+    let run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
+    let session = common::session(&endpoint).await;
+    let domain = session.declare_subscriber("7/**").await.unwrap();
+    let mut topics = std::collections::BTreeSet::new();
+    let until = tokio::time::Instant::now() + Duration::from_secs(20);
+    while topics.len() < 3 && tokio::time::Instant::now() < until {
+        if let Ok(Ok(sample)) =
+            tokio::time::timeout(Duration::from_secs(1), domain.recv_async()).await
+        {
+            topics.insert(
+                sample
+                    .key_expr()
+                    .as_str()
+                    .split("/")
+                    .nth(2)
+                    .unwrap_or_default()
+                    .to_string(),
+            );
+        }
+    }
+    stop.cancel();
+    run.await.unwrap().unwrap();
+    assert_eq!(topics.len(), 3, "the topics seen on 7/**: {topics:?}");
+}
