@@ -366,6 +366,20 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("cert client"));
+        // Either directory serves a connector: a client's, or the robot's own.
+        for (dir, client_dir) in [(None, Some("/peer")), (Some("/robot"), None)] {
+            connect.tls = Some(Tls {
+                dir: dir.map(Into::into),
+                client_dir: client_dir.map(Into::into),
+            });
+            assert!(check(&connect, None).is_ok(), "{:?}", connect.tls);
+        }
+        // A listener with no tls/ endpoint needs neither.
+        let plain = Session {
+            tls: None,
+            ..session(&["tcp/127.0.0.1:7447"], &["tcp/127.0.0.1:7448"])
+        };
+        assert!(check(&plain, None).is_ok());
     }
 
     #[test]
