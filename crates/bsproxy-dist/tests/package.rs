@@ -49,17 +49,64 @@ fn ok(out: &Output, what: &str) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-#[test]
-fn the_debian_package_holds_the_service_and_installs_safely() {
-    let root = workspace();
+/// `cargo deb -p CRATE` of this build's debug binaries into a fresh scratch directory named
+/// for `tag`: the directory and the `.deb`; `None` (said, failed under CI) without cargo-deb.
+/// The debug binaries stand in for the release ones: the package, not the build, is what is
+/// tested here (the build-deb scripts make the real one).
+fn built_package(krate: &str, tag: &str) -> Option<(PathBuf, PathBuf)> {
     let has_cargo_deb = Command::new("cargo")
         .args(["deb", "--version"])
         .output()
         .is_ok_and(|o| o.status.success());
     if !has_cargo_deb {
         bsproxy_e2e::missing("cargo-deb is not installed (cargo install cargo-deb --locked)");
-        return;
+        return None;
     }
+    let scratch = std::env::temp_dir().join(format!("{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&scratch);
+    std::fs::create_dir_all(&scratch).unwrap();
+    let mut deb = Command::new("cargo");
+    deb.current_dir(workspace())
+        .args([
+            "deb",
+            "--locked",
+            "-p",
+            krate,
+            "--no-build",
+            "--profile",
+            "dev",
+            "--strip",
+            "-o",
+        ])
+        .arg(&scratch);
+    ok(
+        &run(deb, Duration::from_secs(300)),
+        &format!("cargo deb -p {krate}"),
+    );
+    let package = std::fs::read_dir(&scratch)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "deb"))
+        .expect("a .deb");
+    Some((scratch, package))
+}
+
+/// `package`'s files under `root`, and its control files under `root/DEBIAN`.
+fn unpack(package: &Path, root: &Path) {
+    for (flag, to) in [("-x", root.to_path_buf()), ("-e", root.join("DEBIAN"))] {
+        let mut x = Command::new("dpkg-deb");
+        x.arg(flag).arg(package).arg(&to);
+        ok(
+            &run(x, Duration::from_secs(60)),
+            &format!("dpkg-deb {flag}"),
+        );
+    }
+}
+
+#[test]
+fn the_debian_package_holds_the_service_and_installs_safely() {
+    let root = workspace();
     let debug = root.join("target/debug");
     for bin in ["bsproxy", "bsproxy-cli", "bsproxy-sim"] {
         assert!(
@@ -72,32 +119,9 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
     dist.arg(root.join("crates/bsproxy-server/dist/generated"));
     ok(&run(dist, Duration::from_secs(30)), "bsproxy-dist");
 
-    let scratch = std::env::temp_dir().join(format!("bsproxy-deb-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&scratch);
-    std::fs::create_dir_all(&scratch).unwrap();
-    // The debug binaries stand in for the release ones: the package, not the build, is what
-    // is tested here (dist/build-deb makes the real one).
-    let mut deb = Command::new("cargo");
-    deb.current_dir(&root)
-        .args([
-            "deb",
-            "--locked",
-            "-p",
-            "bsproxy-server",
-            "--no-build",
-            "--profile",
-            "dev",
-            "--strip",
-            "-o",
-        ])
-        .arg(&scratch);
-    ok(&run(deb, Duration::from_secs(300)), "cargo deb");
-    let package = std::fs::read_dir(&scratch)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "deb"))
-        .expect("a .deb");
+    let Some((scratch, package)) = built_package("bsproxy-server", "bsproxy-deb") else {
+        return;
+    };
 
     let mut list = Command::new("dpkg-deb");
     list.arg("-c").arg(&package);
@@ -124,12 +148,7 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
     }
 
     let unpacked = scratch.join("root");
-    let mut x = Command::new("dpkg-deb");
-    x.arg("-x").arg(&package).arg(&unpacked);
-    ok(&run(x, Duration::from_secs(60)), "dpkg-deb -x");
-    let mut e = Command::new("dpkg-deb");
-    e.arg("-e").arg(&package).arg(unpacked.join("DEBIAN"));
-    ok(&run(e, Duration::from_secs(60)), "dpkg-deb -e");
+    unpack(&package, &unpacked);
     let conffiles = std::fs::read_to_string(unpacked.join("DEBIAN/conffiles")).unwrap();
     assert!(
         conffiles.lines().any(|l| l == "/etc/bsproxy/bsproxy.toml"),
@@ -254,14 +273,6 @@ fn analyze(root: &Path, unit: &Path) -> Option<String> {
 #[test]
 fn the_zenoh_package_holds_the_bridge_and_its_unit() {
     let root = workspace();
-    let has_cargo_deb = Command::new("cargo")
-        .args(["deb", "--version"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !has_cargo_deb {
-        bsproxy_e2e::missing("cargo-deb is not installed (cargo install cargo-deb --locked)");
-        return;
-    }
     assert!(
         root.join("target/debug/bsproxy-zenoh").exists(),
         "target/debug/bsproxy-zenoh is missing: run the whole suite (cargo test --workspace)"
@@ -270,39 +281,11 @@ fn the_zenoh_package_holds_the_bridge_and_its_unit() {
     dist.arg("--zenoh")
         .arg(root.join("crates/bsproxy-zenoh/dist/generated"));
     ok(&run(dist, Duration::from_secs(30)), "bsproxy-dist --zenoh");
-    let scratch = std::env::temp_dir().join(format!("bsproxy-zenoh-deb-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&scratch);
-    std::fs::create_dir_all(&scratch).unwrap();
-    let mut deb = Command::new("cargo");
-    deb.current_dir(&root)
-        .args([
-            "deb",
-            "--locked",
-            "-p",
-            "bsproxy-zenoh",
-            "--no-build",
-            "--profile",
-            "dev",
-            "--strip",
-            "-o",
-        ])
-        .arg(&scratch);
-    ok(
-        &run(deb, Duration::from_secs(300)),
-        "cargo deb -p bsproxy-zenoh",
-    );
-    let package = std::fs::read_dir(&scratch)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .find(|p| p.extension().is_some_and(|e| e == "deb"))
-        .expect("a .deb");
+    let Some((scratch, package)) = built_package("bsproxy-zenoh", "bsproxy-zenoh-deb") else {
+        return;
+    };
     let unpacked = scratch.join("root");
-    for (flag, to) in [("-x", unpacked.clone()), ("-e", unpacked.join("DEBIAN"))] {
-        let mut x = Command::new("dpkg-deb");
-        x.arg(flag).arg(&package).arg(&to);
-        ok(&run(x, Duration::from_secs(60)), "dpkg-deb");
-    }
+    unpack(&package, &unpacked);
     for path in [
         "usr/bin/bsproxy-zenoh",
         "usr/lib/systemd/system/bsproxy-zenoh.service",

@@ -23,9 +23,9 @@ pub const FOOT_LAYOUT: [(f64, f64); 8] = [
     (1.0, 2.0),
 ];
 
-/// 128 counts is 0 g, 64 counts a g.
+/// An IMU axis's counts in g, as the client library reads them.
 fn g(raw: u16) -> f64 {
-    (f64::from(raw) - 128.0) / 64.0
+    bsproxy_client::Imu::to_g(u8::try_from(raw).unwrap_or(u8::MAX))
 }
 
 fn micros(d: Duration) -> u64 {

@@ -97,16 +97,20 @@ async fn a_ros2_subscriber_reads_the_topics_as_rmw_zenoh_writes_them() {
     }
 }
 
-/// A Zenoh client of `endpoint` only.
-async fn client_of(endpoint: &str) -> zenoh::Session {
-    common::wait_listening(endpoint).await;
-    let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"client\"").unwrap();
-    c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    zenoh::open(c).await.unwrap()
+/// What `sub` has received so far: the bridge's messages and the `forged` ones.
+fn sorted(
+    sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    forged: &[u8],
+) -> (usize, usize) {
+    let (mut real, mut fake) = (0, 0);
+    while let Ok(Some(sample)) = sub.try_recv() {
+        if sample.payload().to_bytes().as_ref() == forged {
+            fake += 1;
+        } else {
+            real += 1;
+        }
+    }
+    (real, fake)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -127,11 +131,11 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
 
     // The watcher is a ROS 2 subscriber of the IMU; mallory, beside it on the same router,
     // puts her own IMU messages and announces a publisher and a node of her own.
-    let watcher = client_of(&endpoint).await;
+    let watcher = common::session_as("client", &endpoint).await;
     let samples = watcher.declare_subscriber(&imu_key).await.unwrap();
     // As a Zenoh tool watches a domain: every topic, by wildcard.
     let domain = watcher.declare_subscriber("7/**").await.unwrap();
-    let mallory = client_of(&endpoint).await;
+    let mallory = common::session_as("client", &endpoint).await;
     let fake_node = "@ros2_lv/7/0123456789abcdef0123456789abcdef/0/0/NN/%/%khr2/fake";
     let _token = mallory.liveliness().declare_token(fake_node).await.unwrap();
     let forged = b"forged".to_vec();
@@ -146,22 +150,8 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
         puts += 1;
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
-    let (mut real, mut fake) = (0, 0);
-    while let Ok(Some(sample)) = samples.try_recv() {
-        if sample.payload().to_bytes().as_ref() == forged.as_slice() {
-            fake += 1;
-        } else {
-            real += 1;
-        }
-    }
-    let (mut wide, mut wide_forged) = (0, 0);
-    while let Ok(Some(sample)) = domain.try_recv() {
-        if sample.payload().to_bytes().as_ref() == forged.as_slice() {
-            wide_forged += 1;
-        } else {
-            wide += 1;
-        }
-    }
+    let (real, fake) = sorted(&samples, &forged);
+    let (wide, wide_forged) = sorted(&domain, &forged);
     let graph = watcher
         .liveliness()
         .get("@ros2_lv/7/**")

@@ -55,9 +55,15 @@ pub async fn wait_listening(endpoint: &str) {
 
 /// A peer session connected to `endpoint` only, once the bridge listens there.
 pub async fn session(endpoint: &str) -> zenoh::Session {
+    session_as("peer", endpoint).await
+}
+
+/// A session in `mode` (`peer`, `client`) connected to `endpoint` only, once the bridge
+/// listens there.
+pub async fn session_as(mode: &str, endpoint: &str) -> zenoh::Session {
     wait_listening(endpoint).await;
     let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
+    c.insert_json5("mode", &format!("\"{mode}\"")).unwrap();
     c.insert_json5("listen/endpoints", "[]").unwrap();
     c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
         .unwrap();
