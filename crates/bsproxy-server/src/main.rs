@@ -227,10 +227,9 @@ async fn bind_tls(
     config: &Config,
     listeners: &mut Vec<Listener>,
 ) -> Result<Vec<SocketAddr>, String> {
-    let Some(files) = config.tls_files().map_err(|e| e.to_string())? else {
+    let Some(acceptor) = bsproxy_server::admission::tls_acceptor(config)? else {
         return Ok(Vec::new());
     };
-    let acceptor = bsproxy_server::admission::tls::acceptor(&files).map_err(|e| e.to_string())?;
     let mut bound = Vec::new();
     for addr in &config.tls_listen {
         let listener = TcpListener::bind(addr)
@@ -242,17 +241,12 @@ async fn bind_tls(
     Ok(bound)
 }
 
-/// Without the `tls` feature, a TLS listener asked for is an error, not a silent omission.
+/// Without the `tls` feature there is nothing to bind, and a TLS listener asked for is an
+/// error.
 #[cfg(not(feature = "tls"))]
 async fn bind_tls(config: &Config, _: &mut Vec<Listener>) -> Result<Vec<SocketAddr>, String> {
-    if config.tls_listen.is_empty() {
-        return Ok(Vec::new());
-    }
-    Err(
-        "tls-listen is set, but this bsproxy was built without TLS: build it with \
-         `cargo build --release -p bsproxy-server --features tls`"
-            .into(),
-    )
+    bsproxy_server::admission::tls_acceptor(config)?;
+    Ok(Vec::new())
 }
 
 /// Tells systemd the daemon is alive each half interval, as long as every device thread

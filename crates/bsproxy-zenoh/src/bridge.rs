@@ -30,9 +30,21 @@ pub enum BridgeError {
     },
 }
 
-/// What a start checks before it opens anything, and `--check` too: the session's Zenoh
-/// configuration, every certificate and key it names, bsproxy's TLS directory.
-pub fn preflight(config: &BridgeConfig) -> Result<(zenoh::Config, ClientConfig), BridgeError> {
+/// What a start needs before it opens anything, checked as `--check` checks it: the session's
+/// Zenoh configuration (every certificate and key it names read), and bsproxy's address with
+/// the client configuration for it (its TLS directory read).
+#[derive(Debug)]
+pub struct Preflight {
+    /// The Zenoh session's configuration.
+    pub zenoh: zenoh::Config,
+    /// Where bsproxy is.
+    pub server: bsproxy_client::ServerAddress,
+    /// How to reach it.
+    pub client: ClientConfig,
+}
+
+/// [`Preflight`] of `config`.
+pub fn preflight(config: &BridgeConfig) -> Result<Preflight, BridgeError> {
     let zenoh = zenoh_config(config).map_err(BridgeError::Zenoh)?;
     if let Some(tls) = &config.zenoh.tls {
         let files = crate::security::tls_config(tls);
@@ -56,7 +68,11 @@ pub fn preflight(config: &BridgeConfig) -> Result<(zenoh::Config, ClientConfig),
         let dir = config.tls_dir.clone().unwrap_or_default();
         client.tls = Some(bsproxy_client::TlsConfig::from_dir(&dir)?);
     }
-    Ok((zenoh, client))
+    Ok(Preflight {
+        zenoh,
+        server,
+        client,
+    })
 }
 
 /// The Zenoh configuration for `config`'s session: its endpoints and certificates, and the
@@ -97,14 +113,9 @@ pub fn session_config(z: &crate::config::Session) -> Result<zenoh::Config, zenoh
 
 /// Runs the bridge until `stop`.
 pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), BridgeError> {
-    let (zenoh_config, client_config) = preflight(&config)?;
-    let server = config
-        .bsproxy_address()
-        .map_err(|e| bsproxy_client::Error::Invalid(e.to_string()))?;
-    let session = zenoh::open(zenoh_config)
-        .await
-        .map_err(BridgeError::Zenoh)?;
-    let client = Client::connect_with(server.addr, client_config).await?;
+    let ready = preflight(&config)?;
+    let session = zenoh::open(ready.zenoh).await.map_err(BridgeError::Zenoh)?;
+    let client = Client::connect_with(ready.server.addr, ready.client).await?;
     let mut tasks = tokio::task::JoinSet::new();
     if let Some(commands) = config.commands.clone() {
         let queryables = crate::commands::declare(&session, &config.robot, &commands)
@@ -174,8 +185,8 @@ async fn declare_ros2(
     let node = ros2.node(session.zid().to_string());
     let token = session.liveliness().declare_token(node.token()).await?;
     for (topic, publisher) in ros2.publishers(&config.streams) {
-        let frame_id = crate::ros2::Ros2::frame_id(topic, publisher.kind);
-        let declared = Topic::declare(session, &node, &publisher, frame_id).await?;
+        let frame = topic.header_frame(publisher.kind);
+        let declared = Topic::declare(session, &node, &publisher, frame).await?;
         topics.insert(topic.stream.clone(), declared);
     }
     tracing::info!(node = %node.name, namespace = %node.namespace, domain = node.domain, "ROS 2 node");

@@ -31,6 +31,30 @@ use crate::session::Shared;
 use crate::settings::Config;
 use slots::{Full, NoSlot, Slot, Slots};
 
+/// The acceptor of the TLS listeners the configuration asks for, its certificate, key and
+/// client CA read and parsed: none without `tls-listen`, else what stops it (a missing file, a
+/// bad certificate). A start binds with it; `--check` asks it the same question.
+#[cfg(feature = "tls")]
+pub fn tls_acceptor(config: &Config) -> Result<Option<tokio_rustls::TlsAcceptor>, String> {
+    let Some(files) = config.tls_files().map_err(|e| e.to_string())? else {
+        return Ok(None);
+    };
+    tls::acceptor(&files).map(Some).map_err(|e| e.to_string())
+}
+
+/// Without the `tls` feature, a TLS listener asked for is an error, not a silent omission.
+#[cfg(not(feature = "tls"))]
+pub fn tls_acceptor(config: &Config) -> Result<Option<std::convert::Infallible>, String> {
+    if config.tls_listen.is_empty() {
+        return Ok(None);
+    }
+    Err(
+        "tls-listen is set, but this bsproxy was built without TLS: build it with \
+         `cargo build --release -p bsproxy-server --features tls`"
+            .into(),
+    )
+}
+
 /// How long a turned-away client gets to take its error frame.
 const REFUSAL_WRITE: Duration = Duration::from_secs(1);
 /// Clients being turned away, or waiting for an eviction, at once; past this they are just

@@ -23,29 +23,19 @@ pub fn lines(config: &Config) -> Vec<Line> {
     lines
 }
 
-#[cfg(feature = "tls")]
 fn tls(config: &Config) -> Line {
     let listens: Vec<String> = config.tls_listen.iter().map(ToString::to_string).collect();
+    let listens = listens.join(", ");
+    let failed = |e: String| format!("TLS on {listens}: {e}; a start would fail");
+    crate::admission::tls_acceptor(config).map_err(failed)?;
     let files = config
         .tls_files()
-        .map_err(|e| e.to_string())?
-        .ok_or_else(|| "tls-listen is set, and no certificate".to_string())?;
-    crate::admission::tls::acceptor(&files)
-        .map_err(|e| format!("TLS on {}: {e}; a start would fail", listens.join(", ")))?;
+        .map_err(|e| failed(e.to_string()))?
+        .ok_or_else(|| failed("no certificate".into()))?;
     Ok(format!(
-        "TLS on {}: certificate {}, key {}, client CA {} read",
-        listens.join(", "),
+        "TLS on {listens}: certificate {}, key {}, client CA {} read",
         files.cert.display(),
         files.key.display(),
         files.client_ca.display()
     ))
-}
-
-#[cfg(not(feature = "tls"))]
-fn tls(_: &Config) -> Line {
-    Err(
-        "tls-listen is set, but this bsproxy was built without TLS: build it with \
-         `cargo build --release -p bsproxy-server --features tls`"
-            .into(),
-    )
 }

@@ -60,6 +60,22 @@ pub struct Topic {
     pub depth: Option<u16>,
 }
 
+impl Topic {
+    /// The stream it carries, among `streams`.
+    fn stream_in<'a>(&self, streams: &'a [Stream]) -> Option<&'a Stream> {
+        streams.iter().find(|s| s.spec().path_key() == self.stream)
+    }
+
+    /// Its messages' frame id, as `kind`'s header carries it.
+    pub fn header_frame(&self, kind: MessageType) -> String {
+        match (&self.frame_id, kind) {
+            (Some(frame), _) => frame.clone(),
+            (None, MessageType::Imu) => "imu_link".into(),
+            (None, _) => String::new(),
+        }
+    }
+}
+
 /// A ROS 2 name's tokens: letters, digits and `_`, not starting with a digit.
 fn valid_tokens(name: &str) -> bool {
     name.split('/').all(|token| {
@@ -97,9 +113,7 @@ impl Ros2 {
             .iter()
             .zip(1..)
             .filter_map(move |(topic, entity)| {
-                let stream = streams
-                    .iter()
-                    .find(|s| s.spec().path_key() == topic.stream)?;
+                let stream = topic.stream_in(streams)?;
                 Some((
                     topic,
                     Publisher {
@@ -120,15 +134,6 @@ impl Ros2 {
                 .publishers(streams)
                 .map(|(_, p)| p.data_key(self.domain_id))
                 .collect(),
-        }
-    }
-
-    /// The frame id of `topic`'s messages.
-    pub fn frame_id(topic: &Topic, kind: MessageType) -> String {
-        match (&topic.frame_id, kind) {
-            (Some(frame), _) => frame.clone(),
-            (None, MessageType::Imu) => "imu_link".into(),
-            (None, _) => String::new(),
         }
     }
 
@@ -158,7 +163,7 @@ impl Ros2 {
         }
         let mut names = std::collections::BTreeSet::new();
         for topic in &self.topics {
-            let Some(stream) = streams.iter().find(|s| s.spec().path_key() == topic.stream) else {
+            let Some(stream) = topic.stream_in(streams) else {
                 let known: Vec<String> = streams.iter().map(|s| s.spec().path_key()).collect();
                 return invalid(format!(
                     "topic \"{}\": no stream \"{}\" (the streams: {})",
