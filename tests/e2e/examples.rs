@@ -1,7 +1,15 @@
 //! The README's example programs, run as a newcomer runs them, against the simulated robot:
-//! each must succeed (the controller once failed every run on a servo limit).
+//! each must succeed (the controller once failed every run on a servo limit), and a program
+//! that moves servos must move exactly the joints its text names (one once moved a hip pitch
+//! it called a hip roll).
+
+use std::collections::BTreeSet;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use bsproxy_e2e::Daemon;
+use bsproxy_proto::khr2;
 
 /// An example binary of the client crate, as `cargo test --workspace` builds it.
 fn example(name: &str) -> std::path::PathBuf {
@@ -32,11 +40,88 @@ fn run(name: &str, args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// The channels of the joints `text` names by their readable names (`left shoulder roll`).
+fn joints_named(text: &str) -> BTreeSet<u8> {
+    let text = text.to_lowercase();
+    khr2::JOINTS
+        .iter()
+        .filter(|j| text.contains(j.name))
+        .map(|j| j.channel)
+        .collect()
+}
+
+/// Runs `work` while another client watches the servos; the channels that left where they
+/// stood by more than a degree.
+fn moved_while<T>(addr: SocketAddr, work: impl FnOnce() -> T) -> (T, BTreeSet<u8>) {
+    let done = Arc::new(AtomicBool::new(false));
+    let (ready_tx, ready) = std::sync::mpsc::channel();
+    let watcher = std::thread::spawn({
+        let done = done.clone();
+        move || {
+            let rt = tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+                .unwrap();
+            rt.block_on(async move {
+                let client = bsproxy_client::Client::connect(addr).await.unwrap();
+                let rcb3 = bsproxy_client::Rcb3::open(&client, "/dev/ttyUSB0")
+                    .await
+                    .unwrap();
+                let start = rcb3.positions().await.unwrap();
+                ready_tx.send(()).unwrap();
+                let mut moved = BTreeSet::new();
+                while !done.load(Ordering::SeqCst) {
+                    let now = rcb3.positions().await.unwrap();
+                    for (n, (a, b)) in start.iter().zip(now).enumerate() {
+                        if a.abs_diff(b) > 3 {
+                            moved.insert(n as u8);
+                        }
+                    }
+                }
+                moved
+            })
+        }
+    });
+    ready
+        .recv_timeout(bsproxy_e2e::ANSWER_WAIT)
+        .expect("the watcher read the servos");
+    let out = work();
+    done.store(true, Ordering::SeqCst);
+    (out, watcher.join().unwrap())
+}
+
+/// The module doc of an example's source: its text.
+fn doc_of(source: &str) -> String {
+    source
+        .lines()
+        .filter_map(|l| l.strip_prefix("//!"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 #[test]
-fn the_controller_example_runs_its_loop_inside_the_servo_limits() {
+fn the_controller_example_moves_the_joints_it_names_inside_the_servo_limits() {
     let daemon = Daemon::start(&[]);
-    let said = run("controller", &[&daemon.addr.to_string(), "2"]);
+    let (said, moved) = moved_while(daemon.addr, || {
+        run("controller", &[&daemon.addr.to_string(), "2"])
+    });
     assert!(said.contains("% left"), "{said}");
+    let text = doc_of(include_str!(
+        "../../crates/bsproxy-client/examples/controller.rs"
+    ));
+    let named = joints_named(&text);
+    assert_eq!(
+        named,
+        BTreeSet::from([
+            khr2::LEFT_SHOULDER_ROLL.channel,
+            khr2::RIGHT_SHOULDER_ROLL.channel
+        ]),
+        "{text}"
+    );
+    assert_eq!(
+        moved, named,
+        "the controller moved other servos than it says"
+    );
 }
 
 #[test]

@@ -92,14 +92,14 @@ async fn raw_frames_on_the_board_s_handle_are_checked_as_their_commands() {
     let mut c = server.connect().await;
     let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
     let before = positions(&mut c, h).await;
-    // The attack: servo 7 (hip roll, ±30°) to +135° by a raw write, servo 9 (knee) to −135° by
-    // a raw transaction behind a handshake.
+    // The attack: servo 10 (the left hip roll, ±30°) to +135° by a raw write, servo 18 (the
+    // right knee, bending -10..+130) to −135° by a raw transaction behind a handshake.
     assert_eq!(
-        c.fail(&write(h, frame(move_to(7, 135.0, 127)))).await,
-        "servo limits: servo 7 to +135.0 deg is outside its limits -30.0..+30.0 deg"
+        c.fail(&write(h, frame(move_to(10, 135.0, 127)))).await,
+        "servo limits: servo 10 to +135.0 deg is outside its limits -30.0..+30.0 deg"
     );
     let mut handshake_then_move = vec![0x0d];
-    handshake_then_move.extend(frame(move_to(9, -135.0, 127)));
+    handshake_then_move.extend(frame(move_to(18, -135.0, 127)));
     let trans = Request::DevTrans {
         handle: h,
         addr: None,
@@ -108,15 +108,15 @@ async fn raw_frames_on_the_board_s_handle_are_checked_as_their_commands() {
     };
     assert_eq!(
         c.fail(&trans).await,
-        "servo limits: servo 9 to -135.0 deg is outside its limits -10.0..+130.0 deg"
+        "servo limits: servo 18 to -135.0 deg is outside its limits -10.0..+130.0 deg"
     );
     // One bad frame refuses the whole write: the good one before it does not go either.
-    let mut both = frame(move_to(7, 10.0, 127));
-    both.extend(frame(move_to(7, 45.0, 127)));
+    let mut both = frame(move_to(10, 10.0, 127));
+    both.extend(frame(move_to(10, 45.0, 127)));
     assert!(c
         .fail(&write(h, both))
         .await
-        .contains("servo 7 to +45.0 deg"));
+        .contains("servo 10 to +45.0 deg"));
     // Motions the operator did not allow, by either path.
     let play = Rcb3Cmd::Play(PlayIndex::new(84).unwrap());
     let not_allowed = "forbidden: motion 84 is not one a client may play here (allow-play: 0-10)";
@@ -140,11 +140,11 @@ async fn raw_frames_on_the_board_s_handle_are_checked_as_their_commands() {
     assert_eq!(positions(&mut c, h).await, before, "nothing moved");
     // A frame inside the limits goes, and the servo goes where it said.
     assert_eq!(
-        c.pass(&write(h, frame(move_to(7, 20.0, 127)))).await,
+        c.pass(&write(h, frame(move_to(10, 20.0, 127)))).await,
         Reply::Written(7)
     );
     assert_eq!(
-        settled(&mut c, h, 7).await,
+        settled(&mut c, h, 10).await,
         degrees_to_raw(20.0).unwrap().get()
     );
     server.stop().await;

@@ -26,10 +26,10 @@ async fn a_move_outside_the_limits_is_refused_by_daemon_and_client_alike() {
     let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
     let text = "servo limits: servo 3 to +900.0 deg is outside its limits -90.0..+90.0 deg";
     assert_eq!(c.fail(&move_to(h, 3, 900.0)).await, text);
-    // The left knee bends one way only.
+    // The left knee (channel 12, its servo mounted reversed) bends one way only.
     assert_eq!(
-        c.fail(&move_to(h, 9, -45.0)).await,
-        "servo limits: servo 9 to -45.0 deg is outside its limits -10.0..+130.0 deg"
+        c.fail(&move_to(h, 12, 45.0)).await,
+        "servo limits: servo 12 to +45.0 deg is outside its limits -130.0..+10.0 deg"
     );
     c.pass(&move_to(h, 3, 45.0)).await;
 

@@ -141,26 +141,47 @@ fn rcb3_positions_and_moves() {
     let p = d.json(&["rcb3", "positions"]);
     assert_eq!(p["raw"].as_array().unwrap().len(), 24);
     assert_eq!(p["degrees"].as_array().unwrap().len(), 24);
-    assert_eq!(
-        d.json(&["rcb3", "move", "4", "-12.5", "--speed", "100"])["ok"],
-        true
-    );
+    assert_eq!(p["joints"][12], "left knee");
+    assert_eq!(p["joints"][4], Value::Null);
+    // A servo named by its joint: the right shoulder's pitch is channel 5.
+    let moved = [
+        "rcb3",
+        "move",
+        "right_shoulder_pitch",
+        "-12.3",
+        "--speed",
+        "100",
+    ];
+    assert_eq!(d.json(&moved)["ok"], true);
     // The servo gets there: the board's positions show it.
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
     loop {
-        let degrees = d.json(&["rcb3", "positions"])["degrees"][4]
+        let degrees = d.json(&["rcb3", "positions"])["degrees"][5]
             .as_f64()
             .unwrap();
-        if (degrees + 12.5).abs() < 0.5 {
+        if (degrees + 12.3).abs() < 0.5 {
             break;
         }
         assert!(
             std::time::Instant::now() < deadline,
-            "servo 4 at {degrees}, not -12.5"
+            "servo 5 at {degrees}, not -12.3"
         );
     }
-    assert_says(&d.cli(&["rcb3", "positions"]), "servo  4:");
-    assert_says(&d.cli(&["rcb3", "positions", "--raw"]), "servo  0: ");
+    assert_says(
+        &d.cli(&["rcb3", "positions"]),
+        "servo  5 right shoulder pitch   -12.3 deg",
+    );
+    assert_says(
+        &d.cli(&["rcb3", "positions", "--raw"]),
+        "servo  4 unused 4             16384",
+    );
+    let unknown = d.cli(&["rcb3", "move", "left leg", "10"]);
+    assert!(!unknown.status.success());
+    assert!(
+        stderr(&unknown).contains("no servo \"left leg\" on a KHR-2"),
+        "{}",
+        stderr(&unknown)
+    );
     assert_eq!(d.json(&["rcb3", "play", "3"])["ok"], true);
     assert_eq!(d.json(&["rcb3", "stop"])["ok"], true);
     assert!(d.json(&["rcb3", "version"])["version"]
@@ -421,7 +442,7 @@ fn a_move_under_a_failsafe_says_so_and_hold_sees_it_through() {
         );
     });
     let out = d.cli(&["rcb3", "move", "3", "40"]);
-    assert_says(&out, "servo 3 moving to +40.0 deg");
+    assert_says(&out, "servo 3 (left elbow) moving to +40.0 deg");
     let warned = stderr(&out);
     assert!(
         warned.contains("a failsafe guards /dev/ttyUSB0") && warned.contains("--hold"),
@@ -446,7 +467,8 @@ fn a_move_under_a_failsafe_says_so_and_hold_sees_it_through() {
 /// names.
 #[test]
 fn rcb3_limits_lists_the_table_the_checks_use() {
-    use bsproxy_proto::device::servo_limits::{ServoLimits, KHR2_JOINTS};
+    use bsproxy_proto::device::servo_limits::ServoLimits;
+    use bsproxy_proto::khr2;
     let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
         .args(["--json", "rcb3", "limits"])
         .output()
@@ -458,7 +480,17 @@ fn rcb3_limits_lists_the_table_the_checks_use() {
     assert_eq!(listed.len(), table.len());
     for (row, (servo, range)) in listed.iter().zip(table) {
         assert_eq!(row["servo"], servo.get());
-        assert_eq!(row["joint"], KHR2_JOINTS[usize::from(servo.get())]);
+        let joint = khr2::joint_on(servo);
+        assert_eq!(
+            row["joint"],
+            serde_json::json!(joint.map(|j| j.name)),
+            "{row}"
+        );
+        assert_eq!(
+            row["ros_name"],
+            serde_json::json!(joint.map(|j| j.ros_name)),
+            "{row}"
+        );
         assert_eq!(row["min_deg"].as_f64(), Some(range.min_degrees()), "{row}");
         assert_eq!(row["max_deg"].as_f64(), Some(range.max_degrees()), "{row}");
     }
@@ -466,6 +498,7 @@ fn rcb3_limits_lists_the_table_the_checks_use() {
         .args(["rcb3", "limits"])
         .output()
         .unwrap();
-    assert_says(&human, "servo  9 left knee         -10.0..+130.0 deg");
-    assert_says(&human, "servo 14 right knee        -130.0..+10.0 deg");
+    assert_says(&human, "servo 12 left knee            -130.0..+10.0 deg");
+    assert_says(&human, "servo 18 right knee           -10.0..+130.0 deg");
+    assert_says(&human, "servo  9 unused 9             -90.0..+90.0 deg");
 }

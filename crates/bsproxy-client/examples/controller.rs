@@ -1,5 +1,6 @@
-//! A small robot controller: reads both feet and the IMU at 20 Hz, shifts the arms toward the
-//! side that carries the weight, and prints what it sees.
+//! A small robot controller: reads both feet and the IMU at 20 Hz, holds the arms out by the
+//! left shoulder roll and the right shoulder roll and leans them toward the side that carries
+//! the weight, and prints what it sees.
 //!
 //! ```sh
 //! cargo run --release -p bsproxy-server -- --sim &
@@ -10,13 +11,15 @@
 
 use std::time::Duration;
 
+use bsproxy_client::proto::khr2::{self, Joint};
 use bsproxy_client::{Client, Error, Imu};
 
-/// KHR-2 servo ports of the shoulders (roll).
-const LEFT_ARM: u8 = 2;
-const RIGHT_ARM: u8 = 5;
+/// The joints that hold the arms out.
+const LEFT_ARM: Joint = khr2::LEFT_SHOULDER_ROLL;
+const RIGHT_ARM: Joint = khr2::RIGHT_SHOULDER_ROLL;
 
-/// How far the arms are held out, in degrees.
+/// How far the arms are held out, in degrees about the shoulder roll's axis (+x: a positive
+/// roll swings an arm to the robot's left).
 const CARRY: f64 = 55.0;
 
 #[tokio::main]
@@ -52,10 +55,13 @@ async fn main() -> Result<(), Error> {
             0.5
         };
         // Lean the arms against the weight, up to 30 degrees either way from a 55-degree
-        // carry: inside the arms' ±90 degrees whatever the feet say.
+        // carry: inside the arms' ±90 degrees whatever the feet say. Angles are the joints';
+        // each servo is sent its own (the model knows which way it is mounted).
         let lean = (share - 0.5) * 60.0;
-        rcb3.move_servo_degrees(LEFT_ARM, -CARRY + lean, 90).await?;
-        rcb3.move_servo_degrees(RIGHT_ARM, CARRY + lean, 90).await?;
+        for (arm, angle) in [(LEFT_ARM, CARRY + lean), (RIGHT_ARM, -CARRY + lean)] {
+            let degrees = arm.servo_degrees(angle);
+            rcb3.move_servo_degrees(arm.channel, degrees, 90).await?;
+        }
         if n % 20 == 0 {
             println!(
                 "left {lsum:5} right {rsum:5} ({:3.0}% left)  tilt x {:+.2} g y {:+.2} g",

@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use bsproxy_client::device::raw_to_degrees;
-use bsproxy_client::proto::device::servo_limits::KHR2_JOINTS;
+use bsproxy_client::proto::khr2;
 use bsproxy_sampler::Device;
 use serde_json::{json, Value};
 
@@ -54,7 +54,10 @@ pub fn reading(device: Device, values: &[u16], rtt: Duration) -> Value {
         }
         Device::Rcb3 => {
             let degrees: Vec<f64> = values.iter().map(|&v| raw_to_degrees(v)).collect();
-            json!({ "name": KHR2_JOINTS, "position": degrees, "rtt_us": micros(rtt) })
+            let names: Vec<String> = khr2::channels()
+                .map(|(s, _)| khr2::channel_name(s))
+                .collect();
+            json!({ "name": names, "position": degrees, "rtt_us": micros(rtt) })
         }
     }
 }
@@ -106,7 +109,7 @@ pub fn schema(device: Device) -> (&'static str, Value) {
                 "type": "object",
                 "title": "The KHR-2's 24 servos as joint states, in degrees",
                 "properties": {
-                    "name": { "type": "array", "items": { "type": "string" }, "description": "the joint on each RCB-3 port" },
+                    "name": { "type": "array", "items": { "type": "string" }, "description": "the joint on each RCB-3 channel (unused N where a KHR-2 has no servo)" },
                     "position": { "type": "array", "items": { "type": "number" }, "description": "degrees from centre, by port" },
                     "rtt_us": rtt
                 },
@@ -157,7 +160,8 @@ mod tests {
         );
         let joints = reading(Device::Rcb3, &[16384, 16684], Duration::ZERO);
         assert_eq!(joints["position"], json!([0.0, 90.0]));
-        assert_eq!(joints["name"][3], KHR2_JOINTS[3]);
+        assert_eq!(joints["name"][12], "left knee");
+        assert_eq!(joints["name"][4], "unused 4");
         assert_eq!(
             status(Some("gone")),
             json!({ "ok": false, "error": "gone" })

@@ -52,7 +52,9 @@ fn a_viewer_sees_every_stream_at_its_rate_with_its_schema() {
     assert_eq!(foot["schemaEncoding"], "jsonschema");
     assert_eq!(foot["schema"]["properties"]["cop"]["type"][0], "object");
     let joints = &seen["sample"]["/rcb3/body/positions"];
-    assert_eq!(joints["name"][0], "head");
+    assert_eq!(joints["name"][0], "head yaw");
+    assert_eq!(joints["name"][12], "left knee");
+    assert_eq!(joints["name"][15], "unused 15");
     assert_eq!(joints["position"].as_array().unwrap().len(), 24);
     let imu = &seen["sample"]["/imu/body/calibrated"];
     assert!(imu["z"].as_f64().is_some());

@@ -20,6 +20,8 @@
 //! - [`buf`]: where encoders write, and the one place a frame's length is patched in.
 //! - [`error`]: the typed decode and encode errors, whose `Display` is a fail response's text.
 //! - [`fail`]: what a fail text says went wrong, by the way it begins: one mapping for both ends.
+//! - [`khr2`]: the KHR-2HV as its RCB-3 is wired: the joint on each channel, its axis, its
+//!   sense and its limits.
 
 pub mod buf;
 mod cursor;
@@ -28,6 +30,7 @@ pub mod error;
 pub mod fail;
 pub mod frame;
 pub mod ids;
+pub mod khr2;
 pub mod limits;
 pub mod line;
 pub mod on_handle;

@@ -153,6 +153,23 @@ impl ServoPos {
     pub const PER_90_DEGREES: u16 = 300;
 }
 
+/// Degrees off centre to a raw position, or `None` outside 1..32767.
+pub fn degrees_to_raw(degrees: f64) -> Option<ServoPos> {
+    let per_90 = f64::from(ServoPos::PER_90_DEGREES);
+    let raw = (f64::from(ServoPos::CENTER) + degrees * per_90 / 90.0).round();
+    if !(f64::from(ServoPos::MIN)..=f64::from(ServoPos::MAX)).contains(&raw) {
+        return None;
+    }
+    ServoPos::new(raw as u16).ok()
+}
+
+/// A raw position to degrees off centre: the nearest double to the exact tenth (raw 16451 is
+/// 20.1, not 20.099999999999998), because the one rounding step is the last division.
+pub fn raw_to_degrees(raw: u16) -> f64 {
+    let off = f64::from(raw) - f64::from(ServoPos::CENTER);
+    off * 90.0 / f64::from(ServoPos::PER_90_DEGREES)
+}
+
 ranged!(
     /// An RCB-3 move speed: 1 is the slowest, 127 the fastest.
     ServoSpeed(u8), "speed", 1, 127

@@ -5,30 +5,32 @@
 use bsproxy_proto::device::servo_limits::{degrees_to_raw, ServoLimits, ServoRange};
 use bsproxy_proto::{ServoId, ServoPos};
 
-/// The KHR-2's limits in tenths of a degree off centre, by RCB-3 port.
+/// The KHR-2's limits in tenths of a degree off centre, by RCB-3 channel, as the servos see
+/// them: the knees bend one way (the left's servo is mounted reversed, so it bends to negative
+/// degrees, the right's to positive), channels with no servo on a KHR-2 keep ±90.
 const KHR2_TENTHS: [(i32, i32); 24] = [
-    (-900, 900),   // head
-    (-1350, 1350), // left shoulder
-    (-900, 900),   // left arm
-    (-900, 900),   // left elbow
-    (-1350, 1350), // right shoulder
-    (-900, 900),   // right arm
-    (-900, 900),   // right elbow
-    (-300, 300),   // left hip roll
-    (-900, 900),   // left hip
-    (-100, 1300),  // left knee: bends one way
-    (-600, 600),   // left ankle
-    (-300, 300),   // left ankle roll
-    (-300, 300),   // right hip roll
-    (-900, 900),   // right hip
-    (-1300, 100),  // right knee: the mirror of the left
-    (-600, 600),   // right ankle
-    (-300, 300),   // right ankle roll
-    (-900, 900),   // ports 17..23: no servo on a KHR-2
-    (-900, 900),
-    (-900, 900),
-    (-900, 900),
-    (-900, 900),
+    (-900, 900),   // 0 head yaw
+    (-1350, 1350), // 1 left shoulder pitch
+    (-900, 900),   // 2 left shoulder roll
+    (-900, 900),   // 3 left elbow
+    (-900, 900),   // 4 unused
+    (-1350, 1350), // 5 right shoulder pitch
+    (-900, 900),   // 6 right shoulder roll
+    (-900, 900),   // 7 right elbow
+    (-900, 900),   // 8 unused
+    (-900, 900),   // 9 unused
+    (-300, 300),   // 10 left hip roll
+    (-900, 900),   // 11 left hip pitch
+    (-1300, 100),  // 12 left knee
+    (-600, 600),   // 13 left ankle pitch
+    (-300, 300),   // 14 left ankle roll
+    (-900, 900),   // 15 unused
+    (-300, 300),   // 16 right hip roll
+    (-900, 900),   // 17 right hip pitch
+    (-100, 1300),  // 18 right knee: the mirror of the left
+    (-600, 600),   // 19 right ankle pitch
+    (-300, 300),   // 20 right ankle roll
+    (-900, 900),   // 21..23 unused
     (-900, 900),
     (-900, 900),
 ];
@@ -167,21 +169,24 @@ fn degrees_and_raw_positions_convert_both_ways() {
     assert!((raw_to_degrees(16684) - 90.0).abs() < 1e-9);
     assert!((raw_to_degrees(16084) + 90.0).abs() < 1e-9);
     assert!((raw_to_degrees(16385) - 0.3).abs() < 1e-9);
+    // The nearest double to each tenth, so it prints as the tenth.
+    assert_eq!(raw_to_degrees(16451).to_string(), "20.1");
+    assert_eq!(raw_to_degrees(16317).to_string(), "-20.1");
 }
 
 #[test]
 fn a_refusal_says_where_and_what_the_limits_are() {
     let limits = ServoLimits::khr2();
-    let knee = limits.range(id(9));
+    let knee = limits.range(id(18));
     assert_eq!((knee.min_degrees(), knee.max_degrees()), (-10.0, 130.0));
     assert_eq!(knee.to_string(), "-10.0..+130.0 deg");
     let err = limits
-        .check(id(9), pos(16084))
+        .check(id(18), pos(16084))
         .err()
         .unwrap_or_else(|| panic!("the knee bent backwards"));
     assert_eq!(
         err.to_string(),
-        "servo limits: servo 9 to -90.0 deg is outside its limits -10.0..+130.0 deg"
+        "servo limits: servo 18 to -90.0 deg is outside its limits -10.0..+130.0 deg"
     );
     // Every servo, in port order.
     let all: Vec<_> = limits

@@ -2,12 +2,13 @@
 //! wrong type is a `TypeError` and a value outside what the robot takes a `ValueError`, each
 //! naming the argument, so no input reaches the wire unchecked or panics.
 
+use bsproxy_client::proto::khr2;
 use bsproxy_client::proto::limits::{max_trans_data, max_write_data, MAX_LOOPBACK, MAX_READ_LEN};
 use bsproxy_client::proto::{I2cAddr, Orientation, PlayIndex, ServoId, ServoSpeed};
 use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::pybacked::PyBackedBytes;
-use pyo3::types::{PyBool, PyFloat, PyInt};
+use pyo3::types::{PyBool, PyFloat, PyInt, PyString};
 
 /// An integer argument inside `min..=max`; `show` writes a value as the user thinks of it.
 fn int_in(
@@ -66,8 +67,20 @@ fn byte_in(value: &Bound<'_, PyAny>, name: &str, min: u8, max: u8) -> PyResult<u
     u8::try_from(n).map_err(|_| PyValueError::new_err(format!("{name} does not fit a byte")))
 }
 
-/// An RCB-3 servo port, 0..23.
+/// An RCB-3 servo: its channel, 0..23, or its joint's name (`"left_knee"`, `"left knee"`).
 pub fn servo(value: &Bound<'_, PyAny>) -> PyResult<u8> {
+    if value.is_instance_of::<PyString>() {
+        let name: String = value.extract()?;
+        return khr2::joint_named(&name)
+            .map(|j| j.channel)
+            .ok_or_else(|| PyValueError::new_err(khr2::UnknownServo(name).to_string()));
+    }
+    if !value.is_instance_of::<PyInt>() || value.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!(
+            "servo must be a channel (an int) or a joint's name (a str), not {}",
+            type_name(value)
+        )));
+    }
     byte_in(value, "servo", ServoId::MIN, ServoId::MAX)
 }
 

@@ -8,13 +8,12 @@ mod client;
 mod devices;
 mod drive;
 mod errors;
+mod khr2;
 mod port;
 mod readings;
 mod twins;
 
-use bsproxy_client::proto::device::servo_limits::KHR2_JOINTS;
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -35,6 +34,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<readings::DeviceIds>()?;
     m.add_class::<readings::Version>()?;
     m.add_class::<readings::ServoLimit>()?;
-    m.add("KHR2_JOINTS", PyTuple::new(m.py(), KHR2_JOINTS)?)?;
+    m.add_class::<khr2::Joint>()?;
+    m.add_function(wrap_pyfunction!(khr2::joint, m)?)?;
+    m.add("KHR2_JOINTS", khr2::joints())?;
     Ok(())
 }

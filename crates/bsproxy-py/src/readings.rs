@@ -5,7 +5,8 @@
 use bsproxy_client::device::Imu;
 use bsproxy_client::proto::device::foot::{FootReadings, SENSORS};
 use bsproxy_client::proto::device::imu::ImuReadings;
-use bsproxy_client::proto::device::servo_limits::{ServoLimits, KHR2_JOINTS};
+use bsproxy_client::proto::device::servo_limits::ServoLimits;
+use bsproxy_client::proto::khr2;
 use bsproxy_client::proto::DevType;
 use bsproxy_client::ServerVersion;
 use pyo3::exceptions::PyIndexError;
@@ -236,14 +237,17 @@ impl Version {
     }
 }
 
-/// One servo's limits: its port, the KHR-2 joint on it, and the angles it may take, in degrees.
+/// One servo's limits: its channel, the KHR-2 joint on it, and the angles it may take, in the
+/// servo's degrees.
 #[pyclass(module = "bsproxy", frozen, get_all)]
 #[derive(Debug, Clone)]
 pub struct ServoLimit {
-    /// The RCB-3 port, 0..23.
+    /// The RCB-3 channel, 0..23.
     servo: u8,
-    /// The KHR-2 joint on it.
-    joint: &'static str,
+    /// The KHR-2 joint on it (`left knee`), or `None` where a KHR-2 has no servo.
+    joint: Option<&'static str>,
+    /// The joint's URDF and ROS 2 name (`left_knee`), or `None`.
+    ros_name: Option<&'static str>,
     /// The lowest angle.
     minimum: f64,
     /// The highest angle.
@@ -254,23 +258,30 @@ pub struct ServoLimit {
 impl ServoLimit {
     fn __repr__(&self) -> String {
         format!(
-            "ServoLimit(servo={}, joint={:?}, minimum={:+.1}, maximum={:+.1})",
-            self.servo, self.joint, self.minimum, self.maximum
+            "ServoLimit(servo={}, joint={}, minimum={:+.1}, maximum={:+.1})",
+            self.servo,
+            self.ros_name
+                .map_or("None".to_owned(), |n| format!("{n:?}")),
+            self.minimum,
+            self.maximum
         )
     }
 }
 
-/// Every servo's limits, in port order.
+/// Every servo's limits, in channel order.
 pub fn limits_table(limits: &ServoLimits) -> Tuple<ServoLimit> {
     Tuple(
         limits
             .iter()
-            .zip(KHR2_JOINTS)
-            .map(|((servo, range), joint)| ServoLimit {
-                servo: servo.get(),
-                joint,
-                minimum: range.min_degrees(),
-                maximum: range.max_degrees(),
+            .map(|(servo, range)| {
+                let joint = khr2::joint_on(servo);
+                ServoLimit {
+                    servo: servo.get(),
+                    joint: joint.map(|j| j.name),
+                    ros_name: joint.map(|j| j.ros_name),
+                    minimum: range.min_degrees(),
+                    maximum: range.max_degrees(),
+                }
             })
             .collect(),
     )

@@ -72,8 +72,20 @@ def test_rcb3(robot: bsproxy.Client) -> None:
     assert len(positions) == 24 and all(isinstance(p, float) for p in positions)
     limits = rcb3.limits()
     assert [l.servo for l in limits] == list(range(24))
-    assert [l.joint for l in limits] == list(bsproxy.KHR2_JOINTS)
+    by_channel = {j.servo: j for j in bsproxy.KHR2_JOINTS}
+    assert [l.joint for l in limits] == [by_channel[n].name if n in by_channel else None for n in range(24)]
+    assert [l.ros_name for l in limits][10:15] == [
+        "left_hip_roll", "left_hip_pitch", "left_knee", "left_ankle_pitch", "left_ankle_roll"]
     assert (limits[3].minimum, limits[3].maximum) == (-90.0, 90.0)
+    # The left knee's servo is mounted reversed: it bends to negative degrees.
+    assert (limits[12].minimum, limits[12].maximum) == (-130.0, 10.0)
+    assert bsproxy.joint("left knee").servo == 12 and bsproxy.joint("left_knee").direction == -1
+    with pytest.raises(ValueError, match='no servo "left leg"'):
+        bsproxy.joint("left leg")
+    with pytest.raises(ValueError, match='no servo "left leg"'):
+        rcb3.move_servo("left leg", 1.0)
+    rcb3.move_servo("right_elbow", 20.1, speed=127)
+    eventually(lambda: rcb3.positions()[7] == 20.1, "the right elbow (7) at +20.1 deg, printed so")
     rcb3.move_servo(3, 20.0, speed=127)
     eventually(lambda: abs(rcb3.positions()[3] - 20.0) < 0.5, "servo 3 at +20 deg")
     rcb3.move_servo(3, -10)

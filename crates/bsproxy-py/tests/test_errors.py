@@ -71,13 +71,14 @@ def test_an_observer_is_forbidden_to_move(start_daemon: DaemonStarter) -> None:
 
 def test_a_move_past_a_limit_is_refused_before_sending(robot: bsproxy.Client) -> None:
     rcb3 = robot.rcb3("/dev/ttyUSB0")
-    before = rcb3.positions()[9]
+    before = rcb3.positions()[18]
+    # The right knee (channel 18) bends one way, -10..+130 degrees.
     with pytest.raises(bsproxy.OutsideLimitsError) as outside:
-        rcb3.move_servo(9, -45.0)
+        rcb3.move_servo("right_knee", -45.0)
     e = outside.value
-    assert (e.servo, e.degrees, e.minimum, e.maximum) == (9, -45.0, -10.0, 130.0)
+    assert (e.servo, e.degrees, e.minimum, e.maximum) == (18, -45.0, -10.0, 130.0)
     assert e.server_text is None
-    assert rcb3.positions()[9] == before
+    assert rcb3.positions()[18] == before
 
 
 def test_the_daemons_own_limits_refuse_too(start_daemon: DaemonStarter, tmp_path: Path) -> None:

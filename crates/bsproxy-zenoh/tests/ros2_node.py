@@ -35,11 +35,19 @@ failures = []
 # The RCB-3's positions (docs/protocol.md): 16384 is the centre, 300 counts are 90 degrees.
 CENTRE, PER_90 = 16384, 300
 STANDARD_GRAVITY = 9.80665
-KHR2_JOINTS = [
-    "head", "left_shoulder", "left_arm", "left_elbow", "right_shoulder", "right_arm",
-    "right_elbow", "left_hip_roll", "left_hip", "left_knee", "left_ankle", "left_ankle_roll",
-    "right_hip_roll", "right_hip", "right_knee", "right_ankle", "right_ankle_roll",
-] + [f"port_{n}" for n in range(17, 24)]
+# The KHR-2HV's joints by RCB-3 channel, as the Webots model wires and turns them (its RCB-3
+# simulator's channel_indices and each joint's axis, shared/research/robot-model-3d.md §1.2; the
+# legs' ports agree with RoadNarrows' 2007 Fusion code, §1.4): a JointState names them as a URDF
+# with axes +x, +y, +z does, so a joint whose Webots axis points the other way reads minus its
+# servo's angle. Channels 4, 8, 9, 15 and 21..23 carry no servo and are not in the message.
+KHR2 = {
+    0: ("head_yaw", -1), 1: ("left_shoulder_pitch", -1), 2: ("left_shoulder_roll", 1),
+    3: ("left_elbow", 1), 5: ("right_shoulder_pitch", 1), 6: ("right_shoulder_roll", 1),
+    7: ("right_elbow", 1), 10: ("left_hip_roll", -1), 11: ("left_hip_pitch", -1),
+    12: ("left_knee", -1), 13: ("left_ankle_pitch", 1), 14: ("left_ankle_roll", -1),
+    16: ("right_hip_roll", -1), 17: ("right_hip_pitch", 1), 18: ("right_knee", 1),
+    19: ("right_ankle_pitch", -1), 20: ("right_ankle_roll", -1),
+}
 
 
 def fail(text):
@@ -199,8 +207,8 @@ for topic in spec["topics"]:
                 fail(f"{name}: orientation and angular velocity are not marked unknown (covariance[0] = -1)")
                 break
         else:
-            want = [math.radians((v - CENTRE) * 90 / PER_90) for v in values]
-            if list(message.name) != KHR2_JOINTS:
+            want = [sign * math.radians((values[ch] - CENTRE) * 90 / PER_90) for ch, (_, sign) in KHR2.items()]
+            if list(message.name) != [name for name, _ in KHR2.values()]:
                 fail(f"{name}: joint names {list(message.name)}")
                 break
             if not all(math.isclose(g, w, abs_tol=1e-12) for g, w in zip(message.position, want)) \

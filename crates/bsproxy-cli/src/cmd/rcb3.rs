@@ -2,7 +2,9 @@
 
 use bsproxy_client::device::raw_to_degrees;
 use bsproxy_client::{Client, Error};
-use bsproxy_proto::device::servo_limits::{ServoLimits, KHR2_JOINTS};
+use bsproxy_proto::device::servo_limits::ServoLimits;
+use bsproxy_proto::khr2;
+use bsproxy_proto::ServoId;
 use serde_json::json;
 use std::time::{Duration, Instant};
 
@@ -24,7 +26,7 @@ pub struct Rcb3Args {
 pub enum Rcb3Action {
     /// The board's version.
     Version,
-    /// The 24 servo positions, in degrees off centre.
+    /// The 24 servo positions, in degrees off centre, each with its joint.
     Positions {
         /// Raw positions instead of degrees.
         #[arg(long)]
@@ -32,9 +34,10 @@ pub enum Rcb3Action {
     },
     /// Move one servo to an angle.
     Move {
-        /// Servo 0..23.
-        servo: u8,
-        /// Degrees off centre.
+        /// The servo: its channel 0..23 or its joint's name (`left_knee`, "left knee").
+        #[arg(value_parser = parse_servo)]
+        servo: ServoId,
+        /// Degrees off centre, as the board counts them (what `positions` and `limits` show).
         #[arg(allow_negative_numbers = true)]
         degrees: f64,
         /// 1 (slowest) .. 127 (fastest).
@@ -55,6 +58,11 @@ pub enum Rcb3Action {
     /// The servo limits moves are checked against (the KHR-2's table; the daemon enforces its
     /// own configured one as well).
     Limits,
+}
+
+/// A servo by channel or joint name, as clap reads it.
+fn parse_servo(text: &str) -> Result<ServoId, String> {
+    khr2::servo_named(text).map_err(|e| e.to_string())
 }
 
 /// How near the target a held move counts as there.
@@ -99,22 +107,23 @@ pub fn limits(out: &Output) {
             limits
                 .iter()
                 .map(|(servo, range)| {
-                    let joint = KHR2_JOINTS
-                        .get(usize::from(servo.get()))
-                        .copied()
-                        .unwrap_or("");
-                    format!("servo {:2} {joint:<17} {range}", servo.get())
+                    let joint = khr2::channel_name(servo);
+                    format!("servo {:2} {joint:<20} {range}", servo.get())
                 })
                 .collect::<Vec<_>>()
                 .join("\n")
         },
         || {
-            json!({ "limits": limits.iter().map(|(servo, range)| json!({
-                "servo": servo.get(),
-                "joint": KHR2_JOINTS.get(usize::from(servo.get())).copied().unwrap_or(""),
-                "min_deg": range.min_degrees(),
-                "max_deg": range.max_degrees(),
-            })).collect::<Vec<_>>() })
+            json!({ "limits": limits.iter().map(|(servo, range)| {
+                let joint = khr2::joint_on(servo);
+                json!({
+                    "servo": servo.get(),
+                    "joint": joint.map(|j| j.name),
+                    "ros_name": joint.map(|j| j.ros_name),
+                    "min_deg": range.min_degrees(),
+                    "max_deg": range.max_degrees(),
+                })
+            }).collect::<Vec<_>>() })
         },
     );
 }
@@ -135,21 +144,24 @@ impl Run for Rcb3Args {
                 let degrees = positions.map(|raw| tenth(raw_to_degrees(raw)));
                 out.show(
                     || {
-                        positions
-                            .iter()
-                            .zip(degrees)
-                            .enumerate()
-                            .map(|(i, (r, d))| {
+                        khr2::channels()
+                            .zip(positions.iter().zip(degrees))
+                            .map(|((servo, _), (r, d))| {
+                                let (i, joint) = (servo.get(), khr2::channel_name(servo));
                                 if raw {
-                                    format!("servo {i:2}: {r:5}")
+                                    format!("servo {i:2} {joint:<20} {r:5}")
                                 } else {
-                                    format!("servo {i:2}: {d:+7.1} deg")
+                                    format!("servo {i:2} {joint:<20} {d:+7.1} deg")
                                 }
                             })
                             .collect::<Vec<_>>()
                             .join("\n")
                     },
-                    || json!({ "raw": positions, "degrees": degrees }),
+                    || {
+                        let joints: Vec<_> =
+                            khr2::channels().map(|(_, j)| j.map(|j| j.name)).collect();
+                        json!({ "raw": positions, "degrees": degrees, "joints": joints })
+                    },
                 );
             }
             Rcb3Action::Move {
@@ -158,6 +170,8 @@ impl Run for Rcb3Args {
                 speed,
                 hold,
             } => {
+                let joint = khr2::channel_name(servo);
+                let servo = servo.get();
                 rcb3.move_servo_degrees(servo, degrees, speed).await?;
                 let out = out.asked(json!({ "servo": servo, "degrees": degrees, "speed": speed }));
                 // A keep-alive answers whether this connection holds a failsafe's lease.
@@ -171,7 +185,7 @@ impl Run for Rcb3Args {
                     }
                     let at = hold_until_there(&rcb3, servo, degrees).await?;
                     out.show(
-                        || format!("servo {servo} at {at:+.1} deg"),
+                        || format!("servo {servo} ({joint}) at {at:+.1} deg"),
                         || json!({ "ok": true, "at_degrees": at, "failsafe": guarded }),
                     );
                 } else {
@@ -183,7 +197,11 @@ impl Run for Rcb3Args {
                         );
                     }
                     out.show(
-                        || format!("servo {servo} moving to {degrees:+.1} deg at speed {speed}"),
+                        || {
+                            format!(
+                                "servo {servo} ({joint}) moving to {degrees:+.1} deg at speed {speed}"
+                            )
+                        },
                         || json!({ "ok": true, "failsafe": guarded }),
                     );
                 }

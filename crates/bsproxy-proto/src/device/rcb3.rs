@@ -147,7 +147,7 @@ impl std::fmt::Display for Rcb3Cmd {
             Rcb3Cmd::MoveServo { servo, pos, speed } => write!(
                 f,
                 "move servo {servo} to {:+.1} deg ({pos}) at speed {speed}",
-                crate::device::servo_limits::raw_to_degrees(pos.get())
+                crate::values::raw_to_degrees(pos.get())
             ),
             Rcb3Cmd::Play(index) => write!(f, "play {index}"),
             other => f.write_str(other.id().name()),

@@ -1,85 +1,14 @@
 //! The travel each RCB-3 servo may be commanded to, in degrees off centre (protocol.md §7.5's scale:
-//! centre 16384, 300 raw per 90 degrees), with the KHR-2's table as the default. The server
-//! refuses a move outside it and the client checks before sending, with the same text.
+//! centre 16384, 300 raw per 90 degrees), with the KHR-2's joints' limits ([`crate::khr2`]) as
+//! the default. The server refuses a move outside it and the client checks before sending,
+//! with the same text.
 
 use std::fmt;
 
 use crate::device::rcb3::SERVOS;
+use crate::khr2;
+pub use crate::values::{degrees_to_raw, raw_to_degrees};
 use crate::values::{ServoId, ServoPos};
-
-/// Raw units per degree.
-pub const RAW_PER_DEGREE: f64 = ServoPos::PER_90_DEGREES as f64 / 90.0;
-
-/// Degrees off centre to a raw position, or `None` outside 1..32767.
-pub fn degrees_to_raw(degrees: f64) -> Option<ServoPos> {
-    let raw = (f64::from(ServoPos::CENTER) + degrees * RAW_PER_DEGREE).round();
-    if !(f64::from(ServoPos::MIN)..=f64::from(ServoPos::MAX)).contains(&raw) {
-        return None;
-    }
-    ServoPos::new(raw as u16).ok()
-}
-
-/// A raw position to degrees off centre.
-pub fn raw_to_degrees(raw: u16) -> f64 {
-    (f64::from(raw) - f64::from(ServoPos::CENTER)) / RAW_PER_DEGREE
-}
-
-/// The KHR-2's joints by RCB-3 port; ports 17..23 carry no servo on a KHR-2.
-pub const KHR2_JOINTS: [&str; SERVOS] = [
-    "head",
-    "left shoulder",
-    "left arm",
-    "left elbow",
-    "right shoulder",
-    "right arm",
-    "right elbow",
-    "left hip roll",
-    "left hip",
-    "left knee",
-    "left ankle",
-    "left ankle roll",
-    "right hip roll",
-    "right hip",
-    "right knee",
-    "right ankle",
-    "right ankle roll",
-    "port 17",
-    "port 18",
-    "port 19",
-    "port 20",
-    "port 21",
-    "port 22",
-    "port 23",
-];
-
-/// The KHR-2's default limits \[decided\], degrees off centre: inside the servos' ±135° travel,
-/// the knees bending one way (mirrored left and right), the roll joints narrow.
-const KHR2_DEGREES: [(f64, f64); SERVOS] = [
-    (-90.0, 90.0),
-    (-135.0, 135.0),
-    (-90.0, 90.0),
-    (-90.0, 90.0),
-    (-135.0, 135.0),
-    (-90.0, 90.0),
-    (-90.0, 90.0),
-    (-30.0, 30.0),
-    (-90.0, 90.0),
-    (-10.0, 130.0),
-    (-60.0, 60.0),
-    (-30.0, 30.0),
-    (-30.0, 30.0),
-    (-90.0, 90.0),
-    (-130.0, 10.0),
-    (-60.0, 60.0),
-    (-30.0, 30.0),
-    (-90.0, 90.0),
-    (-90.0, 90.0),
-    (-90.0, 90.0),
-    (-90.0, 90.0),
-    (-90.0, 90.0),
-    (-90.0, 90.0),
-    (-90.0, 90.0),
-];
 
 /// One servo's allowed travel, in tenths of a degree off centre (so a range reads back as
 /// it was written).
@@ -158,12 +87,18 @@ pub struct OutOfLimits {
 pub struct ServoLimits([ServoRange; SERVOS]);
 
 impl ServoLimits {
-    /// The KHR-2's default table.
+    /// The KHR-2's default table: each joint's limits as its servo sees them
+    /// ([`khr2::Joint::servo_limits`]), [`khr2::UNUSED_LIMITS`] on a channel with no servo.
     pub fn khr2() -> ServoLimits {
-        ServoLimits(
-            KHR2_DEGREES
-                .map(|(min, max)| ServoRange::degrees(min, max).unwrap_or(ServoRange::FULL)),
-        )
+        let mut limits = ServoLimits([ServoRange::FULL; SERVOS]);
+        for (servo, joint) in khr2::channels() {
+            let (min, max) = joint.map_or(khr2::UNUSED_LIMITS, khr2::Joint::servo_limits);
+            limits.set(
+                servo,
+                ServoRange::degrees(min, max).unwrap_or(ServoRange::FULL),
+            );
+        }
+        limits
     }
 
     /// A servo's range.

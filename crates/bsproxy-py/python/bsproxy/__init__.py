@@ -9,7 +9,7 @@ The blocking API::
         left = robot.foot("/dev/i2c-0", 0x10)
         print(left.calibrated().total)
         rcb3 = robot.rcb3("/dev/ttyUSB0")
-        rcb3.move_servo(3, 10.0, speed=60)
+        rcb3.move_servo("left_elbow", 10.0, speed=60)
 
 The same names awaitable are in :mod:`bsproxy.aio`. Calls release the GIL while they wait and
 Ctrl-C interrupts them; a client may be shared between threads. Errors are the classes of this
@@ -46,12 +46,14 @@ from ._native import (
     Hand,
     I2cBus,
     Imu,
+    Joint,
     Pressures,
     Rcb3,
     SerialPort,
     ServoLimit,
     Version,
     connect,
+    joint,
 )
 
 __all__ = [
@@ -69,6 +71,8 @@ __all__ = [
     "DeviceIds",
     "Version",
     "ServoLimit",
+    "Joint",
+    "joint",
     "KHR2_JOINTS",
     "Error",
     "ConnectError",

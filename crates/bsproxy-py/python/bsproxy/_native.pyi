@@ -9,8 +9,13 @@ _T = TypeVar("_T")
 Bus = Union[str, int]
 Data = Union[bytes, bytearray]
 
-KHR2_JOINTS: Tuple[str, ...]
-"""The KHR-2's joint on each RCB-3 port, 0..23."""
+KHR2_JOINTS: Tuple[Joint, ...]
+"""The KHR-2HV's 17 joints in channel order, as its RCB-3 is wired (channels 4, 8, 9, 15 and
+21..23 carry no servo)."""
+
+def joint(name: str) -> Joint:
+    """The joint of a name, readable (``"left knee"``) or ROS's (``"left_knee"``); ValueError
+    for any other."""
 
 def connect(
     address: str = "127.0.0.1",
@@ -212,9 +217,9 @@ class Rcb3:
     def positions(self) -> Tuple[float, ...]:
         """The 24 servos' positions in degrees, in port order."""
     def _positions_async(self, port: _Port, id: int) -> None: ...
-    def move_servo(self, servo: int, degrees: float, speed: Optional[int] = None) -> None:
-        """Moves ``servo`` to ``degrees`` inside its limits."""
-    def _move_servo_async(self, port: _Port, id: int, servo: int, degrees: float, speed: Optional[int] = None) -> None: ...
+    def move_servo(self, servo: Union[int, str], degrees: float, speed: Optional[int] = None) -> None:
+        """Moves ``servo`` (a channel 0..23 or a joint's name) to ``degrees`` inside its limits."""
+    def _move_servo_async(self, port: _Port, id: int, servo: Union[int, str], degrees: float, speed: Optional[int] = None) -> None: ...
     def play(self, motion: int) -> None:
         """Plays motion or scenario ``motion`` (0..84)."""
     def _play_async(self, port: _Port, id: int, motion: int) -> None: ...
@@ -354,12 +359,30 @@ class Version:
     def build_time(self) -> str: ...
 
 @final
-class ServoLimit:
-    """One servo's limits in degrees, and the KHR-2 joint on it."""
+class Joint:
+    """One joint of the KHR-2HV: the channel that drives it, its names, the axis it turns about
+    (x forward, y left, z up) and ``direction``, +1 or -1: the joint's angle over the servo's."""
     @property
     def servo(self) -> int: ...
     @property
-    def joint(self) -> str: ...
+    def name(self) -> str: ...
+    @property
+    def ros_name(self) -> str: ...
+    @property
+    def axis(self) -> str: ...
+    @property
+    def direction(self) -> int: ...
+
+@final
+class ServoLimit:
+    """One servo's limits in the servo's degrees, and the KHR-2 joint on it (None where a KHR-2
+    has no servo)."""
+    @property
+    def servo(self) -> int: ...
+    @property
+    def joint(self) -> Optional[str]: ...
+    @property
+    def ros_name(self) -> Optional[str]: ...
     @property
     def minimum(self) -> float: ...
     @property

@@ -285,10 +285,11 @@ class Rcb3(_Device[_native.Rcb3]):
         return value
 
     async def move_servo(
-        self, servo: int, degrees: float, speed: Optional[int] = None
+        self, servo: Union[int, str], degrees: float, speed: Optional[int] = None
     ) -> None:
-        """Moves ``servo`` to ``degrees`` at ``speed`` (1..127, default 60), inside its
-        limits (else OutsideLimitsError, and nothing is sent)."""
+        """Moves ``servo`` (a channel 0..23 or a joint's name, ``"left_knee"``) to ``degrees``
+        at ``speed`` (1..127, default 60), inside its limits (else OutsideLimitsError, and
+        nothing is sent)."""
         await _call(self._native._move_servo_async, servo, degrees, speed)
 
     async def play(self, motion: int) -> None:

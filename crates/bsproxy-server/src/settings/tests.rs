@@ -86,10 +86,15 @@ fn flags_override_the_file() {
 
 #[test]
 fn servo_limits_from_the_file_override_the_khr2_table() {
-    let file = TempFile::new("servos", "servo-limits = { \"3\" = [-45.0, 10.5] }\n");
+    let file = TempFile::new(
+        "servos",
+        "servo-limits = { \"3\" = [-45.0, 10.5], \"right knee\" = [0.0, 90.0], left_knee = [-120.0, 0.0] }\n",
+    );
     let s = resolve(&["--config", file.path()]).unwrap();
     let range = |n| s.servo_limits.range(ServoId::new(n).unwrap());
     assert_eq!(range(3).to_string(), "-45.0..+10.5 deg");
+    assert_eq!(range(12).to_string(), "-120.0..+0.0 deg");
+    assert_eq!(range(18).to_string(), "+0.0..+90.0 deg");
     assert_eq!(
         range(4),
         ServoLimits::khr2().range(ServoId::new(4).unwrap())
@@ -97,7 +102,11 @@ fn servo_limits_from_the_file_override_the_khr2_table() {
     for (bad, says) in [
         (
             "servo-limits = { \"24\" = [0.0, 1.0] }\n",
-            "'24' is not a servo (0..23)",
+            "no servo \"24\" on a KHR-2",
+        ),
+        (
+            "servo-limits = { left_leg = [0.0, 1.0] }\n",
+            "no servo \"left_leg\" on a KHR-2: give a channel 0..23 or a joint's name",
         ),
         (
             "servo-limits = { \"2\" = [10.0, -10.0] }\n",

@@ -9,7 +9,8 @@ use std::str::FromStr;
 use std::time::Duration;
 
 use bsproxy_proto::device::servo_limits::{ServoLimits, ServoRange};
-use bsproxy_proto::{LogLevel, PlayIndex, ServoId};
+use bsproxy_proto::khr2;
+use bsproxy_proto::{LogLevel, PlayIndex};
 use bsproxy_sim::{Fault, FaultTarget};
 use clap::{Arg, ArgMatches};
 use ipnet::IpNet;
@@ -350,8 +351,9 @@ list_backed!(PlaySet, PlayRange, |items| Ok(PlaySet::new(items)), |it| it
     .ranges()
     .to_vec());
 
-/// Per-servo overrides of the KHR-2's limits, only in the file:
-/// `servo-limits = { "3" = [-45.0, 90.0] }` (degrees).
+/// Per-servo overrides of the KHR-2's limits, only in the file, each servo by its channel or
+/// its joint's name: `servo-limits = { "3" = [-45.0, 90.0], left_knee = [-120.0, 0.0] }`
+/// (the servo's degrees, as `bsproxy-cli rcb3 limits` shows them).
 impl Value for ServoLimits {
     fn from_file(value: toml::Value) -> Result<Self, String> {
         let overrides: BTreeMap<String, [f64; 2]> = value
@@ -359,11 +361,7 @@ impl Value for ServoLimits {
             .map_err(|e: toml::de::Error| e.message().trim().to_string())?;
         let mut limits = ServoLimits::khr2();
         for (servo, [min, max]) in overrides {
-            let id = servo
-                .parse::<u8>()
-                .ok()
-                .and_then(|n| ServoId::new(n).ok())
-                .ok_or_else(|| format!("'{servo}' is not a servo (0..{})", ServoId::MAX))?;
+            let id = khr2::servo_named(&servo).map_err(|e| e.to_string())?;
             let range = ServoRange::degrees(min, max).ok_or_else(|| {
                 format!(
                     "servo {servo}: [{min}, {max}] is not a range: the minimum first, both inside {}",

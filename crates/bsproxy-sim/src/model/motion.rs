@@ -1,53 +1,15 @@
 //! The RCB-3's motion table: 85 motions (0..84) of pose sequences for a KHR-2. Motion 0 is
 //! home (stand); 1..9 are hand-made gestures; the rest are generated variations of arm and leg
-//! swings, so that every index plays something that moves.
+//! swings, so that every index plays something that moves. Poses are written as joint angles
+//! (the URDF's frame: a knee bends positive on both sides) and become each channel's raw
+//! position through the KHR-2 model's directions, so they move the joints they name.
 
 use bsproxy_proto::device::rcb3::SERVOS as RCB3_SERVOS;
-
-/// Servo ports of a KHR-2 as wired to its RCB-3 (ports 17..23 are unused on a KHR-2).
-pub mod port {
-    /// Head yaw.
-    pub const HEAD: usize = 0;
-    /// Left shoulder pitch.
-    pub const L_SHOULDER: usize = 1;
-    /// Left shoulder roll.
-    pub const L_ARM: usize = 2;
-    /// Left elbow.
-    pub const L_ELBOW: usize = 3;
-    /// Right shoulder pitch.
-    pub const R_SHOULDER: usize = 4;
-    /// Right shoulder roll.
-    pub const R_ARM: usize = 5;
-    /// Right elbow.
-    pub const R_ELBOW: usize = 6;
-    /// Left hip roll.
-    pub const L_HIP_ROLL: usize = 7;
-    /// Left hip pitch.
-    pub const L_HIP: usize = 8;
-    /// Left knee.
-    pub const L_KNEE: usize = 9;
-    /// Left ankle pitch.
-    pub const L_ANKLE: usize = 10;
-    /// Left ankle roll.
-    pub const L_ANKLE_ROLL: usize = 11;
-    /// Right hip roll.
-    pub const R_HIP_ROLL: usize = 12;
-    /// Right hip pitch.
-    pub const R_HIP: usize = 13;
-    /// Right knee.
-    pub const R_KNEE: usize = 14;
-    /// Right ankle pitch.
-    pub const R_ANKLE: usize = 15;
-    /// Right ankle roll.
-    pub const R_ANKLE_ROLL: usize = 16;
-}
+use bsproxy_proto::khr2::{self, Joint};
+use bsproxy_proto::values::ServoPos;
 
 /// The number of motions in the table.
 pub const MOTIONS: usize = 85;
-/// Raw units per degree (300 per 90 degrees).
-const RAW_PER_DEGREE: f64 = 300.0 / 90.0;
-/// The centre position.
-const CENTER: f64 = 16384.0;
 
 /// One pose of a motion, held for `hold_ms` after the servos were sent toward it.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,29 +22,32 @@ pub struct Keyframe {
     pub hold_ms: u64,
 }
 
-/// A pose from joint angles in degrees off centre; unlisted joints stay centred.
-fn pose(angles: &[(usize, f64)]) -> [u16; RCB3_SERVOS] {
-    let mut degrees = [0.0f64; RCB3_SERVOS];
-    // The KHR-2 stands with arms down and knees slightly bent.
-    for (port, angle) in stand_angles().into_iter().chain(angles.iter().copied()) {
-        if let Some(slot) = degrees.get_mut(port) {
-            *slot = angle;
+/// A pose from joint angles in degrees; unlisted joints stand as [`stand_angles`] has them,
+/// and channels with no servo stay centred.
+fn pose(angles: &[(Joint, f64)]) -> [u16; RCB3_SERVOS] {
+    let mut raw = [ServoPos::CENTER; RCB3_SERVOS];
+    for (joint, angle) in stand_angles().iter().chain(angles) {
+        let servo = joint.servo_degrees(*angle);
+        let at = f64::from(ServoPos::CENTER) + servo * f64::from(ServoPos::PER_90_DEGREES) / 90.0;
+        if let Some(slot) = raw.get_mut(usize::from(joint.channel)) {
+            *slot = at
+                .clamp(f64::from(ServoPos::MIN), f64::from(ServoPos::MAX))
+                .round() as u16;
         }
     }
-    degrees.map(|d| (CENTER + d * RAW_PER_DEGREE).clamp(1.0, 32767.0).round() as u16)
+    raw
 }
 
-fn stand_angles() -> Vec<(usize, f64)> {
-    use port::*;
-    vec![
-        (L_ARM, -80.0),
-        (R_ARM, 80.0),
-        (L_HIP, -10.0),
-        (L_KNEE, 20.0),
-        (L_ANKLE, -10.0),
-        (R_HIP, 10.0),
-        (R_KNEE, -20.0),
-        (R_ANKLE, 10.0),
+/// The KHR-2 stands with its arms down and its knees slightly bent, the feet flat.
+fn stand_angles() -> [(Joint, f64); 6] {
+    use khr2::*;
+    [
+        (LEFT_HIP_PITCH, -10.0),
+        (LEFT_KNEE, 20.0),
+        (LEFT_ANKLE_PITCH, -10.0),
+        (RIGHT_HIP_PITCH, -10.0),
+        (RIGHT_KNEE, 20.0),
+        (RIGHT_ANKLE_PITCH, -10.0),
     ]
 }
 
@@ -92,7 +57,7 @@ pub fn home_pose() -> [u16; RCB3_SERVOS] {
 }
 
 /// One step of a hand-made motion: joint angles, speed, hold time in ms.
-type Step<'a> = (&'a [(usize, f64)], u8, u64);
+type Step<'a> = (&'a [(Joint, f64)], u8, u64);
 
 fn frames(steps: &[Step<'_>]) -> Vec<Keyframe> {
     steps
@@ -107,137 +72,189 @@ fn frames(steps: &[Step<'_>]) -> Vec<Keyframe> {
 
 /// The keyframes of a motion, or `None` outside 0..84.
 pub fn motion(index: usize) -> Option<Vec<Keyframe>> {
-    use port::*;
+    use khr2::*;
     if index >= MOTIONS {
         return None;
     }
-    let stand: &[(usize, f64)] = &[];
+    let stand: &[(Joint, f64)] = &[];
     let motion = match index {
         0 => frames(&[(stand, 60, 300)]),
+        // A bow: both hips bend forward.
         1 => frames(&[
-            (&[(L_HIP, -50.0), (R_HIP, 50.0), (HEAD, 0.0)], 40, 600),
+            (
+                &[
+                    (LEFT_HIP_PITCH, -50.0),
+                    (RIGHT_HIP_PITCH, -50.0),
+                    (HEAD_YAW, 0.0),
+                ],
+                40,
+                600,
+            ),
             (stand, 40, 500),
         ]),
+        // The right arm raised forward and waved.
         2 => frames(&[
-            (&[(R_SHOULDER, 150.0), (R_ARM, 30.0)], 80, 300),
             (
-                &[(R_SHOULDER, 150.0), (R_ARM, 60.0), (R_ELBOW, 40.0)],
+                &[(RIGHT_SHOULDER_PITCH, -150.0), (RIGHT_SHOULDER_ROLL, -30.0)],
+                80,
+                300,
+            ),
+            (
+                &[
+                    (RIGHT_SHOULDER_PITCH, -150.0),
+                    (RIGHT_SHOULDER_ROLL, -60.0),
+                    (RIGHT_ELBOW, -40.0),
+                ],
                 90,
                 250,
             ),
             (
-                &[(R_SHOULDER, 150.0), (R_ARM, 30.0), (R_ELBOW, -40.0)],
+                &[
+                    (RIGHT_SHOULDER_PITCH, -150.0),
+                    (RIGHT_SHOULDER_ROLL, -30.0),
+                    (RIGHT_ELBOW, 40.0),
+                ],
                 90,
                 250,
             ),
             (
-                &[(R_SHOULDER, 150.0), (R_ARM, 60.0), (R_ELBOW, 40.0)],
+                &[
+                    (RIGHT_SHOULDER_PITCH, -150.0),
+                    (RIGHT_SHOULDER_ROLL, -60.0),
+                    (RIGHT_ELBOW, -40.0),
+                ],
                 90,
                 250,
             ),
             (stand, 60, 400),
         ]),
+        // The left arm raised forward and waved.
         3 => frames(&[
-            (&[(L_SHOULDER, -150.0), (L_ARM, -30.0)], 80, 300),
             (
-                &[(L_SHOULDER, -150.0), (L_ARM, -60.0), (L_ELBOW, -40.0)],
+                &[(LEFT_SHOULDER_PITCH, -150.0), (LEFT_SHOULDER_ROLL, 30.0)],
+                80,
+                300,
+            ),
+            (
+                &[
+                    (LEFT_SHOULDER_PITCH, -150.0),
+                    (LEFT_SHOULDER_ROLL, 60.0),
+                    (LEFT_ELBOW, 40.0),
+                ],
                 90,
                 250,
             ),
             (
-                &[(L_SHOULDER, -150.0), (L_ARM, -30.0), (L_ELBOW, 40.0)],
+                &[
+                    (LEFT_SHOULDER_PITCH, -150.0),
+                    (LEFT_SHOULDER_ROLL, 30.0),
+                    (LEFT_ELBOW, -40.0),
+                ],
                 90,
                 250,
             ),
             (stand, 60, 400),
         ]),
+        // A squat: hips forward, knees bent, the feet kept flat.
         4 => frames(&[
             (
                 &[
-                    (L_HIP, -45.0),
-                    (L_KNEE, 90.0),
-                    (L_ANKLE, -45.0),
-                    (R_HIP, 45.0),
-                    (R_KNEE, -90.0),
-                    (R_ANKLE, 45.0),
+                    (LEFT_HIP_PITCH, -45.0),
+                    (LEFT_KNEE, 90.0),
+                    (LEFT_ANKLE_PITCH, -45.0),
+                    (RIGHT_HIP_PITCH, -45.0),
+                    (RIGHT_KNEE, 90.0),
+                    (RIGHT_ANKLE_PITCH, -45.0),
                 ],
                 30,
                 800,
             ),
             (stand, 30, 600),
         ]),
+        // Both arms up.
         5 => frames(&[
-            (&[(L_SHOULDER, -170.0), (R_SHOULDER, 170.0)], 70, 500),
+            (
+                &[
+                    (LEFT_SHOULDER_PITCH, -170.0),
+                    (RIGHT_SHOULDER_PITCH, -170.0),
+                ],
+                70,
+                500,
+            ),
             (stand, 70, 400),
         ]),
+        // The head looks left, then right.
         6 => frames(&[
-            (&[(HEAD, 45.0)], 50, 400),
-            (&[(HEAD, -45.0)], 50, 400),
+            (&[(HEAD_YAW, 45.0)], 50, 400),
+            (&[(HEAD_YAW, -45.0)], 50, 400),
             (stand, 50, 300),
         ]),
+        // A sway to the left and to the right, the feet kept flat.
         7 => frames(&[
             (
                 &[
-                    (L_HIP_ROLL, 10.0),
-                    (R_HIP_ROLL, 10.0),
-                    (L_ANKLE_ROLL, -10.0),
-                    (R_ANKLE_ROLL, -10.0),
+                    (LEFT_HIP_ROLL, 10.0),
+                    (RIGHT_HIP_ROLL, 10.0),
+                    (LEFT_ANKLE_ROLL, -10.0),
+                    (RIGHT_ANKLE_ROLL, -10.0),
                 ],
                 40,
                 500,
             ),
             (
                 &[
-                    (L_HIP_ROLL, -10.0),
-                    (R_HIP_ROLL, -10.0),
-                    (L_ANKLE_ROLL, 10.0),
-                    (R_ANKLE_ROLL, 10.0),
+                    (LEFT_HIP_ROLL, -10.0),
+                    (RIGHT_HIP_ROLL, -10.0),
+                    (LEFT_ANKLE_ROLL, 10.0),
+                    (RIGHT_ANKLE_ROLL, 10.0),
                 ],
                 40,
                 500,
             ),
             (stand, 40, 300),
         ]),
+        // Arms forward, elbows bent, twice.
         8 => frames(&[
             (
                 &[
-                    (L_SHOULDER, -90.0),
-                    (R_SHOULDER, 90.0),
-                    (L_ELBOW, 90.0),
-                    (R_ELBOW, -90.0),
+                    (LEFT_SHOULDER_PITCH, -90.0),
+                    (RIGHT_SHOULDER_PITCH, -90.0),
+                    (LEFT_ELBOW, 90.0),
+                    (RIGHT_ELBOW, -90.0),
                 ],
                 90,
                 200,
             ),
             (
                 &[
-                    (L_SHOULDER, -60.0),
-                    (R_SHOULDER, 60.0),
-                    (L_ELBOW, 20.0),
-                    (R_ELBOW, -20.0),
+                    (LEFT_SHOULDER_PITCH, -60.0),
+                    (RIGHT_SHOULDER_PITCH, -60.0),
+                    (LEFT_ELBOW, 20.0),
+                    (RIGHT_ELBOW, -20.0),
                 ],
                 90,
                 200,
             ),
             (stand, 60, 300),
         ]),
+        // Marching on the spot: a knee up on each side, the weight swayed over the other foot.
         9 => frames(&[
             (
                 &[
-                    (L_HIP, -20.0),
-                    (L_KNEE, 40.0),
-                    (L_HIP_ROLL, 8.0),
-                    (R_HIP_ROLL, 8.0),
+                    (LEFT_HIP_PITCH, -30.0),
+                    (LEFT_KNEE, 40.0),
+                    (LEFT_HIP_ROLL, -8.0),
+                    (RIGHT_HIP_ROLL, -8.0),
                 ],
                 50,
                 400,
             ),
             (
                 &[
-                    (R_HIP, 20.0),
-                    (R_KNEE, -40.0),
-                    (L_HIP_ROLL, -8.0),
-                    (R_HIP_ROLL, -8.0),
+                    (RIGHT_HIP_PITCH, -30.0),
+                    (RIGHT_KNEE, 40.0),
+                    (LEFT_HIP_ROLL, 8.0),
+                    (RIGHT_HIP_ROLL, 8.0),
                 ],
                 50,
                 400,
@@ -251,11 +268,18 @@ pub fn motion(index: usize) -> Option<Vec<Keyframe>> {
 
 /// Motions 10..84: an arm or leg swing whose joint, amplitude and tempo follow from the index.
 fn generated(index: usize) -> Vec<Keyframe> {
-    use port::*;
-    const JOINTS: [usize; 8] = [
-        L_SHOULDER, R_SHOULDER, L_ELBOW, R_ELBOW, HEAD, L_ARM, R_ARM, L_HIP,
+    use khr2::*;
+    const SWUNG: [Joint; 8] = [
+        LEFT_SHOULDER_PITCH,
+        RIGHT_SHOULDER_PITCH,
+        LEFT_ELBOW,
+        RIGHT_ELBOW,
+        HEAD_YAW,
+        LEFT_SHOULDER_ROLL,
+        RIGHT_SHOULDER_ROLL,
+        LEFT_HIP_PITCH,
     ];
-    let joint = JOINTS.get(index % JOINTS.len()).copied().unwrap_or(HEAD);
+    let joint = SWUNG.get(index % SWUNG.len()).copied().unwrap_or(HEAD_YAW);
     let amplitude = 15.0 + (index % 5) as f64 * 10.0;
     let speed = 30 + (index % 7) as u8 * 12;
     let hold = 200 + (index % 4) as u64 * 100;

@@ -1,13 +1,13 @@
 //! The three ROS 2 message types the robot's streams become, with their names as rmw_zenoh
 //! writes them and their RIHS01 type hashes (rosidl's SHA-256 of the type description, the
 //! same in Jazzy and Kilted), and each reading encoded in CDR: the IMU as
-//! `sensor_msgs/msg/Imu` in m/s², the servos as `sensor_msgs/msg/JointState` in radians, a
-//! foot as `std_msgs/msg/UInt16MultiArray` of its eight pressures.
+//! `sensor_msgs/msg/Imu` in m/s², the KHR-2's 17 joints as `sensor_msgs/msg/JointState` (its
+//! URDF's names and angles, radians about each joint's axis), a foot as
+//! `std_msgs/msg/UInt16MultiArray` of its eight pressures.
 
 use std::time::Duration;
 
-use bsproxy_client::device::raw_to_degrees;
-use bsproxy_client::proto::device::servo_limits::KHR2_JOINTS;
+use bsproxy_client::proto::khr2;
 use bsproxy_client::Imu;
 use bsproxy_sampler::Device;
 
@@ -83,11 +83,6 @@ impl MessageType {
     }
 }
 
-/// The KHR-2's joint names as a URDF would spell them: `left_shoulder`, `port_17`.
-pub fn joint_names() -> Vec<String> {
-    KHR2_JOINTS.iter().map(|n| n.replace(' ', "_")).collect()
-}
-
 /// A `std_msgs/Header`: the acquisition time since the Unix epoch, and the frame.
 fn header(w: &mut Writer, stamp: Duration, frame_id: &str) {
     // ROS 2's time is an int32 of seconds: good until 2038, as in ROS 2 itself.
@@ -136,14 +131,15 @@ pub fn encode(kind: MessageType, values: &[u16], stamp: Duration, frame_id: &str
         }
         MessageType::JointState => {
             header(&mut w, stamp, frame_id);
-            let names = joint_names();
-            w.length(names.len());
-            for name in &names {
-                w.string(name);
+            // The joints the robot has, by the URDF's names; a channel with no servo is left out.
+            let joints: Vec<_> = khr2::joint_angles(values).collect();
+            w.length(joints.len());
+            for (joint, _) in &joints {
+                w.string(joint.ros_name);
             }
-            w.length(values.len());
-            for &raw in values {
-                w.f64(raw_to_degrees(raw).to_radians());
+            w.length(joints.len());
+            for (_, radians) in &joints {
+                w.f64(*radians);
             }
             // No velocities, no efforts: the RCB-3 reports neither.
             w.length(0);
@@ -186,7 +182,6 @@ mod tests {
             let hash = kind.type_hash();
             assert_eq!(hash.len(), "RIHS01_".len() + 64, "{hash}");
         }
-        assert_eq!(joint_names()[1], "left_shoulder");
     }
 
     #[test]
