@@ -83,6 +83,11 @@ pub fn zenoh_config(config: &BridgeConfig) -> Result<zenoh::Config, zenoh::Error
     let acl =
         crate::security::access_control(&config.robot, config.commands.as_ref(), ros2.as_ref());
     c.insert_json5("access_control", &acl.to_string())?;
+    if config.commands.as_ref().is_some_and(|c| c.enabled) {
+        for (key, value) in crate::security::no_dialling() {
+            c.insert_json5(key, value)?;
+        }
+    }
     Ok(c)
 }
 

@@ -60,44 +60,101 @@ impl Stream {
     }
 }
 
-/// The Zenoh session.
+/// The Zenoh session. A key the file leaves out takes the safe value the example file shows,
+/// never Zenoh's own default: a router, listening on this machine only
+/// ([`LOOPBACK_LISTENER`]; a client listens nowhere), found by no multicast.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+#[serde(from = "SessionFile")]
 pub struct Session {
-    /// `peer` or `client`.
-    #[serde(default = "peer")]
+    /// `peer`, `client` or `router`.
     pub mode: String,
     /// Endpoints to listen on, e.g. `tcp/0.0.0.0:7447`.
-    #[serde(default)]
     pub listen: Vec<String>,
     /// Endpoints to connect to (a router, other peers).
-    #[serde(default)]
     pub connect: Vec<String>,
     /// Multicast scouting: finds peers on the LAN by itself; off where explicit endpoints are
     /// wanted (and in tests).
-    #[serde(default = "yes")]
     pub multicast_scouting: bool,
     /// The certificates of `tls/` endpoints.
     pub tls: Option<crate::security::Tls>,
+    /// Whether `listen` is the file's (or a flag's), not the default for the mode.
+    listen_given: bool,
 }
 
-fn peer() -> String {
-    "peer".into()
+/// Where a router or a peer listens when the file does not say: this machine only.
+pub const LOOPBACK_LISTENER: &str = "tcp/127.0.0.1:7447";
+
+/// The default mode: the robot's router, which its peers and ROS 2 nodes connect to.
+const DEFAULT_MODE: &str = "router";
+
+/// `[zenoh]` as the file has it, each key optional.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+struct SessionFile {
+    mode: Option<String>,
+    listen: Option<Vec<String>>,
+    #[serde(default)]
+    connect: Vec<String>,
+    #[serde(default)]
+    multicast_scouting: bool,
+    tls: Option<crate::security::Tls>,
 }
 
-fn yes() -> bool {
-    true
+impl From<SessionFile> for Session {
+    fn from(file: SessionFile) -> Session {
+        let mut session = Session {
+            mode: file.mode.unwrap_or_else(|| DEFAULT_MODE.into()),
+            listen: Vec::new(),
+            connect: file.connect,
+            multicast_scouting: file.multicast_scouting,
+            tls: file.tls,
+            listen_given: file.listen.is_some(),
+        };
+        session.listen = file.listen.unwrap_or_else(|| session.default_listen());
+        session
+    }
+}
+
+impl Session {
+    /// A session of `mode` that listens on `listen` and connects to `connect`, multicast
+    /// scouting as said.
+    pub fn new(mode: &str, listen: Vec<String>, connect: Vec<String>, multicast: bool) -> Session {
+        Session {
+            mode: mode.into(),
+            listen,
+            connect,
+            multicast_scouting: multicast,
+            tls: None,
+            listen_given: true,
+        }
+    }
+
+    fn default_listen(&self) -> Vec<String> {
+        if self.mode == "client" {
+            Vec::new()
+        } else {
+            vec![LOOPBACK_LISTENER.into()]
+        }
+    }
+
+    /// A new mode from a flag: the listeners follow it unless the file named them.
+    fn set_mode(&mut self, mode: &str) {
+        self.mode = mode.into();
+        if !self.listen_given {
+            self.listen = self.default_listen();
+        }
+    }
+
+    /// Listeners from a flag.
+    fn set_listen(&mut self, listen: &[String]) {
+        self.listen = listen.to_vec();
+        self.listen_given = true;
+    }
 }
 
 impl Default for Session {
     fn default() -> Session {
-        Session {
-            mode: peer(),
-            listen: Vec::new(),
-            connect: Vec::new(),
-            multicast_scouting: true,
-            tls: None,
-        }
+        Session::from(SessionFile::default())
     }
 }
 
@@ -210,10 +267,10 @@ impl BridgeConfig {
             self.bsproxy.clone_from(bsproxy);
         }
         if let Some(mode) = &o.mode {
-            self.zenoh.mode.clone_from(mode);
+            self.zenoh.set_mode(mode);
         }
         if !o.listen.is_empty() {
-            self.zenoh.listen.clone_from(&o.listen);
+            self.zenoh.set_listen(&o.listen);
         }
         if !o.connect.is_empty() {
             self.zenoh.connect.clone_from(&o.connect);
@@ -382,6 +439,37 @@ mod tests {
                 "/khr2/foot/right"
             ]
         );
+    }
+
+    /// What the file leaves out is the example's safe value, not Zenoh's default (a peer
+    /// with multicast and gossip, listening on every address).
+    #[test]
+    fn keys_left_out_are_the_examples_safe_values() {
+        let example = BridgeConfig::parse(BUILTIN).unwrap_or_else(|e| panic!("{e}"));
+        let bare = BridgeConfig::parse("robot = \"khr2\"\nbsproxy = \"127.0.0.1\"\n")
+            .unwrap_or_else(|e| panic!("{e}"));
+        let (z, e) = (&bare.zenoh, &example.zenoh);
+        assert_eq!(
+            (&z.mode, &z.listen, z.multicast_scouting),
+            (&e.mode, &e.listen, false)
+        );
+        assert_eq!(z.mode, "router");
+        assert_eq!(z.listen, [LOOPBACK_LISTENER]);
+        let text = "robot = \"khr2\"\nbsproxy = \"127.0.0.1\"\n[zenoh]\nmode = \"client\"\n";
+        let client = BridgeConfig::parse(text).unwrap_or_else(|e| panic!("{e}"));
+        assert!(client.zenoh.listen.is_empty(), "a client listens nowhere");
+        // A flag's mode moves the default listeners with it, never the file's.
+        let to_client = Overrides {
+            mode: Some("client".into()),
+            ..Overrides::default()
+        };
+        let flagged =
+            BridgeConfig::parse_with("robot = \"khr2\"\nbsproxy = \"127.0.0.1\"\n", &to_client)
+                .unwrap_or_else(|e| panic!("{e}"));
+        assert!(flagged.zenoh.listen.is_empty());
+        let listed =
+            BridgeConfig::parse_with(BUILTIN, &to_client).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(listed.zenoh.listen, [LOOPBACK_LISTENER]);
     }
 
     #[test]

@@ -18,17 +18,13 @@ async fn robots(
     tls_dir: Option<PathBuf>,
     json: bool,
 ) -> ExitCode {
-    let session = bsproxy_zenoh::config::Session {
-        // A client: it reaches the bridges through what it connects to, and listens nowhere.
-        mode: "client".into(),
-        listen: Vec::new(),
-        connect,
-        multicast_scouting: !no_multicast,
-        tls: tls_dir.map(|dir| bsproxy_zenoh::security::Tls {
-            dir: None,
-            client_dir: Some(dir),
-        }),
-    };
+    // A client: it reaches the bridges through what it connects to, and listens nowhere.
+    let mut session =
+        bsproxy_zenoh::config::Session::new("client", Vec::new(), connect, !no_multicast);
+    session.tls = tls_dir.map(|dir| bsproxy_zenoh::security::Tls {
+        dir: None,
+        client_dir: Some(dir),
+    });
     let found = match bsproxy_zenoh::bridge::session_config(&session) {
         Ok(config) => bsproxy_zenoh::robots::list(config).await,
         Err(e) => Err(e),

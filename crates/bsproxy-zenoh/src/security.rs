@@ -5,7 +5,9 @@
 //! `allow-local`, peers on the bridge's loopback `tcp/` listeners) may query its command keys;
 //! and no peer publishes, declares a queryable or a liveliness token under `bsproxy/<robot>`:
 //! the bridge's session drops those on ingress, so they reach no subscriber through it. A
-//! bridge with commands refuses plain `tcp/` endpoints off this machine.
+//! bridge with commands refuses plain `tcp/` endpoints off this machine and dials nobody it
+//! hears of ([`no_dialling`]), so a local link is one that came in on its own loopback
+//! listener.
 
 use std::net::IpAddr;
 use std::path::{Path, PathBuf};
@@ -238,8 +240,15 @@ pub fn access_control(
             commanders.push("certified");
         }
         if commands.allow_local {
-            // Plain tcp/ is loopback only once commands are on (check): local peers.
-            subjects.push(json!({ "id": "local", "link_protocols": ["tcp"] }));
+            // A plain tcp/ link over the loopback interface. Once commands are on, plain tcp/
+            // listeners are loopback only and plain tcp/ connect endpoints are refused (check),
+            // and the bridge dials nobody it learns of (no_dialling): such a link is a peer of
+            // this machine that came in on one of the bridge's own listeners.
+            subjects.push(json!({
+                "id": "local",
+                "link_protocols": ["tcp"],
+                "interfaces": [LOOPBACK_INTERFACE],
+            }));
             commanders.push("local");
         }
         if !commanders.is_empty() {
@@ -257,6 +266,21 @@ pub fn access_control(
         "subjects": subjects,
         "policies": policies,
     })
+}
+
+/// Linux's loopback interface, which a local peer's link runs over.
+const LOOPBACK_INTERFACE: &str = "lo";
+
+/// Zenoh's scouting settings that keep a bridge with commands from dialling anyone but its
+/// `connect` endpoints: neither gossip (a peer naming another's address, as the red team's
+/// certified relay named a certificate-less peer's) nor multicast makes it open a link, in
+/// any mode. A link the bridge dialled would be a plain `tcp/` link it did not accept.
+pub fn no_dialling() -> [(&'static str, &'static str); 2] {
+    let nobody = "{ router: [], peer: [], client: [] }";
+    [
+        ("scouting/gossip/autoconnect", nobody),
+        ("scouting/multicast/autoconnect", nobody),
+    ]
 }
 
 /// The TLS part of Zenoh's configuration for `tls`.
@@ -286,15 +310,17 @@ mod tests {
     use super::*;
 
     fn session(listen: &[&str], connect: &[&str]) -> Session {
-        Session {
-            listen: listen.iter().map(ToString::to_string).collect(),
-            connect: connect.iter().map(ToString::to_string).collect(),
-            tls: Some(Tls {
-                dir: Some("/robot".into()),
-                client_dir: None,
-            }),
-            ..Session::default()
-        }
+        let mut session = Session::new(
+            "router",
+            listen.iter().map(ToString::to_string).collect(),
+            connect.iter().map(ToString::to_string).collect(),
+            false,
+        );
+        session.tls = Some(Tls {
+            dir: Some("/robot".into()),
+            client_dir: None,
+        });
+        session
     }
 
     fn commands(allow_local: bool) -> Commands {
@@ -375,10 +401,8 @@ mod tests {
             assert!(check(&connect, None).is_ok(), "{:?}", connect.tls);
         }
         // A listener with no tls/ endpoint needs neither.
-        let plain = Session {
-            tls: None,
-            ..session(&["tcp/127.0.0.1:7447"], &["tcp/127.0.0.1:7448"])
-        };
+        let mut plain = session(&["tcp/127.0.0.1:7447"], &["tcp/127.0.0.1:7448"]);
+        plain.tls = None;
         assert!(check(&plain, None).is_ok());
     }
 
@@ -392,7 +416,7 @@ mod tests {
             "{subjects}"
         );
         assert!(
-            subjects.contains("\"link_protocols\":[\"tcp\"]"),
+            subjects.contains("\"interfaces\":[\"lo\"],\"link_protocols\":[\"tcp\"]"),
             "{subjects}"
         );
         let acl = access_control("khr2", Some(&commands(false)), None);
