@@ -45,3 +45,60 @@ fn a_healthy_simulated_robot_checks_clean() {
     }
     assert!(said.contains("RCB-3: RCB-3 Ver"), "{said}");
 }
+
+/// A failsafe on a tty that is not there (a typo), on an I2C bus, or on a tty with no RCB-3
+/// behind it could never stop the board: `--check` names each with its key and path (exit 1),
+/// and a start refuses the file outright instead of logging "stop failed" later.
+#[test]
+fn a_failsafe_that_could_not_stop_the_board_fails_the_check_and_the_start() {
+    let scratch = Scratch::new("check-failsafe");
+    let config = scratch.file(
+        "bsproxy.toml",
+        "failsafe = { \"/dev/ttyUSB7\" = { timeout-ms = 500, action = \"stop\" }, \
+         \"/dev/i2c-0\" = { timeout-ms = 500, action = \"stop\" }, \
+         \"/dev/ttyS0\" = { timeout-ms = 500, action = \"stop\" }, \
+         \"/dev/ttyUSB0\" = { timeout-ms = 500, action = \"stop\" } }\n",
+    );
+    let (code, said) = check(&["--config", text(&config)]);
+    assert_eq!(code, Some(1), "{said}");
+    for (tty, why) in [
+        ("/dev/ttyUSB7", "does not exist on the simulated robot"),
+        ("/dev/i2c-0", "is an I2C bus"),
+        ("/dev/ttyS0", "has no RCB-3 on the simulated robot"),
+    ] {
+        let line = said
+            .lines()
+            .find(|l| l.contains(&format!("failsafe \"{tty}\"")))
+            .unwrap_or_else(|| panic!("no line for {tty} in {said}"));
+        assert!(
+            line.contains(why) && line.contains("could not stop the board"),
+            "{line}"
+        );
+    }
+    assert!(
+        said.contains("failsafe on /dev/ttyUSB0: stop after 500 ms"),
+        "{said}"
+    );
+    // The fourth: /dev/ttyS0, named as an RCB-3's by its failsafe, is probed and answers nothing.
+    assert!(said.contains("RCB-3: none answered"), "{said}");
+    assert!(said.contains("4 problems"), "{said}");
+
+    // Under timeout(1): a start that went on serving would end the test, not hang it.
+    let start = Command::new("timeout")
+        .arg("20")
+        .arg(daemon_path())
+        .args([
+            "--sim",
+            "--sim-timing",
+            "instant",
+            "--listen",
+            "127.0.0.1:0",
+        ])
+        .args(["--config", text(&config)])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&start.stderr);
+    assert!(!start.status.success(), "{said}");
+    assert!(said.contains("failsafe \"/dev/ttyUSB7\""), "{said}");
+    assert!(!said.contains("listening on"), "{said}");
+}

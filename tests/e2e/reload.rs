@@ -131,3 +131,35 @@ async fn each_reloaded_setting_holds_for_the_next_connection_not_the_open_one() 
         .pass(&Request::Version)
         .await;
 }
+
+/// A reload whose failsafe could not stop the board (a typo in the tty) is refused whole and
+/// said loudly: the failsafe in force stays, and so does every other setting of the old file.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reload_with_a_failsafe_that_cannot_work_is_refused() {
+    let scratch = Scratch::new("reload-failsafe");
+    let good = "failsafe = { \"/dev/ttyUSB0\" = { timeout-ms = 500, action = \"stop\" } }\n";
+    let file = scratch.file("bsproxy.toml", good);
+    let daemon = Daemon::start(&["--config", file.to_str().unwrap()]);
+    std::fs::write(
+        &file,
+        "failsafe = { \"/dev/ttyUSB7\" = { timeout-ms = 500, action = \"stop\" } }\n\
+         control-from = [\"127.0.0.9/32\"]\n",
+    )
+    .unwrap();
+    daemon.signal(libc::SIGHUP);
+    let refused = daemon
+        .wait_for_line("reload refused")
+        .expect("the reload was refused");
+    assert!(refused.contains("failsafe \"/dev/ttyUSB7\""), "{refused}");
+    // The old file's control-from is still in force: this loopback client still controls.
+    let mut c = Conn::connect(daemon.addr).await;
+    let h = c.open(DevType::Rcb3, None, "/dev/ttyUSB0").await;
+    c.pass(&move_servo_3(h, 10.0)).await;
+    // ... and the old failsafe guards the board: the move took its lease.
+    assert_eq!(
+        c.pass(&rcb3(h, Rcb3Cmd::KeepAlive)).await,
+        Reply::Command(CommandReply::Rcb3(
+            bsproxy_proto::device::rcb3::Rcb3Reply::Lease(true)
+        ))
+    );
+}

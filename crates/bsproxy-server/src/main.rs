@@ -117,6 +117,13 @@ async fn serve(invocation: Invocation, config: Config) -> Result<(), String> {
             n => Err(format!("--check found {n} problem(s)")),
         };
     }
+    let unusable = config.unusable_failsafes(&devices);
+    if !unusable.is_empty() {
+        return Err(unusable
+            .into_values()
+            .collect::<Vec<_>>()
+            .join("\nbsproxy: "));
+    }
     descriptors_for(&config);
     let mut listeners: Vec<Listener> = Vec::new();
     let mut bound: Vec<SocketAddr> = Vec::new();

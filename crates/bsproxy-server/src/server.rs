@@ -115,6 +115,14 @@ pub async fn run_with_reloads(
                     new = reloads.recv() => new,
                 };
                 let Some(new) = new else { return };
+                let unusable = new.unusable_failsafes(&shared.devices);
+                if !unusable.is_empty() {
+                    tracing::error!(
+                        "reload refused, the settings in force stay: {}",
+                        unusable.into_values().collect::<Vec<_>>().join("; ")
+                    );
+                    continue;
+                }
                 report_reload(&shared.reload(new));
             }
         });

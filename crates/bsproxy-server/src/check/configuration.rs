@@ -1,15 +1,17 @@
 //! The check's first part: what a start would do with the configuration before it serves
 //! anyone, done the same way short of binding (the check must run beside a serving daemon):
 //! the listeners it would bind, the TLS listener's certificate, key and client CA read and
-//! parsed by the same code a start uses, the metrics endpoint.
+//! parsed by the same code a start uses, the metrics endpoint, and each failsafe's tty (one a
+//! failsafe could not stop the board through stops a start).
 
+use crate::devices::DeviceSource;
 use crate::settings::Config;
 
 /// One line of the configuration's part: what holds, or what would stop a start.
 pub type Line = Result<String, String>;
 
 /// The configuration's lines.
-pub fn lines(config: &Config) -> Vec<Line> {
+pub fn lines(config: &Config, devices: &DeviceSource) -> Vec<Line> {
     let mut lines = Vec::new();
     for addr in &config.listen {
         lines.push(Ok(format!("listens on {addr} (the plain protocol)")));
@@ -19,6 +21,17 @@ pub fn lines(config: &Config) -> Vec<Line> {
     }
     if let Some(addr) = config.metrics_listen {
         lines.push(Ok(format!("metrics on http://{addr}/metrics")));
+    }
+    let unusable = config.unusable_failsafes(devices);
+    for (name, failsafe) in &config.failsafe.0 {
+        match unusable.get(name) {
+            Some(why) => lines.push(Err(format!("{why}; a start would fail"))),
+            None => lines.push(Ok(format!(
+                "failsafe on {name}: {} after {} ms of silence",
+                failsafe.action,
+                failsafe.timeout.as_millis()
+            ))),
+        }
     }
     lines
 }

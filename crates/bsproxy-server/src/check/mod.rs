@@ -35,7 +35,7 @@ pub async fn run(config: &Config, devices: &DeviceSource) -> Report {
     let registry = Arc::new(Registry::new(16));
     let candidates = found::candidates(&config.allow_device, devices);
     let mut report = Report::new(config, devices);
-    report.configuration = configuration::lines(config);
+    report.configuration = configuration::lines(config, devices);
     let known = Shared::new(config.clone(), devices.clone());
     for candidate in candidates {
         match candidate {

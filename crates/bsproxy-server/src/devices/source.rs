@@ -2,14 +2,16 @@
 //! key under which clients share it, whatever name each opened it by), on the simulated
 //! robot one of its buses or ttys. The opener that goes with it is how its actor opens it.
 
+use std::os::unix::fs::MetadataExt;
 use std::path::Path;
 use std::sync::Arc;
 
+use bsproxy_proto::device::SerialType;
 use bsproxy_proto::{DevClass, DevType};
 use bsproxy_sim::SimRobot;
 
 use crate::devices::i2c::I2cOpener;
-use crate::devices::policy::{DevicePolicy, PolicyError};
+use crate::devices::policy::{DeviceKind, DevicePolicy, PolicyError};
 use crate::devices::registry::ResourceKey;
 use crate::devices::serial::TtyOpener;
 
@@ -140,6 +142,42 @@ impl DeviceSource {
         }
     }
 
+    /// Why a failsafe configured on `name` could not stop an RCB-3 there, if it could not:
+    /// the name leads nowhere the policy allows, to no device, to one that is not a tty (an
+    /// I2C adapter, say), or, on the simulated robot, to a tty with no RCB-3 behind it.
+    /// Nothing is opened: opening a tty can reset what is on it.
+    pub fn failsafe_target_problem(&self, policy: &DevicePolicy, name: &str) -> Option<String> {
+        let rcb3 = SerialType::Rcb3.dev_type();
+        let problem = match self.tty(policy, rcb3, name) {
+            Err(e) => e.to_string(),
+            Ok((key, _)) if matches!(self, DeviceSource::Sim(_)) => {
+                if self.known_rcb3().contains(&key) {
+                    return None;
+                }
+                format!(
+                    "device '{name}' has no RCB-3 on the simulated robot (its RCB-3 is {})",
+                    bsproxy_sim::robot::RCB3_TTY
+                )
+            }
+            Ok((key, _)) => match std::fs::metadata(key_text(&key)) {
+                Ok(meta) if DeviceKind::Tty.accepts(libc::major(meta.rdev())) => return None,
+                Ok(meta) => PolicyError::WrongDevice {
+                    name: name.to_string(),
+                    wanted: DeviceKind::Tty,
+                    major: libc::major(meta.rdev()),
+                    minor: libc::minor(meta.rdev()),
+                }
+                .to_string(),
+                Err(source) => PolicyError::Resolve {
+                    name: name.to_string(),
+                    source,
+                }
+                .to_string(),
+            },
+        };
+        Some(problem)
+    }
+
     /// The ttys the device source itself knows as RCB-3s': the simulated robot's.
     pub fn known_rcb3(&self) -> Vec<ResourceKey> {
         match self {
@@ -170,5 +208,57 @@ fn sim_miss(name: &str, dev: DevType, class: DevClass) -> NameError {
             buses: bsproxy_sim::robot::I2C_BUS_NAMES.join(", "),
             ttys: SimRobot::tty_names().join(", "),
         },
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    /// The name of a fresh pty's slave, with both ends open while `f` runs.
+    fn with_pty(f: impl FnOnce(&str)) {
+        let (mut master, mut slave) = (0, 0);
+        // SAFETY: openpty fills two fds; the rest is optional.
+        let rc = unsafe {
+            libc::openpty(
+                &mut master,
+                &mut slave,
+                std::ptr::null_mut(),
+                std::ptr::null(),
+                std::ptr::null(),
+            )
+        };
+        assert_eq!(rc, 0);
+        let name = std::fs::read_link(format!("/proc/self/fd/{slave}")).unwrap();
+        f(name.to_str().unwrap());
+        // SAFETY: closing the two fds just opened.
+        unsafe {
+            libc::close(slave);
+            libc::close(master);
+        }
+    }
+
+    /// On real hardware: a failsafe target that is no tty (`/dev/null`, character device
+    /// 1:3, as an I2C adapter would be), missing, or outside the policy is named; a tty passes.
+    #[test]
+    fn a_failsafe_goes_only_on_a_tty_that_is_there_and_allowed() {
+        let policy = DevicePolicy::new(&["/dev/null", "/dev/pts/*"]).unwrap();
+        let linux = DeviceSource::Linux;
+        let null = linux.failsafe_target_problem(&policy, "/dev/null").unwrap();
+        assert!(
+            null.contains("is not a tty (it is character device 1:3)"),
+            "{null}"
+        );
+        let typo = linux
+            .failsafe_target_problem(&policy, "/dev/pts/999999")
+            .unwrap();
+        assert!(typo.contains("No such file or directory"), "{typo}");
+        let other = linux.failsafe_target_problem(&policy, "/dev/zero").unwrap();
+        assert!(
+            other.contains("not allowed by the server's device policy"),
+            "{other}"
+        );
+        with_pty(|tty| assert_eq!(linux.failsafe_target_problem(&policy, tty), None));
     }
 }

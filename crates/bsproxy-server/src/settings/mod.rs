@@ -10,6 +10,7 @@ pub mod declare;
 pub mod file;
 pub mod values;
 
+use std::collections::BTreeMap;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -26,6 +27,7 @@ use values::{Failsafes, Level, Millis, Secs, SimClock, SimFault};
 
 use crate::devices::policy::DevicePolicy;
 use crate::devices::rcb3::plays::PlaySet;
+use crate::devices::DeviceSource;
 use crate::peer::access::AllowFrom;
 use crate::peer::role::{CertRoles, ControlFrom};
 
@@ -181,6 +183,24 @@ pub enum SettingsError {
 }
 
 impl Config {
+    /// Each configured failsafe that could not stop its board, by its tty, with a line that
+    /// names the key, the path and why: a start and a reload refuse such a configuration, and
+    /// `--check` counts them.
+    pub fn unusable_failsafes(&self, devices: &DeviceSource) -> BTreeMap<String, String> {
+        self.failsafe
+            .0
+            .keys()
+            .filter_map(|name| {
+                let why = devices.failsafe_target_problem(&self.allow_device, name)?;
+                let line = format!(
+                    "failsafe \"{name}\": {why}, so the failsafe could not stop the board (fix \
+                     the tty in failsafe, or remove it; bsproxy --check lists the ttys)"
+                );
+                Some((name.clone(), line))
+            })
+            .collect()
+    }
+
     /// The simulated robot's timing.
     pub fn sim_timing(&self) -> SimTiming {
         match self.sim_timing {
