@@ -237,7 +237,11 @@ impl Accept {
                         Listener::Plain(_) => self.door.admit_plain(stream, peer),
                         #[cfg(feature = "tls")]
                         Listener::Tls(_, acceptor) => {
-                            self.door.admit_tls(acceptor.clone(), stream, peer)
+                            self.door.admit_tls(acceptor.clone(), stream, peer);
+                            // The handshake just spawned reads its ClientHello before the next
+                            // accept: under a flood of stalled handshakes from its address,
+                            // that is what keeps its place.
+                            tokio::task::yield_now().await;
                         }
                     }
                 }

@@ -162,7 +162,7 @@ impl Door {
         tune(&stream);
         let door = Arc::clone(self);
         self.tracker.spawn(async move {
-            let handshake = tokio::time::timeout(handshakes::DEADLINE, acceptor.accept(stream));
+            let handshake = handshakes::run(acceptor, stream, &place);
             let tls = tokio::select! {
                 _ = door.shutdown.cancelled() => return,
                 _ = place.dropped.cancelled() => {
@@ -174,20 +174,9 @@ impl Door {
             };
             drop(place);
             let tls = match tls {
-                Ok(Ok(tls)) => tls,
-                Ok(Err(e)) => {
-                    audit::refused(peer, &format_args!("TLS handshake failed: {e}"));
-                    metrics::get().refused(Refusal::TlsHandshake);
-                    return;
-                }
-                Err(_) => {
-                    audit::refused(
-                        peer,
-                        &format_args!(
-                            "TLS handshake not done in {} s",
-                            handshakes::DEADLINE.as_secs()
-                        ),
-                    );
+                Ok(tls) => tls,
+                Err(e) => {
+                    audit::refused(peer, &format_args!("TLS handshake {e}"));
                     metrics::get().refused(Refusal::TlsHandshake);
                     return;
                 }

@@ -40,6 +40,7 @@ pub async fn serve(listener: TcpListener, shutdown: CancellationToken) {
     let pending = Arc::new(Pending::new(Bounds {
         in_flight: CONNECTIONS,
         per_address: PER_ADDRESS,
+        opening_per_address: PER_ADDRESS,
         stalled_after: STALLED_AFTER,
     }));
     loop {
@@ -63,6 +64,9 @@ pub async fn serve(listener: TcpListener, shutdown: CancellationToken) {
                     }
                     drop(place);
                 });
+                // The exchange just spawned reads its request before the next accept: what
+                // keeps its place against stalled ones from its address.
+                tokio::task::yield_now().await;
             }
             Err(e) => {
                 tracing::warn!(error = %e, "metrics accept failed");

@@ -1,10 +1,19 @@
 //! Exchanges that peers have under way before they are served (TLS handshakes, metrics
 //! requests): each holds a socket and a task, so they are bounded per address (an IPv6 /64)
-//! and in all. When every place is taken, a newcomer from an address holding fewer than the
-//! busiest address takes the place of that address's oldest exchange; otherwise the one
-//! stalled longest (past [`Bounds::stalled_after`]) makes room, if any has. So peers that open
-//! exchanges and never finish them keep another out only from its own address, or with more
-//! addresses than there are places.
+//! and in all. An exchange is *opening* until the peer has sent its first whole message (a
+//! ClientHello, a request), which a real peer does with its first packet; then *under way* (a
+//! TLS handshake's second round trip), or *settled* (nothing left a peer could stall), which no
+//! newcomer takes.
+//!
+//! Opening exchanges have a share of their own per address ([`Bounds::opening_per_address`]):
+//! past it, a newcomer takes the place of its address's oldest opening exchange, however young.
+//! So a peer that opens exchanges and never sends a whole message keeps nobody out, not even a
+//! peer sharing its address (behind NAT, on one host), whose first message comes long before
+//! that many newcomers. Past the opening, an address has [`Bounds::per_address`] places; one
+//! stalled past [`Bounds::stalled_after`] makes room for the next of its address. When every
+//! place is taken, a newcomer from an address holding fewer than the busiest takes the place of
+//! that address's oldest; otherwise the one stalled longest makes room, if any has. So stalled
+//! exchanges keep another out only with more addresses than there are places.
 
 use std::net::IpAddr;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -28,23 +37,35 @@ fn origin(ip: IpAddr) -> IpAddr {
     }
 }
 
+/// How far an exchange has come.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    /// Nothing whole from the peer yet.
+    Opening,
+    /// Its first message whole (a ClientHello), the rest to come.
+    UnderWay,
+    /// Past everything a peer could stall: no newcomer takes its place.
+    Settled,
+}
+
 #[derive(Debug)]
 struct Under {
     id: u64,
     from: IpAddr,
     since: Instant,
     dropped: CancellationToken,
-    /// Past its stalling part (a whole request read): no newcomer takes its place.
-    settled: bool,
+    stage: Stage,
 }
 
 /// How many exchanges may be under way, and when one counts as stalled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Bounds {
-    /// Under way at once.
+    /// Under way at once, opening or not.
     pub in_flight: usize,
-    /// Under way from one address (an IPv6 peer's /64).
+    /// Past their opening from one address (an IPv6 peer's /64).
     pub per_address: usize,
+    /// Opening from one address.
+    pub opening_per_address: usize,
     /// How long one must have been under way before a newcomer may take its place.
     pub stalled_after: Duration,
 }
@@ -67,11 +88,40 @@ pub struct Place {
 }
 
 impl Place {
+    /// The peer's first message is whole (a TLS ClientHello): the exchange takes one of its
+    /// address's places past the opening, in place of one stalled there, or is refused when
+    /// none has. From now on only a stall past [`Bounds::stalled_after`] makes room for
+    /// another.
+    pub fn progress(&self) -> Result<(), Busy> {
+        let now = Instant::now();
+        let Bounds {
+            per_address,
+            stalled_after,
+            ..
+        } = self.pending.bounds;
+        let mut under = self.pending.lock();
+        let from = under
+            .iter()
+            .find(|u| u.id == self.id)
+            .map(|u| u.from)
+            .ok_or(Busy::Address(per_address))?;
+        let past = |u: &Under| u.from == from && u.stage != Stage::Opening;
+        if under.iter().filter(|u| past(u)).count() >= per_address {
+            let gone = oldest_stalled(&under, now, stalled_after, past)
+                .ok_or(Busy::Address(per_address))?;
+            under.swap_remove(gone).dropped.cancel();
+        }
+        if let Some(u) = under.iter_mut().find(|u| u.id == self.id) {
+            u.stage = Stage::UnderWay;
+        }
+        Ok(())
+    }
+
     /// The exchange is past the part a peer could stall (its request is whole): it keeps its
     /// place until it ends.
     pub fn settle(&self) {
         if let Some(u) = self.pending.lock().iter_mut().find(|u| u.id == self.id) {
-            u.settled = true;
+            u.stage = Stage::Settled;
         }
     }
 }
@@ -82,10 +132,10 @@ impl Drop for Place {
     }
 }
 
-/// Why an exchange may not start.
+/// Why an exchange may not start, or go past its opening.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum Busy {
-    /// This address has its share under way, none stalled.
+    /// This address has its share past the opening under way, none stalled.
     #[error("{0} from this address under way already")]
     Address(usize),
     /// Every place is taken, none stalled.
@@ -113,26 +163,23 @@ impl Pending {
         let now = Instant::now();
         let from = origin(ip);
         let mut under = self.lock();
-        let mine = under.iter().filter(|u| u.from == from).count();
         let Bounds {
             in_flight,
-            per_address,
+            opening_per_address,
             stalled_after,
+            ..
         } = self.bounds;
-        let full = if mine >= per_address {
-            Some(Busy::Address(per_address))
+        let opening = |u: &Under| u.from == from && u.stage == Stage::Opening;
+        let gone = if under.iter().filter(|u| opening(u)).count() >= opening_per_address {
+            oldest(&under, opening)
         } else if under.len() >= in_flight {
-            Some(Busy::Full(in_flight))
+            let gone = busiest_but(&under, from)
+                .or_else(|| oldest_stalled(&under, now, stalled_after, |_| true));
+            Some(gone.ok_or(Busy::Full(in_flight))?)
         } else {
             None
         };
-        if let Some(busy) = full {
-            let gone = match busy {
-                Busy::Address(_) => oldest_stalled(&under, now, stalled_after, |u| u.from == from),
-                Busy::Full(_) => busiest_but(&under, from)
-                    .or_else(|| oldest_stalled(&under, now, stalled_after, |_| true)),
-            }
-            .ok_or(busy)?;
+        if let Some(gone) = gone {
             under.swap_remove(gone).dropped.cancel();
         }
         let id = self.next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -142,7 +189,7 @@ impl Pending {
             from,
             since: now,
             dropped: dropped.clone(),
-            settled: false,
+            stage: Stage::Opening,
         });
         Ok(Place {
             pending: Arc::clone(self),
@@ -162,6 +209,16 @@ impl Pending {
     }
 }
 
+/// The oldest exchange of those `of` picks.
+fn oldest(under: &[Under], of: impl Fn(&Under) -> bool) -> Option<usize> {
+    under
+        .iter()
+        .enumerate()
+        .filter(|(_, u)| of(u))
+        .min_by_key(|(_, u)| (u.since, u.id))
+        .map(|(i, _)| i)
+}
+
 /// The exchange (of those `of` picks) that has been under way longest, if that is at least
 /// `stalled_after`.
 fn oldest_stalled(
@@ -170,13 +227,11 @@ fn oldest_stalled(
     stalled_after: Duration,
     of: impl Fn(&Under) -> bool,
 ) -> Option<usize> {
-    under
-        .iter()
-        .enumerate()
-        .filter(|(_, u)| !u.settled && of(u))
-        .filter(|(_, u)| now.saturating_duration_since(u.since) >= stalled_after)
-        .min_by_key(|(_, u)| u.since)
-        .map(|(i, _)| i)
+    oldest(under, |u| {
+        u.stage != Stage::Settled
+            && of(u)
+            && now.saturating_duration_since(u.since) >= stalled_after
+    })
 }
 
 /// The oldest exchange of the addresses holding most, if they hold more than `from` does.
@@ -186,12 +241,9 @@ fn busiest_but(under: &[Under], from: IpAddr) -> Option<usize> {
     if most <= holds(from) {
         return None;
     }
-    under
-        .iter()
-        .enumerate()
-        .filter(|(_, u)| !u.settled && holds(u.from) == most)
-        .min_by_key(|(_, u)| u.since)
-        .map(|(i, _)| i)
+    oldest(under, |u| {
+        u.stage != Stage::Settled && holds(u.from) == most
+    })
 }
 
 #[cfg(test)]
@@ -200,12 +252,14 @@ mod tests {
 
     const IN_FLIGHT: usize = 128;
     const PER_ADDRESS: usize = 4;
+    const OPENING_PER_ADDRESS: usize = 8;
     const STALLED_AFTER: Duration = Duration::from_secs(1);
 
     fn pending() -> Arc<Pending> {
         Arc::new(Pending::new(Bounds {
             in_flight: IN_FLIGHT,
             per_address: PER_ADDRESS,
+            opening_per_address: OPENING_PER_ADDRESS,
             stalled_after: STALLED_AFTER,
         }))
     }
@@ -214,49 +268,8 @@ mod tests {
         text.parse().unwrap_or_else(|e| panic!("{e}"))
     }
 
-    #[tokio::test(start_paused = true)]
-    async fn an_address_gets_its_share_and_a_stalled_handshake_makes_room() {
-        let h = pending();
-        let mut held: Vec<Place> = (0..PER_ADDRESS)
-            .map(|_| h.begin(ip("10.0.0.1")).unwrap_or_else(|e| panic!("{e}")))
-            .collect();
-        // The address's share is taken, none stalled yet: refused; another address is not.
-        assert_eq!(
-            h.begin(ip("10.0.0.1")).unwrap_err(),
-            Busy::Address(PER_ADDRESS)
-        );
-        let other = h.begin(ip("10.0.0.2")).unwrap_or_else(|e| panic!("{e}"));
-        // Once stalled, the oldest of the address's own makes room for it.
-        tokio::time::advance(STALLED_AFTER).await;
-        let newer = h.begin(ip("10.0.0.1")).unwrap_or_else(|e| panic!("{e}"));
-        assert!(held.iter().filter(|p| p.dropped.is_cancelled()).count() == 1);
-        assert!(!other.dropped.is_cancelled() && !newer.dropped.is_cancelled());
-        held.push(newer);
-        // One IPv6 host is its /64.
-        for n in 0..PER_ADDRESS {
-            held.push(
-                h.begin(ip(&format!("2001:db8::{n}")))
-                    .unwrap_or_else(|e| panic!("{e}")),
-            );
-        }
-        assert_eq!(
-            h.begin(ip("2001:db8::ff")).unwrap_err(),
-            Busy::Address(PER_ADDRESS)
-        );
-    }
-
-    /// Every place taken by `addresses` addresses holding an equal share, a millisecond apart.
-    async fn filled(h: &Arc<Pending>, addresses: usize) -> Vec<Place> {
-        let mut held = Vec::new();
-        for n in 0..IN_FLIGHT {
-            let a = u8::try_from(n % addresses).unwrap_or(0);
-            held.push(
-                h.begin(ip(&format!("10.0.{a}.1")))
-                    .unwrap_or_else(|e| panic!("{e}")),
-            );
-            tokio::time::advance(Duration::from_millis(1)).await;
-        }
-        held
+    fn begin(h: &Arc<Pending>, from: &str) -> Place {
+        h.begin(ip(from)).unwrap_or_else(|e| panic!("{e}"))
     }
 
     fn dropped(held: &[Place]) -> Vec<usize> {
@@ -266,19 +279,93 @@ mod tests {
     }
 
     #[tokio::test(start_paused = true)]
+    async fn a_newcomer_takes_the_place_of_its_addresss_oldest_silent_exchange_at_once() {
+        let h = pending();
+        let silent: Vec<Place> = (0..OPENING_PER_ADDRESS)
+            .map(|_| begin(&h, "10.0.0.1"))
+            .collect();
+        // No time passes: the oldest that sent nothing whole goes.
+        let first = begin(&h, "10.0.0.1");
+        assert_eq!(dropped(&silent), [0]);
+        // Past its first message it counts no more among the opening, and is never taken
+        // for one: the silent go, oldest first, then the next newest.
+        assert_eq!(first.progress(), Ok(()));
+        let second = begin(&h, "10.0.0.1");
+        assert_eq!(dropped(&silent), [0]);
+        let later: Vec<Place> = (1..OPENING_PER_ADDRESS)
+            .map(|_| begin(&h, "10.0.0.1"))
+            .collect();
+        assert_eq!(
+            dropped(&silent),
+            (0..OPENING_PER_ADDRESS).collect::<Vec<_>>()
+        );
+        assert!(!second.dropped.is_cancelled());
+        let _next = begin(&h, "10.0.0.1");
+        assert!(!first.dropped.is_cancelled() && second.dropped.is_cancelled());
+        assert!(dropped(&later).is_empty());
+        // Another address is not touched.
+        let other = begin(&h, "10.0.0.2");
+        assert!(!other.dropped.is_cancelled());
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn past_the_opening_an_address_gets_its_share_and_a_stall_makes_room() {
+        let h = pending();
+        let held: Vec<Place> = (0..PER_ADDRESS)
+            .map(|_| {
+                let place = begin(&h, "10.0.0.1");
+                assert_eq!(place.progress(), Ok(()));
+                place
+            })
+            .collect();
+        // The share past the opening is taken, none stalled yet: the next goes no further.
+        let newer = begin(&h, "10.0.0.1");
+        assert_eq!(newer.progress(), Err(Busy::Address(PER_ADDRESS)));
+        let other = begin(&h, "10.0.0.2");
+        assert_eq!(other.progress(), Ok(()));
+        // Once stalled, the oldest of the address's own makes room for it.
+        tokio::time::advance(STALLED_AFTER).await;
+        assert_eq!(newer.progress(), Ok(()));
+        assert_eq!(dropped(&held), [0]);
+        assert!(!other.dropped.is_cancelled() && !newer.dropped.is_cancelled());
+        // One IPv6 host is its /64.
+        let v6: Vec<Place> = (0..PER_ADDRESS)
+            .map(|n| {
+                let place = begin(&h, &format!("2001:db8::{n}"));
+                assert_eq!(place.progress(), Ok(()));
+                place
+            })
+            .collect();
+        let last = begin(&h, "2001:db8::ff");
+        assert_eq!(last.progress(), Err(Busy::Address(PER_ADDRESS)));
+        assert!(dropped(&v6).is_empty());
+    }
+
+    /// Every place taken by `addresses` addresses holding an equal share past the opening, a
+    /// millisecond apart.
+    async fn filled(h: &Arc<Pending>, addresses: usize) -> Vec<Place> {
+        let mut held = Vec::new();
+        for n in 0..IN_FLIGHT {
+            let a = u8::try_from(n % addresses).unwrap_or(0);
+            let place = begin(h, &format!("10.0.{a}.1"));
+            assert_eq!(place.progress(), Ok(()));
+            held.push(place);
+            tokio::time::advance(Duration::from_millis(1)).await;
+        }
+        held
+    }
+
+    #[tokio::test(start_paused = true)]
     async fn a_newcomer_holding_less_than_the_busiest_address_takes_its_oldest_place() {
         let h = pending();
         let held = filled(&h, IN_FLIGHT / PER_ADDRESS).await;
         // From an address holding none: in at once, in place of the very first.
-        let newcomer = h.begin(ip("192.0.2.9")).unwrap_or_else(|e| panic!("{e}"));
+        let newcomer = begin(&h, "192.0.2.9");
         assert_eq!(dropped(&held), [0]);
-        // From an address holding its share: only once one of its own has stalled.
-        assert_eq!(
-            h.begin(ip("10.0.1.1")).unwrap_err(),
-            Busy::Address(PER_ADDRESS)
-        );
+        // From an address holding its share: refused, as every other holds as much.
+        assert_eq!(h.begin(ip("10.0.1.1")).unwrap_err(), Busy::Full(IN_FLIGHT));
         // From the address that lost one, holding 3 beside others' 4: the next oldest goes.
-        let back = h.begin(ip("10.0.0.1")).unwrap_or_else(|e| panic!("{e}"));
+        let back = begin(&h, "10.0.0.1");
         assert_eq!(dropped(&held), [0, 1]);
         assert!(!newcomer.dropped.is_cancelled() && !back.dropped.is_cancelled());
         assert_eq!(h.len(), IN_FLIGHT);
@@ -293,10 +380,7 @@ mod tests {
         }
         tokio::time::advance(STALLED_AFTER).await;
         assert_eq!(h.begin(ip("192.0.2.9")).unwrap_err(), Busy::Full(IN_FLIGHT));
-        assert_eq!(
-            h.begin(ip("10.0.0.1")).unwrap_err(),
-            Busy::Address(PER_ADDRESS)
-        );
+        assert_eq!(h.begin(ip("10.0.0.1")).unwrap_err(), Busy::Full(IN_FLIGHT));
         assert!(dropped(&held).is_empty());
     }
 
@@ -308,7 +392,7 @@ mod tests {
         let busy = h.begin(ip("10.0.5.1")).unwrap_err();
         assert_eq!(busy, Busy::Full(IN_FLIGHT));
         tokio::time::advance(STALLED_AFTER).await;
-        let newcomer = h.begin(ip("10.0.5.1")).unwrap_or_else(|e| panic!("{e}"));
+        let newcomer = begin(&h, "10.0.5.1");
         assert_eq!(dropped(&held), [0]);
         drop(newcomer);
         assert_eq!(h.len(), IN_FLIGHT - 1);
