@@ -7,6 +7,8 @@
 
 #[path = "../fuzz/checks/connection.rs"]
 mod connection;
+#[path = "../fuzz/checks/replay.rs"]
+mod replay;
 #[path = "../fuzz/checks/request_decoder.rs"]
 mod request_decoder;
 
@@ -104,5 +106,54 @@ fn the_request_decoder_check_holds_over_its_inputs() {
 fn the_connection_check_holds_over_its_inputs() {
     for input in inputs("connection", 300) {
         connection::check(&input);
+    }
+}
+
+/// The files of a directory, none if there is none.
+fn files_in(dir: &Path) -> Vec<Vec<u8>> {
+    std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .flatten()
+                .filter_map(|e| std::fs::read(e.path()).ok())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The replay check over its seeds (real recordings `bsproxy-foxglove --record` made, kept in
+/// `fuzz/seeds/replay/`) and what fuzzing kept, each cut at a spread of lengths and with a
+/// spread of bytes flipped, as a truncated or damaged file is.
+#[test]
+fn the_replay_check_holds_over_its_inputs() {
+    let fuzz = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz");
+    let seeds = files_in(&fuzz.join("seeds/replay"));
+    assert!(
+        seeds.len() >= 3,
+        "the real recordings in fuzz/seeds/replay are missing"
+    );
+    for seed in &seeds {
+        let summary = bsproxy_sim::replay::scan(std::io::Cursor::new(seed), "seed").unwrap();
+        assert!(summary.samples > 20, "{summary:?}");
+    }
+    let files: Vec<Vec<u8>> = seeds
+        .into_iter()
+        .chain(files_in(&fuzz.join("corpus/replay")))
+        .collect();
+    let mut noise = Noise(0x2026_cafe);
+    for file in &files {
+        replay::check(file);
+        for _ in 0..64 {
+            let cut = (noise.next() as usize) % (file.len() + 1);
+            replay::check(&file[..cut]);
+            let mut flipped = file.clone();
+            for _ in 0..8 {
+                let at = (noise.next() as usize) % flipped.len().max(1);
+                if let Some(b) = flipped.get_mut(at) {
+                    *b ^= noise.next() as u8;
+                }
+            }
+            replay::check(&flipped);
+        }
     }
 }

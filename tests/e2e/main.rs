@@ -24,6 +24,7 @@ mod metrics;
 mod ordering;
 mod python_package;
 mod reload;
+mod replay_files;
 mod roles;
 mod safety;
 mod servos;
