@@ -10,7 +10,6 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use bsproxy_client::{Client, ClientConfig, TlsConfig};
 use bsproxy_sampler::{Event, Stream};
-use foxglove::websocket::TlsIdentity;
 use foxglove::{
     ChannelBuilder, Context, FoxgloveError, PartialMetadata, RawChannel, Schema, WebSocketServer,
 };
@@ -29,11 +28,14 @@ pub enum BridgeError {
     /// The Foxglove SDK refused (a port in use, a file that cannot be made).
     #[error("foxglove: {0}")]
     Foxglove(#[from] FoxgloveError),
-    /// The server's certificate or key could not be read.
-    #[error("cannot read {path}: {source}")]
-    Certificate {
-        /// The file.
-        path: std::path::PathBuf,
+    /// The server's certificate or key cannot be used.
+    #[error(transparent)]
+    Certificate(#[from] crate::gate::tls::TlsError),
+    /// The viewers' address cannot be listened on.
+    #[error("cannot listen on {addr}: {source}")]
+    Listen {
+        /// The address.
+        addr: SocketAddr,
         /// Why.
         source: std::io::Error,
     },
@@ -140,27 +142,7 @@ pub async fn run(
         streams.insert(topic, (s.clone(), Arc::new(channels)));
     }
     let server = match config.listen {
-        Some(addr) => {
-            let mut server = WebSocketServer::new()
-                .name("bsproxy")
-                .bind(addr.ip().to_string(), addr.port())
-                .context(&ctx);
-            if let Some(dir) = &config.server_tls_dir {
-                let read = |name: &str| {
-                    let path = dir.join(name);
-                    std::fs::read(&path).map_err(|source| BridgeError::Certificate { path, source })
-                };
-                server = server.tls(TlsIdentity {
-                    cert: read("server.pem")?,
-                    key: read("server.key")?,
-                });
-            }
-            // TLS keeps the stream private on the way, not who may open it.
-            if let Some(warning) = exposed(addr) {
-                tracing::warn!("{warning}");
-            }
-            Some(server.start().await?)
-        }
+        Some(addr) => Some(serve_viewers(&ctx, addr, &config, &stop).await?),
         None => None,
     };
     let mut recorder = config
@@ -169,10 +151,7 @@ pub async fn run(
         .map(|r| Recorder::start(&ctx, r))
         .transpose()?;
     started(Started {
-        listening: server
-            .as_ref()
-            .zip(config.listen)
-            .map(|(s, addr)| SocketAddr::new(addr.ip(), s.port())),
+        listening: server.as_ref().map(|(_, addr)| *addr),
         recording: recorder.as_ref().map(|r| r.path().to_path_buf()),
         scheme: if config.server_tls_dir.is_some() {
             "wss"
@@ -225,10 +204,48 @@ pub async fn run(
         let path = r.close()?;
         tracing::info!("recording closed: {}", path.display());
     }
-    if let Some(server) = server {
+    if let Some((server, _)) = server {
         server.stop().wait().await;
     }
     Ok(())
+}
+
+/// The Foxglove SDK's WebSocket server on loopback, and our door in front of it on `addr`,
+/// where viewers come in (`gate`); where the door listens.
+async fn serve_viewers(
+    ctx: &Arc<Context>,
+    addr: SocketAddr,
+    config: &BridgeConfig,
+    stop: &CancellationToken,
+) -> Result<(foxglove::WebSocketServerHandle, SocketAddr), BridgeError> {
+    let tls = config
+        .server_tls_dir
+        .as_deref()
+        .map(crate::gate::tls::acceptor)
+        .transpose()?;
+    let listener = tokio::net::TcpListener::bind(addr)
+        .await
+        .map_err(|source| BridgeError::Listen { addr, source })?;
+    let bound = listener.local_addr().unwrap_or(addr);
+    let server = WebSocketServer::new()
+        .name("bsproxy")
+        .bind("127.0.0.1", 0)
+        .context(ctx)
+        .start()
+        .await?;
+    let inner = SocketAddr::from(([127, 0, 0, 1], server.port()));
+    // TLS keeps the stream private on the way, not who may open it.
+    if let Some(warning) = exposed(bound) {
+        tracing::warn!("{warning}");
+    }
+    tokio::spawn(crate::gate::serve(
+        listener,
+        inner,
+        config.viewers.clone(),
+        tls,
+        stop.clone(),
+    ));
+    Ok((server, bound))
 }
 
 #[cfg(test)]

@@ -23,10 +23,20 @@ pub struct FileConfig {
     pub tls_dir: Option<PathBuf>,
     /// The WebSocket server's address.
     pub listen: Option<SocketAddr>,
+    /// Viewers connected at once.
+    pub max_viewers: Option<usize>,
+    /// Browser pages' origins allowed besides this machine's and the Foxglove app's (`*`: any).
+    #[serde(default)]
+    pub allow_origins: Vec<String>,
     /// The streams.
     #[serde(default, rename = "stream")]
     pub streams: Vec<Stream>,
 }
+
+/// Viewers connected at once unless told otherwise.
+pub const DEFAULT_MAX_VIEWERS: usize = 16;
+/// The most `max-viewers` may be: each holds two sockets and a task.
+pub const MAX_VIEWERS: usize = 1024;
 
 fn default_bsproxy() -> String {
     "127.0.0.1:9195".into()
@@ -55,6 +65,8 @@ pub struct BridgeConfig {
     /// Serve over TLS (wss://) with the certificate and key in this directory (server.pem and
     /// server.key, as `bsproxy-cli cert init` writes them).
     pub server_tls_dir: Option<PathBuf>,
+    /// Who may open a viewer, and how many at once.
+    pub viewers: crate::gate::Policy,
     /// The streams.
     pub streams: Vec<Stream>,
     /// The recording, if any.
@@ -160,6 +172,12 @@ impl BridgeConfig {
                 self.bsproxy
             )));
         }
+        if !(1..=MAX_VIEWERS).contains(&self.viewers.max_viewers) {
+            return Err(ConfigError::Invalid(format!(
+                "max-viewers {} is outside 1..{MAX_VIEWERS}",
+                self.viewers.max_viewers
+            )));
+        }
         if self.listen.is_none() && self.record.is_none() {
             return Err(ConfigError::Invalid(
                 "neither a WebSocket server nor a recording: nothing would see the streams".into(),
@@ -180,6 +198,10 @@ mod tests {
             tls_dir: None,
             listen: DEFAULT_LISTEN.parse().ok(),
             server_tls_dir: None,
+            viewers: crate::gate::Policy {
+                max_viewers: DEFAULT_MAX_VIEWERS,
+                origins: crate::gate::Origins::default(),
+            },
             streams,
             record: None,
         }
@@ -210,5 +232,9 @@ mod tests {
         .unwrap();
         assert_eq!(file.streams.len(), 1);
         assert!(toml::from_str::<FileConfig>("colour = 1\n").is_err());
+        let mut none_allowed = config(khr2_streams());
+        none_allowed.viewers.max_viewers = 0;
+        let err = none_allowed.check().unwrap_err().to_string();
+        assert!(err.contains("max-viewers 0 is outside 1..1024"), "{err}");
     }
 }

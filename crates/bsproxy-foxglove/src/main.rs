@@ -33,6 +33,13 @@ struct Args {
     /// No WebSocket server: only record.
     #[arg(long, conflicts_with = "listen")]
     no_server: bool,
+    /// Viewers connected at once (1..1024, default 16); one more is refused with why.
+    #[arg(long, value_name = "N", conflicts_with = "no_server")]
+    max_viewers: Option<usize>,
+    /// A browser page's origin that may open a viewer, e.g. https://robot.example:8080
+    /// (repeatable; `*` for any). Pages of this machine and the Foxglove app always may.
+    #[arg(long, value_name = "ORIGIN", conflicts_with = "no_server")]
+    allow_origin: Vec<String>,
     /// Serve wss:// with server.pem and server.key from DIR (`bsproxy-cli cert init DIR`); the
     /// viewer must trust the CA (ca.pem in the same DIR).
     #[arg(long, value_name = "DIR", conflicts_with = "no_server")]
@@ -55,6 +62,8 @@ fn config(args: Args) -> Result<BridgeConfig, String> {
             bsproxy: "127.0.0.1:9195".into(),
             tls_dir: None,
             listen: None,
+            max_viewers: None,
+            allow_origins: Vec::new(),
             streams: khr2_streams(),
         },
     };
@@ -70,6 +79,19 @@ fn config(args: Args) -> Result<BridgeConfig, String> {
             args.listen.or(file.listen).or(default_listen)
         },
         server_tls_dir: args.server_tls_dir,
+        viewers: bsproxy_foxglove::gate::Policy {
+            max_viewers: args
+                .max_viewers
+                .or(file.max_viewers)
+                .unwrap_or(bsproxy_foxglove::config::DEFAULT_MAX_VIEWERS),
+            origins: bsproxy_foxglove::gate::Origins {
+                listed: if args.allow_origin.is_empty() {
+                    file.allow_origins
+                } else {
+                    args.allow_origin
+                },
+            },
+        },
         streams: file.streams,
         record: args.record.map(|path| Recording {
             path,

@@ -27,13 +27,35 @@ pub struct Bridge {
 impl Bridge {
     /// Starts the bridge on `daemon` with `args`, and waits for its banner.
     pub fn start(daemon: &Daemon, args: &[&str]) -> Bridge {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_bsproxy-foxglove"))
+        Bridge::start_limited(daemon, args, None)
+    }
+
+    /// [`Bridge::start`] with at most `descriptors` file descriptors, as a small robot
+    /// computer's limit might be.
+    pub fn start_limited(daemon: &Daemon, args: &[&str], descriptors: Option<u64>) -> Bridge {
+        use std::os::unix::process::CommandExt;
+        let mut command = Command::new(env!("CARGO_BIN_EXE_bsproxy-foxglove"));
+        command
             .arg("--bsproxy")
             .arg(daemon.addr.to_string())
             .args(args)
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+            .stderr(Stdio::piped());
+        if let Some(limit) = descriptors {
+            // SAFETY: setrlimit(2) is async-signal-safe and touches no parent memory.
+            unsafe {
+                command.pre_exec(move || {
+                    let limit = libc::rlimit {
+                        rlim_cur: limit,
+                        rlim_max: limit,
+                    };
+                    if libc::setrlimit(libc::RLIMIT_NOFILE, &limit) != 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                    Ok(())
+                });
+            }
+        }
+        let mut child = command.spawn().unwrap();
         let stderr = child.stderr.take().unwrap();
         let (tx, lines) = mpsc::channel();
         std::thread::spawn(move || {
