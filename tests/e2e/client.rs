@@ -125,10 +125,11 @@ async fn refusals_carry_the_servers_reason() {
         .await
         .unwrap_err();
     assert!(err.is_refusal() && !err.is_link_failure());
-    let Error::Refused { msg, text } = err else {
+    let Error::Refused(bsproxy_client::Refusal { msg, kind, text }) = err else {
         panic!()
     };
     assert_eq!(msg, MsgId::DevOpen);
+    assert_eq!(kind, bsproxy_client::RefusalKind::Other);
     assert!(
         text.contains("not allowed by the server's device policy"),
         "{text}"

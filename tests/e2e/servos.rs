@@ -39,7 +39,7 @@ async fn a_move_outside_the_limits_is_refused_by_daemon_and_client_alike() {
         .unwrap();
     let err = board.move_servo_degrees(3, 900.0, 60).await.unwrap_err();
     assert!(
-        matches!(&err, bsproxy_client::Error::OutsideLimits { text: t, limits: Some(_) } if t == text),
+        matches!(err.refusal(), Some(r) if r.text == text && matches!(r.kind, bsproxy_client::RefusalKind::OutsideLimits(Some(_)))),
         "{err:?}"
     );
     server.stop().await;
@@ -138,7 +138,7 @@ async fn every_servo_at_its_edges_through_the_daemon_and_the_client() {
                 .await
                 .unwrap_err();
             assert!(
-                matches!(&err, bsproxy_client::Error::OutsideLimits { limits: Some(o), .. } if o.range == range && o.pos.get() == beyond),
+                matches!(err.refusal().map(|r| &r.kind), Some(bsproxy_client::RefusalKind::OutsideLimits(Some(o))) if o.range == range && o.pos.get() == beyond),
                 "servo {}: raw {beyond}: {err:?}",
                 servo.get()
             );

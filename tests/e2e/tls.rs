@@ -41,7 +41,11 @@ async fn certified_clients_get_their_role_and_nobody_else_gets_in() {
     let bobs_board = Rcb3::open(&bob, "/dev/ttyUSB0").await.unwrap();
     bobs_board.positions().await.unwrap();
     match bobs_board.stop().await {
-        Err(Error::Forbidden { text, .. }) => assert!(
+        Err(Error::Refused(bsproxy_client::Refusal {
+            kind: bsproxy_client::RefusalKind::Forbidden,
+            text,
+            ..
+        })) => assert!(
             text.starts_with("forbidden: a client in the observe role may not send 'stop'"),
             "{text}"
         ),
@@ -225,7 +229,14 @@ async fn a_fingerprint_gives_control_and_a_handshake_takes_no_slot() {
     drop((board, carol));
     let alice = certs.connect(tls, "alice").await.unwrap();
     let board = Rcb3::open(&alice, "/dev/ttyUSB0").await.unwrap();
-    assert!(matches!(board.stop().await, Err(Error::Forbidden { .. })));
+    let stopped = board.stop().await;
+    assert!(
+        matches!(
+            stopped.as_ref().map_err(|e| e.refusal().map(|r| &r.kind)),
+            Err(Some(bsproxy_client::RefusalKind::Forbidden))
+        ),
+        "{stopped:?}"
+    );
     // Leaving as clients do, without a TLS close_notify, is a close, not a reset.
     drop((board, alice));
     let lines = d

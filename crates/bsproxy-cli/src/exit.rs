@@ -3,7 +3,7 @@
 
 use std::process::ExitCode;
 
-use bsproxy_client::Error;
+use bsproxy_client::{Error, RefusalKind};
 
 /// The arguments are wrong (clap's own status for a bad command line too).
 pub const USAGE: u8 = 2;
@@ -23,16 +23,16 @@ pub const HELP: &str = "Exit status: 0 done, 2 usage (bad arguments), 3 refused 
 /// The status for an error.
 pub fn status(e: &Error) -> ExitCode {
     ExitCode::from(match e {
-        // The library's own limit check refused before sending: what was asked is wrong.
-        Error::Invalid(_)
-        | Error::OutsideLimits {
-            limits: Some(_), ..
-        } => USAGE,
-        Error::Device { .. } => DEVICE,
-        Error::Refused { .. }
-        | Error::Forbidden { .. }
-        | Error::OutsideLimits { .. }
-        | Error::Rejected { .. } => REFUSED,
+        Error::Refused(refusal) => match refusal.kind {
+            // The library's own limit check refused before sending: what was asked is wrong.
+            RefusalKind::OutsideLimits(Some(_)) => USAGE,
+            RefusalKind::Device(_) => DEVICE,
+            RefusalKind::Forbidden | RefusalKind::OutsideLimits(None) | RefusalKind::Other => {
+                REFUSED
+            }
+        },
+        Error::Invalid(_) => USAGE,
+        Error::Rejected { .. } => REFUSED,
         Error::Connect { .. } | Error::Link { .. } | Error::Protocol(_) | Error::Timeout { .. } => {
             UNREACHABLE
         }

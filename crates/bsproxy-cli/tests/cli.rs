@@ -502,3 +502,25 @@ fn rcb3_limits_lists_the_table_the_checks_use() {
     assert_says(&human, "servo 18 right knee           -10.0..+130.0 deg");
     assert_says(&human, "servo  9 unused 9             -90.0..+90.0 deg");
 }
+
+/// A device that stalls when it is opened is a device timeout, as everywhere else: exit 5 and
+/// the text says timeout first (it once read as a refusal, exit 3).
+#[test]
+fn a_device_stalled_at_open_is_a_device_error() {
+    use bsproxy_sim::i2c::{Fault, FaultTarget};
+    let d = Daemon::start_with(|c| {
+        c.device_timeout_ms = bsproxy_server::settings::values::Millis::new(300);
+    });
+    d.robot.bus().inject(
+        FaultTarget::Device(0x10),
+        Fault::Stall(std::time::Duration::MAX),
+    );
+    let out = d.cli(&["foot", "raw"]);
+    assert_eq!(out.status.code(), Some(5), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("server refused open: timeout: /dev/i2c-0 did not complete"),
+        "{}",
+        stderr(&out)
+    );
+    d.robot.bus().clear(FaultTarget::Device(0x10));
+}

@@ -58,9 +58,52 @@ fn tls_hint(e: &FrameError) -> &'static str {
     }
 }
 
-/// What went wrong with a request.
+/// What the server (or, for a servo's limits, this library before sending) refused, by kind:
+/// the request reached it and the link is fine, so the next request may succeed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RefusalKind {
+    /// The client's role forbids the request (an observer's move, say), or the operator's
+    /// policy does (a motion not in `allow-play`).
+    Forbidden,
+    /// A servo was told to go outside its limits: `Some` with this library's own check when it
+    /// refused before sending, `None` when the server did.
+    OutsideLimits(Option<OutOfLimits>),
+    /// The device failed: nothing acknowledged, a bus fault, a device that did not answer.
+    Device(DeviceFault),
+    /// Anything else (a bad request, a handle not open, the device policy, a device answering
+    /// wrong); the text says which.
+    Other,
+}
+
+/// A refused request: what it was, why by kind, and the words it was refused with.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Refusal {
+    /// The request's message.
+    pub msg: MsgId,
+    /// Why.
+    pub kind: RefusalKind,
+    /// The server's words (or this library's, for its own limit check).
+    pub text: String,
+}
+
+impl std::fmt::Display for Refusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.kind {
+            RefusalKind::OutsideLimits(Some(_)) => f.write_str(&self.text),
+            RefusalKind::OutsideLimits(None) => write!(f, "server refused the move: {}", self.text),
+            _ => write!(f, "server refused {}: {}", self.msg, self.text),
+        }
+    }
+}
+
+/// What went wrong with a request: what the server or its device refused ([`Error::Refused`])
+/// apart from what failed on the way there or back (the connection, the link, the protocol, a
+/// timeout) and a request that cannot be sent.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum Error {
+    /// The server (or its device) refused the request; the link is fine.
+    #[error("{0}")]
+    Refused(Refusal),
     /// The server could not be reached.
     #[error("cannot connect to {addr}: {reason}")]
     Connect {
@@ -78,43 +121,6 @@ pub enum Error {
         /// Why, by kind.
         reason: Rejection,
         /// The server's words.
-        text: String,
-    },
-    /// The client's role forbids the request (an observer's move, say), or the operator's
-    /// policy does (a motion not in `allow-play`).
-    #[error("server refused {msg}: {text}")]
-    Forbidden {
-        /// The request's message.
-        msg: MsgId,
-        /// The server's reason.
-        text: String,
-    },
-    /// A servo was told to go outside its limits: refused by the server, or by this library
-    /// before sending (then `limits` is the check that refused it).
-    #[error("{}{text}", if .limits.is_some() { "" } else { "server refused the move: " })]
-    OutsideLimits {
-        /// What is outside what.
-        text: String,
-        /// The library's own check, when it refused before sending.
-        limits: Option<OutOfLimits>,
-    },
-    /// The device failed: nothing acknowledged, a bus fault, a device that did not answer.
-    #[error("server refused {msg}: {text}")]
-    Device {
-        /// The request's message.
-        msg: MsgId,
-        /// How it failed.
-        fault: DeviceFault,
-        /// The server's words.
-        text: String,
-    },
-    /// The server refused the request for another reason (a bad request, a handle not open,
-    /// the device policy, a device answering wrong); `text` says which.
-    #[error("server refused {msg}: {text}")]
-    Refused {
-        /// The request's message.
-        msg: MsgId,
-        /// The server's reason.
         text: String,
     },
     /// The connection broke (or the server closed it).
@@ -145,22 +151,18 @@ pub enum Error {
 impl Error {
     /// The error a fail response to `msg` with `text` is, by the kind its text names.
     pub fn refused(msg: MsgId, text: &str) -> Error {
-        let text = text.to_string();
-        match FailKind::of(&text) {
-            FailKind::Forbidden => Error::Forbidden { msg, text },
-            FailKind::OutsideLimits => Error::OutsideLimits { text, limits: None },
-            FailKind::Bus(fault) => Error::Device {
-                msg,
-                fault: DeviceFault::Bus(fault),
-                text,
-            },
-            FailKind::DeviceTimeout => Error::Device {
-                msg,
-                fault: DeviceFault::Timeout,
-                text,
-            },
-            FailKind::Other => Error::Refused { msg, text },
-        }
+        let kind = match FailKind::of(text) {
+            FailKind::Forbidden => RefusalKind::Forbidden,
+            FailKind::OutsideLimits => RefusalKind::OutsideLimits(None),
+            FailKind::Bus(fault) => RefusalKind::Device(DeviceFault::Bus(fault)),
+            FailKind::DeviceTimeout => RefusalKind::Device(DeviceFault::Timeout),
+            FailKind::Other => RefusalKind::Other,
+        };
+        Error::Refused(Refusal {
+            msg,
+            kind,
+            text: text.to_string(),
+        })
     }
 
     /// The error of an `'e'` frame: the server turned the connection away, saying why.
@@ -189,22 +191,33 @@ impl Error {
 
     /// The library's own servo-limit check refused a move.
     pub fn outside(limits: OutOfLimits) -> Error {
-        Error::OutsideLimits {
+        Error::Refused(Refusal {
+            msg: MsgId::DevCmd,
             text: limits.to_string(),
-            limits: Some(limits),
+            kind: RefusalKind::OutsideLimits(Some(limits)),
+        })
+    }
+
+    /// What was refused, if the server (or the library, for a servo's limits) refused it.
+    pub fn refusal(&self) -> Option<&Refusal> {
+        match self {
+            Error::Refused(r) => Some(r),
+            _ => None,
         }
     }
 
     /// Whether the server (or the library, for a servo's limits) refused the request: the link
     /// is fine and the next request may succeed.
     pub fn is_refusal(&self) -> bool {
-        matches!(
-            self,
-            Error::Refused { .. }
-                | Error::Forbidden { .. }
-                | Error::OutsideLimits { .. }
-                | Error::Device { .. }
-        )
+        self.refusal().is_some()
+    }
+
+    /// How the device failed, if the refusal was its failure.
+    pub fn device_fault(&self) -> Option<DeviceFault> {
+        match self.refusal()?.kind {
+            RefusalKind::Device(fault) => Some(fault),
+            _ => None,
+        }
     }
 
     /// Whether the connection is unusable.
@@ -221,11 +234,12 @@ impl Error {
     /// The server's words, for the errors that carry them.
     pub fn server_text(&self) -> Option<&str> {
         match self {
-            Error::Rejected { text, .. }
-            | Error::Forbidden { text, .. }
-            | Error::Device { text, .. }
-            | Error::Refused { text, .. } => Some(text),
-            Error::OutsideLimits { text, limits: None } => Some(text),
+            Error::Rejected { text, .. } => Some(text),
+            Error::Refused(Refusal {
+                kind: RefusalKind::OutsideLimits(Some(_)),
+                ..
+            }) => None,
+            Error::Refused(r) => Some(&r.text),
             _ => None,
         }
     }
@@ -237,39 +251,37 @@ mod tests {
 
     #[test]
     fn a_fail_text_becomes_its_kind() {
+        let nack = RefusalKind::Device(DeviceFault::Bus(BusFault::NoAcknowledge));
         let kinds = [
             (
                 "forbidden: a client in the observe role may not send 'stop'",
-                "Forbidden",
+                RefusalKind::Forbidden,
             ),
             (
                 "servo limits: servo 3 to +900.0 deg is outside its limits",
-                "OutsideLimits",
+                RefusalKind::OutsideLimits(None),
             ),
-            ("no acknowledge from i2c address 0x42", "Device"),
+            ("no acknowledge from i2c address 0x42", nack.clone()),
             (
                 "no acknowledge from i2c address 0x40 on /dev/i2c-0: no BrainPack foot there",
-                "Device",
+                nack,
             ),
             (
-                "timeout: /dev/i2c-0 did not complete within 400 ms",
-                "Device",
+                "timeout: /dev/i2c-0 did not complete within 400 ms (opening /dev/i2c-0)",
+                RefusalKind::Device(DeviceFault::Timeout),
             ),
-            ("handle 3 is not open", "Refused"),
+            ("handle 3 is not open", RefusalKind::Other),
         ];
         for (text, kind) in kinds {
             let e = Error::refused(MsgId::DevCmd, text);
-            assert!(format!("{e:?}").starts_with(kind), "{text}: {e:?}");
+            assert_eq!(e.refusal().map(|r| &r.kind), Some(&kind), "{text}");
             assert!(e.is_refusal() && !e.is_link_failure());
             assert_eq!(e.server_text(), Some(text));
         }
-        assert!(matches!(
-            Error::refused(MsgId::DevRead, "no acknowledge from i2c address 0x42"),
-            Error::Device {
-                fault: DeviceFault::Bus(BusFault::NoAcknowledge),
-                ..
-            }
-        ));
+        assert_eq!(
+            Error::refused(MsgId::DevOpen, "timeout: x (opening /dev/i2c-0)").device_fault(),
+            Some(DeviceFault::Timeout)
+        );
         assert!(matches!(
             Error::rejected("server is full: 16 clients connected"),
             Error::Rejected {

@@ -18,13 +18,16 @@
 //! # let _ = pressures; Ok(()) }
 //! ```
 //!
-//! Errors keep their kind to the caller: the server turned the connection away
-//! ([`Error::Rejected`], with why), refused a request for the client's role
-//! ([`Error::Forbidden`]), for a servo's limits ([`Error::OutsideLimits`], also what this
-//! library's own check says before sending), because the device failed ([`Error::Device`]: no
-//! acknowledge, a bus fault, a device timeout) or for another reason ([`Error::Refused`]); the
-//! link broke ([`Error::Link`], with its I/O kind) or the peer broke the protocol
-//! ([`Error::Protocol`], with the decode error); nothing came in time ([`Error::Timeout`]).
+//! Errors keep their kind to the caller, and what the server or its device refused stays apart
+//! from what failed on the way (as tokio-modbus keeps an exception apart from a broken link):
+//! [`Error::Refused`] carries a [`Refusal`] whose [`RefusalKind`] is the server's own (read
+//! through proto's one mapping of fail texts): the client's role or the operator's policy
+//! forbids it, a servo's limits (also what this library's own check says before sending), the
+//! device failed (no acknowledge, a bus fault, a device timeout), or another reason, with the
+//! server's words kept. On the way: the server turned the connection away
+//! ([`Error::Rejected`], with why), the link broke ([`Error::Link`], with its I/O kind), the
+//! peer broke the protocol ([`Error::Protocol`], with the decode error), nothing came in time
+//! ([`Error::Timeout`]).
 //!
 //! With the `tls` feature, [`ClientConfig::tls`] connects to a daemon's TLS listener with a
 //! client certificate (`TlsConfig::from_dir`, on the files `bsproxy-cli cert client` writes).
@@ -48,7 +51,7 @@ mod tls;
 pub use address::{AddressError, ServerAddress, PLAIN_SCHEME, TLS_SCHEME};
 pub use client::{Backoff, Client, ClientConfig, ConnectionState, ServerVersion};
 pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
-pub use error::{DeviceFault, Error, ProtocolError};
+pub use error::{DeviceFault, Error, ProtocolError, Refusal, RefusalKind};
 pub use remote_i2c::{RemoteI2c, RemoteI2cError};
 #[cfg(feature = "tls")]
 pub use tls::TlsConfig;

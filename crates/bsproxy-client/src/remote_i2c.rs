@@ -25,19 +25,23 @@ pub enum RemoteI2cError {
 
 impl embedded_hal::i2c::Error for RemoteI2cError {
     fn kind(&self) -> ErrorKind {
-        match self {
-            RemoteI2cError::Client(Error::Device { fault, .. }) => match fault {
-                DeviceFault::Bus(BusFault::NoAcknowledge) => {
-                    ErrorKind::NoAcknowledge(NoAcknowledgeSource::Unknown)
-                }
-                DeviceFault::Bus(BusFault::ArbitrationLoss) => ErrorKind::ArbitrationLoss,
-                DeviceFault::Bus(BusFault::Bus) => ErrorKind::Bus,
-                DeviceFault::Bus(BusFault::Overrun) => ErrorKind::Overrun,
-                // embedded-hal has no timeout kind.
-                DeviceFault::Bus(BusFault::Timeout) | DeviceFault::Timeout => ErrorKind::Other,
-            },
-            RemoteI2cError::Client(Error::Invalid(_)) => ErrorKind::Overrun,
-            RemoteI2cError::Client(_) | RemoteI2cError::Unsupported(_) => ErrorKind::Other,
+        let RemoteI2cError::Client(e) = self else {
+            return ErrorKind::Other;
+        };
+        if let Error::Invalid(_) = e {
+            return ErrorKind::Overrun;
+        }
+        match e.device_fault() {
+            Some(DeviceFault::Bus(BusFault::NoAcknowledge)) => {
+                ErrorKind::NoAcknowledge(NoAcknowledgeSource::Unknown)
+            }
+            Some(DeviceFault::Bus(BusFault::ArbitrationLoss)) => ErrorKind::ArbitrationLoss,
+            Some(DeviceFault::Bus(BusFault::Bus)) => ErrorKind::Bus,
+            Some(DeviceFault::Bus(BusFault::Overrun)) => ErrorKind::Overrun,
+            // embedded-hal has no timeout kind.
+            Some(DeviceFault::Bus(BusFault::Timeout) | DeviceFault::Timeout) | None => {
+                ErrorKind::Other
+            }
         }
     }
 }

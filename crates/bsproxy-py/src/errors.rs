@@ -5,7 +5,7 @@
 use bsproxy_client::device::raw_to_degrees;
 use bsproxy_client::proto::device::i2c::BusFault;
 use bsproxy_client::proto::fail::Rejection;
-use bsproxy_client::{DeviceFault, Error};
+use bsproxy_client::{DeviceFault, Error, RefusalKind};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -55,8 +55,19 @@ fn class_of(e: &Error) -> (&'static str, Vec<(&'static str, Detail)>) {
             "RefusedError",
             vec![("reason", Detail::Text(rejection(*reason)))],
         ),
-        Error::Forbidden { .. } => ("ForbiddenError", vec![]),
-        Error::OutsideLimits { limits, .. } => {
+        Error::Refused(refusal) => refused(&refusal.kind),
+        Error::Link { .. } => ("LinkLostError", vec![]),
+        Error::Protocol(_) => ("ProtocolError", vec![]),
+        Error::Timeout { .. } => ("RequestTimeoutError", vec![]),
+        Error::Invalid(_) => ("InvalidRequestError", vec![]),
+    }
+}
+
+/// The class of what the server (or this library's limit check) refused, and its details.
+fn refused(kind: &RefusalKind) -> (&'static str, Vec<(&'static str, Detail)>) {
+    match kind {
+        RefusalKind::Forbidden => ("ForbiddenError", vec![]),
+        RefusalKind::OutsideLimits(limits) => {
             let details = limits.as_ref().map_or_else(Vec::new, |l| {
                 vec![
                     ("servo", Detail::Int(i64::from(l.servo.get()))),
@@ -67,19 +78,15 @@ fn class_of(e: &Error) -> (&'static str, Vec<(&'static str, Detail)>) {
             });
             ("OutsideLimitsError", details)
         }
-        Error::Device { fault, .. } => match fault {
-            DeviceFault::Bus(BusFault::NoAcknowledge) => ("NoAcknowledgeError", vec![]),
-            DeviceFault::Bus(other) => (
-                "BusFaultError",
-                vec![("fault", Detail::Text(bus_fault(*other)))],
-            ),
-            DeviceFault::Timeout => ("DeviceTimeoutError", vec![]),
-        },
-        Error::Refused { .. } => ("RequestRefusedError", vec![]),
-        Error::Link { .. } => ("LinkLostError", vec![]),
-        Error::Protocol(_) => ("ProtocolError", vec![]),
-        Error::Timeout { .. } => ("RequestTimeoutError", vec![]),
-        Error::Invalid(_) => ("InvalidRequestError", vec![]),
+        RefusalKind::Device(DeviceFault::Bus(BusFault::NoAcknowledge)) => {
+            ("NoAcknowledgeError", vec![])
+        }
+        RefusalKind::Device(DeviceFault::Bus(other)) => (
+            "BusFaultError",
+            vec![("fault", Detail::Text(bus_fault(*other)))],
+        ),
+        RefusalKind::Device(DeviceFault::Timeout) => ("DeviceTimeoutError", vec![]),
+        RefusalKind::Other => ("RequestRefusedError", vec![]),
     }
 }
 

@@ -228,3 +228,15 @@ def test_injected_bus_faults(start_daemon: DaemonStarter) -> None:
         with pytest.raises(bsproxy.DeviceTimeoutError):
             bus.read(0x50, 1)
         assert robot.ping() > 0
+
+
+def test_a_device_stalled_at_open_is_a_device_timeout(start_daemon: DaemonStarter) -> None:
+    d = start_daemon(
+        "--sim", "--sim-timing", "instant", "--device-timeout-ms", "300",
+        "--sim-fault", "0x10=stall",
+    )
+    with bsproxy.connect(d.address, timeout=WAIT) as robot:
+        with pytest.raises(bsproxy.DeviceTimeoutError) as stalled:
+            robot.foot(BUS, 0x10)
+        assert stalled.value.server_text is not None
+        assert stalled.value.server_text.startswith("timeout: ")

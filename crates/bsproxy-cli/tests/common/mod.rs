@@ -12,7 +12,7 @@ pub struct Daemon {
     pub addr: SocketAddr,
     shutdown: CancellationToken,
     task: Option<tokio::task::JoinHandle<()>>,
-    robot: Arc<SimRobot>,
+    pub robot: Arc<SimRobot>,
     runtime: tokio::runtime::Runtime,
 }
 

@@ -6,6 +6,7 @@ use std::io;
 use std::time::Duration;
 
 use bsproxy_proto::device::i2c::BusFault;
+use bsproxy_proto::fail::FailKind;
 use bsproxy_proto::{DevType, FirmwareError, I2cAddr};
 
 use crate::observe::metrics::FailureKind;
@@ -139,6 +140,15 @@ pub enum Timeout {
 }
 
 impl DeviceError {
+    /// What a client reads from its fail text: a bus fault, a timeout, or another failure.
+    pub fn kind(&self) -> FailKind {
+        match self {
+            DeviceError::Bus { fault, .. } => FailKind::Bus(*fault),
+            DeviceError::Timeout(_) => FailKind::DeviceTimeout,
+            _ => FailKind::Other,
+        }
+    }
+
     /// What kind of failure it is, for the metrics.
     pub fn failure_kind(&self) -> FailureKind {
         match self {

@@ -1,10 +1,12 @@
 //! Why a request failed, typed until the fail response is built: the `Display` of each case is
-//! the text the client reads.
+//! the text the client reads, and it begins with the words of its [`FailKind`]
+//! ([`RequestError::kind`]), so the client reads back the kind the server typed (tested for
+//! every case).
 
 use bsproxy_proto::device::brainpack::BrainpackError;
 use bsproxy_proto::device::i2c::BusFault;
 use bsproxy_proto::device::serial::FramesError;
-use bsproxy_proto::fail::FORBIDDEN;
+use bsproxy_proto::fail::{FailKind, FORBIDDEN};
 use bsproxy_proto::{DecodeError, DevType, DeviceIds, Handle, I2cAddr, LineSettings};
 
 use crate::devices::rcb3::Refusal;
@@ -40,8 +42,8 @@ pub enum RequestError {
         /// The OS error.
         source: std::io::Error,
     },
-    /// Opening the device failed.
-    #[error("cannot open {name}: {source}")]
+    /// Opening the device failed: its failure first, so its kind leads the text.
+    #[error("{source} (opening {name})")]
     Open {
         /// The device name.
         name: String,
@@ -144,6 +146,21 @@ pub enum RequestError {
     Device(#[from] DeviceError),
 }
 
+impl RequestError {
+    /// What kind of failure the client reads from the text.
+    pub fn kind(&self) -> FailKind {
+        match self {
+            RequestError::Open { source, .. } | RequestError::Device(source) => source.kind(),
+            RequestError::Absent { .. } => FailKind::Bus(BusFault::NoAcknowledge),
+            RequestError::Rules(Refusal::Limits(_)) => FailKind::OutsideLimits,
+            RequestError::Rules(Refusal::Play { .. })
+            | RequestError::ObserverClaim
+            | RequestError::Forbidden(_) => FailKind::Forbidden,
+            _ => FailKind::Other,
+        }
+    }
+}
+
 /// What answered an ids request: a BrainPack type by its id, or an id none has.
 struct Answered(DeviceIds);
 
@@ -179,5 +196,81 @@ impl std::fmt::Display for Line<'_> {
             (false, true) => f.write_str(" rtscts"),
             (true, true) => f.write_str(" xonxoff rtscts"),
         }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::devices::error::Timeout;
+    use bsproxy_proto::device::servo_limits::{OutOfLimits, ServoRange};
+    use bsproxy_proto::{PlayIndex, ServoId, ServoPos};
+
+    fn addr() -> I2cAddr {
+        I2cAddr::new(0x10).unwrap()
+    }
+
+    fn timeout() -> DeviceError {
+        DeviceError::Timeout(Timeout::Operation {
+            resource: "/dev/i2c-0".into(),
+            after: std::time::Duration::from_millis(300),
+        })
+    }
+
+    /// The kind the server types is the kind the client reads back from the text, case by
+    /// case: a stalled device at open is a device timeout, not a refusal.
+    #[test]
+    fn every_text_begins_as_its_kind() {
+        let bus = |fault| DeviceError::Bus {
+            addr: addr(),
+            fault,
+        };
+        let cases = [
+            RequestError::HandleNotOpen(Handle(3)),
+            RequestError::Open {
+                name: "/dev/i2c-0".into(),
+                source: timeout(),
+            },
+            RequestError::Open {
+                name: "/dev/i2c-0".into(),
+                source: bus(BusFault::ArbitrationLoss),
+            },
+            RequestError::Open {
+                name: "/dev/ttyUSB0".into(),
+                source: DeviceError::link("/dev/ttyUSB0", std::io::ErrorKind::NotFound.into()),
+            },
+            RequestError::Device(timeout()),
+            RequestError::Device(bus(BusFault::NoAcknowledge)),
+            RequestError::Device(DeviceError::Busy("/dev/i2c-0".into())),
+            RequestError::Absent {
+                dev: DevType::Foot,
+                addr: addr(),
+                name: "/dev/i2c-0".into(),
+            },
+            RequestError::Rules(Refusal::Limits(OutOfLimits {
+                servo: ServoId::new(3).unwrap(),
+                pos: ServoPos::new(20000).unwrap(),
+                range: ServoRange::FULL,
+            })),
+            RequestError::Rules(Refusal::Play {
+                index: PlayIndex::new(84).unwrap(),
+                allowed: crate::devices::rcb3::plays::PlaySet::new(Vec::new()),
+            }),
+            RequestError::ObserverClaim,
+            RequestError::Forbidden(Denied {
+                role: crate::peer::role::Role::Observe,
+                what: "move servo 3".into(),
+            }),
+        ];
+        for case in cases {
+            let text = case.to_string();
+            assert_eq!(FailKind::of(&text), case.kind(), "{text}");
+        }
+        let stalled = RequestError::Open {
+            name: "/dev/i2c-0".into(),
+            source: timeout(),
+        };
+        assert_eq!(stalled.kind(), FailKind::DeviceTimeout);
     }
 }
