@@ -18,9 +18,10 @@ pub struct Args {
         default_value = "127.0.0.1:9195"
     )]
     pub server: String,
-    /// With a bsproxy+tls:// server: the directory `cert client` made (ca.pem, client.pem,
-    /// client.key). [default: ~/.config/bsproxy/tls]
-    #[arg(long, global = true, env = "BSPROXY_TLS_DIR", value_name = "DIR")]
+    /// The directory `cert client` made (ca.pem, client.pem, client.key): with it a bare
+    /// --server is a TLS one (port 9196). A bsproxy+tls:// server without it takes
+    /// $BSPROXY_TLS_DIR, else ~/.config/bsproxy/tls.
+    #[arg(long, global = true, value_name = "DIR")]
     pub tls_dir: Option<std::path::PathBuf>,
     /// With a bsproxy+tls:// server: the name its certificate carries, when it is not the host
     /// connected to.

@@ -31,7 +31,7 @@ pub fn status(e: &Error) -> ExitCode {
                 REFUSED
             }
         },
-        Error::Invalid(_) => USAGE,
+        Error::Invalid(_) | Error::Setup(_) => USAGE,
         Error::Rejected { .. } => REFUSED,
         Error::Connect { .. } | Error::Link { .. } | Error::Protocol(_) | Error::Timeout { .. } => {
             UNREACHABLE

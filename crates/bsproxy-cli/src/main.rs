@@ -6,7 +6,7 @@ use bsproxy_cli::{args, cmd, exit, output, watch};
 use std::process::ExitCode;
 use std::time::Duration;
 
-use bsproxy_client::{Client, ClientConfig};
+use bsproxy_client::ClientConfig;
 use clap::Parser;
 
 use crate::args::{Args, Command};
@@ -68,8 +68,11 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
             .unwrap_or_else(|| bsproxy_cli::args::metrics_of(&args.server));
         return cmd::status::run(&out, &at, Duration::from_millis(args.timeout_ms)).await;
     }
-    let server = bsproxy_client::ServerAddress::parse(&args.server)
-        .map_err(|e| bsproxy_client::Error::Invalid(e.to_string()))?;
+    let setup = bsproxy_client::Setup::new(
+        &args.server,
+        args.tls_dir.as_deref(),
+        args.tls_server_name.as_deref(),
+    )?;
     // The live view outlasts a daemon restart: its client reconnects.
     let config = match args.command {
         Command::Watch(_) => ClientConfig {
@@ -78,9 +81,8 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         },
         _ => config,
     };
-    let config = tls(config, &server, &args)?;
-    let server = server.addr;
-    let client = Client::connect_with(server.clone(), config).await?;
+    let server = setup.server.addr.clone();
+    let client = setup.connect(config).await?;
     match args.command {
         Command::Version => cmd::server::version(&client, &out).await,
         Command::Info => cmd::server::info(&client, &out).await,
@@ -95,43 +97,4 @@ async fn run(args: Args) -> Result<(), bsproxy_client::Error> {
         Command::Cert(_) => Ok(()),
         Command::Status { .. } => Ok(()),
     }
-}
-
-/// The client's TLS settings for a `bsproxy+tls://` server: the certificates of `--tls-dir`.
-#[cfg(feature = "tls")]
-fn tls(
-    mut config: ClientConfig,
-    server: &bsproxy_client::ServerAddress,
-    args: &Args,
-) -> Result<ClientConfig, bsproxy_client::Error> {
-    if !server.tls {
-        return Ok(config);
-    }
-    let dir = match &args.tls_dir {
-        Some(dir) => dir.clone(),
-        None => std::env::var_os("HOME")
-            .map(|home| std::path::PathBuf::from(home).join(".config/bsproxy/tls"))
-            .ok_or_else(|| bsproxy_client::Error::Invalid("no --tls-dir and no HOME".into()))?,
-    };
-    let mut tls = bsproxy_client::TlsConfig::from_dir(&dir)?;
-    if let Some(name) = &args.tls_server_name {
-        tls = tls.with_server_name(name);
-    }
-    config.tls = Some(tls);
-    Ok(config)
-}
-
-/// Built without TLS, a `bsproxy+tls://` server is an error that says so.
-#[cfg(not(feature = "tls"))]
-fn tls(
-    config: ClientConfig,
-    server: &bsproxy_client::ServerAddress,
-    _: &Args,
-) -> Result<ClientConfig, bsproxy_client::Error> {
-    if server.tls {
-        return Err(bsproxy_client::Error::Invalid(
-            "this bsproxy-cli was built without TLS (the tls feature)".into(),
-        ));
-    }
-    Ok(config)
 }

@@ -524,3 +524,52 @@ fn a_device_stalled_at_open_is_a_device_error() {
     );
     d.robot.bus().clear(FaultTarget::Device(0x10));
 }
+
+/// The one rule of addresses and certificates (`bsproxy_client::Setup`), as the CLI says it:
+/// a TLS address with no certificate anywhere says where to put one, a certificate with a
+/// plain address says to write `bsproxy+tls://`; a refused connection names the port tried.
+#[test]
+fn addresses_and_certificates_that_do_not_go_together_say_what_to_do() {
+    let home = std::env::temp_dir().join(format!("bsproxy-cli-home-{}", std::process::id()));
+    std::fs::create_dir_all(&home).unwrap();
+    let cli = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_bsproxy-cli"))
+            .args(args)
+            .env("HOME", &home)
+            .env_remove("BSPROXY_TLS_DIR")
+            .output()
+            .unwrap()
+    };
+    let out = cli(&["--server", "bsproxy+tls://127.0.0.1:9", "version"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let said = stderr(&out);
+    assert!(
+        said.contains("bsproxy+tls://127.0.0.1:9 needs a client certificate")
+            && said.contains("--tls-dir DIR")
+            && said.contains("clients/NAME"),
+        "{said}"
+    );
+    let out = cli(&[
+        "--server",
+        "bsproxy://127.0.0.1:9",
+        "--tls-dir",
+        "/tmp",
+        "version",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("is a plain address: write bsproxy+tls://HOST"),
+        "{}",
+        stderr(&out)
+    );
+    let dead = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = dead.local_addr().unwrap().port();
+    drop(dead);
+    let out = cli(&["--server", &format!("127.0.0.1:{port}"), "version"]);
+    assert!(
+        stderr(&out).contains(&format!("`bsproxy --sim --listen 127.0.0.1:{port}`")),
+        "{}",
+        stderr(&out)
+    );
+    let _ = std::fs::remove_dir_all(&home);
+}

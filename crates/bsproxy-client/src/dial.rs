@@ -55,7 +55,7 @@ impl Dialer {
         let stream = tokio::time::timeout(self.timeout, TcpStream::connect(&self.addr))
             .await
             .map_err(|_| late())?
-            .map_err(|e| self.failed(e.kind(), connect_hint(&e)))?;
+            .map_err(|e| self.failed(e.kind(), connect_hint(&e, &self.addr)))?;
         let _ = stream.set_nodelay(true);
         let keepalive = TcpKeepalive::new()
             .with_time(IDLE)
@@ -89,13 +89,21 @@ fn framed(
     )
 }
 
-/// What the OS said, and what to try when nothing listens there.
-fn connect_hint(e: &std::io::Error) -> String {
+/// What the OS said, and what to try when nothing listens at `addr` (`host:port`).
+fn connect_hint(e: &std::io::Error, addr: &str) -> String {
     match e.kind() {
-        std::io::ErrorKind::ConnectionRefused => format!(
-            "{e} (is the daemon running? `bsproxy --sim` serves the simulated robot on \
-             127.0.0.1:9195)"
-        ),
+        std::io::ErrorKind::ConnectionRefused => {
+            let port = addr.rsplit_once(':').map_or("9195", |(_, port)| port);
+            let listen = if port == "9195" {
+                String::new()
+            } else {
+                format!(" --listen 127.0.0.1:{port}")
+            };
+            format!(
+                "{e} (is the daemon running there? `bsproxy --sim{listen}` serves the \
+                 simulated robot on 127.0.0.1:{port})"
+            )
+        }
         _ => e.to_string(),
     }
 }

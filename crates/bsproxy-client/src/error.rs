@@ -146,6 +146,9 @@ pub enum Error {
     /// long, out of range).
     #[error("invalid request: {0}")]
     Invalid(String),
+    /// The address and certificates given make no way to the daemon.
+    #[error(transparent)]
+    Setup(#[from] crate::setup::SetupError),
 }
 
 impl Error {

@@ -31,6 +31,8 @@
 //!
 //! With the `tls` feature, [`ClientConfig::tls`] connects to a daemon's TLS listener with a
 //! client certificate (`TlsConfig::from_dir`, on the files `bsproxy-cli cert client` writes).
+//! [`Setup`] is how every program of ours reaches a daemon from what its user wrote (an
+//! address, a certificate directory), by one rule, and waits for one not up yet.
 //!
 //! For synchronous control loops, [`blocking`] runs the same API without async; [`RemoteI2c`]
 //! is an embedded-hal 1.0 `I2c` over the network, so an embedded-hal driver crate runs on a
@@ -45,6 +47,7 @@ pub mod device;
 mod dial;
 mod error;
 mod remote_i2c;
+mod setup;
 #[cfg(feature = "tls")]
 mod tls;
 
@@ -53,6 +56,7 @@ pub use client::{Backoff, Client, ClientConfig, ConnectionState, ServerVersion};
 pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
 pub use error::{DeviceFault, Error, ProtocolError, Refusal, RefusalKind};
 pub use remote_i2c::{RemoteI2c, RemoteI2cError};
+pub use setup::{default_tls_dir, Setup, SetupError};
 #[cfg(feature = "tls")]
 pub use tls::TlsConfig;
 

@@ -8,7 +8,6 @@ use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use bsproxy_client::{Client, ClientConfig, TlsConfig};
 use bsproxy_sampler::{Event, Stream};
 use foxglove::{
     ChannelBuilder, Context, FoxgloveError, PartialMetadata, RawChannel, Schema, WebSocketServer,
@@ -42,6 +41,9 @@ pub enum BridgeError {
     /// bsproxy could not be reached at the start.
     #[error(transparent)]
     Bsproxy(#[from] bsproxy_client::Error),
+    /// The configuration cannot be used.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
 }
 
 fn nanos(t: SystemTime) -> u64 {
@@ -119,12 +121,10 @@ pub async fn run(
     stop: CancellationToken,
     started: impl FnOnce(Started),
 ) -> Result<(), BridgeError> {
-    let mut client_config = ClientConfig::reconnecting();
-    if config.bsproxy.tls {
-        let dir = config.tls_dir.clone().unwrap_or_default();
-        client_config.tls = Some(TlsConfig::from_dir(&dir)?);
-    }
-    let client = Client::connect_with(config.bsproxy.addr.clone(), client_config).await?;
+    let bsproxy = config.bsproxy_setup()?;
+    let Some(client) = bsproxy_sampler::connect(&bsproxy, &stop).await? else {
+        return Ok(());
+    };
     let ctx = Context::new();
     let mut streams: BTreeMap<String, (Stream, Arc<Channels>)> = BTreeMap::new();
     for s in &config.streams {

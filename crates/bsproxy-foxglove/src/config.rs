@@ -5,7 +5,6 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use bsproxy_client::ServerAddress;
 use bsproxy_sampler::{Device, Read, Stream};
 use serde::Deserialize;
 
@@ -56,8 +55,8 @@ pub struct Recording {
 /// The bridge's whole configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BridgeConfig {
-    /// bsproxy.
-    pub bsproxy: ServerAddress,
+    /// bsproxy: its address as written.
+    pub bsproxy: String,
     /// Its client certificates, over TLS.
     pub tls_dir: Option<PathBuf>,
     /// The WebSocket server's address, or none (recording only).
@@ -150,6 +149,12 @@ impl FileConfig {
 }
 
 impl BridgeConfig {
+    /// How to reach bsproxy, by the client library's one rule (its certificates read).
+    pub fn bsproxy_setup(&self) -> Result<bsproxy_client::Setup, ConfigError> {
+        bsproxy_client::Setup::new(&self.bsproxy, self.tls_dir.as_deref(), None)
+            .map_err(|e| ConfigError::Invalid(format!("bsproxy = \"{}\": {e}", self.bsproxy)))
+    }
+
     /// Checks the whole: every stream, no two with one topic, TLS with its certificates.
     pub fn check(&self) -> Result<(), ConfigError> {
         let mut topics = std::collections::BTreeSet::new();
@@ -166,12 +171,7 @@ impl BridgeConfig {
                 )));
             }
         }
-        if self.bsproxy.tls && self.tls_dir.is_none() {
-            return Err(ConfigError::Invalid(format!(
-                "bsproxy = \"{}\" needs tls-dir, the directory `bsproxy-cli cert client` made",
-                self.bsproxy
-            )));
-        }
+        self.bsproxy_setup()?;
         if !(1..=MAX_VIEWERS).contains(&self.viewers.max_viewers) {
             return Err(ConfigError::Invalid(format!(
                 "max-viewers {} is outside 1..{MAX_VIEWERS}",
@@ -194,7 +194,7 @@ mod tests {
 
     fn config(streams: Vec<Stream>) -> BridgeConfig {
         BridgeConfig {
-            bsproxy: ServerAddress::parse("127.0.0.1").unwrap(),
+            bsproxy: "127.0.0.1".into(),
             tls_dir: None,
             listen: DEFAULT_LISTEN.parse().ok(),
             server_tls_dir: None,

@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use bsproxy_client::ServerAddress;
 use bsproxy_foxglove::config::{khr2_streams, FileConfig, DEFAULT_LISTEN};
 use bsproxy_foxglove::{BridgeConfig, Recording};
 use clap::Parser;
@@ -68,7 +67,6 @@ fn config(args: Args) -> Result<BridgeConfig, String> {
         },
     };
     let bsproxy = args.bsproxy.unwrap_or(file.bsproxy);
-    let bsproxy = ServerAddress::parse(&bsproxy).map_err(|e| format!("--bsproxy: {e}"))?;
     let default_listen: Option<SocketAddr> = DEFAULT_LISTEN.parse().ok();
     let config = BridgeConfig {
         bsproxy,

@@ -113,3 +113,31 @@ fn over_tls_a_viewer_that_trusts_the_robots_ca_sees_the_streams() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A bridge started before its daemon (as a service started with the robot may be) waits for
+/// it, saying so once, and serves once it is up.
+#[test]
+fn a_bridge_started_first_waits_for_its_daemon() {
+    let Some(py) = python(&["websockets"]) else {
+        return;
+    };
+    let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = free.local_addr().unwrap().to_string();
+    drop(free);
+    let mut bridge = Bridge::spawn(&addr, &["--listen", "127.0.0.1:0"], None);
+    bridge.wait_for("is not up yet");
+    let _daemon = Daemon::start_on(&addr, &[]);
+    bridge.ready();
+    let ws = bridge.ws.clone().unwrap();
+    let seen = report(&py, "viewer.py", &[&ws, "1"]);
+    assert!(
+        seen["counts"]["/foot/left/calibrated"].as_u64().unwrap() > 50,
+        "{seen}"
+    );
+    // Said once, not per stream or per try.
+    let said: Vec<String> = bridge.lines.try_iter().collect();
+    assert!(
+        !said.iter().any(|l| l.contains("is not up yet")),
+        "{said:?}"
+    );
+}

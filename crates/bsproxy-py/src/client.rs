@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use bsproxy_client::proto::LogLevel;
-use bsproxy_client::{ClientConfig, ConnectionState, ServerAddress, TlsConfig, TLS_SCHEME};
+use bsproxy_client::{ClientConfig, ConnectionState, Setup};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyInt, PyString};
@@ -45,8 +45,10 @@ struct Plan {
     config: ClientConfig,
 }
 
-/// `tls_dir` makes a bare address a TLS one (port 9196); `bsproxy+tls://` without it takes the
-/// CLI's default directory.
+/// Where and how to connect, by the client library's one rule ([`bsproxy_client::Setup`]):
+/// `tls_dir` makes a bare address a TLS one (port 9196), `bsproxy+tls://` without it takes
+/// `$BSPROXY_TLS_DIR` or `~/.config/bsproxy/tls`, and a `bsproxy://` address with it is a
+/// `ValueError`.
 fn plan(
     address: &str,
     tls_dir: Option<PathBuf>,
@@ -54,11 +56,8 @@ fn plan(
     reconnect: bool,
     timeout: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Plan> {
-    let text = match (&tls_dir, address.contains("://")) {
-        (Some(_), false) => format!("{TLS_SCHEME}{address}"),
-        _ => address.to_string(),
-    };
-    let server = ServerAddress::parse(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let setup = Setup::new(address, tls_dir.as_deref(), server_name)
+        .map_err(|e| PyValueError::new_err(format!("tls_dir and address: {e}")))?;
     let timeout = timeout
         .map(|t| args::seconds(t, "timeout"))
         .transpose()?
@@ -70,35 +69,10 @@ fn plan(
     };
     config.connect_timeout = timeout;
     config.request_timeout = timeout;
-    match (server.tls, tls_dir) {
-        (true, dir) => {
-            let dir = dir.or_else(default_tls_dir).ok_or_else(|| {
-                PyValueError::new_err("a bsproxy+tls:// address needs tls_dir (no HOME)")
-            })?;
-            let mut tls = TlsConfig::from_dir(&dir)
-                .map_err(|e| PyValueError::new_err(format!("tls_dir {}: {e}", dir.display())))?;
-            if let Some(name) = server_name {
-                tls = tls.with_server_name(name);
-            }
-            config.tls = Some(tls);
-        }
-        (false, Some(_)) => {
-            return Err(PyValueError::new_err(
-                "tls_dir was given with a plain bsproxy:// address: use bsproxy+tls:// or leave \
-                 the scheme out",
-            ))
-        }
-        (false, None) => {}
-    }
     Ok(Plan {
-        addr: server.addr,
-        config,
+        addr: setup.server.addr.clone(),
+        config: setup.config(config),
     })
-}
-
-/// Where `bsproxy-cli cert client` puts a client's certificates.
-fn default_tls_dir() -> Option<PathBuf> {
-    std::env::var_os("HOME").map(|home| PathBuf::from(home).join(".config/bsproxy/tls"))
 }
 
 async fn open(plan: Plan, mode: Mode) -> Outcome<Client> {

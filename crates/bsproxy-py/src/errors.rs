@@ -60,6 +60,7 @@ fn class_of(e: &Error) -> (&'static str, Vec<(&'static str, Detail)>) {
         Error::Protocol(_) => ("ProtocolError", vec![]),
         Error::Timeout { .. } => ("RequestTimeoutError", vec![]),
         Error::Invalid(_) => ("InvalidRequestError", vec![]),
+        Error::Setup(_) => ("ConnectError", vec![]),
     }
 }
 

@@ -91,6 +91,7 @@ where
             Ok((values, stamp, sent.elapsed()))
         }
         .await;
+        let mut link_down = false;
         let error = match result {
             Ok((values, stamp, rtt)) => {
                 on(Event::Sample { values, stamp, rtt }).await?;
@@ -98,6 +99,7 @@ where
             }
             Err(e) => {
                 // A device the server refuses now may come back: open it afresh next time.
+                link_down = !e.is_refusal();
                 if !e.is_link_failure() {
                     device = None;
                 }
@@ -106,6 +108,8 @@ where
         };
         if last_error.as_ref() != Some(&error) {
             match &error {
+                // The link's going and coming back is said once for every stream (`link.rs`).
+                Some(e) if link_down => tracing::debug!(stream = %name, "{e}"),
                 Some(e) => tracing::warn!(stream = %name, "{e}"),
                 None => tracing::info!(stream = %name, "sampling"),
             }

@@ -4,7 +4,6 @@
 
 use std::collections::HashMap;
 
-use bsproxy_client::{Client, ClientConfig};
 use tokio_util::sync::CancellationToken;
 use zenoh::liveliness::LivelinessToken;
 
@@ -37,10 +36,8 @@ pub enum BridgeError {
 pub struct Preflight {
     /// The Zenoh session's configuration.
     pub zenoh: zenoh::Config,
-    /// Where bsproxy is.
-    pub server: bsproxy_client::ServerAddress,
-    /// How to reach it.
-    pub client: ClientConfig,
+    /// How to reach bsproxy.
+    pub bsproxy: bsproxy_client::Setup,
 }
 
 /// [`Preflight`] of `config`.
@@ -60,19 +57,9 @@ pub fn preflight(config: &BridgeConfig) -> Result<Preflight, BridgeError> {
             })?;
         }
     }
-    let mut client = ClientConfig::reconnecting();
-    let server = config
-        .bsproxy_address()
-        .map_err(|e| bsproxy_client::Error::Invalid(e.to_string()))?;
-    if server.tls {
-        let dir = config.tls_dir.clone().unwrap_or_default();
-        client.tls = Some(bsproxy_client::TlsConfig::from_dir(&dir)?);
-    }
-    Ok(Preflight {
-        zenoh,
-        server,
-        client,
-    })
+    let bsproxy = bsproxy_client::Setup::new(&config.bsproxy, config.tls_dir.as_deref(), None)
+        .map_err(bsproxy_client::Error::Setup)?;
+    Ok(Preflight { zenoh, bsproxy })
 }
 
 /// The Zenoh configuration for `config`'s session: its endpoints and certificates, and the
@@ -120,7 +107,9 @@ pub fn session_config(z: &crate::config::Session) -> Result<zenoh::Config, zenoh
 pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), BridgeError> {
     let ready = preflight(&config)?;
     let session = zenoh::open(ready.zenoh).await.map_err(BridgeError::Zenoh)?;
-    let client = Client::connect_with(ready.server.addr, ready.client).await?;
+    let Some(client) = bsproxy_sampler::connect(&ready.bsproxy, &stop).await? else {
+        return Ok(());
+    };
     let mut tasks = tokio::task::JoinSet::new();
     if let Some(commands) = config.commands.clone() {
         let queryables = crate::commands::declare(&session, &config.robot, &commands)

@@ -358,12 +358,7 @@ impl BridgeConfig {
             )));
         }
         crate::security::check(&self.zenoh, self.commands.as_ref())?;
-        if self.bsproxy_address()?.tls && self.tls_dir.is_none() {
-            return Err(ConfigError::Invalid(format!(
-                "bsproxy = \"{}\" needs tls-dir, the directory `bsproxy-cli cert client` made",
-                self.bsproxy
-            )));
-        }
+        self.bsproxy_address()?;
         let mut keys = std::collections::BTreeSet::new();
         for s in &self.streams {
             let which = s.key(&self.robot);
@@ -392,7 +387,7 @@ mod tests {
     #[test]
     fn the_bsproxy_address_takes_a_scheme_and_a_default_port() {
         let at = |bsproxy: &str| {
-            let text = format!("robot = \"r\"\nbsproxy = \"{bsproxy}\"\ntls-dir = \"/x\"\n");
+            let text = format!("robot = \"r\"\nbsproxy = \"{bsproxy}\"\n");
             let server = BridgeConfig::parse(&text)
                 .unwrap()
                 .bsproxy_address()
@@ -406,11 +401,11 @@ mod tests {
             ("robot.local:9196".into(), true)
         );
         assert_eq!(at("bsproxy+tls://[::1]:7"), ("[::1]:7".into(), true));
-        let no_dir = "robot = \"r\"\nbsproxy = \"bsproxy+tls://robot.local\"\n";
-        assert!(BridgeConfig::parse(no_dir)
-            .unwrap_err()
-            .to_string()
-            .contains("tls-dir"));
+        // The client library's one rule decides the rest at the start (bridge::preflight): a
+        // certificate directory with a plain address is a mismatch it names.
+        let mismatch = "robot = \"r\"\nbsproxy = \"bsproxy://robot.local\"\ntls-dir = \"/x\"\n";
+        let err = crate::bridge::preflight(&BridgeConfig::parse(mismatch).unwrap()).unwrap_err();
+        assert!(err.to_string().contains("is a plain address"), "{err}");
         let https = "robot = \"r\"\nbsproxy = \"https://robot.local\"\n";
         assert!(BridgeConfig::parse(https)
             .unwrap_err()

@@ -33,11 +33,18 @@ impl Bridge {
     /// [`Bridge::start`] with at most `descriptors` file descriptors, as a small robot
     /// computer's limit might be.
     pub fn start_limited(daemon: &Daemon, args: &[&str], descriptors: Option<u64>) -> Bridge {
+        let mut bridge = Bridge::spawn(&daemon.addr.to_string(), args, descriptors);
+        bridge.ready();
+        bridge
+    }
+
+    /// The bridge on the daemon at `bsproxy`, not waited for.
+    pub fn spawn(bsproxy: &str, args: &[&str], descriptors: Option<u64>) -> Bridge {
         use std::os::unix::process::CommandExt;
         let mut command = Command::new(env!("CARGO_BIN_EXE_bsproxy-foxglove"));
         command
             .arg("--bsproxy")
-            .arg(daemon.addr.to_string())
+            .arg(bsproxy)
             .args(args)
             .stderr(Stdio::piped());
         if let Some(limit) = descriptors {
@@ -63,17 +70,20 @@ impl Bridge {
                 let _ = tx.send(line);
             }
         });
-        let mut bridge = Bridge {
+        Bridge {
             child,
             ws: None,
             lines,
-        };
-        let banner = bridge.wait_for("serving:");
-        bridge.ws = banner
+        }
+    }
+
+    /// Waits for the banner, and learns the viewers' URL from it.
+    pub fn ready(&mut self) {
+        let banner = self.wait_for("serving:");
+        self.ws = banner
             .split_whitespace()
             .find(|w| w.starts_with("ws://") || w.starts_with("wss://"))
             .map(|w| w.trim_end_matches(';').to_string());
-        bridge
     }
 
     /// The first stderr line containing `text`.
