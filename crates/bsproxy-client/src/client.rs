@@ -8,6 +8,7 @@ use tokio::net::ToSocketAddrs;
 use tokio::sync::{mpsc, oneshot, watch};
 
 use crate::connection::{self, Answer, Deadline, Ended, Job, Redial, Sender, Slot};
+pub use crate::connection::{Backoff, ConnectionState};
 use crate::dial::Dialer;
 use crate::error::{Error, ProtocolError};
 
@@ -47,40 +48,6 @@ impl ClientConfig {
             ..ClientConfig::default()
         }
     }
-}
-
-/// How long a reconnecting client waits between tries: from `initial`, doubling to `max`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Backoff {
-    /// The first wait.
-    pub initial: Duration,
-    /// The longest wait.
-    pub max: Duration,
-}
-
-impl Default for Backoff {
-    fn default() -> Self {
-        Backoff {
-            initial: Duration::from_millis(100),
-            max: Duration::from_secs(5),
-        }
-    }
-}
-
-/// Where a client's connection stands.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum ConnectionState {
-    /// Connected, every device open.
-    Connected,
-    /// The link broke; trying again (requests fail at once meanwhile).
-    Reconnecting {
-        /// Tries so far.
-        attempt: u32,
-        /// Why the last try, or the link, failed.
-        cause: Error,
-    },
-    /// Broken for good (no reconnecting): every call fails with this.
-    Closed(Error),
 }
 
 /// The server's version reply, split into its fields.

@@ -16,10 +16,43 @@ use bsproxy_proto::{Handle, MsgId, PassFail, Request, Tid};
 use futures_util::{SinkExt, StreamExt};
 use tokio::sync::{mpsc, oneshot, watch};
 
-use crate::client::{Backoff, ConnectionState};
 use crate::codec::RawResponse;
 use crate::dial::{Dialer, Reader, Writer};
 use crate::error::{Error, ProtocolError};
+
+/// How long a reconnecting client waits between tries: from `initial`, doubling to `max`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Backoff {
+    /// The first wait.
+    pub initial: Duration,
+    /// The longest wait.
+    pub max: Duration,
+}
+
+impl Default for Backoff {
+    fn default() -> Self {
+        Backoff {
+            initial: Duration::from_millis(100),
+            max: Duration::from_secs(5),
+        }
+    }
+}
+
+/// Where a client's connection stands.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ConnectionState {
+    /// Connected, every device open.
+    Connected,
+    /// The link broke; trying again (requests fail at once meanwhile).
+    Reconnecting {
+        /// Tries so far.
+        attempt: u32,
+        /// Why the last try, or the link, failed.
+        cause: Error,
+    },
+    /// Broken for good (no reconnecting): every call fails with this.
+    Closed(Error),
+}
 
 /// Requests in flight at once: one tid window, so every tid in flight is distinct.
 pub(crate) const MAX_IN_FLIGHT: usize = 256;

@@ -9,54 +9,9 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::address::{AddressError, ServerAddress, PLAIN_SCHEME, TLS_SCHEME};
+use crate::address::{ServerAddress, PLAIN_SCHEME, TLS_SCHEME};
 use crate::client::{Client, ClientConfig};
-use crate::error::Error;
-
-/// Why an address and a directory do not make a way to the daemon.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum SetupError {
-    /// The address is not one.
-    #[error(transparent)]
-    Address(#[from] AddressError),
-    /// A certificate directory for a plain address.
-    #[error(
-        "{} holds a client certificate, but {address} is a plain address: write \
-         {TLS_SCHEME}HOST (port 9196) to use it, or leave the directory out", dir.display()
-    )]
-    PlainWithCertificate {
-        /// The address as written.
-        address: String,
-        /// The directory.
-        dir: PathBuf,
-    },
-    /// A TLS address with no certificate to show.
-    #[error(
-        "{TLS_SCHEME}{addr} needs a client certificate, and there is none at {}: give its \
-         directory (--tls-dir DIR, tls-dir in a bridge's file, tls_dir= in Python, or \
-         BSPROXY_TLS_DIR), or copy the robot's clients/NAME directory (what `bsproxy-cli cert \
-         client DIR NAME` made) to ~/.config/bsproxy/tls", default_shown(.default)
-    )]
-    NoCertificate {
-        /// `host:port`.
-        addr: String,
-        /// Where the default directory would be, if there is a home.
-        default: Option<PathBuf>,
-    },
-    /// The certificate directory's files cannot be used.
-    #[error("{0}")]
-    Certificate(String),
-    /// This build speaks no TLS.
-    #[error("{TLS_SCHEME}{0}: this program was built without TLS (the tls feature)")]
-    NoTls(String),
-}
-
-fn default_shown(dir: &Option<PathBuf>) -> String {
-    dir.as_ref().map_or_else(
-        || "no default directory (no HOME)".into(),
-        |d| d.display().to_string(),
-    )
-}
+use crate::error::{Error, SetupError};
 
 /// Where a TLS client's certificates are when no directory is given: `$BSPROXY_TLS_DIR`, or
 /// else `~/.config/bsproxy/tls`.

@@ -8,6 +8,7 @@ use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use bsproxy_client::Client;
 use bsproxy_sampler::{Event, Stream};
 use foxglove::{
     ChannelBuilder, Context, FoxgloveError, PartialMetadata, RawChannel, Schema, WebSocketServer,
@@ -115,6 +116,46 @@ pub struct Started {
     pub recording: Option<std::path::PathBuf>,
 }
 
+/// The streams by topic, each with its channels.
+type Streams = BTreeMap<String, (Stream, Arc<Channels>)>;
+
+/// A channel and a status channel per stream in `ctx`.
+fn channels(ctx: &Arc<Context>, config: &BridgeConfig) -> Result<Streams, BridgeError> {
+    let mut streams = Streams::new();
+    for s in &config.streams {
+        let topic = format!("/{}", s.path_key());
+        let status = format!("{topic}/status");
+        let channels = Channels {
+            data: channel(ctx, &topic, messages::schema(s.device), s)?,
+            status: channel(ctx, &status, messages::status_schema(), s)?,
+            last: Mutex::new(None),
+        };
+        streams.insert(topic, (s.clone(), Arc::new(channels)));
+    }
+    Ok(streams)
+}
+
+/// Samples `stream` until `stop`, logging each reading on its channel at its acquisition time
+/// and each status change on the status channel.
+async fn sample(client: Client, stream: Stream, channels: Arc<Channels>, stop: CancellationToken) {
+    let device = stream.device;
+    let on = |event| {
+        match event {
+            Event::Sample { values, stamp, rtt } => {
+                let bytes = messages::reading(device, &values, rtt).to_string();
+                let at = PartialMetadata::with_log_time(nanos(stamp));
+                channels.data.log_with_meta(bytes.as_bytes(), at);
+            }
+            Event::Status(error) => {
+                *channels.last.lock().unwrap_or_else(PoisonError::into_inner) = error;
+                channels.log_status();
+            }
+        }
+        std::future::ready(Ok::<(), std::convert::Infallible>(()))
+    };
+    let _ = bsproxy_sampler::sample(&client, &stream, &stop, SystemTime::now, on).await;
+}
+
 /// Runs the bridge until `stop`; `started` learns where it serves once it does.
 pub async fn run(
     config: BridgeConfig,
@@ -126,21 +167,7 @@ pub async fn run(
         return Ok(());
     };
     let ctx = Context::new();
-    let mut streams: BTreeMap<String, (Stream, Arc<Channels>)> = BTreeMap::new();
-    for s in &config.streams {
-        let topic = format!("/{}", s.path_key());
-        let channels = Channels {
-            data: channel(&ctx, &topic, messages::schema(s.device), s)?,
-            status: channel(
-                &ctx,
-                &format!("{topic}/status"),
-                messages::status_schema(),
-                s,
-            )?,
-            last: Mutex::new(None),
-        };
-        streams.insert(topic, (s.clone(), Arc::new(channels)));
-    }
+    let streams = channels(&ctx, &config)?;
     let server = match config.listen {
         Some(addr) => Some(serve_viewers(&ctx, addr, &config, &stop).await?),
         None => None,
@@ -161,44 +188,9 @@ pub async fn run(
     });
     let mut tasks = tokio::task::JoinSet::new();
     for (stream, channels) in streams.values().cloned() {
-        let (client, stop) = (client.clone(), stop.clone());
-        tasks.spawn(async move {
-            let device = stream.device;
-            bsproxy_sampler::sample(&client, &stream, &stop, SystemTime::now, |event| {
-                match event {
-                    Event::Sample { values, stamp, rtt } => {
-                        let bytes = messages::reading(device, &values, rtt).to_string();
-                        channels.data.log_with_meta(
-                            bytes.as_bytes(),
-                            PartialMetadata::with_log_time(nanos(stamp)),
-                        );
-                    }
-                    Event::Status(error) => {
-                        *channels.last.lock().unwrap_or_else(PoisonError::into_inner) = error;
-                        channels.log_status();
-                    }
-                }
-                std::future::ready(Ok::<(), std::convert::Infallible>(()))
-            })
-            .await
-        });
+        tasks.spawn(sample(client.clone(), stream, channels, stop.clone()));
     }
-    let mut every = tokio::time::interval(EVERY);
-    loop {
-        tokio::select! {
-            () = stop.cancelled() => break,
-            _ = every.tick() => {
-                for (_, channels) in streams.values() {
-                    channels.log_status();
-                }
-                if let Some(r) = recorder.as_mut() {
-                    if let Err(e) = r.rotate_if_due() {
-                        tracing::error!("cannot rotate the recording: {e}");
-                    }
-                }
-            }
-        }
-    }
+    every_second_until(&stop, &streams, recorder.as_mut()).await;
     while tasks.join_next().await.is_some() {}
     if let Some(r) = recorder {
         let path = r.close()?;
@@ -208,6 +200,30 @@ pub async fn run(
         server.stop().wait().await;
     }
     Ok(())
+}
+
+/// Until `stop`, once a second: every status again (a late viewer and a rotated file have
+/// them), and the recording's rotation if it is due.
+async fn every_second_until(
+    stop: &CancellationToken,
+    streams: &Streams,
+    mut recorder: Option<&mut Recorder>,
+) {
+    let mut every = tokio::time::interval(EVERY);
+    loop {
+        tokio::select! {
+            () = stop.cancelled() => return,
+            _ = every.tick() => {}
+        }
+        for (_, channels) in streams.values() {
+            channels.log_status();
+        }
+        if let Some(r) = recorder.as_deref_mut() {
+            if let Err(e) = r.rotate_if_due() {
+                tracing::error!("cannot rotate the recording: {e}");
+            }
+        }
+    }
 }
 
 /// The Foxglove SDK's WebSocket server on loopback, and our door in front of it on `addr`,

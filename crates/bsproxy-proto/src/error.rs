@@ -1,7 +1,6 @@
 //! The typed errors of the protocol layer. Each is `Copy + Eq`, and its `Display` is the text a
 //! fail response carries: what was wrong, and what is allowed.
 
-use crate::device::DevType;
 use crate::ids::MsgId;
 use crate::values::{Handle, RangeError, Tid};
 use crate::wire::list_bytes;
@@ -104,10 +103,15 @@ pub enum DecodeError {
         field: &'static str,
     },
     /// The `none` device type or an unknown one.
-    #[error("device type 0x{byte:02x} is not supported (allowed: {})", Types)]
+    #[error(
+        "device type 0x{byte:02x} is not supported (allowed: {})",
+        Bytes(allowed)
+    )]
     UnknownDeviceType {
         /// The byte received.
         byte: u8,
+        /// The device types' bytes, in spec order.
+        allowed: &'static [u8],
     },
     /// A request for a handle that is not open on this connection.
     #[error("handle {0} is not open")]
@@ -118,8 +122,8 @@ pub enum DecodeError {
         Allowed(allowed)
     )]
     UnknownCommand {
-        /// The device type of the handle.
-        dev: DevType,
+        /// The device type of the handle, by name.
+        dev: &'static str,
         /// The command byte.
         cmd: u8,
         /// The command bytes the type defines, in spec order.
@@ -128,16 +132,16 @@ pub enum DecodeError {
     /// A device type whose command set was never defined (hand, compass; protocol.md §7.3).
     #[error("the command set of {dev} is not defined; only 'i' (get ids) is")]
     UndefinedCommandSet {
-        /// The device type.
-        dev: DevType,
+        /// The device type, by name.
+        dev: &'static str,
     },
     /// A message that the handle's device type does not take.
     #[error("{msg} is not supported on {dev} handles")]
     NotSupported {
         /// The message.
         msg: MsgId,
-        /// The device type.
-        dev: DevType,
+        /// The device type, by name.
+        dev: &'static str,
     },
     /// An ioctl body that is neither of the two layouts.
     #[error(
@@ -187,12 +191,12 @@ pub enum EncodeError {
 /// Shows a list of allowed command bytes in an error text.
 struct Allowed(&'static [u8]);
 
-/// The device types' bytes: a range when they follow each other, as they do in protocol.md §5.
-struct Types;
+/// Bytes allowed: a range when they follow each other, as the device types do in protocol.md §5.
+struct Bytes(&'static [u8]);
 
-impl std::fmt::Display for Types {
+impl std::fmt::Display for Bytes {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let bytes = DevType::BYTES;
+        let bytes = self.0;
         let consecutive = bytes
             .windows(2)
             .all(|w| matches!(w, [a, b] if a.wrapping_add(1) == *b));

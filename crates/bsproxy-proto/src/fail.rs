@@ -2,13 +2,77 @@
 //! mapping between the kinds of refusal and their texts. The server builds its texts from
 //! these prefixes, and a client reads the kind back from them, so neither side guesses.
 
-use crate::device::i2c::BusFault;
-use crate::device::TIMEOUT_TEXT;
+use std::fmt;
+
+/// How the fail text of a device that did not answer in time begins, on both ends.
+pub const TIMEOUT_TEXT: &str = "timeout: ";
 
 /// How the text of a request the client's role (or the operator) forbids begins.
 pub const FORBIDDEN: &str = "forbidden: ";
 /// How the text of a move outside its servo's limits begins.
 pub const OUTSIDE_LIMITS: &str = "servo limits: ";
+
+/// What a bus reports when a transfer fails, kept apart to the wire (embedded-hal's
+/// `ErrorKind`, without the catch-all).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BusFault {
+    /// Nothing acknowledged: the address, or a data byte.
+    NoAcknowledge,
+    /// Another master won the bus.
+    ArbitrationLoss,
+    /// A misplaced start or stop: the bus is in trouble.
+    Bus,
+    /// The controller could not keep up.
+    Overrun,
+    /// The transfer did not finish in the adapter's time (a device holding the clock low).
+    Timeout,
+}
+
+/// The start of a NACK's fail text, which clients recognise (protocol.md §3.1).
+const NACK_TEXT: &str = "no acknowledge from i2c address";
+
+impl BusFault {
+    /// The fail text for this fault at `addr`.
+    pub fn text(self, addr: u8) -> FaultText {
+        FaultText { fault: self, addr }
+    }
+
+    /// The fault a fail text reports, if it is one of these texts.
+    pub fn from_text(text: &str) -> Option<BusFault> {
+        [
+            BusFault::NoAcknowledge,
+            BusFault::ArbitrationLoss,
+            BusFault::Bus,
+            BusFault::Overrun,
+            BusFault::Timeout,
+        ]
+        .into_iter()
+        .find(|f| text.starts_with(f.prefix()))
+    }
+
+    fn prefix(self) -> &'static str {
+        match self {
+            BusFault::NoAcknowledge => NACK_TEXT,
+            BusFault::ArbitrationLoss => "arbitration lost at i2c address",
+            BusFault::Bus => "i2c bus error at address",
+            BusFault::Overrun => "i2c overrun at address",
+            BusFault::Timeout => "i2c bus timeout at address",
+        }
+    }
+}
+
+/// A bus fault's fail text: `no acknowledge from i2c address 0x10`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultText {
+    fault: BusFault,
+    addr: u8,
+}
+
+impl fmt::Display for FaultText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} 0x{:02x}", self.fault.prefix(), self.addr)
+    }
+}
 
 /// What a fail response says went wrong.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

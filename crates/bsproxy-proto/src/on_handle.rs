@@ -123,7 +123,7 @@ pub(crate) fn decode_i2c<A>(
         MsgId::DevIoctl => {
             return Err(DecodeError::NotSupported {
                 msg,
-                dev: t.dev_type(),
+                dev: t.dev_type().name(),
             })
         }
         MsgId::Log
@@ -160,7 +160,7 @@ pub(crate) fn decode_serial(
         MsgId::DevScan => {
             return Err(DecodeError::NotSupported {
                 msg,
-                dev: t.dev_type(),
+                dev: t.dev_type().name(),
             })
         }
         MsgId::Log

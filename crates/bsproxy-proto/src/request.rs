@@ -326,7 +326,10 @@ fn put_addr(out: &mut impl BufMut, addr: Option<I2cAddr>) {
 
 fn decode_open(cur: &mut Cursor<'_>) -> Result<Request, DecodeError> {
     let byte = cur.u8("device type")?;
-    let dev_type = DevType::from_byte(byte).ok_or(DecodeError::UnknownDeviceType { byte })?;
+    let dev_type = DevType::from_byte(byte).ok_or(DecodeError::UnknownDeviceType {
+        byte,
+        allowed: DevType::BYTES,
+    })?;
     let addr = if dev_type.has_open_address() {
         Some(I2cAddr::new(cur.u8("i2c address")?)?)
     } else {

@@ -203,7 +203,12 @@ pub fn version_from_body(body: &[u8]) -> Result<AsciiZ, DecodeError> {
 /// Decodes a ProxyInfo reply body.
 pub fn device_types_from_body(body: &[u8]) -> Result<Vec<DevType>, DecodeError> {
     body.iter()
-        .map(|&byte| DevType::from_byte(byte).ok_or(DecodeError::UnknownDeviceType { byte }))
+        .map(|&byte| {
+            DevType::from_byte(byte).ok_or(DecodeError::UnknownDeviceType {
+                byte,
+                allowed: DevType::BYTES,
+            })
+        })
         .collect()
 }
 

@@ -2,10 +2,31 @@
 //! which `bsproxy.aio` awaits through its port). `twins!` writes the `#[pymethods]` block from one body per call,
 //! a block that makes the call's future (checking its arguments first).
 
+use std::future::Future;
+use std::sync::Arc;
+
+use crate::errors::Outcome;
+
 /// The class's mode: how its calls run.
 pub trait Driven {
     /// Blocking or asyncio.
     fn mode(&self) -> &crate::drive::Mode;
+}
+
+/// Closes a taken handle and waits for the server's answer; a handle still used by calls in
+/// flight closes when the last of them ends.
+pub fn closing<T, F, Fut>(taken: Option<Arc<T>>, close: F) -> impl Future<Output = Outcome<()>>
+where
+    F: FnOnce(T) -> Fut,
+    Fut: Future<Output = Result<(), bsproxy_client::Error>>,
+{
+    let last = taken.and_then(|h| Arc::try_unwrap(h).ok());
+    async move {
+        if let Some(handle) = last {
+            close(handle).await?;
+        }
+        Ok(())
+    }
 }
 
 /// `impl Class { sig(args with defaults) fn name / _name_async(&self, args) -> Returns { body } … }`
@@ -24,7 +45,7 @@ macro_rules! twins {
                 /// Closes the device: the server frees its handle and later calls raise
                 /// ValueError. Closing twice does nothing.
                 fn close / _close_async(&self) -> () {
-                    $crate::devices::closing(self.dev.take(), <$inner>::close)
+                    $crate::twins::closing(self.dev.take(), <$inner>::close)
                 }
             }
 

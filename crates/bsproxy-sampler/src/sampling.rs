@@ -54,6 +54,36 @@ async fn read(device: &Opened, what: Read) -> Result<Vec<u16>, Error> {
     })
 }
 
+/// One period's read: the device opened if it is not (again after a refusal), the stamp
+/// taken just before the request leaves, and how long the answer took.
+async fn read_once<S>(
+    client: &Client,
+    stream: &Stream,
+    device: &mut Option<Opened>,
+    stamp: &mut impl FnMut() -> S,
+) -> Result<(Vec<u16>, S, Duration), Error> {
+    if device.is_none() {
+        *device = Some(open(client, stream).await?);
+    }
+    let Some(opened) = device.as_ref() else {
+        return Err(Error::Invalid("no device".into()));
+    };
+    let stamp = stamp();
+    let sent = Instant::now();
+    let values = read(opened, stream.read).await?;
+    Ok((values, stamp, sent.elapsed()))
+}
+
+/// Says a stream's new status: the link's going and coming back is said once for every
+/// stream (`link.rs`), so a link failure is a debug line here.
+fn say(name: &str, error: &Option<String>, link_down: bool) {
+    match error {
+        Some(e) if link_down => tracing::debug!(stream = %name, "{e}"),
+        Some(e) => tracing::warn!(stream = %name, "{e}"),
+        None => tracing::info!(stream = %name, "sampling"),
+    }
+}
+
 /// Samples `stream` until `stop`, handing each event to `on`; `stamp` makes the stamp of a
 /// reading (a Zenoh timestamp, a wall-clock time) just before its request leaves. Ends early
 /// with `on`'s error.
@@ -78,41 +108,21 @@ where
             _ = stop.cancelled() => return Ok(()),
             _ = tick.tick() => {}
         }
-        let result = async {
-            if device.is_none() {
-                device = Some(open(client, stream).await?);
-            }
-            let Some(opened) = &device else {
-                return Err(Error::Invalid("no device".into()));
-            };
-            let stamp = stamp();
-            let sent = Instant::now();
-            let values = read(opened, stream.read).await?;
-            Ok((values, stamp, sent.elapsed()))
-        }
-        .await;
-        let mut link_down = false;
-        let error = match result {
+        let (error, link_down) = match read_once(client, stream, &mut device, &mut stamp).await {
             Ok((values, stamp, rtt)) => {
                 on(Event::Sample { values, stamp, rtt }).await?;
-                None
+                (None, false)
             }
             Err(e) => {
                 // A device the server refuses now may come back: open it afresh next time.
-                link_down = !e.is_refusal();
                 if !e.is_link_failure() {
                     device = None;
                 }
-                Some(e.to_string())
+                (Some(e.to_string()), !e.is_refusal())
             }
         };
         if last_error.as_ref() != Some(&error) {
-            match &error {
-                // The link's going and coming back is said once for every stream (`link.rs`).
-                Some(e) if link_down => tracing::debug!(stream = %name, "{e}"),
-                Some(e) => tracing::warn!(stream = %name, "{e}"),
-                None => tracing::info!(stream = %name, "sampling"),
-            }
+            say(&name, &error, link_down);
             on(Event::Status(error.clone())).await?;
             last_error = Some(error);
         }

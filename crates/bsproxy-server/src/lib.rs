@@ -2,6 +2,7 @@
 //! over the BotSense IP Proxy protocol (the repository's `docs/protocol.md`).
 //!
 //! Layout, one folder a part, each depending only on those listed after it:
+//! - [`start`]: a daemon's start, step by step: its devices, its listeners, its banner.
 //! - [`server`]: [`run`], the accept loops and graceful shutdown.
 //! - [`admission`]: what happens between accept and serving: `allow-from`, the TLS
 //!   handshake, the client's role, a slot (evicting a connection of no use when full).
@@ -28,6 +29,7 @@ pub mod peer;
 pub mod server;
 pub mod session;
 pub mod settings;
+pub mod start;
 pub mod version;
 
 pub use devices::DeviceSource;

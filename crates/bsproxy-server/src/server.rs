@@ -105,31 +105,48 @@ pub async fn run_with_reloads(
         };
         tracker.spawn(accept.run());
     }
-    if let Some(mut reloads) = reloads {
-        let shared = Arc::clone(&shared);
-        let shutdown = shutdown.clone();
-        tokio::spawn(async move {
-            loop {
-                let new = tokio::select! {
-                    _ = shutdown.cancelled() => return,
-                    new = reloads.recv() => new,
-                };
-                let Some(new) = new else { return };
-                let unusable = new.unusable_failsafes(&shared.devices);
-                if !unusable.is_empty() {
-                    tracing::error!(
-                        "reload refused, the settings in force stay: {}",
-                        unusable.into_values().collect::<Vec<_>>().join("; ")
-                    );
-                    continue;
-                }
-                report_reload(&shared.reload(new));
-            }
-        });
+    if let Some(reloads) = reloads {
+        tokio::spawn(apply_reloads(
+            reloads,
+            Arc::clone(&shared),
+            shutdown.clone(),
+        ));
     }
     shutdown.cancelled().await;
     tracker.close();
-    // Requests in service finish; a connection stuck past the grace is left behind.
+    finish(tracker, shared).await;
+    Ok(())
+}
+
+/// Puts each reloaded configuration in force until `shutdown`, but one whose failsafe could
+/// not stop its board: that one is refused whole, the settings in force staying.
+async fn apply_reloads(
+    mut reloads: tokio::sync::mpsc::Receiver<Config>,
+    shared: Arc<Shared>,
+    shutdown: CancellationToken,
+) {
+    loop {
+        let new = tokio::select! {
+            _ = shutdown.cancelled() => return,
+            new = reloads.recv() => new,
+        };
+        let Some(new) = new else { return };
+        let unusable = new.unusable_failsafes(&shared.devices);
+        if !unusable.is_empty() {
+            tracing::error!(
+                "reload refused, the settings in force stay: {}",
+                unusable.into_values().collect::<Vec<_>>().join("; ")
+            );
+            continue;
+        }
+        report_reload(&shared.reload(new));
+    }
+}
+
+/// A stopping daemon's last steps: the requests in service finish (a connection stuck past
+/// the grace is left behind), each failsafe whose controller just went runs its action, and
+/// the devices close.
+async fn finish(tracker: TaskTracker, shared: Arc<Shared>) {
     if tokio::time::timeout(SHUTDOWN_GRACE, tracker.wait())
         .await
         .is_err()
@@ -141,7 +158,6 @@ pub async fn run_with_reloads(
         shared.abandon.cancel();
         let _ = tokio::time::timeout(DEVICE_CLOSE_WAIT, tracker.wait()).await;
     }
-    // Each failsafe whose controller just went runs its action before the devices close.
     shared.tasks.close();
     if tokio::time::timeout(DEVICE_CLOSE_WAIT, shared.tasks.wait())
         .await
@@ -156,7 +172,6 @@ pub async fn run_with_reloads(
     if !closed {
         tracing::warn!("a device did not close in time (stalled); exiting anyway");
     }
-    Ok(())
 }
 
 /// Says what a reload changed: for new connections, or only at a restart.

@@ -7,11 +7,12 @@
 //! - [`serial`]: an RCB-3 firmware and a loopback plug, each on the master side of a real
 //!   pseudo-terminal whose slave any program opens as a serial port.
 //! - [`model`]: what makes the values alive: the stance, the noise, the servo motion.
-//! - [`robot`]: the whole robot, with its device names.
+//! - [`robot`]: the whole robot, with its device names; [`addr`]: where its BrainPack sits.
 //! - [`cli`]: the `bsproxy-sim` binary's command line.
 //! - [`timing`]: how long the devices take (the I2C bit times, the serial character times).
 //! - [`replay`]: the sensors and servos following a recording instead of the models.
 
+pub mod addr;
 pub mod cli;
 pub mod i2c;
 pub mod model;

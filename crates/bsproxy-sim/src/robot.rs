@@ -25,23 +25,7 @@ pub const RCB3_TTY: &str = "/dev/ttyUSB0";
 /// The loopback plug's tty.
 pub const LOOPBACK_TTY: &str = "/dev/ttyS0";
 
-/// Where the BrainPack sits on the bus.
-pub mod addr {
-    /// Left foot.
-    pub const LEFT_FOOT: u8 = 0x10;
-    /// Right foot.
-    pub const RIGHT_FOOT: u8 = 0x11;
-    /// IMU.
-    pub const IMU: u8 = 0x71;
-    /// Left hand.
-    pub const LEFT_HAND: u8 = 0x20;
-    /// Right hand.
-    pub const RIGHT_HAND: u8 = 0x21;
-    /// Compass.
-    pub const COMPASS: u8 = 0x1E;
-    /// The 256-byte EEPROM.
-    pub const EEPROM: u8 = 0x50;
-}
+pub use crate::addr;
 
 /// A device on the robot's bus: where, what a client opens it as, and how it is made.
 #[derive(Clone, Copy)]

@@ -144,8 +144,16 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
             stop.clone(),
         ));
     }
-    // The bridge runs until it is stopped (a stream or the commands ending early is no reason
-    // to leave), or until a task fails.
+    let failure = until_stopped(tasks, &stop).await;
+    let _ = session.close().await;
+    failure.map_or(Ok(()), Err)
+}
+
+type Tasks = tokio::task::JoinSet<Result<(), zenoh::Error>>;
+
+/// Waits until the bridge is stopped (a stream or the commands ending early is no reason to
+/// leave) or a task fails, which stops the rest; the first failure.
+async fn until_stopped(mut tasks: Tasks, stop: &CancellationToken) -> Option<BridgeError> {
     let mut failure = None;
     loop {
         let done = tokio::select! {
@@ -163,8 +171,7 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
             failure.get_or_insert(e);
         }
     }
-    let _ = session.close().await;
-    failure.map_or(Ok(()), Err)
+    failure
 }
 
 /// The ROS 2 node's token and its topics by the stream they carry, when `[ros2]` is on.

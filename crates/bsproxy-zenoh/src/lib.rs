@@ -5,7 +5,8 @@
 //! liveliness token per robot and per stream says who is there; with commands enabled, the
 //! RCB-3's actions are queryables; with `[ros2]`, the streams are also ROS 2 topics.
 //!
-//! - [`config`]: the TOML file.
+//! - [`config`]: the TOML file, whole; [`sections`]: its `[[stream]]`s and `[zenoh]`, and
+//!   the error of a configuration that cannot be used.
 //! - [`cli`]: the command line.
 //! - [`payload`]: what samples and statuses carry.
 //! - [`stream`]: one stream's sampling loop.
@@ -22,6 +23,7 @@ pub mod config;
 pub mod payload;
 pub mod robots;
 pub mod ros2;
+pub mod sections;
 pub mod security;
 pub mod stream;
 

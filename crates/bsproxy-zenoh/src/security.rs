@@ -9,27 +9,14 @@
 //! hears of ([`no_dialling`]), so a local link is one that came in on its own loopback
 //! listener.
 
-use std::net::IpAddr;
-use std::path::{Path, PathBuf};
-
-use serde::Deserialize;
 use serde_json::json;
+use std::net::IpAddr;
+use std::path::Path;
 
 use crate::commands::Commands;
-use crate::config::{ConfigError, Session};
-
-/// `[zenoh.tls]`: the certificates of `tls/` endpoints.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub struct Tls {
-    /// For `tls/` listeners: the directory `bsproxy-cli cert init` made, with the CA every
-    /// peer's certificate must come from (`ca.pem`) and the bridge's own (`server.pem`,
-    /// `server.key`).
-    pub dir: Option<PathBuf>,
-    /// For `tls/` connect endpoints (a router's): a directory `bsproxy-cli cert client` made
-    /// (`ca.pem`, `client.pem`, `client.key`).
-    pub client_dir: Option<PathBuf>,
-}
+use crate::sections::zenoh::Session;
+pub use crate::sections::zenoh::Tls;
+use crate::sections::ConfigError;
 
 /// How an endpoint reaches the network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -149,77 +136,117 @@ pub struct Ros2Keys {
     pub data_keys: Vec<String>,
 }
 
+/// A rule: `messages` on `flow` under `key_exprs`, allowed.
+fn allow(
+    id: &str,
+    messages: &[&str],
+    flow: &str,
+    key_exprs: serde_json::Value,
+) -> serde_json::Value {
+    json!({
+        "id": id,
+        "messages": messages,
+        "flows": [flow],
+        "permission": "allow",
+        "key_exprs": key_exprs,
+    })
+}
+
+/// What every peer may do: subscribe and ask for liveliness anywhere under `bsproxy/` (what
+/// comes back is only ever the bridge's own), ask for the streams' statuses (a subscriber that
+/// came late asks what it missed), and receive what the bridge sends under its robot's keys.
+fn observer_rules(robot: &str) -> Vec<serde_json::Value> {
+    vec![
+        allow(
+            "observe-in",
+            &[
+                "declare_subscriber",
+                "declare_liveliness_subscriber",
+                "liveliness_query",
+            ],
+            "ingress",
+            json!(["bsproxy/**"]),
+        ),
+        allow(
+            "observe-out",
+            &[
+                "put",
+                "delete",
+                "reply",
+                "liveliness_token",
+                "declare_queryable",
+            ],
+            "egress",
+            json!(robot_keys(robot)),
+        ),
+        allow(
+            "status-in",
+            &["query"],
+            "ingress",
+            json!([format!("bsproxy/{robot}/**/status")]),
+        ),
+    ]
+}
+
+/// What ROS 2 nodes may do: subscribe to the topics (however wide, `0/**` from a Zenoh tool:
+/// what comes back is only the bridge's) and read the domain's graph. The bridge alone
+/// publishes the topics and announces its node through this session: nothing a peer puts or
+/// declares as a token comes in.
+fn ros2_rules(ros2: &Ros2Keys) -> Vec<serde_json::Value> {
+    let graph = json!([format!("@ros2_lv/{}/**", ros2.domain)]);
+    vec![
+        allow(
+            "ros2-in",
+            &["declare_subscriber"],
+            "ingress",
+            json!([format!("{}/**", ros2.domain)]),
+        ),
+        allow(
+            "ros2-graph-in",
+            &["declare_liveliness_subscriber", "liveliness_query"],
+            "ingress",
+            graph.clone(),
+        ),
+        allow("ros2-out", &["put"], "egress", json!(ros2.data_keys)),
+        allow(
+            "ros2-graph-out",
+            &["liveliness_token", "reply"],
+            "egress",
+            graph,
+        ),
+    ]
+}
+
+/// Who may query the command keys, as subjects: the certificate names listed (over `tls/`),
+/// and with `allow-local` a peer of this machine on a loopback listener.
+fn commanders(commands: &Commands) -> Vec<serde_json::Value> {
+    let mut subjects = Vec::new();
+    if !commands.allow.is_empty() {
+        subjects.push(json!({ "id": "certified", "cert_common_names": commands.allow }));
+    }
+    if commands.allow_local {
+        // A plain tcp/ link over the loopback interface. Once commands are on, plain tcp/
+        // listeners are loopback only and plain tcp/ connect endpoints are refused (check),
+        // and the bridge dials nobody it learns of (no_dialling): such a link is a peer of
+        // this machine that came in on one of the bridge's own listeners.
+        subjects.push(json!({
+            "id": "local",
+            "link_protocols": ["tcp"],
+            "interfaces": [LOOPBACK_INTERFACE],
+        }));
+    }
+    subjects
+}
+
 /// Zenoh's `access_control` for `robot`'s bridge, with `commands` and a ROS 2 node.
 pub fn access_control(
     robot: &str,
     commands: Option<&Commands>,
     ros2: Option<&Ros2Keys>,
 ) -> serde_json::Value {
-    let keys = robot_keys(robot);
-    let mut rules = vec![
-        // Asking is harmless, however wide (`bsproxy/**` finds the robots): what comes back
-        // is only ever the bridge's own.
-        json!({
-            "id": "observe-in",
-            "messages": ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"],
-            "flows": ["ingress"],
-            "permission": "allow",
-            "key_exprs": ["bsproxy/**"],
-        }),
-        json!({
-            "id": "observe-out",
-            "messages": ["put", "delete", "reply", "liveliness_token", "declare_queryable"],
-            "flows": ["egress"],
-            "permission": "allow",
-            "key_exprs": keys,
-        }),
-    ];
-    // Statuses are queryable: a subscriber that came late asks what it missed.
-    rules.push(json!({
-        "id": "status-in",
-        "messages": ["query"],
-        "flows": ["ingress"],
-        "permission": "allow",
-        "key_exprs": [format!("bsproxy/{robot}/**/status")],
-    }));
-    let mut observe = vec!["observe-in", "observe-out", "status-in"];
-    if let Some(ros2) = ros2 {
-        // ROS 2 nodes subscribe to the topics and read the domain's graph; the bridge alone
-        // publishes the topics and announces its node through this session: nothing a peer
-        // puts or declares as a token comes in.
-        let graph = format!("@ros2_lv/{}/**", ros2.domain);
-        // Subscribing is harmless, however wide (`0/**` from a Zenoh tool): what comes back
-        // is only ever the bridge's own topics.
-        rules.push(json!({
-            "id": "ros2-in",
-            "messages": ["declare_subscriber"],
-            "flows": ["ingress"],
-            "permission": "allow",
-            "key_exprs": [format!("{}/**", ros2.domain)],
-        }));
-        rules.push(json!({
-            "id": "ros2-graph-in",
-            "messages": ["declare_liveliness_subscriber", "liveliness_query"],
-            "flows": ["ingress"],
-            "permission": "allow",
-            "key_exprs": [graph],
-        }));
-        rules.push(json!({
-            "id": "ros2-out",
-            "messages": ["put"],
-            "flows": ["egress"],
-            "permission": "allow",
-            "key_exprs": ros2.data_keys,
-        }));
-        rules.push(json!({
-            "id": "ros2-graph-out",
-            "messages": ["liveliness_token", "reply"],
-            "flows": ["egress"],
-            "permission": "allow",
-            "key_exprs": [graph],
-        }));
-        observe.extend(["ros2-in", "ros2-graph-in", "ros2-out", "ros2-graph-out"]);
-    }
+    let mut rules = observer_rules(robot);
+    rules.extend(ros2.map(ros2_rules).unwrap_or_default());
+    let observe: Vec<serde_json::Value> = rules.iter().map(|r| r["id"].clone()).collect();
     let mut subjects = vec![json!({ "id": "everyone" })];
     let mut policies = vec![json!({
         "id": "observers",
@@ -227,36 +254,17 @@ pub fn access_control(
         "subjects": ["everyone"],
     })];
     if let Some(commands) = commands.filter(|c| c.enabled) {
-        rules.push(json!({
-            "id": "command-in",
-            "messages": ["query"],
-            "flows": ["ingress"],
-            "permission": "allow",
-            "key_exprs": crate::commands::keys(robot),
-        }));
-        let mut commanders = Vec::new();
-        if !commands.allow.is_empty() {
-            subjects.push(json!({ "id": "certified", "cert_common_names": commands.allow }));
-            commanders.push("certified");
-        }
-        if commands.allow_local {
-            // A plain tcp/ link over the loopback interface. Once commands are on, plain tcp/
-            // listeners are loopback only and plain tcp/ connect endpoints are refused (check),
-            // and the bridge dials nobody it learns of (no_dialling): such a link is a peer of
-            // this machine that came in on one of the bridge's own listeners.
-            subjects.push(json!({
-                "id": "local",
-                "link_protocols": ["tcp"],
-                "interfaces": [LOOPBACK_INTERFACE],
-            }));
-            commanders.push("local");
-        }
+        let keys = json!(crate::commands::keys(robot));
+        rules.push(allow("command-in", &["query"], "ingress", keys));
+        let commanders = commanders(commands);
         if !commanders.is_empty() {
+            let ids: Vec<serde_json::Value> = commanders.iter().map(|c| c["id"].clone()).collect();
             policies.push(json!({
                 "id": "commanders",
                 "rules": ["command-in"],
-                "subjects": commanders,
+                "subjects": ids,
             }));
+            subjects.extend(commanders);
         }
     }
     json!({

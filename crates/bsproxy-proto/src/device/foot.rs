@@ -72,7 +72,7 @@ impl Commands for FootCmd {
 
     fn decode(byte: u8, _cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
         FootCmd::from_byte(byte).ok_or(DecodeError::UnknownCommand {
-            dev,
+            dev: dev.name(),
             cmd: byte,
             allowed: FootCmd::BYTES,
         })

@@ -43,7 +43,7 @@ impl Commands for IdsOnlyCmd {
         if byte == GET_IDS {
             Ok(IdsOnlyCmd::GetIds)
         } else {
-            Err(DecodeError::UndefinedCommandSet { dev })
+            Err(DecodeError::UndefinedCommandSet { dev: dev.name() })
         }
     }
 

@@ -136,7 +136,7 @@ impl Commands for ImuCmd {
 
     fn decode(byte: u8, cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
         let id = ImuCmdId::from_byte(byte).ok_or(DecodeError::UnknownCommand {
-            dev,
+            dev: dev.name(),
             cmd: byte,
             allowed: ImuCmdId::BYTES,
         })?;

@@ -31,8 +31,7 @@ use crate::wire::wire_enum;
 use i2c::{I2cAt, I2cExchange, OnI2c};
 use serial::{LineRule, OnSerial, SerialExchange};
 
-/// How the fail text of a device that did not answer in time begins, on both ends.
-pub const TIMEOUT_TEXT: &str = "timeout: ";
+pub use crate::fail::TIMEOUT_TEXT;
 
 /// Whether a command only reads its device or changes it (its motion, its calibration, its
 /// settings): a client in the observe role may send only the first.

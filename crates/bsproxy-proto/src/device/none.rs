@@ -38,7 +38,7 @@ impl Commands for NoCommands {
     fn decode(_byte: u8, _cur: &mut Cursor<'_>, dev: DevType) -> Result<Self, DecodeError> {
         Err(DecodeError::NotSupported {
             msg: MsgId::DevCmd,
-            dev,
+            dev: dev.name(),
         })
     }
 

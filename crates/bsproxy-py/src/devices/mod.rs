@@ -16,14 +16,12 @@ pub use imu::Imu;
 pub use rcb3::Rcb3;
 pub use serial::SerialPort;
 
-use std::future::Future;
 use std::sync::{Arc, Mutex, PoisonError};
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::drive::Mode;
-use crate::errors::Outcome;
 
 /// An open device handle, shared by the calls in flight, and how its calls run.
 #[derive(Debug)]
@@ -77,22 +75,6 @@ impl<T> Device<T> {
     pub fn describe(&self) -> String {
         let state = if self.is_closed() { "closed" } else { "open" };
         format!("<bsproxy {} ({state})>", self.what)
-    }
-}
-
-/// Closes a taken handle and waits for the server's answer; a handle still used by calls in
-/// flight closes when the last of them ends.
-pub fn closing<T, F, Fut>(taken: Option<Arc<T>>, close: F) -> impl Future<Output = Outcome<()>>
-where
-    F: FnOnce(T) -> Fut,
-    Fut: Future<Output = Result<(), bsproxy_client::Error>>,
-{
-    let last = taken.and_then(|h| Arc::try_unwrap(h).ok());
-    async move {
-        if let Some(handle) = last {
-            close(handle).await?;
-        }
-        Ok(())
     }
 }
 

@@ -165,32 +165,7 @@ impl fmt::Display for Report {
             )?;
         }
         for bus in &self.buses {
-            match &bus.adapter {
-                Some(a) => writeln!(
-                    f,
-                    "  {}  {}\n    functions: {}",
-                    bus.name,
-                    a.name,
-                    a.funcs.join(", ")
-                )?,
-                None => writeln!(f, "  {}", bus.name)?,
-            }
-            if let Some(access) = &bus.access {
-                writeln!(f, "    access: {access}")?;
-            }
-            if let Some(e) = &bus.error {
-                writeln!(f, "    error: {e}")?;
-                continue;
-            }
-            if bus.found.is_empty() {
-                writeln!(f, "    scan: nothing answers")?;
-            }
-            for found in &bus.found {
-                writeln!(f, "    0x{:02x}: {}", found.addr, found.what)?;
-            }
-            for busy in &bus.busy {
-                writeln!(f, "    0x{busy:02x}: in use by a kernel driver (UU)")?;
-            }
+            write!(f, "{bus}")?;
         }
         writeln!(f, "\nttys")?;
         if self.ttys.is_empty() {
@@ -200,30 +175,7 @@ impl fmt::Display for Report {
             )?;
         }
         for tty in &self.ttys {
-            writeln!(f, "  {}", tty.name)?;
-            if let Some(access) = &tty.access {
-                writeln!(f, "    access: {access}")?;
-            }
-            match tty.low_latency {
-                Some(_) if tty.simulated => {}
-                Some(LowLatency::On) => writeln!(f, "    low latency: on")?,
-                Some(LowLatency::NotOffered(errno)) => writeln!(
-                    f,
-                    "    low latency: not offered by this tty ({})",
-                    std::io::Error::from_raw_os_error(errno)
-                )?,
-                None => {}
-            }
-            match &tty.rcb3 {
-                Some(Ok((version, ms))) => {
-                    writeln!(f, "    RCB-3: {version} (round trip {ms:.1} ms)")?
-                }
-                Some(Err(e)) => writeln!(f, "    RCB-3: none answered: {e}")?,
-                None => writeln!(
-                    f,
-                    "    not probed: not configured as an RCB-3's (list it in rcb3 to check it)"
-                )?,
-            }
+            write!(f, "{tty}")?;
         }
         for note in &self.notes {
             writeln!(f, "\nnote: {note}")?;
@@ -232,6 +184,66 @@ impl fmt::Display for Report {
             0 => writeln!(f, "\nnothing wrong: a start would serve this"),
             1 => writeln!(f, "\n1 problem (above)"),
             n => writeln!(f, "\n{n} problems (above)"),
+        }
+    }
+}
+
+/// A bus's part of the report: its adapter, who may open it, what answers.
+impl fmt::Display for BusReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.adapter {
+            Some(a) => writeln!(
+                f,
+                "  {}  {}\n    functions: {}",
+                self.name,
+                a.name,
+                a.funcs.join(", ")
+            )?,
+            None => writeln!(f, "  {}", self.name)?,
+        }
+        if let Some(access) = &self.access {
+            writeln!(f, "    access: {access}")?;
+        }
+        if let Some(e) = &self.error {
+            return writeln!(f, "    error: {e}");
+        }
+        if self.found.is_empty() {
+            writeln!(f, "    scan: nothing answers")?;
+        }
+        for found in &self.found {
+            writeln!(f, "    0x{:02x}: {}", found.addr, found.what)?;
+        }
+        for busy in &self.busy {
+            writeln!(f, "    0x{busy:02x}: in use by a kernel driver (UU)")?;
+        }
+        Ok(())
+    }
+}
+
+/// A tty's part of the report: who may open it, its latency, its RCB-3.
+impl fmt::Display for TtyReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "  {}", self.name)?;
+        if let Some(access) = &self.access {
+            writeln!(f, "    access: {access}")?;
+        }
+        match self.low_latency {
+            Some(_) if self.simulated => {}
+            Some(LowLatency::On) => writeln!(f, "    low latency: on")?,
+            Some(LowLatency::NotOffered(errno)) => writeln!(
+                f,
+                "    low latency: not offered by this tty ({})",
+                std::io::Error::from_raw_os_error(errno)
+            )?,
+            None => {}
+        }
+        match &self.rcb3 {
+            Some(Ok((version, ms))) => writeln!(f, "    RCB-3: {version} (round trip {ms:.1} ms)"),
+            Some(Err(e)) => writeln!(f, "    RCB-3: none answered: {e}"),
+            None => writeln!(
+                f,
+                "    not probed: not configured as an RCB-3's (list it in rcb3 to check it)"
+            ),
         }
     }
 }

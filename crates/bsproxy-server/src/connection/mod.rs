@@ -126,6 +126,11 @@ impl<W: AsyncWrite + Unpin> Out<W> {
         }
     }
 
+    /// Puts a ready answer in line behind those under way.
+    fn queue(&mut self, response: Response) {
+        self.answers.push_back(Box::pin(async move { response }));
+    }
+
     /// Answers everything under way, in order, then sends `last` (an open's answer, a
     /// closing `'e'` frame) if there is one.
     async fn drain_then(&mut self, last: Option<&Response>) -> Result<(), Ending> {
@@ -137,6 +142,54 @@ impl<W: AsyncWrite + Unpin> Out<W> {
             None => Ok(()),
         }
     }
+}
+
+/// Why the serving loop stopped: the ending, whether the answers under way go out first, and
+/// the frame the connection ends on (a closing `'e'` frame), if any.
+struct Stop {
+    ending: Ending,
+    drain: bool,
+    last: Option<Response>,
+}
+
+impl Stop {
+    /// Stops at once: nothing more goes out.
+    fn now(ending: Ending) -> Stop {
+        Stop {
+            ending,
+            drain: false,
+            last: None,
+        }
+    }
+
+    /// Stops once what is under way is answered, then sends `last`.
+    fn drained(ending: Ending, last: Option<Response>) -> Stop {
+        Stop {
+            ending,
+            drain: true,
+            last,
+        }
+    }
+
+    /// Sends what the stop owes the peer.
+    async fn finish<W: AsyncWrite + Unpin>(&self, out: &mut Out<W>) {
+        let _ = match (&self.last, self.drain) {
+            (last, true) => out.drain_then(last.as_ref()).await,
+            (Some(last), false) => out.send(last).await,
+            (None, false) => Ok(()),
+        };
+    }
+}
+
+/// The `'e'` frame of a connection closed for a newcomer.
+fn evicted_frame() -> Response {
+    Response::error_frame(&format!(
+        "{} for another client: this connection sent no whole request in time (half a request \
+         for {} ms, or nothing for {} s)",
+        bsproxy_proto::fail::EVICTED,
+        crate::peer::life::EVICT_TRICKLING.as_millis(),
+        crate::peer::life::EVICT_SILENT.as_secs()
+    ))
 }
 
 /// Serves a connection until it ends: requests from `reader`, responses to `half` (the two
@@ -153,7 +206,6 @@ where
     W: AsyncWrite + Unpin,
 {
     let config = shared.config();
-    let peer = life.peer();
     let mut frames = FrameReader::new(
         reader,
         config.frame_timeout.get(),
@@ -164,93 +216,119 @@ where
         half,
         buf: BytesMut::with_capacity(MAX_MESSAGE),
         timeout: config.write_timeout.get(),
-        peer,
+        peer: life.peer(),
         answers: FuturesOrdered::new(),
     };
-    let abandon = shared.abandon.clone();
     let mut session = Session::new(Arc::clone(&shared), Arc::clone(&life));
-    let ending = loop {
+    let stop = serve_until_stopped(&mut frames, &mut out, &mut session, &life, &shutdown).await;
+    stop.finish(&mut out).await;
+    let _ = out.half.shutdown().await;
+    if stop.ending.is_the_server_s() {
+        frames.discard_until_closed(CLOSE_LINGER).await;
+    }
+    stop.ending
+}
+
+/// Reads requests and writes answers until something stops the connection.
+async fn serve_until_stopped<R, W>(
+    frames: &mut FrameReader<R>,
+    out: &mut Out<W>,
+    session: &mut Session,
+    life: &ConnLife,
+    shutdown: &CancellationToken,
+) -> Stop
+where
+    R: AsyncRead + Unpin,
+    W: AsyncWrite + Unpin,
+{
+    let abandon = session.abandoned();
+    loop {
         tokio::select! {
             // Answers first: a full pipeline drains before more is read.
             biased;
-            _ = abandon.cancelled() => break Ending::Shutdown,
-            _ = life.evicted() => {
-                let text = format!(
-                    "{} for another client: this connection sent no whole request in time \
-                     (half a request for {} ms, or nothing for {} s)",
-                    bsproxy_proto::fail::EVICTED,
-                    crate::peer::life::EVICT_TRICKLING.as_millis(),
-                    crate::peer::life::EVICT_SILENT.as_secs()
-                );
-                let _ = out.send(&Response::error_frame(&text)).await;
-                break Ending::Evicted;
-            }
+            _ = abandon.cancelled() => return Stop::now(Ending::Shutdown),
+            _ = life.evicted() => return Stop {
+                ending: Ending::Evicted,
+                drain: false,
+                last: Some(evicted_frame()),
+            },
             Some(response) = out.answers.next(), if !out.answers.is_empty() => {
                 if let Err(ending) = out.send(&response).await {
-                    break ending;
+                    return Stop::now(ending);
                 }
-                continue;
             }
-            _ = shutdown.cancelled(), if out.answers.is_empty() => break Ending::Shutdown,
+            _ = shutdown.cancelled(), if out.answers.is_empty() => return Stop::now(Ending::Shutdown),
             incoming = frames.next(), if out.answers.len() < MAX_IN_FLIGHT && !shutdown.is_cancelled() => {
-                let sent = match incoming {
-                    Ok(Incoming::Frame(frame)) => match session.prepare(&frame.get()) {
-                        // Nothing ahead of it: out at once.
-                        Step::Now(response) if out.answers.is_empty() => out.send(&response).await,
-                        Step::Now(response) => {
-                            out.answers.push_back(Box::pin(async move { response }));
-                            Ok(())
-                        }
-                        Step::Later(answer) => {
-                            out.answers.push_back(answer);
-                            Ok(())
-                        }
-                        Step::Open(open) => {
-                            // The new handle changes how later frames decode: finish what came
-                            // before, then open.
-                            match out.drain_then(None).await {
-                                Ok(()) => {
-                                    let response = session.open_now(open).await;
-                                    out.send(&response).await
-                                }
-                                Err(ending) => Err(ending),
-                            }
-                        }
-                    },
-                    Ok(Incoming::Bad(e)) => {
-                        tracing::debug!(peer = %peer, error = %e, "bad frame");
-                        let response = e.response();
-                        out.answers.push_back(Box::pin(async move { response }));
-                        Ok(())
-                    }
-                    Ok(Incoming::Stalled) => {
-                        let text = format!(
-                            "{}request incomplete after {} s",
-                            bsproxy_proto::fail::CUT_OFF,
-                            frames.frame_timeout().as_secs_f64()
-                        );
-                        let _ = out.drain_then(Some(&Response::error_frame(&text))).await;
-                        break Ending::StalledFrame;
-                    }
-                    Err(ending) => {
-                        // Whatever is under way is still answered, then the connection ends.
-                        let _ = out.drain_then(None).await;
-                        break ending;
-                    }
-                };
-                if let Err(ending) = sent {
-                    break ending;
-                }
-                if let Some(text) = session.cut_off() {
-                    let _ = out.drain_then(Some(&Response::error_frame(&text))).await;
-                    break Ending::CutOff;
+                let timeout = frames.frame_timeout();
+                if let Err(stop) = take(incoming, timeout, out, session).await {
+                    return stop;
                 }
             }
         }
-    };
-    let _ = out.half.shutdown().await;
-    if ending.is_the_server_s() {
-        frames.discard_until_closed(CLOSE_LINGER).await;
     }
-    ending
+}
+
+/// What came in: a request is prepared and answered in its turn, a bad frame answered, a
+/// stalled one or a peer sending only refused requests cut off.
+async fn take<W: AsyncWrite + Unpin>(
+    incoming: Result<Incoming, Ending>,
+    frame_timeout: Duration,
+    out: &mut Out<W>,
+    session: &mut Session,
+) -> Result<(), Stop> {
+    match incoming {
+        Ok(Incoming::Frame(frame)) => {
+            let step = session.prepare(&frame.get());
+            answer(step, out, session).await.map_err(Stop::now)?;
+        }
+        Ok(Incoming::Bad(e)) => {
+            tracing::debug!(peer = %out.peer, error = %e, "bad frame");
+            out.queue(e.response());
+        }
+        Ok(Incoming::Stalled) => {
+            let text = format!(
+                "{}request incomplete after {} s",
+                bsproxy_proto::fail::CUT_OFF,
+                frame_timeout.as_secs_f64()
+            );
+            return Err(Stop::drained(
+                Ending::StalledFrame,
+                Some(Response::error_frame(&text)),
+            ));
+        }
+        // Whatever is under way is still answered, then the connection ends.
+        Err(ending) => return Err(Stop::drained(ending, None)),
+    }
+    match session.cut_off() {
+        Some(text) => Err(Stop::drained(
+            Ending::CutOff,
+            Some(Response::error_frame(&text)),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A prepared request's answer: out at once with nothing ahead of it, else in its turn; an
+/// open waits for everything before it (the new handle changes how later frames decode).
+async fn answer<W: AsyncWrite + Unpin>(
+    step: Step<Response>,
+    out: &mut Out<W>,
+    session: &mut Session,
+) -> Result<(), Ending> {
+    match step {
+        Step::Now(response) if out.answers.is_empty() => out.send(&response).await,
+        Step::Now(response) => {
+            out.queue(response);
+            Ok(())
+        }
+        Step::Later(answer) => {
+            out.answers.push_back(answer);
+            Ok(())
+        }
+        Step::Open(open) => {
+            out.drain_then(None).await?;
+            let response = session.open_now(open).await;
+            out.send(&response).await
+        }
+    }
 }

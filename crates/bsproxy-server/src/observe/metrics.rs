@@ -168,7 +168,7 @@ fn message(msg: bsproxy_proto::MsgId) -> &'static str {
 
 impl Metrics {
     fn new() -> Metrics {
-        let m = Metrics {
+        let mut m = Metrics {
             registry: Registry::with_prefix("bsproxy"),
             connections: Gauge::default(),
             connections_total: Counter::default(),
@@ -184,73 +184,84 @@ impl Metrics {
             device_queued: Family::default(),
             log_dropped: Counter::default(),
         };
-        let mut r = m.registry;
+        let mut r = std::mem::take(&mut m.registry);
+        m.register_connections(&mut r);
+        m.register_devices(&mut r);
+        m.registry = r;
+        m
+    }
+
+    /// The connections' and requests' families.
+    fn register_connections(&self, r: &mut Registry) {
         r.register(
             "connections_open",
             "Connections served now",
-            m.connections.clone(),
+            self.connections.clone(),
         );
         r.register(
             "connections",
             "Connections admitted",
-            m.connections_total.clone(),
+            self.connections_total.clone(),
         );
         r.register(
             "connections_refused",
             "Connections refused, by reason",
-            m.refused.clone(),
+            self.refused.clone(),
         );
         r.register(
             "connections_evicted",
             "Connections of no use evicted for a newcomer",
-            m.evicted.clone(),
+            self.evicted.clone(),
         );
         r.register(
             "requests",
             "Requests answered, by message and outcome",
-            m.requests.clone(),
+            self.requests.clone(),
         );
         r.register(
             "request_duration_seconds",
             "From a request's arrival to its answer",
-            m.request_seconds.clone(),
+            self.request_seconds.clone(),
         );
         r.register(
             "role_denials",
             "Requests an observer's role forbade",
-            m.role_denials.clone(),
-        );
-        r.register(
-            "open_handles",
-            "Device handles open, across connections",
-            m.open_handles.clone(),
-        );
-        r.register(
-            "device_operations",
-            "Operations run on each resource",
-            m.device_ops.clone(),
-        );
-        r.register(
-            "device_operation_duration_seconds",
-            "From an operation's queueing to its result",
-            m.device_seconds.clone(),
-        );
-        r.register(
-            "device_failures",
-            "Failed operations, by resource and kind",
-            m.device_failures.clone(),
-        );
-        r.register(
-            "device_queued",
-            "Operations queued or running on each resource",
-            m.device_queued.clone(),
+            self.role_denials.clone(),
         );
         r.register(
             "log_lines_dropped",
             "Log lines the --log-rate budget dropped",
-            m.log_dropped.clone(),
+            self.log_dropped.clone(),
         );
-        Metrics { registry: r, ..m }
+    }
+
+    /// The devices' families.
+    fn register_devices(&self, r: &mut Registry) {
+        r.register(
+            "open_handles",
+            "Device handles open, across connections",
+            self.open_handles.clone(),
+        );
+        r.register(
+            "device_operations",
+            "Operations run on each resource",
+            self.device_ops.clone(),
+        );
+        r.register(
+            "device_operation_duration_seconds",
+            "From an operation's queueing to its result",
+            self.device_seconds.clone(),
+        );
+        r.register(
+            "device_failures",
+            "Failed operations, by resource and kind",
+            self.device_failures.clone(),
+        );
+        r.register(
+            "device_queued",
+            "Operations queued or running on each resource",
+            self.device_queued.clone(),
+        );
     }
 
     /// The text exposition.

@@ -112,6 +112,11 @@ impl Drop for Session {
 }
 
 impl Session {
+    /// Cancelled when a stopping daemon gives up on connections still busy past its grace.
+    pub fn abandoned(&self) -> tokio_util::sync::CancellationToken {
+        self.shared.abandon.clone()
+    }
+
     /// A new connection's session.
     pub fn new(shared: Arc<Shared>, life: Arc<ConnLife>) -> Session {
         let config = shared.config();

@@ -12,8 +12,8 @@ use bsproxy_proto::device::servo_limits::{degrees_to_raw, raw_to_degrees};
 use bsproxy_proto::ServoPos;
 
 use super::mcap::Channel;
+use crate::addr;
 use crate::model::servo::TRAVEL_RAW;
-use crate::robot::addr;
 
 /// A device a channel records.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]

@@ -6,7 +6,8 @@ use serde::Deserialize;
 
 use super::messages::MessageType;
 use super::names::{Node, Publisher, DEFAULT_DEPTH};
-use crate::config::{ConfigError, Stream};
+use crate::sections::stream::Stream;
+use crate::sections::ConfigError;
 
 /// The highest domain id ROS 2 maps to ports on every platform.
 const MAX_DOMAIN: u16 = 232;
@@ -139,71 +140,86 @@ impl Ros2 {
 
     /// Checks the section against the file's `streams`.
     pub fn check(&self, streams: &[Stream]) -> Result<(), ConfigError> {
-        let invalid = |m: String| Err(ConfigError::Invalid(format!("[ros2] {m}")));
+        self.check_names()
+            .map_err(|m| ConfigError::Invalid(format!("[ros2] {m}")))?;
+        let mut names = std::collections::BTreeSet::new();
+        for topic in &self.topics {
+            let qualified = self.check_topic(topic, streams)?;
+            if !names.insert(qualified.clone()) {
+                return Err(ConfigError::Invalid(format!(
+                    "[ros2] two topics are named {qualified}"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The domain, the node and the namespace, and that something is published.
+    fn check_names(&self) -> Result<(), String> {
         if self.domain_id > MAX_DOMAIN {
-            return invalid(format!(
+            return Err(format!(
                 "domain-id {} is above {MAX_DOMAIN}",
                 self.domain_id
             ));
         }
         if !valid_tokens(&self.node) || self.node.contains('/') {
-            return invalid(format!(
+            return Err(format!(
                 "node \"{}\" is not a ROS 2 node name (letters, digits, '_'; not starting with a digit)",
                 self.node
             ));
         }
         let ns = &self.namespace;
         if ns != "/" && !ns.strip_prefix('/').is_some_and(valid_tokens) {
-            return invalid(format!(
+            return Err(format!(
                 "namespace \"{ns}\" is not a ROS 2 namespace (\"/\" or \"/name\", \"/a/b\")"
             ));
         }
         if self.enabled && self.topics.is_empty() {
-            return invalid("is enabled with no [[ros2.topic]]: nothing to publish".into());
-        }
-        let mut names = std::collections::BTreeSet::new();
-        for topic in &self.topics {
-            let Some(stream) = topic.stream_in(streams) else {
-                let known: Vec<String> = streams.iter().map(|s| s.spec().path_key()).collect();
-                return invalid(format!(
-                    "topic \"{}\": no stream \"{}\" (the streams: {})",
-                    topic.name,
-                    topic.stream,
-                    known.join(", ")
-                ));
-            };
-            let relative = topic.name.trim_start_matches('/');
-            if relative.is_empty() || !valid_tokens(relative) {
-                return invalid(format!(
-                    "topic \"{}\" is not a ROS 2 topic name (tokens of letters, digits, '_' \
-                     between '/', not starting with a digit)",
-                    topic.name
-                ));
-            }
-            let qualified = self.qualified(&topic.name);
-            if !names.insert(qualified.clone()) {
-                return invalid(format!("two topics are named {qualified}"));
-            }
-            let kind = MessageType::of(stream.device);
-            if let Some(frame) = &topic.frame_id {
-                if !kind.has_header() {
-                    return invalid(format!(
-                        "topic {qualified}: {} has no header, so no frame-id",
-                        kind.ros_name()
-                    ));
-                }
-                if frame.len() > MAX_FRAME_ID || frame.contains('\0') {
-                    return invalid(format!(
-                        "topic {qualified}: frame-id is over {MAX_FRAME_ID} bytes or holds a NUL"
-                    ));
-                }
-            }
-            if topic.depth == Some(0) {
-                return invalid(format!(
-                    "topic {qualified}: depth 0 keeps nothing (1 or more)"
-                ));
-            }
+            return Err("is enabled with no [[ros2.topic]]: nothing to publish".into());
         }
         Ok(())
+    }
+
+    /// One topic: its stream there, its name, its frame and depth; its qualified name.
+    fn check_topic(&self, topic: &Topic, streams: &[Stream]) -> Result<String, ConfigError> {
+        let invalid = |m: String| ConfigError::Invalid(format!("[ros2] {m}"));
+        let Some(stream) = topic.stream_in(streams) else {
+            let known: Vec<String> = streams.iter().map(|s| s.spec().path_key()).collect();
+            return Err(invalid(format!(
+                "topic \"{}\": no stream \"{}\" (the streams: {})",
+                topic.name,
+                topic.stream,
+                known.join(", ")
+            )));
+        };
+        let relative = topic.name.trim_start_matches('/');
+        if relative.is_empty() || !valid_tokens(relative) {
+            return Err(invalid(format!(
+                "topic \"{}\" is not a ROS 2 topic name (tokens of letters, digits, '_' \
+                 between '/', not starting with a digit)",
+                topic.name
+            )));
+        }
+        let qualified = self.qualified(&topic.name);
+        let kind = MessageType::of(stream.device);
+        if let Some(frame) = &topic.frame_id {
+            if !kind.has_header() {
+                return Err(invalid(format!(
+                    "topic {qualified}: {} has no header, so no frame-id",
+                    kind.ros_name()
+                )));
+            }
+            if frame.len() > MAX_FRAME_ID || frame.contains('\0') {
+                return Err(invalid(format!(
+                    "topic {qualified}: frame-id is over {MAX_FRAME_ID} bytes or holds a NUL"
+                )));
+            }
+        }
+        if topic.depth == Some(0) {
+            return Err(invalid(format!(
+                "topic {qualified}: depth 0 keeps nothing (1 or more)"
+            )));
+        }
+        Ok(qualified)
     }
 }

@@ -250,29 +250,7 @@ impl I2cKernel for DevI2c {
         let mut data = SmbusData {
             block: [0; SMBUS_BLOCK_MAX + 2],
         };
-        let (read_write, command, size) = match &op {
-            Smbus::Quick => (I2C_SMBUS_WRITE, 0, SIZE_QUICK),
-            Smbus::ReadByte(_) => (I2C_SMBUS_READ, 0, SIZE_BYTE),
-            Smbus::WriteByte(b) => (I2C_SMBUS_WRITE, *b, SIZE_BYTE),
-            Smbus::ReadByteData(reg, _) => (I2C_SMBUS_READ, *reg, SIZE_BYTE_DATA),
-            Smbus::WriteByteData(reg, v) => {
-                data.byte = *v;
-                (I2C_SMBUS_WRITE, *reg, SIZE_BYTE_DATA)
-            }
-            Smbus::ReadWordData(reg, _) => (I2C_SMBUS_READ, *reg, SIZE_WORD_DATA),
-            Smbus::WriteWordData(reg, v) => {
-                data.word = *v;
-                (I2C_SMBUS_WRITE, *reg, SIZE_WORD_DATA)
-            }
-            Smbus::ReadI2cBlock(reg, buf) => {
-                data.block = length_first(buf.len(), &[]);
-                (I2C_SMBUS_READ, *reg, SIZE_I2C_BLOCK_DATA)
-            }
-            Smbus::WriteI2cBlock(reg, bytes) => {
-                data.block = length_first(bytes.len(), bytes);
-                (I2C_SMBUS_WRITE, *reg, SIZE_I2C_BLOCK_DATA)
-            }
-        };
+        let (read_write, command, size) = smbus_request(&op, &mut data);
         let mut args = SmbusIoctl {
             read_write,
             command,
@@ -284,25 +262,57 @@ impl I2cKernel for DevI2c {
             },
         };
         self.ioctl(I2C_SMBUS, &mut args)?;
-        // SAFETY: the kernel filled the member the transfer's size names.
-        unsafe {
-            match op {
-                Smbus::ReadByte(out) | Smbus::ReadByteData(_, out) => *out = data.byte,
-                Smbus::ReadWordData(_, out) => *out = data.word,
-                Smbus::ReadI2cBlock(_, buf) => {
-                    let block = data.block;
-                    let got = usize::from(block.first().copied().unwrap_or(0));
-                    for (out, byte) in buf.iter_mut().zip(block.iter().skip(1).take(got)) {
-                        *out = *byte;
-                    }
-                }
-                Smbus::Quick
-                | Smbus::WriteByte(_)
-                | Smbus::WriteByteData(..)
-                | Smbus::WriteWordData(..)
-                | Smbus::WriteI2cBlock(..) => {}
-            }
-        }
+        smbus_answer(op, &data);
         Ok(())
+    }
+}
+
+/// An SMBus transfer's direction, command byte and size, its data written into `data`.
+fn smbus_request(op: &Smbus<'_>, data: &mut SmbusData) -> (u8, u8, u32) {
+    match op {
+        Smbus::Quick => (I2C_SMBUS_WRITE, 0, SIZE_QUICK),
+        Smbus::ReadByte(_) => (I2C_SMBUS_READ, 0, SIZE_BYTE),
+        Smbus::WriteByte(b) => (I2C_SMBUS_WRITE, *b, SIZE_BYTE),
+        Smbus::ReadByteData(reg, _) => (I2C_SMBUS_READ, *reg, SIZE_BYTE_DATA),
+        Smbus::WriteByteData(reg, v) => {
+            data.byte = *v;
+            (I2C_SMBUS_WRITE, *reg, SIZE_BYTE_DATA)
+        }
+        Smbus::ReadWordData(reg, _) => (I2C_SMBUS_READ, *reg, SIZE_WORD_DATA),
+        Smbus::WriteWordData(reg, v) => {
+            data.word = *v;
+            (I2C_SMBUS_WRITE, *reg, SIZE_WORD_DATA)
+        }
+        Smbus::ReadI2cBlock(reg, buf) => {
+            data.block = length_first(buf.len(), &[]);
+            (I2C_SMBUS_READ, *reg, SIZE_I2C_BLOCK_DATA)
+        }
+        Smbus::WriteI2cBlock(reg, bytes) => {
+            data.block = length_first(bytes.len(), bytes);
+            (I2C_SMBUS_WRITE, *reg, SIZE_I2C_BLOCK_DATA)
+        }
+    }
+}
+
+/// What a read transfer brought back, into its caller's place.
+fn smbus_answer(op: Smbus<'_>, data: &SmbusData) {
+    // SAFETY: the kernel filled the member the transfer's size names.
+    unsafe {
+        match op {
+            Smbus::ReadByte(out) | Smbus::ReadByteData(_, out) => *out = data.byte,
+            Smbus::ReadWordData(_, out) => *out = data.word,
+            Smbus::ReadI2cBlock(_, buf) => {
+                let block = data.block;
+                let got = usize::from(block.first().copied().unwrap_or(0));
+                for (out, byte) in buf.iter_mut().zip(block.iter().skip(1).take(got)) {
+                    *out = *byte;
+                }
+            }
+            Smbus::Quick
+            | Smbus::WriteByte(_)
+            | Smbus::WriteByteData(..)
+            | Smbus::WriteWordData(..)
+            | Smbus::WriteI2cBlock(..) => {}
+        }
     }
 }
