@@ -12,6 +12,14 @@
 //! robot's frame (x forward, y left, z up, as ROS's REP-103), the same sense on both sides, so a
 //! knee bends positive left and right. [`Direction`] turns one into the other; the servos of
 //! the two sides are mounted mirrored, so many joints are [`Direction::Reversed`] on one side.
+//!
+//! - [`body`]: the links the joints turn, where each hangs, its shape, the foot's sensors.
+//! - [`kinematics`]: each link's transform from the joints' angles (`/tf`, `FrameTransforms`).
+//! - [`urdf`]: the URDF written from all of it (`docs/khr2hv.urdf`).
+
+pub mod body;
+pub mod kinematics;
+pub mod urdf;
 
 use crate::values::{degrees_to_raw, raw_to_degrees, ServoId, ServoPos};
 
