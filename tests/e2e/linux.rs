@@ -61,7 +61,7 @@ async fn real_device_errors_carry_the_os_error() {
     // A character device the allowlist names but that is no tty: the opened file is checked.
     let text = c.fail(&open(DevType::GenericSerial, "/dev/null")).await;
     assert!(
-        text.ends_with("device '/dev/null' is not a tty (it is character device 1:3)"),
+        text.starts_with("/dev/null: device '/dev/null' is not a tty (it is character device 1:3)"),
         "{text}"
     );
     shutdown.cancel();
@@ -69,29 +69,8 @@ async fn real_device_errors_carry_the_os_error() {
 
 /// A pty: its master, its slave held open (so the tty never hangs up), and the slave's path.
 fn pty() -> (std::fs::File, std::fs::File, std::path::PathBuf) {
-    use std::os::fd::FromRawFd;
-    let (mut master, mut slave) = (0, 0);
-    // SAFETY: openpty writes two fds into the given ints; the name and settings are optional.
-    let rc = unsafe {
-        libc::openpty(
-            &mut master,
-            &mut slave,
-            std::ptr::null_mut(),
-            std::ptr::null(),
-            std::ptr::null(),
-        )
-    };
-    assert_eq!(rc, 0, "openpty");
-    // SAFETY: both fds were just opened for us and nothing else owns them.
-    let (master, slave) = unsafe {
-        (
-            std::fs::File::from_raw_fd(master),
-            std::fs::File::from_raw_fd(slave),
-        )
-    };
-    use std::os::fd::AsRawFd;
-    let path = std::fs::read_link(format!("/proc/self/fd/{}", slave.as_raw_fd())).unwrap();
-    (master, slave, path)
+    let (master, slave, path) = bsproxy_sim::serial::bare_pty().unwrap();
+    (master.into(), slave.into(), path)
 }
 
 /// What is waiting on a pty's master now.

@@ -56,8 +56,12 @@ fn plan(
     reconnect: bool,
     timeout: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Plan> {
-    let setup = Setup::new(address, tls_dir.as_deref(), server_name)
-        .map_err(|e| PyValueError::new_err(format!("tls_dir and address: {e}")))?;
+    let setup = Setup::new(address, tls_dir.as_deref(), server_name).map_err(|e| {
+        PyValueError::new_err(match &tls_dir {
+            Some(dir) => format!("tls_dir {}: {e}", dir.display()),
+            None => e.to_string(),
+        })
+    })?;
     let timeout = timeout
         .map(|t| args::seconds(t, "timeout"))
         .transpose()?

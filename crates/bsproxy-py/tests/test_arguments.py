@@ -141,7 +141,7 @@ def test_bad_connect_arguments() -> None:
         bsproxy.connect("127.0.0.1", timeout=0)
     with pytest.raises(TypeError, match="timeout must be a number of seconds"):
         bsproxy.connect("127.0.0.1", timeout="5")
-    with pytest.raises(ValueError, match="plain bsproxy:// address"):
+    with pytest.raises(ValueError, match=r"127.0.0.1 is a plain address: write bsproxy\+tls://HOST"):
         bsproxy.connect("bsproxy://127.0.0.1", tls_dir="/nonexistent")
     with pytest.raises(ValueError, match="tls_dir /nonexistent"):
         bsproxy.connect("127.0.0.1", tls_dir="/nonexistent")

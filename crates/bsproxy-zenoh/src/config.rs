@@ -143,7 +143,7 @@ impl BridgeConfig {
             if z.multicast_scouting { "on" } else { "off" },
         );
         for s in &self.streams {
-            out += &format!("stream {} at {} Hz\n", s.key(&self.robot), s.rate_hz);
+            out += &format!("stream {} at {} Hz\n", s.key(&self.robot), s.spec.rate_hz);
         }
         match self.commands.as_ref().filter(|c| c.enabled) {
             Some(c) => {
@@ -192,7 +192,7 @@ impl BridgeConfig {
         let mut keys = std::collections::BTreeSet::new();
         for s in &self.streams {
             let which = s.key(&self.robot);
-            segment("stream name", &s.name)?;
+            segment("stream name", &s.spec.name)?;
             s.spec()
                 .check()
                 .map_err(|e| ConfigError::Invalid(format!("{which}: {e}")))?;

@@ -115,5 +115,5 @@ pub async fn run(
     let outlets = Outlets::declare(&session, stream.key(&robot), ros2, stream.encoding).await?;
     let spec = stream.spec();
     let stamp = || session.new_timestamp();
-    bsproxy_sampler::sample(&client, &spec, &stop, stamp, |event| outlets.publish(event)).await
+    bsproxy_sampler::sample(&client, spec, &stop, stamp, |event| outlets.publish(event)).await
 }

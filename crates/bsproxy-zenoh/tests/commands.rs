@@ -8,8 +8,8 @@ mod common;
 
 use std::time::{Duration, Instant};
 
+use bsproxy_client::proto::device::servo_limits::degrees_to_raw;
 use bsproxy_e2e::{Daemon, Scratch};
-use bsproxy_proto::device::servo_limits::degrees_to_raw;
 use bsproxy_zenoh::config::BridgeConfig;
 use tokio_util::sync::CancellationToken;
 

@@ -25,7 +25,7 @@ async fn zenohs_python_package_sees_every_stream_at_its_rate() {
     let rates: Vec<(String, f64)> = config
         .streams
         .iter()
-        .map(|s| (s.key(&config.robot), s.rate_hz))
+        .map(|s| (s.key(&config.robot), s.spec.rate_hz))
         .collect();
     let stop = CancellationToken::new();
     let run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));

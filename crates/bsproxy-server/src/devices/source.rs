@@ -216,29 +216,6 @@ fn sim_miss(name: &str, dev: DevType, class: DevClass) -> NameError {
 mod tests {
     use super::*;
 
-    /// The name of a fresh pty's slave, with both ends open while `f` runs.
-    fn with_pty(f: impl FnOnce(&str)) {
-        let (mut master, mut slave) = (0, 0);
-        // SAFETY: openpty fills two fds; the rest is optional.
-        let rc = unsafe {
-            libc::openpty(
-                &mut master,
-                &mut slave,
-                std::ptr::null_mut(),
-                std::ptr::null(),
-                std::ptr::null(),
-            )
-        };
-        assert_eq!(rc, 0);
-        let name = std::fs::read_link(format!("/proc/self/fd/{slave}")).unwrap();
-        f(name.to_str().unwrap());
-        // SAFETY: closing the two fds just opened.
-        unsafe {
-            libc::close(slave);
-            libc::close(master);
-        }
-    }
-
     /// On real hardware: a failsafe target that is no tty (`/dev/null`, character device
     /// 1:3, as an I2C adapter would be), missing, or outside the policy is named; a tty passes.
     #[test]
@@ -259,6 +236,8 @@ mod tests {
             other.contains("not allowed by the server's device policy"),
             "{other}"
         );
-        with_pty(|tty| assert_eq!(linux.failsafe_target_problem(&policy, tty), None));
+        let (_master, _slave, tty) = bsproxy_sim::serial::bare_pty().unwrap();
+        let tty = tty.to_str().unwrap();
+        assert_eq!(linux.failsafe_target_problem(&policy, tty), None);
     }
 }

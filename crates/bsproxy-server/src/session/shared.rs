@@ -75,13 +75,10 @@ impl Shared {
 
     /// Puts `new` in force for connections that come after, but for the settings only a
     /// restart applies, which stay; returns what changed, with whether a reload applied it.
-    pub fn reload(&self, mut new: Config) -> Vec<(String, Applies)> {
+    pub fn reload(&self, new: Config) -> Vec<(String, Applies)> {
         let mut slot = self.config.write().unwrap_or_else(|p| p.into_inner());
         let changed = slot.differences(&new);
-        // The client limit sizes the device queues: it stays until a restart, as the
-        // sockets and threads do.
-        new.max_clients = slot.max_clients;
-        *slot = Arc::new(new);
+        *slot = Arc::new(slot.reloaded(new));
         changed
     }
 

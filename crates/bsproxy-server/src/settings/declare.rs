@@ -376,6 +376,20 @@ macro_rules! settings {
                 Ok((settings, sources))
             }
 
+            /// `new` as a reload puts it in force: every setting a reload does not apply (the
+            /// declaration says `Restart`) keeps the value in force, so a restart-only setting
+            /// changes at a restart and nowhere else.
+            pub fn reloaded(&self, mut new: Config) -> Config {
+                $(
+                    if $crate::settings::declare::Applies::$applies
+                        == $crate::settings::declare::Applies::Restart
+                    {
+                        new.$name = self.$name.clone();
+                    }
+                )+
+                new
+            }
+
             /// The settings whose values differ, by key, with whether a reload applies each.
             pub fn differences(&self, new: &Config) -> Vec<(String, $crate::settings::declare::Applies)> {
                 let mut changed = Vec::new();

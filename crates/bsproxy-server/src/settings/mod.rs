@@ -8,6 +8,7 @@
 
 pub mod declare;
 pub mod file;
+pub mod table;
 pub mod values;
 
 use std::collections::BTreeMap;

@@ -364,3 +364,55 @@ fn simulated_faults_by_address_or_bus() {
     let s = resolve(&["--config", file.path()]).unwrap();
     assert_eq!(s.sim_fault[0].fault, Fault::Stall(std::time::Duration::MAX));
 }
+
+/// A reload puts in force what a reload applies and nothing else: every setting declared
+/// `Restart` keeps its value, whatever the new file says, and the report still names it.
+#[test]
+fn a_reload_cannot_change_a_restart_only_setting() {
+    let old = Config::default();
+    let mut new = Config::default();
+    new.listen = vec!["127.0.0.1:1".parse().unwrap()];
+    new.max_clients = 3;
+    new.workers = Some(2);
+    new.log_file = Some("/tmp/elsewhere.log".into());
+    new.metrics_listen = Some("127.0.0.1:2".parse().unwrap());
+    new.frame_timeout = Secs::new(3.0);
+    new.max_handles = 5;
+    let in_force = old.reloaded(new.clone());
+    assert_eq!(in_force.listen, old.listen);
+    assert_eq!(in_force.max_clients, old.max_clients);
+    assert_eq!(in_force.workers, old.workers);
+    assert_eq!(in_force.log_file, old.log_file);
+    assert_eq!(in_force.metrics_listen, old.metrics_listen);
+    assert_eq!(in_force.frame_timeout, new.frame_timeout);
+    assert_eq!(in_force.max_handles, new.max_handles);
+    // Each declared one: a Restart setting that differs is reported as such.
+    let restart: Vec<String> = declared()
+        .into_iter()
+        .filter(|d| d.applies == Applies::Restart)
+        .map(|d| d.key)
+        .collect();
+    for (key, applies) in old.differences(&new) {
+        assert_eq!(restart.contains(&key), applies == Applies::Restart, "{key}");
+    }
+}
+
+/// The README's table of settings is the one written from the declarations: a setting added,
+/// renamed or given another default shows there (`--write-timeout` once went missing). After
+/// changing a setting, `BSPROXY_WRITE_README=1 cargo test -p bsproxy-server settings` rewrites it.
+#[test]
+fn the_readmes_settings_table_is_the_declared_one() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md");
+    let readme = std::fs::read_to_string(&path).unwrap();
+    let expected = super::table::rewritten(&readme).expect("the README's settings table markers");
+    if std::env::var_os("BSPROXY_WRITE_README").is_some() {
+        std::fs::write(&path, &expected).unwrap();
+        return;
+    }
+    assert!(
+        readme == expected,
+        "the README's settings table differs from the declarations: rewrite it with \
+         BSPROXY_WRITE_README=1 cargo test -p bsproxy-server settings"
+    );
+    assert!(super::table::markdown().contains("`--write-timeout SECS`"));
+}

@@ -8,5 +8,5 @@ mod rcb3;
 
 pub use firmware::SerialFirmware;
 pub use loopback::LoopbackPlug;
-pub use pty::PtyDevice;
+pub use pty::{bare_pty, PtyDevice};
 pub use rcb3::{Rcb3Firmware, RCB3_VERSION_TEXT};

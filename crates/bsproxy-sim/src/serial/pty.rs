@@ -3,7 +3,7 @@
 //! slave up, as pulling a USB serial adapter does.
 
 use std::io;
-use std::os::fd::{AsFd, OwnedFd};
+use std::os::fd::{AsFd, AsRawFd, OwnedFd};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -22,6 +22,15 @@ use crate::timing::{self, SimTiming};
 const POLL_MS: u16 = 20;
 /// Bytes read from the master at a time.
 const READ_CHUNK: usize = 512;
+
+/// A bare pseudo-terminal with nothing behind it, for what needs a tty and no device (a check
+/// of what a tty is, a line's settings): its master, its slave, and the slave's path. Both
+/// stay open as long as the two descriptors do.
+pub fn bare_pty() -> io::Result<(OwnedFd, OwnedFd, PathBuf)> {
+    let pty = openpty(None, None).map_err(to_io)?;
+    let path = std::fs::read_link(format!("/proc/self/fd/{}", pty.slave.as_raw_fd()))?;
+    Ok((pty.master, pty.slave, path))
+}
 
 /// A firmware served behind a pty; dropping it unplugs the device.
 #[derive(Debug)]

@@ -120,7 +120,7 @@ impl Ros2 {
                     Publisher {
                         entity,
                         topic: self.qualified(&topic.name),
-                        kind: MessageType::of(stream.device),
+                        kind: MessageType::of(stream.spec.device),
                         depth: topic.depth.unwrap_or(DEFAULT_DEPTH),
                     },
                 ))
@@ -201,7 +201,7 @@ impl Ros2 {
             )));
         }
         let qualified = self.qualified(&topic.name);
-        let kind = MessageType::of(stream.device);
+        let kind = MessageType::of(stream.spec.device);
         if let Some(frame) = &topic.frame_id {
             if !kind.has_header() {
                 return Err(invalid(format!(

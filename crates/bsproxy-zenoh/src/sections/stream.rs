@@ -1,6 +1,5 @@
 //! `[[stream]]`: what to read from bsproxy, how often, and how its samples are encoded.
 
-use bsproxy_sampler::{Device, Read};
 use serde::Deserialize;
 
 /// How samples are encoded.
@@ -14,42 +13,40 @@ pub enum Encoding {
     Binary,
 }
 
-/// One stream.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+/// One stream: the sampler's stream as every bridge's file gives it (`device`, `name`,
+/// `path`, `addr`, `read`, `rate-hz`), and how its samples are encoded on Zenoh.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Stream {
-    /// The device.
-    pub device: Device,
-    /// Its name in the key (`left`, `right`, `body`).
-    pub name: String,
-    /// The bus or tty bsproxy opens.
-    pub path: String,
-    /// The I2C address (feet, IMU).
-    pub addr: Option<u8>,
-    /// What is read.
-    pub read: Read,
-    /// Samples a second.
-    pub rate_hz: f64,
+    /// What is read, how often.
+    pub spec: bsproxy_sampler::Stream,
     /// How samples are encoded.
-    #[serde(default)]
     pub encoding: Encoding,
+}
+
+impl<'de> Deserialize<'de> for Stream {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Stream, D::Error> {
+        use serde::de::Error;
+        // The sampler's own fields, checked as the sampler checks them (no unknown key), and
+        // the one this bridge adds.
+        let mut table = toml::Table::deserialize(d)?;
+        let encoding = match table.remove("encoding") {
+            Some(value) => Encoding::deserialize(value).map_err(D::Error::custom)?,
+            None => Encoding::default(),
+        };
+        let spec = bsproxy_sampler::Stream::deserialize(toml::Value::Table(table))
+            .map_err(D::Error::custom)?;
+        Ok(Stream { spec, encoding })
+    }
 }
 
 impl Stream {
     /// `bsproxy/<robot>/<device>/<name>/<read>`.
     pub fn key(&self, robot: &str) -> String {
-        format!("bsproxy/{robot}/{}", self.spec().path_key())
+        format!("bsproxy/{robot}/{}", self.spec.path_key())
     }
 
     /// What the sampler takes of it.
-    pub fn spec(&self) -> bsproxy_sampler::Stream {
-        bsproxy_sampler::Stream {
-            device: self.device,
-            name: self.name.clone(),
-            path: self.path.clone(),
-            addr: self.addr,
-            read: self.read,
-            rate_hz: self.rate_hz,
-        }
+    pub fn spec(&self) -> &bsproxy_sampler::Stream {
+        &self.spec
     }
 }

@@ -54,24 +54,10 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::unwrap_used)]
     fn a_pty_offers_no_latency_setting_and_is_left_alone() {
-        let (mut master, mut slave) = (0, 0);
-        // SAFETY: openpty fills two fds; the rest is optional.
-        let rc = unsafe {
-            libc::openpty(
-                &mut master,
-                &mut slave,
-                std::ptr::null_mut(),
-                std::ptr::null(),
-                std::ptr::null(),
-            )
-        };
-        assert_eq!(rc, 0);
-        assert!(matches!(ask(slave), LowLatency::NotOffered(_)));
-        // SAFETY: closing the two fds just opened.
-        unsafe {
-            libc::close(slave);
-            libc::close(master);
-        }
+        use std::os::fd::AsRawFd;
+        let (_master, slave, _) = bsproxy_sim::serial::bare_pty().unwrap();
+        assert!(matches!(ask(slave.as_raw_fd()), LowLatency::NotOffered(_)));
     }
 }
