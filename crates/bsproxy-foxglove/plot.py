@@ -21,7 +21,7 @@ def series(path):
         for _, channel, message in make_reader(f).iter_messages():
             t = message.log_time / 1e9
             topic = channel.topic
-            if topic.endswith("/status"):
+            if topic.endswith("/status") or channel.message_encoding != "json":
                 continue
             body = json.loads(message.data)
             if topic.startswith("/foot/"):

@@ -30,3 +30,4 @@ mod safety;
 mod servos;
 mod sharing;
 mod tls;
+mod urdf;

@@ -18,9 +18,12 @@ use tokio_util::sync::CancellationToken;
 use crate::config::BridgeConfig;
 use crate::messages;
 use crate::record::Recorder;
+use crate::scene::Scene;
 
 /// How often statuses are logged again, and a recording's rotation looked at.
 const EVERY: Duration = Duration::from_secs(1);
+/// How many of those between two logs of the URDF (11 KiB).
+const DESCRIPTION_EVERY: u64 = 10;
 
 /// Why the bridge stopped.
 #[derive(Debug, thiserror::Error)]
@@ -137,7 +140,12 @@ fn channels(ctx: &Arc<Context>, config: &BridgeConfig) -> Result<Streams, Bridge
 
 /// Samples `stream` until `stop`, logging each reading on its channel at its acquisition time
 /// and each status change on the status channel.
-async fn sample(client: Client, stream: Stream, channels: Arc<Channels>, stop: CancellationToken) {
+async fn sample(
+    client: Client,
+    (stream, channels): (Stream, Arc<Channels>),
+    scene: Option<Arc<Scene>>,
+    stop: CancellationToken,
+) {
     let device = stream.device;
     let on = |event| {
         match event {
@@ -145,6 +153,9 @@ async fn sample(client: Client, stream: Stream, channels: Arc<Channels>, stop: C
                 let bytes = messages::reading(device, &values, rtt).to_string();
                 let at = PartialMetadata::with_log_time(nanos(stamp));
                 channels.data.log_with_meta(bytes.as_bytes(), at);
+                if let Some(scene) = &scene {
+                    scene.reading(&stream, &values, stamp);
+                }
             }
             Event::Status(error) => {
                 *channels.last.lock().unwrap_or_else(PoisonError::into_inner) = error;
@@ -168,6 +179,11 @@ pub async fn run(
     };
     let ctx = Context::new();
     let streams = channels(&ctx, &config)?;
+    let scene = config
+        .scene
+        .then(|| Scene::new(&ctx, &config.streams))
+        .transpose()?
+        .map(Arc::new);
     let server = match config.listen {
         Some(addr) => Some(serve_viewers(&ctx, addr, &config, &stop).await?),
         None => None,
@@ -187,10 +203,11 @@ pub async fn run(
         },
     });
     let mut tasks = tokio::task::JoinSet::new();
-    for (stream, channels) in streams.values().cloned() {
-        tasks.spawn(sample(client.clone(), stream, channels, stop.clone()));
+    for stream in streams.values().cloned() {
+        let scene = scene.clone();
+        tasks.spawn(sample(client.clone(), stream, scene, stop.clone()));
     }
-    every_second_until(&stop, &streams, recorder.as_mut()).await;
+    every_second_until(&stop, (&streams, scene.as_deref()), recorder.as_mut()).await;
     while tasks.join_next().await.is_some() {}
     if let Some(r) = recorder {
         let path = r.close()?;
@@ -202,26 +219,34 @@ pub async fn run(
     Ok(())
 }
 
-/// Until `stop`, once a second: every status again (a late viewer and a rotated file have
-/// them), and the recording's rotation if it is due.
+/// Until `stop`, once a second: the recording's rotation if it is due, then every status and
+/// the robot's body again (a late viewer and a rotated file have them); the URDF, which is
+/// larger, at the start, in each new file and every [`DESCRIPTION_EVERY`] seconds.
 async fn every_second_until(
     stop: &CancellationToken,
-    streams: &Streams,
+    (streams, scene): (&Streams, Option<&Scene>),
     mut recorder: Option<&mut Recorder>,
 ) {
     let mut every = tokio::time::interval(EVERY);
-    loop {
+    for tick in 0u64.. {
         tokio::select! {
             () = stop.cancelled() => return,
             _ = every.tick() => {}
         }
+        let rotated = match recorder.as_deref_mut().map(Recorder::rotate_if_due) {
+            Some(Ok(rotated)) => rotated,
+            Some(Err(e)) => {
+                tracing::error!("cannot rotate the recording: {e}");
+                false
+            }
+            None => false,
+        };
         for (_, channels) in streams.values() {
             channels.log_status();
         }
-        if let Some(r) = recorder.as_deref_mut() {
-            if let Err(e) = r.rotate_if_due() {
-                tracing::error!("cannot rotate the recording: {e}");
-            }
+        if let Some(scene) = scene {
+            let description = rotated || tick % DESCRIPTION_EVERY == 0;
+            scene.again(SystemTime::now(), description);
         }
     }
 }

@@ -70,6 +70,8 @@ pub struct BridgeConfig {
     pub streams: Vec<Stream>,
     /// The recording, if any.
     pub record: Option<Recording>,
+    /// Whether the robot is drawn in 3D (`/tf`, `/robot/...`, `/robot_description`).
+    pub scene: bool,
 }
 
 /// A configuration that cannot be used.
@@ -204,6 +206,7 @@ mod tests {
             },
             streams,
             record: None,
+            scene: true,
         }
     }
 

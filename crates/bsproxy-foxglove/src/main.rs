@@ -43,6 +43,10 @@ struct Args {
     /// viewer must trust the CA (ca.pem in the same DIR).
     #[arg(long, value_name = "DIR", conflicts_with = "no_server")]
     server_tls_dir: Option<PathBuf>,
+    /// Leave the robot's 3D scene out (/tf, /robot/body, /robot/feet, /robot/imu and
+    /// /robot_description): about a third of a recording's bytes with it.
+    #[arg(long)]
+    no_scene: bool,
     /// Record every channel to this MCAP file (with rotation, FILE-0001.mcap, …).
     #[arg(long, value_name = "FILE.mcap")]
     record: Option<PathBuf>,
@@ -96,6 +100,7 @@ fn config(args: Args) -> Result<BridgeConfig, String> {
             max_bytes: args.rotate_bytes,
             max_duration: args.rotate_seconds.map(Duration::from_secs),
         }),
+        scene: !args.no_scene,
     };
     config.check().map_err(|e| e.to_string())?;
     Ok(config)

@@ -24,7 +24,7 @@ pub const FOOT_LAYOUT: [(f64, f64); 8] = [
 ];
 
 /// An IMU axis's counts in g, as the client library reads them.
-fn g(raw: u16) -> f64 {
+pub fn g(raw: u16) -> f64 {
     bsproxy_client::Imu::to_g(u8::try_from(raw).unwrap_or(u8::MAX))
 }
 

@@ -82,7 +82,7 @@ impl Recorder {
     }
 
     /// Starts the next file if this one is past its size or age.
-    pub fn rotate_if_due(&mut self) -> Result<(), FoxgloveError> {
+    pub fn rotate_if_due(&mut self) -> Result<bool, FoxgloveError> {
         let size = std::fs::metadata(&self.path).map_or(0, |m| m.len());
         let full = self.recording.max_bytes.is_some_and(|max| size >= max);
         let old = self
@@ -90,7 +90,7 @@ impl Recorder {
             .max_duration
             .is_some_and(|max| self.opened.elapsed() >= max);
         if !(full || old) {
-            return Ok(());
+            return Ok(false);
         }
         self.files += 1;
         let path = numbered(&self.recording.path, self.files);
@@ -105,7 +105,7 @@ impl Recorder {
         );
         self.path = path;
         self.opened = Instant::now();
-        Ok(())
+        Ok(true)
     }
 
     /// Closes the file: its summary and index written.

@@ -43,7 +43,8 @@ fn a_viewer_sees_every_stream_at_its_rate_with_its_schema() {
     assert_eq!(seen["server"], "bsproxy");
     assert_eq!(seen["subprotocol"], "foxglove.sdk.v1");
     let channels = seen["channels"].as_array().unwrap();
-    assert_eq!(channels.len(), 8, "{channels:?}");
+    // Four streams with their statuses, and the 3D scene's five (tests/robot.rs).
+    assert_eq!(channels.len(), 8 + 5, "{channels:?}");
     let foot = channels
         .iter()
         .find(|c| c["topic"] == "/foot/left/calibrated")

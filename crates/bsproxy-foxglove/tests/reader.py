@@ -11,6 +11,11 @@ from mcap.stream_reader import StreamReader
 from mcap.records import Channel, Message, Schema
 
 
+def schema_data(record):
+    """A JSON Schema as read; a protobuf descriptor (the 3D scene's) by its size."""
+    return json.loads(record.data) if record.encoding == "jsonschema" else len(record.data)
+
+
 def report(channels, schemas, messages, complete):
     counts, first, last, increasing = {}, {}, {}, {}
     for channel_id, log_time in messages:
@@ -38,7 +43,7 @@ def main():
                 for record in StreamReader(f, skip_magic=False).records:
                     if isinstance(record, Schema):
                         schemas[record.id] = {"name": record.name, "encoding": record.encoding,
-                                              "data": json.loads(record.data)}
+                                              "data": schema_data(record)}
                     elif isinstance(record, Channel):
                         channels[record.id] = {"topic": record.topic, "encoding": record.message_encoding,
                                                "schema_id": record.schema_id}
@@ -54,7 +59,7 @@ def main():
         # In the order written, not sorted by log time: the times must increase as written.
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             schemas[schema.id] = {"name": schema.name, "encoding": schema.encoding,
-                                  "data": json.loads(schema.data)}
+                                  "data": schema_data(schema)}
             channels[channel.id] = {"topic": channel.topic, "encoding": channel.message_encoding,
                                     "schema_id": channel.schema_id}
             messages.append((channel.id, message.log_time))

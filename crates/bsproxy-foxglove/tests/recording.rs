@@ -108,6 +108,14 @@ fn rotation_by_duration_starts_numbered_files() {
         total += read["counts"]["/foot/left/calibrated"]
             .as_u64()
             .unwrap_or(0);
+        // Each file draws the robot by itself: its URDF and its body are in it.
+        for topic in ["/robot_description", "/robot/body"] {
+            assert!(
+                read["counts"][topic].as_u64().unwrap_or(0) >= 1,
+                "{}: no {topic}",
+                part.display()
+            );
+        }
         files += 1;
     }
     assert!(files >= 3, "{files} files in 3.5 s at one a second");

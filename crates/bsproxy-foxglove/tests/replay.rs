@@ -21,7 +21,7 @@ fn read(file: &std::path::Path, topic: &str) -> Track {
     let all: Vec<(u64, String, Value)> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap())
-        .filter(|m| !m.channel.topic.ends_with("/status"))
+        .filter(|m| !m.channel.topic.ends_with("/status") && m.channel.message_encoding == "json")
         .map(|m| {
             (
                 m.log_time,

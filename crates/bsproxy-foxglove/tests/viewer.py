@@ -97,7 +97,9 @@ async def main():
                 continue
             sub, stamp = struct.unpack_from("<IQ", msg, 1)
             topic = by_sub[sub]
-            payload = json.loads(msg[13:])
+            # The 3D scene's channels are protobuf (scene.py reads them); the rest JSON.
+            json_channel = [c for c in channels.values() if c["topic"] == topic][0]["encoding"] == "json"
+            payload = json.loads(msg[13:]) if json_channel else len(msg) - 13
             if first_at is None:
                 first_at = time.monotonic()
             counts[topic] = counts.get(topic, 0) + 1
@@ -112,7 +114,8 @@ async def main():
         "subprotocol": ws.subprotocol,
         "channels": [
             {"topic": c["topic"], "encoding": c["encoding"], "schemaName": c["schemaName"],
-             "schemaEncoding": c.get("schemaEncoding"), "schema": json.loads(c["schema"])}
+             "schemaEncoding": c.get("schemaEncoding"),
+             "schema": json.loads(c["schema"]) if c.get("schemaEncoding") == "jsonschema" else None}
             for c in channels.values()
         ],
         "counts": counts,

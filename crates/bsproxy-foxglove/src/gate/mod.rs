@@ -10,7 +10,8 @@
 //!   the place of the one waiting longest, as a real viewer sends its request at once;
 //! - the request is checked ([`request`]: a WebSocket upgrade, a subprotocol the server
 //!   speaks, an allowed `Origin`), viewers are capped (`max-viewers`), and each refusal is an
-//!   HTTP answer that says why;
+//!   HTTP answer that says why; a plain GET of `/khr2hv.urdf` is answered with the robot's
+//!   URDF, for the 3D panel's URDF layer;
 //! - what a viewer sends goes through [`frames`]: a message past [`MESSAGE_CAP`] closes it
 //!   before a byte of it is held. What the server sends is copied as it comes.
 
@@ -103,6 +104,7 @@ struct Door {
     viewers: Arc<Semaphore>,
     waiting: Waiting,
     quiet: quiet::Quiet,
+    urdf: String,
     stop: CancellationToken,
 }
 
@@ -121,6 +123,7 @@ pub async fn serve(
         tls,
         waiting: Waiting::default(),
         quiet: quiet::Quiet::default(),
+        urdf: bsproxy_client::proto::khr2::urdf::urdf(),
         stop: stop.clone(),
     });
     let mut reserve = spare();
@@ -210,6 +213,13 @@ impl Door {
             return self
                 .refuse(&mut stream, peer, &Refusal::Origin(origin))
                 .await;
+        }
+        if request.wants == request::Wants::Urdf {
+            let answer = request::urdf_response(&self.urdf, request.origin.as_deref());
+            let sent = stream.write_all(answer.as_bytes());
+            let _ = tokio::time::timeout(HANDSHAKE_DEADLINE, sent).await;
+            let _ = stream.shutdown().await;
+            return;
         }
         let Ok(_viewer) = Arc::clone(&self.viewers).try_acquire_owned() else {
             let full = Refusal::Full(self.policy.max_viewers);

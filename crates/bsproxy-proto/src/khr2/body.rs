@@ -17,7 +17,7 @@ pub enum Shape {
         /// Where its centre is.
         center: [f64; 3],
     },
-    /// A cylinder along z.
+    /// A cylinder, along z turned by `rpy`.
     Cylinder {
         /// Its radius, metres.
         radius: f64,
@@ -25,6 +25,8 @@ pub enum Shape {
         length: f64,
         /// Where its centre is.
         center: [f64; 3],
+        /// Its turn (roll, pitch, yaw, radians) from lying along z.
+        rpy: [f64; 3],
     },
 }
 
@@ -38,6 +40,8 @@ pub struct Link {
     pub parent: Option<&'static str>,
     /// Its frame's origin in the parent's frame, metres.
     pub origin: [f64; 3],
+    /// Its frame's turn in the parent's before its joint turns it (roll, pitch, yaw, radians).
+    pub rpy: [f64; 3],
     /// The joint between the parent and it; `None` for a fixed link.
     pub joint: Option<Joint>,
     /// What it is drawn as.
@@ -46,8 +50,16 @@ pub struct Link {
 
 /// The root: the torso's frame, at the height of the hips' roll axes plus 14 mm.
 pub const BASE: &str = "base_link";
-/// The IMU's frame (the BrainPack on the chest), fixed to the torso.
+/// The IMU's frame (the BrainPack on the chest), fixed to the torso: the accelerometer's own
+/// axes, mounted flat (orientation 0), so its +z points down and it reads gravity's direction.
 pub const IMU: &str = "imu_link";
+
+/// No turn.
+const LEVEL: [f64; 3] = [0.0; 3];
+/// Half a turn about x: the BrainPack's axes on the torso (x forward, y right, z down).
+const UPSIDE_DOWN: [f64; 3] = [std::f64::consts::PI, 0.0, 0.0];
+/// A cylinder turned from along z to along y.
+const ALONG_Y: [f64; 3] = [std::f64::consts::FRAC_PI_2, 0.0, 0.0];
 
 /// The height of [`BASE`] over the floor with the legs straight and the soles flat, metres.
 pub const BASE_HEIGHT: f64 = 0.215;
@@ -126,6 +138,7 @@ fn leg(side: Side, joints: [Joint; 5], names: [&'static str; 5]) -> [Link; 5] {
             name: hip,
             parent: Some(BASE),
             origin: [0.0, sign * HIP_Y, HIP_Z],
+            rpy: LEVEL,
             joint: Some(hip_roll),
             shape: boxed([0.03, 0.03, 0.02], [0.0, 0.0, -0.01]),
         },
@@ -133,6 +146,7 @@ fn leg(side: Side, joints: [Joint; 5], names: [&'static str; 5]) -> [Link; 5] {
             name: thigh,
             parent: Some(hip),
             origin: HIP_ROLL_TO_PITCH,
+            rpy: LEVEL,
             joint: Some(hip_pitch),
             shape: boxed([0.03, 0.034, THIGH], down(THIGH / 2.0)),
         },
@@ -140,6 +154,7 @@ fn leg(side: Side, joints: [Joint; 5], names: [&'static str; 5]) -> [Link; 5] {
             name: shin,
             parent: Some(thigh),
             origin: down(THIGH),
+            rpy: LEVEL,
             joint: Some(knee),
             shape: boxed([0.03, 0.034, SHIN], down(SHIN / 2.0)),
         },
@@ -147,6 +162,7 @@ fn leg(side: Side, joints: [Joint; 5], names: [&'static str; 5]) -> [Link; 5] {
             name: ankle,
             parent: Some(shin),
             origin: down(SHIN),
+            rpy: LEVEL,
             joint: Some(ankle_pitch),
             shape: boxed([0.03, 0.03, 0.03], [-0.003, 0.0, -0.02]),
         },
@@ -154,6 +170,7 @@ fn leg(side: Side, joints: [Joint; 5], names: [&'static str; 5]) -> [Link; 5] {
             name: foot,
             parent: Some(ankle),
             origin: ANKLE_PITCH_TO_ROLL,
+            rpy: LEVEL,
             joint: Some(ankle_roll),
             shape: boxed(SOLE_SIZE, sole_center(side)),
         },
@@ -170,17 +187,20 @@ fn arm(side: Side, joints: [Joint; 3], names: [&'static str; 3]) -> [Link; 3] {
             name: shoulder,
             parent: Some(BASE),
             origin: [0.0, sign * SHOULDER[0], SHOULDER[1]],
+            rpy: LEVEL,
             joint: Some(pitch),
             shape: Some(Shape::Cylinder {
                 radius: 0.012,
                 length: 0.02,
                 center: [0.0, sign * 0.01, 0.0],
+                rpy: ALONG_Y,
             }),
         },
         Link {
             name: upper,
             parent: Some(shoulder),
             origin: [0.0, sign * SHOULDER_PITCH_TO_ROLL, 0.0],
+            rpy: LEVEL,
             joint: Some(roll),
             shape: boxed([0.024, 0.022, UPPER_ARM], down(UPPER_ARM / 2.0)),
         },
@@ -188,6 +208,7 @@ fn arm(side: Side, joints: [Joint; 3], names: [&'static str; 3]) -> [Link; 3] {
             name: fore,
             parent: Some(upper),
             origin: down(UPPER_ARM),
+            rpy: LEVEL,
             joint: Some(elbow),
             shape: boxed([0.024, 0.022, FOREARM], down(FOREARM / 2.0)),
         },
@@ -202,6 +223,7 @@ pub fn links() -> Vec<Link> {
             name: BASE,
             parent: None,
             origin: [0.0; 3],
+            rpy: LEVEL,
             joint: None,
             shape: boxed([0.06, 0.096, 0.1], [0.0, 0.0, 0.045]),
         },
@@ -209,6 +231,7 @@ pub fn links() -> Vec<Link> {
             name: IMU,
             parent: Some(BASE),
             origin: [-0.02, 0.0, 0.06],
+            rpy: UPSIDE_DOWN,
             joint: None,
             shape: None,
         },
@@ -216,6 +239,7 @@ pub fn links() -> Vec<Link> {
             name: "head_link",
             parent: Some(BASE),
             origin: HEAD,
+            rpy: LEVEL,
             joint: Some(HEAD_YAW),
             shape: boxed([0.044, 0.05, 0.037], [0.0, 0.0, 0.04]),
         },

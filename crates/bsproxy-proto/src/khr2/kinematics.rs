@@ -27,6 +27,15 @@ pub fn about(axis: [f64; 3], radians: f64) -> Quaternion {
     [axis[0] * s, axis[1] * s, axis[2] * s, c]
 }
 
+/// The rotation of URDF's `rpy`: roll about x, then pitch about y, then yaw about z, each
+/// about the parent's fixed axes.
+pub fn from_rpy([roll, pitch, yaw]: [f64; 3]) -> Quaternion {
+    let x = about([1.0, 0.0, 0.0], roll);
+    let y = about([0.0, 1.0, 0.0], pitch);
+    let z = about([0.0, 0.0, 1.0], yaw);
+    compose(z, compose(y, x))
+}
+
 /// The rotation `a` then `b` (b in a's frame).
 pub fn compose(a: Quaternion, b: Quaternion) -> Quaternion {
     let [ax, ay, az, aw] = a;
@@ -67,10 +76,12 @@ pub fn transforms(angle: impl Fn(&Joint) -> Option<f64>) -> Vec<Transform> {
         .into_iter()
         .filter_map(|link| {
             let parent = link.parent?;
-            let rotation = match &link.joint {
+            // As URDF has it: the origin's turn, then the joint's about its axis in the child.
+            let turned = match &link.joint {
                 Some(joint) => about(joint.axis.unit(), angle(joint).unwrap_or(0.0)),
                 None => [0.0, 0.0, 0.0, 1.0],
             };
+            let rotation = compose(from_rpy(link.rpy), turned);
             Some(Transform {
                 parent,
                 child: link.name,
@@ -135,5 +146,25 @@ mod tests {
         let q = about([0.0, 0.0, 1.0], std::f64::consts::FRAC_PI_2);
         let v = rotate(q, [1.0, 0.0, 0.0]);
         assert!((v[1] - 1.0).abs() < 1e-12 && v[0].abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_imu_reads_gravity_down_when_the_robot_stands() {
+        let poses = poses(|_| None);
+        let imu = poses
+            .iter()
+            .find(|p| p.0 == crate::khr2::body::IMU)
+            .unwrap();
+        // Flat, the BrainPack's +z is the floor's direction.
+        let down = rotate(imu.2, [0.0, 0.0, 1.0]);
+        assert!((down[2] + 1.0).abs() < 1e-12, "{down:?}");
+        // URDF's rpy: yaw a quarter turn after a roll a quarter turn takes z to x.
+        let q = from_rpy([
+            std::f64::consts::FRAC_PI_2,
+            0.0,
+            std::f64::consts::FRAC_PI_2,
+        ]);
+        let z = rotate(q, [0.0, 0.0, 1.0]);
+        assert!((z[0] - 1.0).abs() < 1e-12, "{z:?}");
     }
 }

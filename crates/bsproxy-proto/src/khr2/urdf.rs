@@ -12,11 +12,22 @@ const VELOCITY: f64 = std::f64::consts::FRAC_PI_2 / 0.15;
 /// The servos' torque, N·m (about 10 kg·cm, a KRS-788HV's; only for the URDF's limit tag).
 const EFFORT: f64 = 1.0;
 
+/// Three numbers to a tenth of a millimetre (lengths).
 fn xyz(v: [f64; 3]) -> String {
+    triple(v, 4)
+}
+
+/// Three angles to a microradian.
+fn angles(v: [f64; 3]) -> String {
+    triple(v, 6)
+}
+
+fn triple(v: [f64; 3], digits: usize) -> String {
     let n = |x: f64| {
-        let s = format!("{x:.4}");
-        if s == "-0.0000" {
-            "0.0000".into()
+        let s = format!("{x:.digits$}");
+        // Zero as 0, never -0.0000: a sign a reader would look for a reason for.
+        if s.trim_start_matches(['-', '0', '.']).is_empty() {
+            "0".to_string()
         } else {
             s
         }
@@ -24,16 +35,23 @@ fn xyz(v: [f64; 3]) -> String {
     format!("{} {} {}", n(v[0]), n(v[1]), n(v[2]))
 }
 
-fn geometry(shape: &Shape) -> (String, [f64; 3]) {
+/// A shape's geometry tag and its origin's `xyz` and `rpy`.
+fn geometry(shape: &Shape) -> (String, String, String) {
     match *shape {
-        Shape::Box { size, center } => (format!("<box size=\"{}\"/>", xyz(size)), center),
+        Shape::Box { size, center } => (
+            format!("<box size=\"{}\"/>", xyz(size)),
+            xyz(center),
+            angles([0.0; 3]),
+        ),
         Shape::Cylinder {
             radius,
             length,
             center,
+            rpy,
         } => (
             format!("<cylinder radius=\"{radius:.4}\" length=\"{length:.4}\"/>"),
-            center,
+            xyz(center),
+            angles(rpy),
         ),
     }
 }
@@ -56,16 +74,14 @@ pub fn urdf() -> String {
     for link in links() {
         let _ = writeln!(out, "  <link name=\"{}\">", link.name);
         if let Some(shape) = &link.shape {
-            let (geometry, center) = geometry(shape);
+            let (geometry, at, rpy) = geometry(shape);
             let _ = writeln!(
                 out,
-                "    <visual><origin xyz=\"{}\" rpy=\"0 0 0\"/><geometry>{geometry}</geometry><material name=\"body\"/></visual>",
-                xyz(center)
+                "    <visual><origin xyz=\"{at}\" rpy=\"{rpy}\"/><geometry>{geometry}</geometry><material name=\"body\"/></visual>",
             );
             let _ = writeln!(
                 out,
-                "    <collision><origin xyz=\"{}\" rpy=\"0 0 0\"/><geometry>{geometry}</geometry></collision>",
-                xyz(center)
+                "    <collision><origin xyz=\"{at}\" rpy=\"{rpy}\"/><geometry>{geometry}</geometry></collision>",
             );
         }
         out += "  </link>\n";
@@ -73,12 +89,13 @@ pub fn urdf() -> String {
     for link in links() {
         let Some(parent) = link.parent else { continue };
         let origin = xyz(link.origin);
+        let rpy = angles(link.rpy);
         match &link.joint {
             Some(joint) => {
                 let (lo, hi) = joint.limits;
                 let _ = writeln!(
                     out,
-                    "  <joint name=\"{}\" type=\"revolute\">\n    <parent link=\"{parent}\"/><child link=\"{}\"/>\n    <origin xyz=\"{origin}\" rpy=\"0 0 0\"/><axis xyz=\"{}\"/>\n    <limit lower=\"{:.6}\" upper=\"{:.6}\" effort=\"{EFFORT}\" velocity=\"{VELOCITY:.4}\"/>\n  </joint>",
+                    "  <joint name=\"{}\" type=\"revolute\">\n    <parent link=\"{parent}\"/><child link=\"{}\"/>\n    <origin xyz=\"{origin}\" rpy=\"{rpy}\"/><axis xyz=\"{}\"/>\n    <limit lower=\"{:.6}\" upper=\"{:.6}\" effort=\"{EFFORT}\" velocity=\"{VELOCITY:.4}\"/>\n  </joint>",
                     joint.ros_name,
                     link.name,
                     xyz(joint.axis.unit()),
@@ -89,7 +106,7 @@ pub fn urdf() -> String {
             None => {
                 let _ = writeln!(
                     out,
-                    "  <joint name=\"{}_joint\" type=\"fixed\">\n    <parent link=\"{parent}\"/><child link=\"{}\"/>\n    <origin xyz=\"{origin}\" rpy=\"0 0 0\"/>\n  </joint>",
+                    "  <joint name=\"{}_joint\" type=\"fixed\">\n    <parent link=\"{parent}\"/><child link=\"{}\"/>\n    <origin xyz=\"{origin}\" rpy=\"{rpy}\"/>\n  </joint>",
                     link.name, link.name
                 );
             }

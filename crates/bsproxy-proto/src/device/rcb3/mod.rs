@@ -1,9 +1,9 @@
 //! The RCB-3 servo controller (protocol.md §7.5): its commands and replies and their DevCmd
 //! codec here; the serial protocol for both ends of the line, a file a side:
-//! - [`host`]: what the server does: command frames, the handshake, replies checked.
-//! - [`line`]: frames taken off the line, resynchronising after garbage (the board reads its
+//! - `host.rs`: what the server does: command frames, the handshake, replies checked.
+//! - `line.rs`: frames taken off the line, resynchronising after garbage (the board reads its
 //!   commands this way, and the server reads a client's raw bytes as the frames they carry).
-//! - [`board`]: what the board answers (the simulator's firmware).
+//! - `board.rs`: what the board answers (the simulator's firmware).
 //!
 //! A frame is `cmd, option, params…, sum` with `sum` the byte sum mod 256 of all before it; the
 //! version and positions queries carry no option byte. Before every command the host writes
