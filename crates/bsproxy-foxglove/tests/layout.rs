@@ -1,4 +1,4 @@
-//! The layout in the repository (`dist/foxglove/khr2-layout.json`) names what the bridge
+//! The layout in the repository (`crates/bsproxy-foxglove/layouts/khr2.json`) names what the bridge
 //! serves: every topic its panels read is one the bridge advertises with the KHR-2's streams,
 //! every plotted field is one the topic's schema has, the knees it plots are the model's, and
 //! its URDF layer fetches from where the bridge serves the URDF.
@@ -12,7 +12,7 @@ use serde_json::Value;
 
 fn layout() -> Value {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../dist/foxglove/khr2-layout.json");
+        .join("layouts/khr2.json");
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
