@@ -11,8 +11,7 @@ use bsproxy_foxglove::{gate, messages, scene};
 use serde_json::Value;
 
 fn layout() -> Value {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("layouts/khr2.json");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("layouts/khr2.json");
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 

@@ -8,6 +8,7 @@ use tokio_util::sync::CancellationToken;
 use zenoh::liveliness::LivelinessToken;
 
 use crate::config::BridgeConfig;
+use crate::ros2::model::Model;
 use crate::ros2::Topic;
 
 /// Why the bridge stopped.
@@ -134,7 +135,7 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
         .map_err(BridgeError::Zenoh)?;
     tracing::info!(robot = %robot_key, streams = config.streams.len(), "bridging");
     for stream in config.streams {
-        let topic = topics.remove(&stream.spec().path_key());
+        let topic = topics.remove(&stream.spec().path_key()).unwrap_or_default();
         tasks.spawn(crate::stream::run(
             session.clone(),
             client.clone(),
@@ -174,12 +175,16 @@ async fn until_stopped(mut tasks: Tasks, stop: &CancellationToken) -> Option<Bri
     failure
 }
 
-/// The ROS 2 node's token and its topics by the stream they carry, when `[ros2]` is on.
+/// What the ROS 2 node holds while it lives: its token and the robot model's latched topics.
+type Ros2Node = Option<(LivelinessToken, Option<Model>)>;
+
+/// The ROS 2 node's token and its topics by the stream they carry (a positions stream's
+/// `/tf` beside its joint states), when `[ros2]` is on.
 async fn declare_ros2(
     session: &zenoh::Session,
     config: &BridgeConfig,
-) -> Result<(Option<LivelinessToken>, HashMap<String, Topic>), zenoh::Error> {
-    let mut topics = HashMap::new();
+) -> Result<(Ros2Node, HashMap<String, Vec<Topic>>), zenoh::Error> {
+    let mut topics: HashMap<String, Vec<Topic>> = HashMap::new();
     let Some(ros2) = config.ros2() else {
         return Ok((None, topics));
     };
@@ -188,10 +193,20 @@ async fn declare_ros2(
     for (topic, publisher) in ros2.publishers(&config.streams) {
         let frame = topic.header_frame(publisher.kind);
         let declared = Topic::declare(session, &node, &publisher, frame).await?;
-        topics.insert(topic.stream.clone(), declared);
+        topics
+            .entry(topic.stream.clone())
+            .or_default()
+            .push(declared);
+    }
+    let mut model = match ros2.model(&config.streams) {
+        Some(publishers) => Some(Model::declare(session, &node, &publishers).await?),
+        None => None,
+    };
+    if let Some((stream, tf)) = model.as_mut().and_then(|m| m.tf.take()) {
+        topics.entry(stream).or_default().push(tf);
     }
     tracing::info!(node = %node.name, namespace = %node.namespace, domain = node.domain, "ROS 2 node");
-    Ok((Some(token), topics))
+    Ok((Some((token, model)), topics))
 }
 
 /// A task's end as the bridge's error, if it failed.

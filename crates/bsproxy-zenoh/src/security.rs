@@ -134,6 +134,8 @@ pub struct Ros2Keys {
     pub domain: u16,
     /// Where its topics' samples go.
     pub data_keys: Vec<String>,
+    /// Of those, the transient-local ones: their caches are asked for the last message.
+    pub latched: Vec<String>,
 }
 
 /// A rule: `messages` on `flow` under `key_exprs`, allowed.
@@ -189,12 +191,13 @@ fn observer_rules(robot: &str) -> Vec<serde_json::Value> {
 }
 
 /// What ROS 2 nodes may do: subscribe to the topics (however wide, `0/**` from a Zenoh tool:
-/// what comes back is only the bridge's) and read the domain's graph. The bridge alone
-/// publishes the topics and announces its node through this session: nothing a peer puts or
-/// declares as a token comes in.
+/// what comes back is only the bridge's), read the domain's graph, and ask a transient-local
+/// topic's cache for its last message and watch for its publisher (`<key>/@adv/**`). The
+/// bridge alone publishes the topics and announces its node through this session: nothing a
+/// peer puts or declares as a token comes in.
 fn ros2_rules(ros2: &Ros2Keys) -> Vec<serde_json::Value> {
     let graph = json!([format!("@ros2_lv/{}/**", ros2.domain)]);
-    vec![
+    let mut rules = vec![
         allow(
             "ros2-in",
             &["declare_subscriber"],
@@ -214,7 +217,30 @@ fn ros2_rules(ros2: &Ros2Keys) -> Vec<serde_json::Value> {
             "egress",
             graph,
         ),
-    ]
+    ];
+    if !ros2.latched.is_empty() {
+        let caches: Vec<String> = ros2
+            .latched
+            .iter()
+            .map(|k| format!("{k}/@adv/**"))
+            .collect();
+        // A late subscriber's history query carries `_anyke`: the cache answers on the topic.
+        let mut answered = ros2.latched.clone();
+        answered.extend(caches.iter().cloned());
+        rules.push(allow(
+            "ros2-cache-in",
+            &["query", "declare_liveliness_subscriber", "liveliness_query"],
+            "ingress",
+            json!(caches),
+        ));
+        rules.push(allow(
+            "ros2-cache-out",
+            &["put", "reply", "liveliness_token", "declare_queryable"],
+            "egress",
+            json!(answered),
+        ));
+    }
+    rules
 }
 
 /// Who may query the command keys, as subjects: the certificate names listed (over `tls/`),

@@ -2,7 +2,7 @@
 //! subscribers) published with the Zenoh timestamp taken as its request left; a device that
 //! fails is a status on the stream's `status` key, published when it changes, not silence,
 //! and answered to a `get` on that key (a subscriber that came late asks).
-//! With a ROS 2 topic, each sample goes there too, with the same stamp.
+//! With ROS 2 topics, each sample goes there too, with the same stamp.
 
 use std::sync::{Arc, Mutex, PoisonError};
 
@@ -19,14 +19,14 @@ use crate::ros2::Topic;
 const STARTING: &str = "starting: no reading yet";
 
 /// Where a stream's readings and status go: its publishers, the status in force (answered
-/// to a late subscriber's `get`), its liveliness token, and its ROS 2 topic, if any.
+/// to a late subscriber's `get`), its liveliness token, and its ROS 2 topics, if any.
 struct Outlets {
     samples: zenoh::pubsub::Publisher<'static>,
     status: zenoh::pubsub::Publisher<'static>,
     current: Arc<Mutex<Vec<u8>>>,
     _asked: zenoh::query::Queryable<()>,
     _alive: zenoh::liveliness::LivelinessToken,
-    ros2: Option<Topic>,
+    ros2: Vec<Topic>,
     encoding: crate::config::Encoding,
 }
 
@@ -35,7 +35,7 @@ impl Outlets {
     async fn declare(
         session: &zenoh::Session,
         key: String,
-        ros2: Option<Topic>,
+        ros2: Vec<Topic>,
         encoding: crate::config::Encoding,
     ) -> Result<Outlets, zenoh::Error> {
         let samples = session
@@ -86,10 +86,10 @@ impl Outlets {
                     .encoding(encoding)
                     .timestamp(stamp)
                     .await?;
-                match &self.ros2 {
-                    Some(topic) => topic.publish(&values, &stamp).await,
-                    None => Ok(()),
+                for topic in &self.ros2 {
+                    topic.publish(&values, &stamp).await?;
                 }
+                Ok(())
             }
             Event::Status(error) => {
                 let now = payload::status(error.as_deref());
@@ -109,7 +109,7 @@ pub async fn run(
     client: Client,
     robot: String,
     stream: Stream,
-    ros2: Option<Topic>,
+    ros2: Vec<Topic>,
     stop: CancellationToken,
 ) -> Result<(), zenoh::Error> {
     let outlets = Outlets::declare(&session, stream.key(&robot), ros2, stream.encoding).await?;

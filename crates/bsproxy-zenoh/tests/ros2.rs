@@ -12,6 +12,7 @@ mod common;
 
 use std::time::Duration;
 
+use bsproxy_client::proto::khr2;
 use bsproxy_e2e::Daemon;
 use bsproxy_zenoh::config::BridgeConfig;
 use serde_json::{json, Value};
@@ -19,6 +20,8 @@ use tokio::io::AsyncBufReadExt;
 use tokio_util::sync::CancellationToken;
 
 const NODE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/ros2_node.py");
+const MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/ros2_model.py");
+const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/khr2hv.urdf");
 
 /// The `[ros2]` section of the tests: the IMU, the joints and the left foot under `/khr2`.
 const ROS2: &str = r#"
@@ -132,9 +135,20 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
     // The watcher is a ROS 2 subscriber of the IMU; mallory, beside it on the same router,
     // puts her own IMU messages and announces a publisher and a node of her own.
     let watcher = common::session_as("client", &endpoint).await;
-    let samples = watcher.declare_subscriber(&imu_key).await.unwrap();
+    // Room for everything the 2 s bring: a full channel would hold up the watcher's session,
+    // and its graph query with it.
+    let room = || zenoh::handlers::FifoChannel::new(8192);
+    let samples = watcher
+        .declare_subscriber(&imu_key)
+        .with(room())
+        .await
+        .unwrap();
     // As a Zenoh tool watches a domain: every topic, by wildcard.
-    let domain = watcher.declare_subscriber("7/**").await.unwrap();
+    let domain = watcher
+        .declare_subscriber("7/**")
+        .with(room())
+        .await
+        .unwrap();
     let mallory = common::session_as("client", &endpoint).await;
     let fake_node = "@ros2_lv/7/0123456789abcdef0123456789abcdef/0/0/NN/%/%khr2/fake";
     let _token = mallory.liveliness().declare_token(fake_node).await.unwrap();
@@ -182,8 +196,8 @@ async fn nobody_forges_the_topics_or_the_graph_through_the_bridge() {
     );
     assert_eq!(
         tokens.len(),
-        4,
-        "the bridge's node and its 3 publishers: {tokens:#?}"
+        7,
+        "the bridge's node, its 3 topics and the model's 3: {tokens:#?}"
     );
     assert!(!tokens.iter().any(|t| t.contains("fake")), "{tokens:#?}");
 }
@@ -219,4 +233,65 @@ async fn a_peer_watching_the_domain_by_wildcard_gets_the_topics() {
     stop.cancel();
     run.await.unwrap().unwrap();
     assert_eq!(topics.len(), 3, "the topics seen on 7/**: {topics:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_late_ros2_node_gets_the_robot_model() {
+    let Some(python) = bsproxy_e2e::python::with(&["zenoh", "rosbags", "xxhash"]) else {
+        return;
+    };
+    let daemon = Daemon::start(&[]);
+    let router = common::free_endpoint();
+    let mut node = tokio::process::Command::new(python)
+        .args([MODEL, &router, "7", "/khr2", URDF])
+        .stdout(std::process::Stdio::piped())
+        .kill_on_drop(true)
+        .spawn()
+        .unwrap();
+    let mut out = tokio::io::BufReader::new(node.stdout.take().unwrap()).lines();
+    assert_eq!(line(&mut out).await, "ready");
+    let text = common::robot_streams("khr2", daemon.addr, &router).replace(
+        &format!("listen = [\"{router}\"]"),
+        &format!("mode = \"client\"\nconnect = [\"{router}\"]"),
+    ) + ROS2;
+    let config = BridgeConfig::parse(&text).unwrap();
+    let stop = CancellationToken::new();
+    let run = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
+    // Something to see in the frames: the robot bows while /tf is read.
+    let robot = bsproxy_client::Client::connect(&daemon.addr.to_string())
+        .await
+        .unwrap();
+    let board = bsproxy_client::Rcb3::open(&robot, "/dev/ttyUSB0")
+        .await
+        .unwrap();
+    board.play(1).await.unwrap();
+    let report: Value = serde_json::from_str(&line(&mut out).await).unwrap();
+    stop.cancel();
+    run.await.unwrap().unwrap();
+    assert_eq!(report["failures"], json!([]), "{report:#}");
+    // Transient-local, as rmw_zenoh writes it: reliable, transient-local, keep-last 1.
+    assert_eq!(report["qos"]["/khr2/robot_description"], "1:1:1,1:,:,:,,");
+    assert_eq!(report["qos"]["/tf_static"], "1:1:1,1:,:,:,,");
+    assert_eq!(report["qos"]["/tf"], "1:2:1,100:,:,:,,");
+    assert_eq!(
+        report["description"],
+        khr2::urdf::urdf(),
+        "not the model's URDF"
+    );
+    let fixed = &report["static"];
+    assert_eq!(fixed.as_array().map(Vec::len), Some(1), "{fixed}");
+    assert_eq!(fixed[0]["parent"], khr2::body::BASE);
+    assert_eq!(fixed[0]["child"], khr2::body::IMU);
+    // Every moving link, each turned as the URDF and the joint states of its stamp say.
+    let movable = khr2::body::links()
+        .iter()
+        .filter(|l| l.joint.is_some())
+        .count();
+    assert_eq!(
+        report["tf_children"].as_array().map(Vec::len),
+        Some(movable)
+    );
+    assert!(report["tf_checked"].as_u64().unwrap() >= 40, "{report:#}");
+    let worst = report["tf_worst"].as_f64().unwrap();
+    assert!(worst < 1e-9, "a frame {worst} from the URDF's");
 }

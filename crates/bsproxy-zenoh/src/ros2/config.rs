@@ -5,7 +5,7 @@
 use serde::Deserialize;
 
 use super::messages::MessageType;
-use super::names::{Node, Publisher, DEFAULT_DEPTH};
+use super::names::{Durability, Node, Publisher, DEFAULT_DEPTH};
 use crate::sections::stream::Stream;
 use crate::sections::ConfigError;
 
@@ -33,7 +33,25 @@ pub struct Ros2 {
     /// The topics.
     #[serde(default, rename = "topic")]
     pub topics: Vec<Topic>,
+    /// Whether the robot's model is published (`robot_description`, `/tf`, `/tf_static`):
+    /// unless said, when a joint-states topic is.
+    pub robot_model: Option<bool>,
 }
+
+/// The robot model's publishers, and the positions stream `/tf` is made from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ModelPublishers {
+    /// `/tf` from each positions sample, and that stream's key; none without one.
+    pub tf: Option<(String, Publisher)>,
+    /// `/tf_static`, transient-local: the frames no joint moves.
+    pub fixed: Publisher,
+    /// `robot_description` under the namespace, transient-local: the URDF.
+    pub description: Publisher,
+}
+
+/// tf2's own depths: `/tf` keeps 100, `/tf_static` and the description 1 (transient-local).
+const TF_DEPTH: u16 = 100;
+const LATCHED_DEPTH: u16 = 1;
 
 fn yes() -> bool {
     true
@@ -122,19 +140,74 @@ impl Ros2 {
                         topic: self.qualified(&topic.name),
                         kind: MessageType::of(stream.spec.device),
                         depth: topic.depth.unwrap_or(DEFAULT_DEPTH),
+                        durability: Durability::Volatile,
                     },
                 ))
             })
     }
 
-    /// What the session's access control lets through for the topics.
+    /// The robot model's publishers, after the topics' entities, when it is published.
+    pub fn model(&self, streams: &[Stream]) -> Option<ModelPublishers> {
+        let joints_topic = self
+            .publishers(streams)
+            .any(|(_, p)| p.kind == MessageType::JointState);
+        if !self.robot_model.unwrap_or(joints_topic) {
+            return None;
+        }
+        let first = u32::try_from(self.topics.len()).unwrap_or(u32::MAX - 3) + 1;
+        let publisher = |entity, topic: String, kind, depth, durability| Publisher {
+            entity,
+            topic,
+            kind,
+            depth,
+            durability,
+        };
+        let positions = streams.iter().find(|s| {
+            s.spec.device == bsproxy_sampler::Device::Rcb3
+                && s.spec.read == bsproxy_sampler::Read::Positions
+        });
+        Some(ModelPublishers {
+            description: publisher(
+                first,
+                self.qualified("robot_description"),
+                MessageType::String,
+                LATCHED_DEPTH,
+                Durability::TransientLocal,
+            ),
+            fixed: publisher(
+                first + 1,
+                "/tf_static".into(),
+                MessageType::TfMessage,
+                LATCHED_DEPTH,
+                Durability::TransientLocal,
+            ),
+            tf: positions.map(|s| {
+                let tf = publisher(
+                    first + 2,
+                    "/tf".into(),
+                    MessageType::TfMessage,
+                    TF_DEPTH,
+                    Durability::Volatile,
+                );
+                (s.spec().path_key(), tf)
+            }),
+        })
+    }
+
+    /// What the session's access control lets through for the topics and the model.
     pub fn access(&self, streams: &[Stream]) -> crate::security::Ros2Keys {
+        let key = |p: &Publisher| p.data_key(self.domain_id);
+        let mut data_keys: Vec<String> = self.publishers(streams).map(|(_, p)| key(&p)).collect();
+        let mut latched = Vec::new();
+        if let Some(model) = self.model(streams) {
+            data_keys.extend(model.tf.as_ref().map(|(_, tf)| key(tf)));
+            latched = vec![key(&model.fixed), key(&model.description)];
+            data_keys.extend(latched.iter().cloned());
+        }
         crate::security::Ros2Keys {
             domain: self.domain_id,
-            data_keys: self
-                .publishers(streams)
-                .map(|(_, p)| p.data_key(self.domain_id))
-                .collect(),
+            data_keys,
+            latched,
         }
     }
 

@@ -1,13 +1,15 @@
-//! The three ROS 2 message types the robot's streams become, with their names as rmw_zenoh
-//! writes them and their RIHS01 type hashes (rosidl's SHA-256 of the type description, the
-//! same in Jazzy and Kilted), and each reading encoded in CDR: the IMU as
-//! `sensor_msgs/msg/Imu` in m/s², the KHR-2's 17 joints as `sensor_msgs/msg/JointState` (its
-//! URDF's names and angles, radians about each joint's axis), a foot as
-//! `std_msgs/msg/UInt16MultiArray` of its eight pressures.
+//! The ROS 2 message types the bridge publishes, with their names as rmw_zenoh writes them
+//! and their RIHS01 type hashes (rosidl's SHA-256 of the type description, the same in Jazzy
+//! and Kilted), and each reading encoded in CDR: the IMU as `sensor_msgs/msg/Imu` in m/s², the
+//! KHR-2's 17 joints as `sensor_msgs/msg/JointState` (its URDF's names and angles, radians
+//! about each joint's axis) and as `tf2_msgs/msg/TFMessage` (each moving link's frame), a foot
+//! as `std_msgs/msg/UInt16MultiArray` of its eight pressures; and the robot's description as
+//! `std_msgs/msg/String`, its fixed frames as a `TFMessage`.
 
 use std::time::Duration;
 
 use bsproxy_client::proto::khr2;
+use bsproxy_client::proto::khr2::kinematics::{self, Transform};
 use bsproxy_client::Imu;
 use bsproxy_sampler::Device;
 
@@ -29,6 +31,10 @@ pub enum MessageType {
     JointState,
     /// `std_msgs/msg/UInt16MultiArray`.
     UInt16MultiArray,
+    /// `tf2_msgs/msg/TFMessage`.
+    TfMessage,
+    /// `std_msgs/msg/String`.
+    String,
 }
 
 impl MessageType {
@@ -47,6 +53,8 @@ impl MessageType {
             MessageType::Imu => ("sensor_msgs", "Imu"),
             MessageType::JointState => ("sensor_msgs", "JointState"),
             MessageType::UInt16MultiArray => ("std_msgs", "UInt16MultiArray"),
+            MessageType::TfMessage => ("tf2_msgs", "TFMessage"),
+            MessageType::String => ("std_msgs", "String"),
         }
     }
 
@@ -74,12 +82,18 @@ impl MessageType {
             MessageType::UInt16MultiArray => {
                 "RIHS01_94fe73428ec63baecc774f8fb82406123e9291cf728f1b7c91caf5335129492b"
             }
+            MessageType::TfMessage => {
+                "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+            }
+            MessageType::String => {
+                "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+            }
         }
     }
 
     /// Whether the message has a `std_msgs/Header` (and so a frame id).
     pub fn has_header(self) -> bool {
-        !matches!(self, MessageType::UInt16MultiArray)
+        matches!(self, MessageType::Imu | MessageType::JointState)
     }
 }
 
@@ -113,10 +127,76 @@ pub fn acceleration(values: &[u16]) -> [f64; 3] {
     [axis(0), axis(1), axis(2)]
 }
 
-/// The CDR payload of one reading as `kind`, taken at `stamp` since the Unix epoch.
-pub fn encode(kind: MessageType, values: &[u16], stamp: Duration, frame_id: &str) -> Vec<u8> {
+/// A `tf2_msgs/msg/TFMessage` of `transforms`, each stamped `stamp`.
+pub fn tf(transforms: &[Transform], stamp: Duration) -> Vec<u8> {
+    let mut w = Writer::new();
+    w.length(transforms.len());
+    for t in transforms {
+        // geometry_msgs/TransformStamped: the parent in the header, then the child.
+        header(&mut w, stamp, t.parent);
+        w.string(t.child);
+        vector3(&mut w, t.translation);
+        for q in t.rotation {
+            w.f64(q);
+        }
+    }
+    w.finish()
+}
+
+/// The links the joints move, at the joints' angles in `positions` (the board's raw ones).
+fn moving(positions: &[u16]) -> Vec<Transform> {
+    let angles: Vec<(u8, f64)> = khr2::joint_angles(positions)
+        .map(|(j, a)| (j.channel, a))
+        .collect();
+    let at = |joint: &khr2::Joint| {
+        angles
+            .iter()
+            .find(|(channel, _)| *channel == joint.channel)
+            .map(|(_, a)| *a)
+    };
+    let movable: Vec<&str> = khr2::body::links()
+        .iter()
+        .filter(|l| l.joint.is_some())
+        .map(|l| l.name)
+        .collect();
+    kinematics::transforms(at)
+        .into_iter()
+        .filter(|t| movable.contains(&t.child))
+        .collect()
+}
+
+/// The frames no joint moves (`/tf_static`): the IMU's on the torso.
+pub fn fixed() -> Vec<Transform> {
+    let fixed: Vec<&str> = khr2::body::links()
+        .iter()
+        .filter(|l| l.joint.is_none() && l.parent.is_some())
+        .map(|l| l.name)
+        .collect();
+    kinematics::transforms(|_| None)
+        .into_iter()
+        .filter(|t| fixed.contains(&t.child))
+        .collect()
+}
+
+/// A `std_msgs/msg/String`.
+pub fn string(text: &str) -> Vec<u8> {
+    let mut w = Writer::new();
+    w.string(text);
+    w.finish()
+}
+
+/// The CDR payload of one reading as `kind`, taken at `stamp` since the Unix epoch; `None`
+/// for a type no reading is published as (`String`).
+pub fn encode(
+    kind: MessageType,
+    values: &[u16],
+    stamp: Duration,
+    frame_id: &str,
+) -> Option<Vec<u8>> {
     let mut w = Writer::new();
     match kind {
+        MessageType::TfMessage => return Some(tf(&moving(values), stamp)),
+        MessageType::String => return None,
         MessageType::Imu => {
             header(&mut w, stamp, frame_id);
             // No orientation estimate: the identity, marked unknown.
@@ -158,7 +238,7 @@ pub fn encode(kind: MessageType, values: &[u16], stamp: Duration, frame_id: &str
             }
         }
     }
-    w.finish()
+    Some(w.finish())
 }
 
 #[cfg(test)]
@@ -178,6 +258,8 @@ mod tests {
             MessageType::Imu,
             MessageType::JointState,
             MessageType::UInt16MultiArray,
+            MessageType::TfMessage,
+            MessageType::String,
         ] {
             let hash = kind.type_hash();
             assert_eq!(hash.len(), "RIHS01_".len() + 64, "{hash}");
@@ -192,20 +274,30 @@ mod tests {
             &[128, 192, 64],
             Duration::new(1, 2),
             "imu_link",
-        );
+        )
+        .unwrap_or_default();
         assert_eq!(imu.len(), 324);
-        let joints = encode(MessageType::JointState, &[16384; 24], Duration::ZERO, "");
+        let joints =
+            encode(MessageType::JointState, &[16384; 24], Duration::ZERO, "").unwrap_or_default();
         assert_eq!(&joints[4..8], &[0, 0, 0, 0]);
         let foot = encode(
             MessageType::UInt16MultiArray,
             &[1, 2, 3, 4, 5, 6, 7, 8],
             Duration::ZERO,
             "",
-        );
+        )
+        .unwrap_or_default();
         assert_eq!(&foot[foot.len() - 16..foot.len() - 14], &[1, 0]);
         assert_eq!(
             acceleration(&[128, 192, 64]),
             [0.0, STANDARD_GRAVITY, -STANDARD_GRAVITY]
         );
+        // The 17 moving links in /tf, the IMU's fixed frame in /tf_static.
+        let tf =
+            encode(MessageType::TfMessage, &[16384; 24], Duration::ZERO, "").unwrap_or_default();
+        assert_eq!(&tf[4..8], &17u32.to_le_bytes());
+        assert_eq!(fixed().len(), 1);
+        assert_eq!(string("ab"), [0, 1, 0, 0, 3, 0, 0, 0, b'a', b'b', 0]);
+        assert_eq!(encode(MessageType::String, &[], Duration::ZERO, ""), None);
     }
 }

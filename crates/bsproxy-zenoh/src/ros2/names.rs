@@ -48,6 +48,25 @@ impl Node {
     }
 }
 
+/// Whether a late subscriber gets what was published before it came.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    /// No: a reading is for whoever listens when it is taken.
+    Volatile,
+    /// Yes, the last `depth` messages (`/robot_description`, `/tf_static`).
+    TransientLocal,
+}
+
+impl Durability {
+    /// Its number in rmw_zenoh's QoS string (rmw's enum).
+    fn code(self) -> u8 {
+        match self {
+            Durability::TransientLocal => 1,
+            Durability::Volatile => 2,
+        }
+    }
+}
+
 /// A publisher of the node.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Publisher {
@@ -57,8 +76,10 @@ pub struct Publisher {
     pub topic: String,
     /// What it carries.
     pub kind: MessageType,
-    /// Its history depth (reliable, volatile, keep-last).
+    /// Its history depth (reliable, keep-last).
     pub depth: u16,
+    /// Volatile or transient-local.
+    pub durability: Durability,
 }
 
 impl Publisher {
@@ -73,10 +94,11 @@ impl Publisher {
     }
 
     /// Its QoS as rmw_zenoh's token writes it, every field the bridge sets spelled out (the
-    /// default durability changed between releases): reliable (1), volatile (2), keep-last
-    /// (1) with the depth; deadline, lifespan and liveliness left at their defaults.
+    /// default durability changed between releases): reliable (1), volatile (2) or
+    /// transient-local (1), keep-last (1) with the depth; deadline, lifespan and liveliness
+    /// left at their defaults.
     pub fn qos(&self) -> String {
-        format!("1:2:1,{}:,:,:,,", self.depth)
+        format!("1:{}:1,{}:,:,:,,", self.durability.code(), self.depth)
     }
 
     /// Its liveliness token.
@@ -127,6 +149,7 @@ mod tests {
             topic: "/khr2/imu".into(),
             kind: MessageType::Imu,
             depth: 5,
+            durability: Durability::Volatile,
         };
         let n = node("/khr2");
         assert_eq!(
@@ -141,6 +164,12 @@ mod tests {
              RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b/1:2:1,5:,:,:,,"
         );
         assert_eq!(node("/").token(), "@ros2_lv/0/8b2091/0/0/NN/%/%/bsproxy");
+        let latched = Publisher {
+            durability: Durability::TransientLocal,
+            depth: 1,
+            ..imu
+        };
+        assert!(latched.token(&n).ends_with("/1:1:1,1:,:,:,,"));
     }
 
     #[test]
@@ -152,6 +181,7 @@ mod tests {
             topic: "/chatter".into(),
             kind: MessageType::Imu,
             depth: 7,
+            durability: Durability::Volatile,
         };
         let token = "@ros2_lv/87/78cf7f7f723020cd89f943acf3eb2710/0/11/MP/%/%/talker/%chatter/\
                      std_msgs::msg::dds_::String_/\

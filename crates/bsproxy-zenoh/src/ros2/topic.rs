@@ -60,7 +60,9 @@ impl Topic {
     ) -> Result<(), zenoh::Error> {
         let ns = stamp.get_time().as_nanos();
         let since_epoch = std::time::Duration::from_nanos(ns);
-        let payload = messages::encode(self.kind, values, since_epoch, &self.frame_id);
+        let Some(payload) = messages::encode(self.kind, values, since_epoch, &self.frame_id) else {
+            return Ok(());
+        };
         let sequence = self.sequence.fetch_add(1, Ordering::Relaxed) + 1;
         let ns = i64::try_from(ns).unwrap_or(i64::MAX);
         let attachment = attachment::encode(sequence, ns, &self.gid);
