@@ -175,6 +175,27 @@ ranged!(
     ServoSpeed(u8), "speed", 1, 127
 );
 
+impl ServoSpeed {
+    /// How fast a servo turns at the highest speed, rad/s: 90 degrees in 0.15 s
+    /// (protocol.md §7.5); a speed turns it in proportion.
+    pub const TOP_RADIANS_PER_SECOND: f64 = std::f64::consts::FRAC_PI_2 / 0.15;
+
+    /// The lowest speed that turns a servo at `radians_per_second` at least (the highest past
+    /// what a servo can do, the lowest for zero or less).
+    pub fn for_rate(radians_per_second: f64) -> ServoSpeed {
+        let fraction = radians_per_second / Self::TOP_RADIANS_PER_SECOND;
+        let speed = (fraction * f64::from(Self::MAX)).ceil();
+        if speed.is_nan() || speed <= f64::from(Self::MIN) {
+            return Self::LOWEST;
+        }
+        if speed >= f64::from(Self::MAX) {
+            return Self::HIGHEST;
+        }
+        // In 1..127 here, so the cast keeps it.
+        ServoSpeed::new(speed as u8).unwrap_or(Self::HIGHEST)
+    }
+}
+
 ranged!(
     /// An RCB-3 motion or scenario in EEPROM, 0..84.
     PlayIndex(u8), "play index", 0, 84

@@ -200,3 +200,20 @@ fn a_refusal_says_where_and_what_the_limits_are() {
         assert_eq!(*range, ServoRange { min, max });
     }
 }
+
+#[test]
+fn a_rate_is_the_lowest_speed_that_reaches_it() {
+    use bsproxy_proto::ServoSpeed;
+    let top = ServoSpeed::TOP_RADIANS_PER_SECOND;
+    assert_eq!(ServoSpeed::for_rate(top).get(), 127);
+    assert_eq!(ServoSpeed::for_rate(top * 10.0).get(), 127);
+    assert_eq!(ServoSpeed::for_rate(top / 2.0).get(), 64);
+    assert_eq!(ServoSpeed::for_rate(0.0).get(), 1);
+    assert_eq!(ServoSpeed::for_rate(-1.0).get(), 1);
+    assert_eq!(ServoSpeed::for_rate(f64::NAN).get(), 1);
+    // A speed never turns slower than asked.
+    for rate in [0.1, 0.5, 1.0, 3.3, 7.0] {
+        let speed = f64::from(ServoSpeed::for_rate(rate).get());
+        assert!(speed / 127.0 * top >= rate, "{rate}");
+    }
+}

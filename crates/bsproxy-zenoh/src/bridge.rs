@@ -8,6 +8,7 @@ use tokio_util::sync::CancellationToken;
 use zenoh::liveliness::LivelinessToken;
 
 use crate::config::BridgeConfig;
+use crate::ros2::commands::board::Board;
 use crate::ros2::model::Model;
 use crate::ros2::Topic;
 
@@ -71,7 +72,7 @@ pub fn zenoh_config(config: &BridgeConfig) -> Result<zenoh::Config, zenoh::Error
     let acl =
         crate::security::access_control(&config.robot, config.commands.as_ref(), ros2.as_ref());
     c.insert_json5("access_control", &acl.to_string())?;
-    if config.commands.as_ref().is_some_and(|c| c.enabled) {
+    if config.commands_on() {
         for (key, value) in crate::security::no_dialling() {
             c.insert_json5(key, value)?;
         }
@@ -133,6 +134,7 @@ pub async fn run(config: BridgeConfig, stop: CancellationToken) -> Result<(), Br
     let (_node, mut topics) = declare_ros2(&session, &config)
         .await
         .map_err(BridgeError::Zenoh)?;
+    spawn_ros2_commands(&mut tasks, &session, &config, &ready.bsproxy, &stop);
     tracing::info!(robot = %robot_key, streams = config.streams.len(), "bridging");
     for stream in config.streams {
         let topic = topics.remove(&stream.spec().path_key()).unwrap_or_default();
@@ -207,6 +209,31 @@ async fn declare_ros2(
     }
     tracing::info!(node = %node.name, namespace = %node.namespace, domain = node.domain, "ROS 2 node");
     Ok((Some((token, model)), topics))
+}
+
+/// With `[ros2.commands]` on, its subscribers and services, on a board connection of their
+/// own.
+fn spawn_ros2_commands(
+    tasks: &mut Tasks,
+    session: &zenoh::Session,
+    config: &BridgeConfig,
+    bsproxy: &bsproxy_client::Setup,
+    stop: &CancellationToken,
+) {
+    let Some(ros2) = config.ros2() else { return };
+    let (Some(endpoints), Some(commands)) = (ros2.command_endpoints(), config.ros2_commands())
+    else {
+        return;
+    };
+    let node = ros2.node(session.zid().to_string());
+    let board = std::sync::Arc::new(Board::new(bsproxy.clone(), commands.rcb3));
+    tasks.spawn(crate::ros2::commands::serve::serve(
+        session.clone(),
+        node,
+        endpoints,
+        (board, config.robot.clone()),
+        stop.clone(),
+    ));
 }
 
 /// A task's end as the bridge's error, if it failed.

@@ -40,6 +40,19 @@ impl BridgeConfig {
     pub fn ros2(&self) -> Option<&crate::ros2::Ros2> {
         self.ros2.as_ref().filter(|r| r.enabled)
     }
+
+    /// `[ros2.commands]` as the session's rules take it, if it is on.
+    pub fn ros2_commands(&self) -> Option<crate::commands::Commands> {
+        self.ros2()
+            .and_then(|r| r.commands.as_ref())
+            .filter(|c| c.enabled)
+            .map(crate::ros2::commands::Ros2Commands::as_commands)
+    }
+
+    /// Whether anything commands the robot through the bridge.
+    pub fn commands_on(&self) -> bool {
+        self.commands.as_ref().is_some_and(|c| c.enabled) || self.ros2_commands().is_some()
+    }
 }
 
 /// What the command line says over the file: each given flag replaces the file's value.
@@ -169,6 +182,22 @@ impl BridgeConfig {
                     ros2.domain_id
                 );
             }
+            if let (Some(e), Some(c)) = (ros2.command_endpoints(), self.ros2_commands()) {
+                out += &format!(
+                    "ros2 commands {}, {}, {} and {} play services on {}, for [{}]{}\n",
+                    e.joint_command.topic,
+                    e.joint_trajectory.topic,
+                    e.stop.topic,
+                    e.play.len(),
+                    c.rcb3,
+                    c.allow.join(", "),
+                    if c.allow_local {
+                        " and local peers"
+                    } else {
+                        ""
+                    }
+                );
+            }
         }
         out
     }
@@ -188,6 +217,8 @@ impl BridgeConfig {
             )));
         }
         crate::security::check(&self.zenoh, self.commands.as_ref())?;
+        crate::security::check(&self.zenoh, self.ros2_commands().as_ref())
+            .map_err(|e| ConfigError::Invalid(format!("[ros2.commands]: {e}")))?;
         self.bsproxy_address()?;
         let mut keys = std::collections::BTreeSet::new();
         for s in &self.streams {

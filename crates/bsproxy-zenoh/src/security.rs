@@ -4,7 +4,9 @@
 //! liveliness, and ask for its streams' statuses; only peers whose certificate names `[commands] allow` lists (and, with
 //! `allow-local`, peers on the bridge's loopback `tcp/` listeners) may query its command keys;
 //! and no peer publishes, declares a queryable or a liveliness token under `bsproxy/<robot>`:
-//! the bridge's session drops those on ingress, so they reach no subscriber through it. A
+//! the bridge's session drops those on ingress, so they reach no subscriber through it. With
+//! `[ros2.commands]` the same holds of ROS 2's command topics and services: only the names
+//! it lists (and its local peers, if it says) put or call there. A
 //! bridge with commands refuses plain `tcp/` endpoints off this machine and dials nobody it
 //! hears of ([`no_dialling`]), so a local link is one that came in on its own loopback
 //! listener.
@@ -136,6 +138,12 @@ pub struct Ros2Keys {
     pub data_keys: Vec<String>,
     /// Of those, the transient-local ones: their caches are asked for the last message.
     pub latched: Vec<String>,
+    /// The command topics' data keys (`[ros2.commands]`), where commanders put.
+    pub command_topics: Vec<String>,
+    /// The services' keys, which commanders query.
+    pub services: Vec<String>,
+    /// Who commands through them, when they are on.
+    pub commanders: Option<Commands>,
 }
 
 /// A rule: `messages` on `flow` under `key_exprs`, allowed.
@@ -215,9 +223,10 @@ fn ros2_rules(ros2: &Ros2Keys) -> Vec<serde_json::Value> {
             "ros2-graph-out",
             &["liveliness_token", "reply"],
             "egress",
-            graph,
+            graph.clone(),
         ),
     ];
+    rules.extend(ros2_command_endpoints(ros2));
     if !ros2.latched.is_empty() {
         let caches: Vec<String> = ros2
             .latched
@@ -243,12 +252,69 @@ fn ros2_rules(ros2: &Ros2Keys) -> Vec<serde_json::Value> {
     rules
 }
 
+/// The bridge's own command subscribers, services and graph watch, announced to everyone
+/// (with `[ros2.commands]` on).
+fn ros2_command_endpoints(ros2: &Ros2Keys) -> Vec<serde_json::Value> {
+    if ros2.command_topics.is_empty() {
+        return Vec::new();
+    }
+    let graph = json!([format!("@ros2_lv/{}/**", ros2.domain)]);
+    vec![
+        allow(
+            "ros2-commands-out",
+            &["declare_subscriber"],
+            "egress",
+            json!(ros2.command_topics),
+        ),
+        allow(
+            "ros2-services-out",
+            &["declare_queryable", "reply"],
+            "egress",
+            json!(ros2.services),
+        ),
+        allow(
+            "ros2-graph-watch-out",
+            &["declare_liveliness_subscriber", "liveliness_query"],
+            "egress",
+            graph,
+        ),
+    ]
+}
+
+/// What a ROS 2 commander may do beyond observing: put on the command topics, call the
+/// services, and announce its own endpoints in the domain's graph (so the bridge sees the
+/// publisher that commands it go away); the rules' ids and the rules.
+fn ros2_command_rules(ros2: &Ros2Keys) -> (Vec<&'static str>, Vec<serde_json::Value>) {
+    let graph = json!([format!("@ros2_lv/{}/**", ros2.domain)]);
+    let rules = vec![
+        allow(
+            "ros2-command-in",
+            &["put"],
+            "ingress",
+            json!(ros2.command_topics),
+        ),
+        allow("ros2-call-in", &["query"], "ingress", json!(ros2.services)),
+        allow(
+            "ros2-commander-graph-in",
+            &["liveliness_token"],
+            "ingress",
+            graph,
+        ),
+    ];
+    (
+        vec!["ros2-command-in", "ros2-call-in", "ros2-commander-graph-in"],
+        rules,
+    )
+}
+
 /// Who may query the command keys, as subjects: the certificate names listed (over `tls/`),
 /// and with `allow-local` a peer of this machine on a loopback listener.
-fn commanders(commands: &Commands) -> Vec<serde_json::Value> {
+fn commanders(commands: &Commands, prefix: &str) -> Vec<serde_json::Value> {
     let mut subjects = Vec::new();
     if !commands.allow.is_empty() {
-        subjects.push(json!({ "id": "certified", "cert_common_names": commands.allow }));
+        subjects.push(
+            json!({ "id": format!("{prefix}certified"), "cert_common_names": commands.allow }),
+        );
     }
     if commands.allow_local {
         // A plain tcp/ link over the loopback interface. Once commands are on, plain tcp/
@@ -256,7 +322,7 @@ fn commanders(commands: &Commands) -> Vec<serde_json::Value> {
         // and the bridge dials nobody it learns of (no_dialling): such a link is a peer of
         // this machine that came in on one of the bridge's own listeners.
         subjects.push(json!({
-            "id": "local",
+            "id": format!("{prefix}local"),
             "link_protocols": ["tcp"],
             "interfaces": [LOOPBACK_INTERFACE],
         }));
@@ -282,7 +348,7 @@ pub fn access_control(
     if let Some(commands) = commands.filter(|c| c.enabled) {
         let keys = json!(crate::commands::keys(robot));
         rules.push(allow("command-in", &["query"], "ingress", keys));
-        let commanders = commanders(commands);
+        let commanders = commanders(commands, "");
         if !commanders.is_empty() {
             let ids: Vec<serde_json::Value> = commanders.iter().map(|c| c["id"].clone()).collect();
             policies.push(json!({
@@ -290,6 +356,16 @@ pub fn access_control(
                 "rules": ["command-in"],
                 "subjects": ids,
             }));
+            subjects.extend(commanders);
+        }
+    }
+    if let Some((ros2, commands)) = ros2.and_then(|r| r.commanders.as_ref().map(|c| (r, c))) {
+        let (rule_ids, rules_of) = ros2_command_rules(ros2);
+        rules.extend(rules_of);
+        let commanders = commanders(commands, "ros2-");
+        if !commanders.is_empty() {
+            let ids: Vec<serde_json::Value> = commanders.iter().map(|c| c["id"].clone()).collect();
+            policies.push(json!({ "id": "ros2-commanders", "rules": rule_ids, "subjects": ids }));
             subjects.extend(commanders);
         }
     }

@@ -24,6 +24,36 @@ pub fn encode(sequence: i64, stamp_ns: i64, gid: &[u8; 16]) -> [u8; LEN] {
     out
 }
 
+/// What an attachment says: the sequence number, the source's stamp (ns), its GID.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Attachment {
+    /// The sample's or request's number, from 1 per publisher or client.
+    pub sequence: i64,
+    /// When it was sent, ns since the Unix epoch.
+    pub stamp_ns: i64,
+    /// Who sent it.
+    pub gid: [u8; 16],
+}
+
+/// The attachment in `bytes`, if it is one (33 bytes, a 16-byte GID).
+pub fn decode(bytes: &[u8]) -> Option<Attachment> {
+    if bytes.len() != LEN || bytes.get(16) != Some(&GID_LEN) {
+        return None;
+    }
+    let i64_at = |at: usize| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(bytes.get(at..at + 8)?);
+        Some(i64::from_le_bytes(b))
+    };
+    let mut gid = [0u8; 16];
+    gid.copy_from_slice(bytes.get(17..LEN)?);
+    Some(Attachment {
+        sequence: i64_at(0)?,
+        stamp_ns: i64_at(8)?,
+        gid,
+    })
+}
+
 #[cfg(test)]
 #[allow(clippy::indexing_slicing)]
 mod tests {
@@ -37,5 +67,11 @@ mod tests {
         assert_eq!(&a[8..16], &[8, 7, 6, 5, 4, 3, 2, 1]);
         assert_eq!(a[16], 16);
         assert_eq!(&a[17..], &gid);
+        let back = decode(&a).unwrap_or_else(|| panic!("not read back"));
+        assert_eq!(
+            (back.sequence, back.stamp_ns, back.gid),
+            (1, 0x0102_0304_0506_0708, gid)
+        );
+        assert_eq!(decode(&a[..32]), None);
     }
 }

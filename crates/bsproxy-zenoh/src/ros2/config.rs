@@ -5,7 +5,7 @@
 use serde::Deserialize;
 
 use super::messages::MessageType;
-use super::names::{Durability, Node, Publisher, DEFAULT_DEPTH};
+use super::names::{Durability, Node, Publisher, Role, DEFAULT_DEPTH};
 use crate::sections::stream::Stream;
 use crate::sections::ConfigError;
 
@@ -36,6 +36,8 @@ pub struct Ros2 {
     /// Whether the robot's model is published (`robot_description`, `/tf`, `/tf_static`):
     /// unless said, when a joint-states topic is.
     pub robot_model: Option<bool>,
+    /// Commands from ROS 2, off unless enabled.
+    pub commands: Option<super::commands::Ros2Commands>,
 }
 
 /// The robot model's publishers, and the positions stream `/tf` is made from.
@@ -136,6 +138,7 @@ impl Ros2 {
                 Some((
                     topic,
                     Publisher {
+                        role: Role::Publisher,
                         entity,
                         topic: self.qualified(&topic.name),
                         kind: MessageType::of(stream.spec.device),
@@ -156,6 +159,7 @@ impl Ros2 {
         }
         let first = u32::try_from(self.topics.len()).unwrap_or(u32::MAX - 3) + 1;
         let publisher = |entity, topic: String, kind, depth, durability| Publisher {
+            role: Role::Publisher,
             entity,
             topic,
             kind,
@@ -194,6 +198,14 @@ impl Ros2 {
         })
     }
 
+    /// The command endpoints, after the topics' and the model's entities, when enabled.
+    pub fn command_endpoints(&self) -> Option<super::commands::Endpoints> {
+        let commands = self.commands.as_ref().filter(|c| c.enabled)?;
+        // The topics', then the model's three: the same ids whether or not it is published.
+        let first = u32::try_from(self.topics.len()).unwrap_or(u32::MAX - 200) + 4;
+        Some(commands.endpoints(|n| self.qualified(n), first))
+    }
+
     /// What the session's access control lets through for the topics and the model.
     pub fn access(&self, streams: &[Stream]) -> crate::security::Ros2Keys {
         let key = |p: &Publisher| p.data_key(self.domain_id);
@@ -204,10 +216,21 @@ impl Ros2 {
             latched = vec![key(&model.fixed), key(&model.description)];
             data_keys.extend(latched.iter().cloned());
         }
+        let (command_topics, services) = self
+            .command_endpoints()
+            .map(|e| e.command_keys(self.domain_id))
+            .unwrap_or_default();
         crate::security::Ros2Keys {
             domain: self.domain_id,
             data_keys,
             latched,
+            command_topics,
+            services,
+            commanders: self
+                .commands
+                .as_ref()
+                .filter(|c| c.enabled)
+                .map(|c| c.as_commands()),
         }
     }
 
@@ -215,6 +238,11 @@ impl Ros2 {
     pub fn check(&self, streams: &[Stream]) -> Result<(), ConfigError> {
         self.check_names()
             .map_err(|m| ConfigError::Invalid(format!("[ros2] {m}")))?;
+        if let Some(commands) = &self.commands {
+            commands
+                .motion_numbers()
+                .map_err(|m| ConfigError::Invalid(format!("[ros2.commands] {m}")))?;
+        }
         let mut names = std::collections::BTreeSet::new();
         for topic in &self.topics {
             let qualified = self.check_topic(topic, streams)?;

@@ -35,6 +35,10 @@ pub enum MessageType {
     TfMessage,
     /// `std_msgs/msg/String`.
     String,
+    /// `trajectory_msgs/msg/JointTrajectory`.
+    JointTrajectory,
+    /// `std_srvs/srv/Trigger`, a service.
+    Trigger,
 }
 
 impl MessageType {
@@ -47,9 +51,19 @@ impl MessageType {
         }
     }
 
+    /// `msg` or `srv`.
+    fn interface(self) -> &'static str {
+        match self {
+            MessageType::Trigger => "srv",
+            _ => "msg",
+        }
+    }
+
     /// `(package, name)`.
     fn parts(self) -> (&'static str, &'static str) {
         match self {
+            MessageType::JointTrajectory => ("trajectory_msgs", "JointTrajectory"),
+            MessageType::Trigger => ("std_srvs", "Trigger"),
             MessageType::Imu => ("sensor_msgs", "Imu"),
             MessageType::JointState => ("sensor_msgs", "JointState"),
             MessageType::UInt16MultiArray => ("std_msgs", "UInt16MultiArray"),
@@ -61,13 +75,13 @@ impl MessageType {
     /// As ROS 2 writes it: `sensor_msgs/msg/Imu`.
     pub fn ros_name(self) -> String {
         let (package, name) = self.parts();
-        format!("{package}/msg/{name}")
+        format!("{package}/{}/{name}", self.interface())
     }
 
     /// As rmw_zenoh puts it in keys: `sensor_msgs::msg::dds_::Imu_`.
     pub fn dds_name(self) -> String {
         let (package, name) = self.parts();
-        format!("{package}::msg::dds_::{name}_")
+        format!("{package}::{}::dds_::{name}_", self.interface())
     }
 
     /// `RIHS01_` and the type description's SHA-256, as rosidl computes it.
@@ -87,6 +101,13 @@ impl MessageType {
             }
             MessageType::String => {
                 "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+            }
+            MessageType::JointTrajectory => {
+                "RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e"
+            }
+            // The service's own hash (not its request's or response's), as rmw_zenoh keys it.
+            MessageType::Trigger => {
+                "RIHS01_eeff2cd6fa5ad9d27cdf4dec64818317839b62f212a91e6b5304b634b2062c5f"
             }
         }
     }
@@ -196,7 +217,7 @@ pub fn encode(
     let mut w = Writer::new();
     match kind {
         MessageType::TfMessage => return Some(tf(&moving(values), stamp)),
-        MessageType::String => return None,
+        MessageType::String | MessageType::JointTrajectory | MessageType::Trigger => return None,
         MessageType::Imu => {
             header(&mut w, stamp, frame_id);
             // No orientation estimate: the identity, marked unknown.
@@ -251,6 +272,11 @@ mod tests {
         assert_eq!(MessageType::Imu.ros_name(), "sensor_msgs/msg/Imu");
         assert_eq!(MessageType::Imu.dds_name(), "sensor_msgs::msg::dds_::Imu_");
         assert_eq!(
+            MessageType::Trigger.dds_name(),
+            "std_srvs::srv::dds_::Trigger_"
+        );
+        assert_eq!(MessageType::Trigger.ros_name(), "std_srvs/srv/Trigger");
+        assert_eq!(
             MessageType::UInt16MultiArray.dds_name(),
             "std_msgs::msg::dds_::UInt16MultiArray_"
         );
@@ -260,6 +286,8 @@ mod tests {
             MessageType::UInt16MultiArray,
             MessageType::TfMessage,
             MessageType::String,
+            MessageType::JointTrajectory,
+            MessageType::Trigger,
         ] {
             let hash = kind.type_hash();
             assert_eq!(hash.len(), "RIHS01_".len() + 64, "{hash}");

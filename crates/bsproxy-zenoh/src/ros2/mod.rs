@@ -11,9 +11,11 @@
 //! - [`topic`]: one declared topic.
 //! - [`latched`]: one transient-local topic, its cache for late subscribers.
 //! - [`model`]: the robot's description and frames.
+//! - [`commands`]: what ROS 2 sends the robot (`[ros2.commands]`).
 
 pub mod attachment;
 pub mod cdr;
+pub mod commands;
 pub mod config;
 pub mod latched;
 pub mod messages;

@@ -1,7 +1,8 @@
-//! rmw_zenoh's names for a node and its publishers (Jazzy 0.2.4 and later, Kilted): the data
+//! rmw_zenoh's names for a node and its endpoints (Jazzy 0.2.4 and later, Kilted): the data
 //! key `<domain>/<topic>/<type>/<hash>`, the liveliness tokens `@ros2_lv/…/NN/…` and
-//! `…/MP/…` that put them in the ROS 2 graph (`ros2 topic list`), the QoS written out in full,
-//! and a publisher's GID, XXH3-128 of its token as rmw_zenoh derives it.
+//! `…/MP/…` (a publisher), `…/MS/…` (a subscriber), `…/SS/…` (a service server) that put them
+//! in the ROS 2 graph (`ros2 topic list`, `ros2 service list`), the QoS written out in full,
+//! and an endpoint's GID, XXH3-128 of its token as rmw_zenoh derives it.
 
 use super::messages::MessageType;
 
@@ -67,9 +68,33 @@ impl Durability {
     }
 }
 
-/// A publisher of the node.
+/// What an endpoint is to the graph.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// It publishes a topic.
+    Publisher,
+    /// It subscribes to one.
+    Subscriber,
+    /// It answers a service.
+    Service,
+}
+
+impl Role {
+    /// Its letters in a token.
+    fn code(self) -> &'static str {
+        match self {
+            Role::Publisher => "MP",
+            Role::Subscriber => "MS",
+            Role::Service => "SS",
+        }
+    }
+}
+
+/// An endpoint of the node: a publisher, a subscriber or a service server.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Publisher {
+    /// What it is.
+    pub role: Role,
     /// Its entity id, after the node's (1, 2, …).
     pub entity: u32,
     /// The fully qualified topic, `/khr2/imu`.
@@ -104,10 +129,11 @@ impl Publisher {
     /// Its liveliness token.
     pub fn token(&self, node: &Node) -> String {
         format!(
-            "{ADMIN_SPACE}/{}/{}/{NODE_ID}/{}/MP/{SLASH}/{}/{}/{}/{}/{}/{}",
+            "{ADMIN_SPACE}/{}/{}/{NODE_ID}/{}/{}/{SLASH}/{}/{}/{}/{}/{}/{}",
             node.domain,
             node.zid,
             self.entity,
+            self.role.code(),
             mangle(&node.namespace),
             node.name,
             mangle(&self.topic),
@@ -145,6 +171,7 @@ mod tests {
     #[test]
     fn keys_and_tokens_as_rmw_zenoh_writes_them() {
         let imu = Publisher {
+            role: Role::Publisher,
             entity: 1,
             topic: "/khr2/imu".into(),
             kind: MessageType::Imu,
@@ -177,6 +204,7 @@ mod tests {
         // A Jazzy talker's /chatter publisher (rmw_zenoh_cpp 0.2.13, domain 87): its token and
         // the GID in the attachment of one of its samples, as captured from the network.
         let talker = Publisher {
+            role: Role::Publisher,
             entity: 11,
             topic: "/chatter".into(),
             kind: MessageType::Imu,
