@@ -115,6 +115,27 @@ mod tests {
     }
 
     #[test]
+    fn any_bytes_are_read_or_refused_never_a_panic() {
+        // A commander's payload is a peer's bytes: 20,000 of every length up to 300, some
+        // with a valid header, read as both types.
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        for n in 0..20_000usize {
+            let mut bytes = Vec::with_capacity(n % 300);
+            for _ in 0..n % 300 {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                bytes.push((x & 0xff) as u8);
+            }
+            if n % 2 == 0 && bytes.len() >= 4 {
+                bytes[..4].copy_from_slice(&[0, 1, 0, 0]);
+            }
+            let _ = joint_state(&bytes);
+            let _ = joint_trajectory(&bytes);
+        }
+    }
+
+    #[test]
     fn a_joint_state_reads_as_written() {
         let mut w = Writer::new();
         w.i32(1);
