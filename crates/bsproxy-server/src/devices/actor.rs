@@ -2,7 +2,8 @@
 //! typed oneshot reply per job (Alice Ryhl's actor pattern). The resource is opened on the
 //! first job and reopened after a broken link; the actor ends, closing it, when the last
 //! [`DeviceHandle`] is dropped. Every job has a deadline: a job whose caller has given up is
-//! skipped, not run late.
+//! skipped, not run late, and one whose deadline passed in the queue is answered with the
+//! operation's timeout (never with silence, which the caller would read as a dead thread).
 
 use std::collections::VecDeque;
 use std::future::Future;
@@ -86,6 +87,8 @@ enum Work<E: Endpoint> {
 struct Queued<E: Endpoint> {
     work: Work<E>,
     deadline: Instant,
+    /// The caller's whole timeout, for the error when the deadline passes in the queue.
+    timeout: Duration,
     /// Who asked (a connection): the thread serves askers in turn.
     source: u64,
 }
@@ -206,6 +209,7 @@ impl<E: Endpoint> DeviceHandle<E> {
         let job = Queued {
             work: Work::Job(Box::new(Typed { work, reply })),
             deadline,
+            timeout,
             source: self.source,
         };
         let name = self.shared.name.clone();
@@ -229,6 +233,7 @@ impl<E: Endpoint> DeviceHandle<E> {
         let queued = self.shared.tx.try_send(Queued {
             work: Work::Ping(tx),
             deadline: Instant::now() + timeout,
+            timeout,
             source: u64::MAX,
         });
         async move {
@@ -364,7 +369,13 @@ fn serve<E: Endpoint>(mut endpoint: E, rx: Receiver<Queued<E>>) {
     };
     let mut took = Duration::ZERO;
     // Ends when every handle is gone: that is the reference count.
-    while let Some(Queued { work, deadline, .. }) = next_in_turn(&rx, &mut turns, took) {
+    while let Some(Queued {
+        work,
+        deadline,
+        timeout,
+        ..
+    }) = next_in_turn(&rx, &mut turns, took)
+    {
         took = Duration::ZERO;
         let job = match work {
             Work::Ping(reply) => {
@@ -373,7 +384,14 @@ fn serve<E: Endpoint>(mut endpoint: E, rx: Receiver<Queued<E>>) {
             }
             Work::Job(job) => job,
         };
-        if job.abandoned() || Instant::now() >= deadline {
+        if job.abandoned() {
+            continue;
+        }
+        if Instant::now() >= deadline {
+            job.fail(DeviceError::Timeout(Timeout::Operation {
+                resource: endpoint.name().to_owned(),
+                after: timeout,
+            }));
             continue;
         }
         let open = match link.take() {
@@ -397,4 +415,51 @@ fn serve<E: Endpoint>(mut endpoint: E, rx: Receiver<Queued<E>>) {
         took = started.elapsed();
     }
     tracing::debug!(device = endpoint.name(), "closed");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A resource that is always there: the jobs' own work is the test.
+    struct Always;
+
+    impl Endpoint for Always {
+        type Link = ();
+        type Use = ();
+        fn used_as(&self) {}
+        fn name(&self) -> &str {
+            "always"
+        }
+        fn open(&self) -> Result<(), DeviceError> {
+            Ok(())
+        }
+    }
+
+    /// A call whose deadline passes while a slow one runs ahead of it is answered with its
+    /// timeout, not with the silence a stopped thread leaves.
+    #[tokio::test]
+    async fn a_job_whose_deadline_passes_in_the_queue_is_a_timeout() {
+        let (handle, _thread) = DeviceHandle::spawn(Always, 4, None).unwrap();
+        let slow = handle
+            .for_source(1)
+            .call(Duration::from_secs(5), |_, _, _| {
+                // The slow device: outlasts the next call's whole timeout.
+                std::thread::sleep(Duration::from_millis(50));
+                Ok(())
+            });
+        // Queued now; its own timer starts only when it is first awaited, after the slow one,
+        // so the thread meets it past its deadline with its caller still waiting.
+        let late = handle
+            .for_source(2)
+            .call(Duration::from_millis(10), |_, _, _| Ok(()));
+        slow.await.unwrap();
+        match late.await {
+            Err(DeviceError::Timeout(Timeout::Operation { resource, after })) => {
+                assert_eq!(resource, "always");
+                assert_eq!(after, Duration::from_millis(10));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 }
