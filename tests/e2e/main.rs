@@ -29,5 +29,6 @@ mod roles;
 mod safety;
 mod servos;
 mod sharing;
+mod sim_control;
 mod tls;
 mod urdf;

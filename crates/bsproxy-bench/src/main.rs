@@ -10,6 +10,7 @@ mod load;
 mod memory;
 mod physical;
 mod procs;
+mod soak;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -85,6 +86,19 @@ enum Mode {
         #[arg(long, default_value_t = 0)]
         beside_busy: usize,
     },
+    /// Faults at random while a checked workload runs (the daemon's --sim-control): every
+    /// answer right or explained by a fault in force; exits 1 with the seed on a wrong one.
+    Soak {
+        /// How long, seconds.
+        #[arg(long, default_value_t = 60)]
+        seconds: u64,
+        /// The schedule's seed (the same seed, the same schedule).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Run the daemon without its failsafe: the fault the checker must catch.
+        #[arg(long)]
+        no_failsafe: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -93,6 +107,14 @@ fn main() -> ExitCode {
         return floor::main(listen);
     }
     let physical = matches!(args.mode, Some(Mode::Physical { .. }));
+    if let Some(Mode::Soak {
+        seconds,
+        seed,
+        no_failsafe,
+    }) = args.mode
+    {
+        return run_soak(args.bsproxy, seconds, seed, !no_failsafe);
+    }
     procs::raise_fd_limit();
     procs::die_on_broken_pipe();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
@@ -114,6 +136,45 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("bsproxy-bench: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The soak, its report on stdout; a failure with the seed on a wrong answer.
+fn run_soak(bsproxy: Option<PathBuf>, seconds: u64, seed: u64, failsafe: bool) -> ExitCode {
+    let soak = match procs::bsproxy_path(bsproxy) {
+        Ok(path) => soak::Soak {
+            duration: Duration::from_secs(seconds),
+            seed,
+            bsproxy: path,
+            failsafe,
+        },
+        Err(e) => {
+            eprintln!("bsproxy-bench: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build();
+    let outcome = runtime
+        .map_err(|e| e.to_string())
+        .and_then(|rt| rt.block_on(soak::run(soak)));
+    match outcome {
+        Ok((report, right)) => {
+            println!("{report:#}");
+            if right {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!(
+                    "bsproxy-bench soak: wrong answers with seed {seed} (rerun: --seed {seed})"
+                );
+                ExitCode::FAILURE
+            }
+        }
+        Err(e) => {
+            eprintln!("bsproxy-bench soak (seed {seed}): {e}");
             ExitCode::FAILURE
         }
     }

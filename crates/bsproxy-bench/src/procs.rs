@@ -56,7 +56,7 @@ pub fn bsproxy_path(given: Option<PathBuf>) -> Result<PathBuf, String> {
 }
 
 /// Makes a child die with this process, so stopping the bench (Ctrl-C) leaves no server behind.
-fn die_with_parent(command: &mut Command) {
+pub fn die_with_parent(command: &mut Command) {
     use std::os::unix::process::CommandExt;
     // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no memory of the parent.
     unsafe {

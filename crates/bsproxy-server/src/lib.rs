@@ -29,6 +29,7 @@ pub mod peer;
 pub mod server;
 pub mod session;
 pub mod settings;
+pub mod sim_control;
 pub mod start;
 pub mod version;
 

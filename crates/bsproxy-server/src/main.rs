@@ -70,7 +70,8 @@ async fn serve(invocation: Invocation, config: Config) -> Result<(), StartError>
     start::descriptors_for(&config);
     let bound = start::listeners(&config).await?;
     let shutdown = CancellationToken::new();
-    let metrics = start::metrics(&config, &shutdown).await?;
+    let metrics = start::metrics(&config, &shutdown).await?
+        + &start::sim_control(&config, &devices, &shutdown).await?;
     let shared = Arc::new(Shared::new(config.clone(), devices));
     shared.run_failsafes_at_start().await;
     tracing::info!("{}", start::banner(&config, &bound, &metrics));

@@ -28,6 +28,9 @@ pub enum StartError {
     /// The simulated robot did not start.
     #[error("cannot start the simulated robot: {0}")]
     SimRobot(std::io::Error),
+    /// The sim control cannot be served as asked.
+    #[error("{0}")]
+    SimControl(String),
     /// A failsafe could not stop its board, a line each.
     #[error("{}", .0.join("\nbsproxy: "))]
     UnusableFailsafes(Vec<String>),
@@ -193,6 +196,33 @@ pub async fn metrics(config: &Config, shutdown: &CancellationToken) -> Result<St
         shutdown.clone(),
     ));
     Ok(format!("; metrics on http://{at}/metrics"))
+}
+
+/// The simulated robot's fault control, served until `shutdown` if the settings ask for it;
+/// what the banner says of it.
+pub async fn sim_control(
+    config: &Config,
+    devices: &DeviceSource,
+    shutdown: &CancellationToken,
+) -> Result<String, StartError> {
+    let Some(addr) = config.sim_control else {
+        return Ok(String::new());
+    };
+    let robot = match devices {
+        DeviceSource::Sim(robot) => Arc::clone(robot),
+        _ => {
+            return Err(StartError::SimControl(
+                crate::sim_control::refusal(addr, false).unwrap_or_default(),
+            ))
+        }
+    };
+    if let Some(why) = crate::sim_control::refusal(addr, true) {
+        return Err(StartError::SimControl(why));
+    }
+    let listener = bind("serve sim-control", addr).await?;
+    let at = listener.local_addr().unwrap_or(addr);
+    tokio::spawn(crate::sim_control::serve(listener, robot, shutdown.clone()));
+    Ok(format!("; sim control on {at}"))
 }
 
 /// The line that says where the daemon listens and who controls.

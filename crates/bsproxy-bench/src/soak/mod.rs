@@ -1,0 +1,224 @@
+//! `bsproxy-bench soak`: the daemon on the simulated robot with its timing, for a given time,
+//! under a mixed workload whose every answer is checked, while faults come at random from a
+//! seeded schedule (the same seed, the same schedule): I2C faults switched through the
+//! daemon's `--sim-control`, the RCB-3's cable pulled, the daemon killed and started again,
+//! a controller dying mid-move. Readers pipeline the feet and the IMU, a controller moves a
+//! servo and reads it back, a client loops bytes back, and a watcher times the failsafe.
+//!
+//! - [`model`]: what was in force when, which explains an error or does not.
+//! - [`daemon`]: the daemon's process, its restarts, its control and its /proc figures.
+//! - [`work`]: the clients and what each checks.
+
+pub mod daemon;
+pub mod model;
+pub mod work;
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use model::{Injected, Timeline};
+use serde_json::json;
+
+/// How often the soak says how it goes.
+const PROGRESS_EVERY: Duration = Duration::from_secs(10);
+
+/// What one soak runs.
+#[derive(Debug, Clone)]
+pub struct Soak {
+    /// How long.
+    pub duration: Duration,
+    /// The schedule's seed.
+    pub seed: u64,
+    /// The daemon.
+    pub bsproxy: PathBuf,
+    /// With the daemon's failsafe (off: the planted fault the checker must catch).
+    pub failsafe: bool,
+}
+
+/// A small seeded generator (xorshift64*): the schedule's only source of chance.
+#[derive(Debug, Clone)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// Seeded; zero is no seed for xorshift, so it becomes one.
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed.max(1))
+    }
+
+    /// The next number.
+    pub fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+
+    /// A number in `0..n`.
+    pub fn below(&mut self, n: u64) -> u64 {
+        self.next() % n.max(1)
+    }
+}
+
+/// The I2C devices faults are injected on: both feet and the IMU.
+pub const I2C_DEVICES: [u8; 3] = [0x10, 0x11, 0x71];
+
+/// One step of the schedule: a fault, and how long it stays.
+fn next_fault(rng: &mut Rng) -> (Injected, Duration) {
+    // below(3) is always an index of the three.
+    let pick = usize::try_from(rng.below(3)).unwrap_or(0);
+    let addr = I2C_DEVICES.get(pick).copied().unwrap_or_default();
+    let held = Duration::from_millis(200 + rng.below(1500));
+    let fault = match rng.below(20) {
+        0..=3 => Injected::Nack(addr),
+        4..=6 => Injected::Vanish(addr),
+        7..=9 => Injected::Arbitration(addr),
+        10..=11 => Injected::Stall(addr),
+        12..=14 => Injected::Corrupt(addr),
+        15..=16 => Injected::Unplugged,
+        _ => Injected::Restart,
+    };
+    (fault, held)
+}
+
+/// The control line that puts `fault` in force, and the one that clears it.
+fn lines(fault: Injected) -> (String, String) {
+    let tty = "/dev/ttyUSB0";
+    match fault {
+        Injected::Nack(a) => (format!("fault {a:#04x}=nack"), format!("clear {a:#04x}")),
+        Injected::Vanish(a) => (format!("fault {a:#04x}=vanish"), format!("clear {a:#04x}")),
+        Injected::Arbitration(a) => (
+            format!("fault {a:#04x}=arbitration"),
+            format!("clear {a:#04x}"),
+        ),
+        Injected::Stall(a) => (format!("fault {a:#04x}=stall"), format!("clear {a:#04x}")),
+        Injected::Corrupt(a) => (format!("fault {a:#04x}=corrupt"), format!("clear {a:#04x}")),
+        Injected::Unplugged => (format!("unplug {tty}"), format!("replug {tty}")),
+        Injected::Restart | Injected::ControllerDeath | Injected::ControllerSilent => {
+            (String::new(), String::new())
+        }
+    }
+}
+
+/// Injects faults from `seed`'s schedule until `stop`.
+fn inject(
+    daemon: &Mutex<daemon::Daemon>,
+    timeline: &Timeline,
+    seed: u64,
+    stop: &AtomicBool,
+) -> Result<u64, String> {
+    let mut rng = Rng::new(seed);
+    let mut restarts = 0;
+    while !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(300 + rng.below(1200)));
+        let (fault, held) = next_fault(&mut rng);
+        let mut d = daemon
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        timeline.begin(fault);
+        if fault == Injected::Restart {
+            d.restart()?;
+            restarts += 1;
+            drop(d);
+            // Time for the clients to reconnect before the next fault.
+            std::thread::sleep(Duration::from_secs(2));
+            timeline.end(fault);
+            continue;
+        }
+        let (on, off) = lines(fault);
+        d.control(&on)?;
+        drop(d);
+        std::thread::sleep(held);
+        daemon
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .control(&off)?;
+        timeline.end(fault);
+    }
+    Ok(restarts)
+}
+
+/// Runs the soak; its report, and whether everything was right.
+pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
+    let dir = std::env::temp_dir().join(format!("bsproxy-soak-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let started = daemon::Daemon::start(&soak.bsproxy, &dir, soak.failsafe)?;
+    let addr = started.addr;
+    let first_usage = started.usage();
+    let daemon = Arc::new(Mutex::new(started));
+    let timeline = Arc::new(Timeline::default());
+    let stop = Arc::new(AtomicBool::new(false));
+    let own_start = daemon::Usage::of(std::process::id());
+    let checks = Arc::new(work::Checks::default());
+    let workers = work::spawn(
+        addr,
+        Arc::clone(&timeline),
+        Arc::clone(&checks),
+        Arc::clone(&stop),
+        soak.seed,
+    )
+    .await?;
+    let (release, released) = std::sync::mpsc::channel::<()>();
+    let injector = {
+        let (daemon, timeline, stop) = (
+            Arc::clone(&daemon),
+            Arc::clone(&timeline),
+            Arc::clone(&stop),
+        );
+        std::thread::spawn(move || {
+            let injected = inject(&daemon, &timeline, soak.seed, &stop);
+            // A daemon this thread restarted dies with it (PR_SET_PDEATHSIG follows the
+            // thread that spawned the process): it stays until the end's checks are done.
+            let _ = released.recv();
+            injected
+        })
+    };
+    let began = Instant::now();
+    while began.elapsed() < soak.duration {
+        tokio::time::sleep(PROGRESS_EVERY.min(soak.duration.saturating_sub(began.elapsed()))).await;
+        eprintln!(
+            "soak: {:.0} s, {} answered, {} explained errors, {} wrong, faults {:?}",
+            began.elapsed().as_secs_f64(),
+            checks.answered(),
+            checks.explained(),
+            checks.wrong().len(),
+            timeline.counts()
+        );
+    }
+    stop.store(true, Ordering::Relaxed);
+    for w in workers {
+        let _ = w.await;
+    }
+    let (last_usage, leak) = {
+        let mut d = daemon
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let leak = d.leaks();
+        (d.usage(), leak)
+    };
+    let _ = release.send(());
+    let restarts = injector.join().map_err(|_| "the injector panicked")??;
+    if let Some(leak) = leak {
+        checks.leaked(leak);
+    }
+    let own_end = daemon::Usage::of(std::process::id());
+    let _ = std::fs::remove_dir_all(&dir);
+    let wrong = checks.wrong();
+    let report = json!({
+        "seed": soak.seed,
+        "seconds": began.elapsed().as_secs_f64(),
+        "answered": checks.answered(),
+        "explained_errors": checks.explained(),
+        "wrong": wrong,
+        "faults": timeline.counts(),
+        "daemon_restarts": restarts,
+        "failsafe_ms_max": checks.failsafe_max_ms(),
+        "failsafe_runs": checks.failsafe_runs(),
+        "daemon_first_start": first_usage.map(daemon::Usage::json),
+        "daemon_end": last_usage.map(daemon::Usage::json),
+        "soak_process_start": own_start.map(daemon::Usage::json),
+        "soak_process_end": own_end.map(daemon::Usage::json),
+    });
+    Ok((report, wrong.is_empty()))
+}

@@ -1,0 +1,220 @@
+//! What the soak knows of the robot at every moment, to judge each answer by: which faults
+//! were in force on which address and when, when the daemon was down, when the RCB-3's cable
+//! was out. An error is right only if something in force while its request was under way
+//! explains it, of its kind; everything else is a wrong answer.
+
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use bsproxy_client::proto::device::i2c::BusFault;
+use bsproxy_client::{DeviceFault, Error};
+
+/// A fault the soak injects, and where.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Injected {
+    /// `fault ADDR=nack`.
+    Nack(u8),
+    /// `fault ADDR=vanish`.
+    Vanish(u8),
+    /// `fault ADDR=arbitration`.
+    Arbitration(u8),
+    /// `fault ADDR=stall`, cleared after a moment: the whole bus waits on it.
+    Stall(u8),
+    /// `fault ADDR=corrupt`: the next reply inverted.
+    Corrupt(u8),
+    /// The RCB-3's cable out (`unplug /dev/ttyUSB0`).
+    Unplugged,
+    /// The daemon killed and started again.
+    Restart,
+    /// A controller dying mid-move (its connection closed): the failsafe stops every servo.
+    ControllerDeath,
+    /// A controller falling silent mid-move, its connection open (hung, or its Wi-Fi gone):
+    /// the failsafe stops every servo once its timeout has passed.
+    ControllerSilent,
+}
+
+impl Injected {
+    /// Its kind, for the figures.
+    pub fn kind(self) -> &'static str {
+        match self {
+            Injected::Nack(_) => "nack",
+            Injected::Vanish(_) => "vanish",
+            Injected::Arbitration(_) => "arbitration",
+            Injected::Stall(_) => "stall",
+            Injected::Corrupt(_) => "corrupt",
+            Injected::Unplugged => "unplug",
+            Injected::Restart => "daemon restart",
+            Injected::ControllerDeath => "controller death",
+            Injected::ControllerSilent => "controller silent",
+        }
+    }
+
+    /// Whether it explains `error` from a request to `device` (an I2C address, or `None` for
+    /// the RCB-3).
+    fn explains(self, device: Option<u8>, error: &Error) -> bool {
+        let bus = |fault: BusFault| matches!(error.device_fault(), Some(DeviceFault::Bus(f)) if f == fault);
+        match (self, device) {
+            (Injected::Nack(a) | Injected::Vanish(a), Some(d)) if a == d => {
+                bus(BusFault::NoAcknowledge)
+            }
+            (Injected::Arbitration(a), Some(d)) if a == d => bus(BusFault::ArbitrationLoss),
+            // A stalled transaction holds the bus: every device on it waits behind it.
+            (Injected::Stall(_), Some(_)) => {
+                matches!(error.device_fault(), Some(DeviceFault::Timeout))
+                    || matches!(error, Error::Timeout { .. })
+            }
+            // An inverted reply is whatever the daemon makes of it: a refusal of its own.
+            (Injected::Corrupt(a), Some(d)) if a == d => error.is_refusal(),
+            (Injected::Unplugged, None) => true,
+            (Injected::Restart, _) => !error.is_refusal() || error.device_fault().is_some(),
+            _ => false,
+        }
+    }
+}
+
+/// A fault's time in force: from when it was asked for to when it was cleared (or now).
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    fault: Injected,
+    from: Instant,
+    to: Option<Instant>,
+}
+
+/// Everything injected so far.
+#[derive(Debug, Default)]
+pub struct Timeline {
+    spans: Mutex<Vec<Span>>,
+}
+
+/// How long after a fault is cleared an answer may still show it (a reply under way, a
+/// reconnect's backoff).
+const AFTERGLOW: Duration = Duration::from_secs(3);
+
+impl Timeline {
+    /// `fault` is in force from now.
+    pub fn begin(&self, fault: Injected) {
+        let mut spans = self
+            .spans
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        spans.push(Span {
+            fault,
+            from: Instant::now(),
+            to: None,
+        });
+    }
+
+    /// `fault` is no longer in force.
+    pub fn end(&self, fault: Injected) {
+        let mut spans = self
+            .spans
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let now = Instant::now();
+        for s in spans
+            .iter_mut()
+            .filter(|s| s.fault == fault && s.to.is_none())
+        {
+            s.to = Some(now);
+        }
+    }
+
+    /// Whether something in force while a request to `device` was under way (`sent` until
+    /// now) explains `error`.
+    pub fn explains(&self, device: Option<u8>, sent: Instant, error: &Error) -> bool {
+        let spans = self
+            .spans
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        spans.iter().any(|s| {
+            let ended = s.to.map(|t| t + AFTERGLOW);
+            s.from <= Instant::now()
+                && ended.is_none_or(|t| t >= sent)
+                && s.fault.explains(device, error)
+        })
+    }
+
+    /// Whether a reading of `addr` requested at `sent` may be off the model's: an inverted
+    /// reply was due then.
+    pub fn explains_reading(&self, addr: u8, sent: Instant) -> bool {
+        self.overlapping(sent, |f| f == Injected::Corrupt(addr))
+    }
+
+    /// Whether something that stops or resets the servos was in force since `sent`: the cable
+    /// out, a restart (a fresh board), a controller's death (the failsafe stops them all).
+    pub fn board_disturbed(&self, sent: Instant) -> bool {
+        self.overlapping(sent, |f| {
+            matches!(
+                f,
+                Injected::Unplugged
+                    | Injected::Restart
+                    | Injected::ControllerDeath
+                    | Injected::ControllerSilent
+            )
+        })
+    }
+
+    /// Whether the servos were stopped or reset by something else than a controller's end
+    /// since `sent`: the cable out, a restart.
+    pub fn board_cut(&self, sent: Instant) -> bool {
+        self.overlapping(sent, |f| {
+            matches!(f, Injected::Unplugged | Injected::Restart)
+        })
+    }
+
+    fn overlapping(&self, sent: Instant, which: impl Fn(Injected) -> bool) -> bool {
+        let spans = self
+            .spans
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        spans.iter().any(|s| {
+            let ended = s.to.map(|t| t + AFTERGLOW);
+            ended.is_none_or(|t| t >= sent) && which(s.fault)
+        })
+    }
+
+    /// How many of each kind were injected.
+    pub fn counts(&self) -> std::collections::BTreeMap<&'static str, u64> {
+        let spans = self
+            .spans
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut counts = std::collections::BTreeMap::new();
+        for s in spans.iter() {
+            *counts.entry(s.fault.kind()).or_insert(0) += 1;
+        }
+        counts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_fault_in_force_on_that_device_explains_an_error_of_its_kind() {
+        let t = Timeline::default();
+        let sent = Instant::now();
+        let timeout = Error::Timeout {
+            what: "a response",
+            after: Duration::from_secs(1),
+        };
+        assert!(!t.explains(Some(0x10), sent, &timeout));
+        t.begin(Injected::Stall(0x10));
+        assert!(t.explains(Some(0x10), sent, &timeout));
+        assert!(
+            t.explains(Some(0x11), sent, &timeout),
+            "another address on the held bus"
+        );
+        assert!(
+            !t.explains(None, sent, &timeout),
+            "the RCB-3 is not on the bus"
+        );
+        t.end(Injected::Stall(0x10));
+        assert!(
+            t.explains(Some(0x10), sent, &timeout),
+            "still in its afterglow"
+        );
+        assert_eq!(t.counts().get("stall"), Some(&1));
+    }
+}

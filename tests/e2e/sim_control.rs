@@ -1,0 +1,113 @@
+//! `--sim-control`: faults switched while the real daemon runs, on a loopback line protocol,
+//! each seen by a client as it would meet it on the robot (a NACK, a pulled cable) and gone
+//! when cleared; a bad line gets an error, and the control is refused off loopback or without
+//! `--sim`.
+
+use std::io::{BufRead, BufReader, Write};
+use std::time::Duration;
+
+use bsproxy_client::{blocking, Foot, Rcb3};
+use bsproxy_e2e::Daemon;
+
+/// The control's address, from the daemon's banner.
+fn control_of(daemon: &Daemon) -> String {
+    let at = daemon
+        .banner
+        .split("sim control on ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no sim control in {:?}", daemon.banner));
+    at.split([' ', ';']).next().unwrap_or_default().to_string()
+}
+
+/// A connection to the control: a line sent, its answer.
+struct Control(BufReader<std::net::TcpStream>);
+
+impl Control {
+    fn connect(addr: &str) -> Control {
+        let stream = std::net::TcpStream::connect(addr).unwrap_or_else(|e| panic!("{addr}: {e}"));
+        stream
+            .set_read_timeout(Some(Duration::from_secs(10)))
+            .unwrap_or_else(|e| panic!("{e}"));
+        Control(BufReader::new(stream))
+    }
+
+    fn say(&mut self, line: &str) -> String {
+        let stream = self.0.get_mut();
+        stream
+            .write_all(format!("{line}\n").as_bytes())
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut answer = String::new();
+        self.0
+            .read_line(&mut answer)
+            .unwrap_or_else(|e| panic!("{e}"));
+        answer.trim().to_string()
+    }
+}
+
+#[test]
+fn faults_switch_on_and_off_while_the_daemon_runs() {
+    let daemon = Daemon::start(&["--sim-control", "127.0.0.1:0"]);
+    let mut control = Control::connect(&control_of(&daemon));
+    let robot =
+        blocking::Client::connect(&daemon.addr.to_string()).unwrap_or_else(|e| panic!("{e}"));
+    let foot = robot
+        .open(|c| Foot::open(c, "/dev/i2c-0", 0x10))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(foot.run(|f| f.raw()).is_ok());
+
+    assert_eq!(control.say("fault 0x10=nack"), "ok 0x10=nack");
+    let refused = foot.run(|f| f.raw()).expect_err("a NACKing foot answered");
+    assert!(refused.device_fault().is_some(), "{refused}");
+    assert_eq!(control.say("clear all"), "ok all clear");
+    assert!(foot.run(|f| f.raw()).is_ok(), "the foot did not come back");
+
+    // The RCB-3's cable pulled, then put back: a client reopens it and is answered.
+    assert_eq!(control.say("unplug /dev/ttyUSB0"), "ok unplug /dev/ttyUSB0");
+    let board = robot.open(|c| Rcb3::open(c, "/dev/ttyUSB0"));
+    assert!(board.is_err() || board.is_ok_and(|b| b.run(|r| r.positions()).is_err()));
+    assert_eq!(control.say("replug /dev/ttyUSB0"), "ok replug /dev/ttyUSB0");
+    let board = robot
+        .open(|c| Rcb3::open(c, "/dev/ttyUSB0"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(board.run(|r| r.positions()).is_ok());
+
+    for bad in [
+        "fault 0x10=melt",
+        "clear 0x200",
+        "teleport",
+        "fault",
+        "unplug /dev/null",
+    ] {
+        assert!(control.say(bad).starts_with("error"), "{bad}");
+    }
+    let long = "x".repeat(300);
+    assert!(control.say(&long).starts_with("error: a line over"));
+}
+
+#[test]
+fn the_control_is_refused_off_loopback_and_without_sim() {
+    let off = std::process::Command::new(bsproxy_e2e::daemon_path())
+        .args([
+            "--sim",
+            "--listen",
+            "127.0.0.1:0",
+            "--sim-control",
+            "0.0.0.0:0",
+        ])
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let said = String::from_utf8_lossy(&off.stderr);
+    assert!(
+        !off.status.success() && said.contains("only a loopback address"),
+        "{said}"
+    );
+    let real = std::process::Command::new(bsproxy_e2e::daemon_path())
+        .args(["--listen", "127.0.0.1:0", "--sim-control", "127.0.0.1:0"])
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let said = String::from_utf8_lossy(&real.stderr);
+    assert!(
+        !real.status.success() && said.contains("needs --sim"),
+        "{said}"
+    );
+}
