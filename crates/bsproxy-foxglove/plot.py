@@ -2,7 +2,7 @@
 MCAP file `bsproxy-foxglove --record` wrote, as an SVG (no plotting library: the `mcap`
 package reads the file, the drawing is a few lines of SVG).
 
-    python crates/bsproxy-foxglove/plot.py run.mcap docs/run.svg
+    python3 crates/bsproxy-foxglove/plot.py run.mcap docs/run.svg
 """
 
 import json
@@ -42,6 +42,19 @@ def polyline(points, t0, t1, lo, hi, top, colour):
     return f'<polyline fill="none" stroke="{colour}" stroke-width="1.2" points="{pts}"/>'
 
 
+def ticks(t0, t1, top):
+    """A tick and its label each whole second (every fifth past 30 s), under a panel."""
+    span = t1 - t0
+    step = 1 if span <= 30 else 5
+    out = []
+    for s in range(0, int(span) + 1, step):
+        x = MARGIN + s / span * (WIDTH - 2 * MARGIN)
+        bottom = top + PANEL
+        out.append(f'<line x1="{x:.1f}" y1="{bottom}" x2="{x:.1f}" y2="{bottom + 4}" stroke="#999"/>')
+        out.append(f'<text x="{x:.1f}" y="{bottom + 14}" font-size="10" text-anchor="middle">{s} s</text>')
+    return out
+
+
 def panel(title, lines, t0, t1, top, unit):
     values = [v for pts in lines.values() for _, v in pts]
     lo, hi = min(values), max(values)
@@ -54,10 +67,11 @@ def panel(title, lines, t0, t1, top, unit):
         f'<text x="{MARGIN - 6}" y="{top + PANEL}" font-size="11" text-anchor="end">{lo:.4g}</text>',
         f'<text x="{WIDTH - MARGIN}" y="{top - 8}" font-size="11" text-anchor="end">{unit}</text>',
     ]
+    out += ticks(t0, t1, top)
     for i, (name, pts) in enumerate(sorted(lines.items())):
         out.append(polyline(pts, t0, t1, lo, hi, top, COLOURS.get(name, "#000")))
         out.append(
-            f'<text x="{MARGIN + 10 + 70 * i}" y="{top + PANEL + 16}" font-size="12" '
+            f'<text x="{MARGIN + 10 + 70 * i}" y="{top + PANEL + 30}" font-size="12" '
             f'fill="{COLOURS.get(name, "#000")}">{name}</text>'
         )
     return out

@@ -1,20 +1,26 @@
-//! Stamps the build date and time (UTC) into the version reply (protocol.md §4). Honours
-//! SOURCE_DATE_EPOCH so that a reproducible build reports its source date.
+//! Stamps the version reply (protocol.md §4) with a date and time that belong to the source,
+//! not to the build: SOURCE_DATE_EPOCH if set (Debian's and reproducible builds' rule), else the
+//! commit's time; and the commit itself, with a mark when the tree had local changes. The same
+//! commit built twice reports the same version.
 
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::path::Path;
+use std::process::Command;
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-env-changed=SOURCE_DATE_EPOCH");
+    let manifest = std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| ".".into());
+    let dir = Path::new(&manifest);
+    watch_git(dir);
+    let commit = git(dir, &["rev-parse", "--short=12", "HEAD"]);
     let secs = std::env::var("SOURCE_DATE_EPOCH")
         .ok()
-        .and_then(|s| s.parse::<u64>().ok())
-        .unwrap_or_else(|| {
-            SystemTime::now()
-                .duration_since(UNIX_EPOCH)
-                .map(|d| d.as_secs())
-                .unwrap_or(0)
-        });
+        .and_then(|s| s.trim().parse::<u64>().ok())
+        .or_else(|| git(dir, &["log", "-1", "--format=%ct"])?.parse().ok())
+        .unwrap_or(0);
+    let changed = commit.is_some()
+        && git(dir, &["status", "--porcelain", "--untracked-files=no"])
+            .is_some_and(|s| !s.is_empty());
     let days = i64::try_from(secs / 86_400).unwrap_or(0);
     let rem = secs % 86_400;
     let (y, m, d) = civil_from_days(days);
@@ -25,6 +31,40 @@ fn main() {
         rem % 3600 / 60,
         rem % 60
     );
+    let source = match (commit, changed) {
+        (Some(c), false) => format!("commit {c}"),
+        (Some(c), true) => format!("commit {c} with local changes"),
+        (None, _) => "no commit known".to_owned(),
+    };
+    println!("cargo:rustc-env=BSPROXY_SOURCE={source}");
+}
+
+/// What git says, trimmed; None without git, outside a checkout, or on any failure.
+fn git(dir: &Path, args: &[&str]) -> Option<String> {
+    let out = Command::new("git")
+        .arg("-C")
+        .arg(dir)
+        .args(args)
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
+}
+
+/// A new commit, a checkout or a staged change runs this script again: HEAD, the branch it
+/// names, the packed refs and the index.
+fn watch_git(dir: &Path) {
+    let Some(git_dir) = git(dir, &["rev-parse", "--absolute-git-dir"]) else {
+        return;
+    };
+    let git_dir = Path::new(&git_dir);
+    for file in ["HEAD", "packed-refs", "index"] {
+        println!("cargo:rerun-if-changed={}", git_dir.join(file).display());
+    }
+    if let Some(branch) = git(dir, &["symbolic-ref", "-q", "HEAD"]) {
+        println!("cargo:rerun-if-changed={}", git_dir.join(branch).display());
+    }
 }
 
 /// Days since 1970-01-01 to a proleptic Gregorian date (Howard Hinnant's algorithm).

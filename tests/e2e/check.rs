@@ -6,7 +6,7 @@
 use std::process::Command;
 
 use bsproxy_e2e::certs::{cli, text};
-use bsproxy_e2e::{daemon_path, Scratch};
+use bsproxy_e2e::{daemon_path, Daemon, Scratch};
 
 fn check(args: &[&str]) -> (Option<i32>, String) {
     let out = Command::new(daemon_path())
@@ -34,6 +34,33 @@ fn check_fails_where_a_start_would_and_passes_once_mended() {
     assert_eq!(code, Some(0), "{said}");
     assert!(said.contains("TLS on 127.0.0.1:0: certificate"), "{said}");
     assert!(said.contains("nothing wrong"), "{said}");
+}
+
+/// A listening port another program holds would stop a start: a problem naming it. The
+/// running bsproxy holding it is what the check runs beside: said, and no problem.
+#[test]
+fn a_port_another_program_holds_fails_the_check_and_the_running_daemon_does_not() {
+    let squatter = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let taken = squatter.local_addr().unwrap().to_string();
+    let (code, said) = check(&["--listen", &taken]);
+    assert_eq!(code, Some(1), "{said}");
+    assert!(
+        said.contains(&format!(
+            "error: listens on {taken} (the plain protocol): another program listens there"
+        )),
+        "{said}"
+    );
+
+    let daemon = Daemon::start(&[]);
+    let serving = daemon.addr.to_string();
+    let (code, said) = check(&["--listen", &serving]);
+    assert_eq!(code, Some(0), "{said}");
+    assert!(
+        said.contains(&format!(
+            "listens on {serving} (the plain protocol): in use by the running bsproxy 0."
+        )),
+        "{said}"
+    );
 }
 
 #[test]

@@ -15,7 +15,8 @@ pub struct Args {
         long,
         global = true,
         env = "BSPROXY_SERVER",
-        default_value = "127.0.0.1:9195"
+        default_value = "127.0.0.1:9195",
+        value_hint = clap::ValueHint::Other
     )]
     pub server: String,
     /// The directory `cert client` made (ca.pem, client.pem, client.key): with it a bare
@@ -61,7 +62,7 @@ pub enum Command {
     /// List the I2C addresses that acknowledge on a bus.
     Scan {
         /// The bus: a number as i2cdetect takes it (0 is /dev/i2c-0) or a device path.
-        #[arg(value_parser = parse_bus)]
+        #[arg(value_parser = parse_bus, value_hint = clap::ValueHint::Other)]
         bus: String,
     },
     /// The commands of each device type.
@@ -112,7 +113,7 @@ pub enum CertAction {
 #[derive(Debug, Clone, ClapArgs)]
 pub struct WatchArgs {
     /// The BrainPack's bus: a number (0 is /dev/i2c-0) or a device path.
-    #[arg(long, default_value = "/dev/i2c-0", value_parser = parse_bus)]
+    #[arg(long, default_value = "/dev/i2c-0", value_parser = parse_bus, value_hint = clap::ValueHint::Other)]
     pub bus: String,
     /// The RCB-3's tty.
     #[arg(long, default_value = "/dev/ttyUSB0")]
@@ -121,13 +122,13 @@ pub struct WatchArgs {
     #[arg(long, default_value_t = 10.0)]
     pub rate: f64,
     /// The left foot's address.
-    #[arg(long, value_parser = parse_addr, default_value = "0x10")]
+    #[arg(long, value_parser = parse_addr, value_hint = clap::ValueHint::Other, default_value = "0x10")]
     pub left: u8,
     /// The right foot's address.
-    #[arg(long, value_parser = parse_addr, default_value = "0x11")]
+    #[arg(long, value_parser = parse_addr, value_hint = clap::ValueHint::Other, default_value = "0x11")]
     pub right: u8,
     /// The IMU's address.
-    #[arg(long, value_parser = parse_addr, default_value = "0x71")]
+    #[arg(long, value_parser = parse_addr, value_hint = clap::ValueHint::Other, default_value = "0x71")]
     pub imu: u8,
     /// Stop after this many refreshes (default: until q).
     #[arg(long)]

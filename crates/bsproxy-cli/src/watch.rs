@@ -212,13 +212,15 @@ fn render(args: &WatchArgs, frame: &Frame, width: usize, height: usize) -> Strin
 }
 
 fn layout(args: &WatchArgs, frame: &Frame, width: usize, feet: Feet) -> Vec<String> {
-    let mut lines: Vec<String> = vec![format!(
+    // Broken between words where the terminal is narrow, so "q quits" is never cut off.
+    let title = format!(
         "bsproxy watch  {} {}  {:.0} Hz  poll {:.1} ms  q quits",
         args.bus,
         args.tty,
         args.rate,
         frame.took.as_secs_f64() * 1e3
-    )];
+    );
+    let mut lines = wrap(&title, width.max(1));
     match link_line(&frame.link) {
         Some(link) => lines.extend(wrap(&link, width.max(1))),
         None => lines.push(String::new()),
@@ -436,7 +438,14 @@ mod tests {
 
     #[test]
     fn the_screen_fits_its_terminal_without_wrapping_or_scrolling() {
-        for (width, height) in [(80usize, 24usize), (60, 20), (60, 40), (40, 24), (20, 10)] {
+        for (width, height) in [
+            (80usize, 24usize),
+            (60, 20),
+            (60, 40),
+            (50, 24),
+            (40, 24),
+            (20, 10),
+        ] {
             let screen = render(&args(), &frame(), width, height);
             let lines: Vec<&str> = screen.split("\r\n").collect();
             let lines = &lines[..lines.len() - 1];
@@ -459,6 +468,12 @@ mod tests {
                     "{screen}"
                 );
                 assert!(screen.contains("IMU"), "{screen}");
+            }
+            if width >= 20 {
+                assert!(
+                    screen.contains("q quits"),
+                    "how to leave, cut off: {screen}"
+                );
             }
             if width >= 40 {
                 assert!(

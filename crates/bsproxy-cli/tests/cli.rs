@@ -122,10 +122,15 @@ fn foot_and_imu_json() {
     let values = raw["values"].as_array().unwrap();
     assert_eq!(values.len(), 8);
     assert!(values.iter().all(|v| v.as_u64().unwrap() <= 255));
+    // Each value's sensor, in the same order, so a script needs no table of its own.
+    assert_eq!(raw["sensors"][0], "sole front L");
+    assert_eq!(raw["sensors"][7], "toe R");
+    assert_eq!(raw["sensors"].as_array().unwrap().len(), 8);
     assert_eq!(d.json(&["foot", "ids"])["dev_id"], 0x4246);
     assert_eq!(d.json(&["foot", "calibrate"])["ok"], true);
     let imu = d.json(&["imu", "raw"]);
     assert_eq!(imu["values"].as_array().unwrap().len(), 3);
+    assert_eq!(imu["axes"], serde_json::json!(["x", "y", "z"]));
     let gz = imu["g"][2].as_f64().unwrap();
     assert!((gz - 1.0).abs() < 0.2, "{gz}");
     assert_eq!(d.json(&["imu", "orient", "2"])["ok"], true);

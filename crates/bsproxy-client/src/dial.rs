@@ -100,8 +100,8 @@ fn connect_hint(e: &std::io::Error, addr: &str) -> String {
                 format!(" --listen 127.0.0.1:{port}")
             };
             format!(
-                "{e} (is the daemon running there? `bsproxy --sim{listen}` serves the \
-                 simulated robot on 127.0.0.1:{port})"
+                "{e}; is the daemon running there? `bsproxy --sim{listen}` serves the \
+                 simulated robot on 127.0.0.1:{port}"
             )
         }
         _ => e.to_string(),

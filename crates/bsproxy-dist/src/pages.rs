@@ -49,6 +49,34 @@ pub fn bsproxy(command: clap::Command) -> std::io::Result<String> {
     Ok(page.finish().to_string())
 }
 
+/// `bsproxy-cli(1)`: clap_mangen's sections, with the exit statuses under their own heading
+/// (clap_mangen files a command's after-help under "EXTRA").
+pub fn bsproxy_cli(command: clap::Command) -> std::io::Result<String> {
+    use bsproxy_cli::exit;
+    let man = clap_mangen::Man::new(command);
+    let mut page = Page::default();
+    let mut roff = Vec::new();
+    man.render_title(&mut roff)?;
+    man.render_name_section(&mut roff)?;
+    man.render_synopsis_section(&mut roff)?;
+    man.render_description_section(&mut roff)?;
+    man.render_options_section(&mut roff)?;
+    man.render_subcommands_section(&mut roff)?;
+    page.raw(&roff);
+    page.section("EXIT STATUS")
+        .item("0", "Done.")
+        .item(&exit::USAGE.to_string(), "The arguments are wrong.")
+        .item(&exit::REFUSED.to_string(), "The server refused the request (policy, limits, a handle not open) or the connection (full, this address not allowed).")
+        .item(&exit::UNREACHABLE.to_string(), "The server cannot be reached, or the link broke or timed out.")
+        .item(&exit::DEVICE.to_string(), "The device did not answer or acknowledge (no acknowledge, a bus fault, a device timeout).");
+    page.section("SEE ALSO")
+        .para("bsproxy(1), bsproxy-sim(1); one page per subcommand, as bsproxy-cli-rcb3-move(1)");
+    let mut tail = Vec::new();
+    man.render_version_section(&mut tail)?;
+    page.raw(&tail);
+    Ok(page.finish().to_string())
+}
+
 /// `bsproxy.toml(5)`, from the declared settings.
 pub fn bsproxy_toml() -> String {
     let mut page = Page::title("bsproxy.toml", "5", VERSION);

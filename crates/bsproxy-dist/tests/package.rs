@@ -167,6 +167,8 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
         );
     }
     let control = std::fs::read_to_string(unpacked.join("DEBIAN/control")).unwrap();
+    // No Homepage until the project has one: docs.rs has no page of crates never published.
+    assert!(!control.contains("Homepage"), "{control}");
     let installed_kib: u64 = control
         .lines()
         .find_map(|l| l.strip_prefix("Installed-Size: "))
@@ -189,9 +191,10 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
         "{rule}"
     );
 
-    // The installed daemon checks the installed configuration as a start would (binding
-    // nothing): without the certificates postinst makes it names the missing CA and fails;
-    // with them (what postinst runs, into the scratch root) it passes.
+    // The installed daemon checks the installed configuration as a start would: without the
+    // certificates postinst makes it names the missing CA and fails; with them (what postinst
+    // runs, into the scratch root) it passes. Its listeners moved to ports of the test's own
+    // (the check binds each for an instant; the shipped ones are fixed and may be taken here).
     let tls = unpacked.join("etc/bsproxy/tls");
     let check = || {
         let mut check = Command::new(unpacked.join("usr/bin/bsproxy"));
@@ -200,6 +203,7 @@ fn the_debian_package_holds_the_service_and_installs_safely() {
             .arg(unpacked.join("etc/bsproxy/bsproxy.toml"))
             .arg("--tls-dir")
             .arg(&tls)
+            .args(["--listen", "127.0.0.1:0", "--tls-listen", "127.0.0.1:0"])
             .args(["--check", "--sim", "--sim-timing", "instant"]);
         run(check, Duration::from_secs(60))
     };
@@ -466,4 +470,121 @@ fn the_man_pages_and_completions_carry_every_flag() {
         "{flags:?}"
     );
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `dist/install`, as a user runs it, into a scratch prefix (the debug build the suite made,
+/// so it builds little): the binaries run, `man` finds every page through `PATH` alone, the
+/// completions are where bash-completion, zsh and fish look under the prefix, and the CLI's
+/// exit statuses are a section of their own.
+#[test]
+fn dist_install_puts_binaries_pages_and_completions_where_they_are_found() {
+    let root = workspace();
+    let prefix = std::env::temp_dir().join(format!("bsproxy-install-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&prefix);
+    let mut install = Command::new(root.join("dist/install"));
+    install.args(["--debug", "--prefix"]).arg(&prefix);
+    let said = ok(&run(install, Duration::from_secs(900)), "dist/install");
+    assert!(said.contains("man pages in"), "{said}");
+    let bin = prefix.join("bin");
+    for name in ["bsproxy", "bsproxy-cli", "bsproxy-sim"] {
+        let out = run(
+            {
+                let mut c = Command::new(bin.join(name));
+                c.arg("--version");
+                c
+            },
+            Duration::from_secs(30),
+        );
+        assert!(ok(&out, name).starts_with(name), "{name} --version");
+        let share = prefix.join("share");
+        for completion in [
+            format!("bash-completion/completions/{name}"),
+            format!("zsh/site-functions/_{name}"),
+            format!("fish/vendor_completions.d/{name}.fish"),
+        ] {
+            assert!(share.join(&completion).is_file(), "{completion} missing");
+        }
+        let mut syntax = Command::new("bash");
+        syntax
+            .arg("-n")
+            .arg(share.join("bash-completion/completions").join(name));
+        ok(&run(syntax, Duration::from_secs(30)), "bash -n");
+    }
+    let has_man = Command::new("man").arg("--version").output().is_ok();
+    if !has_man {
+        bsproxy_e2e::missing("man is not installed");
+    } else {
+        let path = format!("{}:/usr/bin:/bin", bin.display());
+        for page in [
+            "bsproxy-cli-rcb3-move",
+            "bsproxy.toml",
+            "bsproxy",
+            "bsproxy-sim",
+        ] {
+            let mut man = Command::new("man");
+            man.arg("-w")
+                .arg(page)
+                .env("PATH", &path)
+                .env_remove("MANPATH");
+            let found = ok(
+                &run(man, Duration::from_secs(30)),
+                &format!("man -w {page}"),
+            );
+            assert!(
+                found.starts_with(prefix.to_str().unwrap()),
+                "{page}: {found}"
+            );
+        }
+    }
+    // Completing `--bus` in a directory with a file in it offers no file: the buses this
+    // machine has, or the word as typed.
+    let here = prefix.join("cwd");
+    std::fs::create_dir_all(&here).unwrap();
+    std::fs::write(here.join("decoy-file"), "").unwrap();
+    let completion = prefix.join("share/bash-completion/completions/bsproxy-cli");
+    for (option, word) in [
+        ("--bus", ""),
+        ("--bus", "de"),
+        ("--server", ""),
+        ("--addr", ""),
+    ] {
+        let mut complete = Command::new("bash");
+        complete.current_dir(&here).arg("-c").arg(format!(
+            "source {}; COMP_WORDS=(bsproxy-cli foot {option} '{word}'); COMP_CWORD=3; \
+             _bsproxy__cli bsproxy-cli '{word}' {option} 2>/dev/null; printf '%s\\n' \"${{COMPREPLY[@]}}\"",
+            completion.display()
+        ));
+        let offered = ok(&run(complete, Duration::from_secs(30)), "bash completion");
+        assert!(
+            !offered.contains("decoy"),
+            "{option} '{word}' offered {offered}"
+        );
+    }
+    let cli = std::fs::read_to_string(prefix.join("share/man/man1/bsproxy-cli.1")).unwrap();
+    assert!(
+        cli.contains(".SH \"EXIT STATUS\"") || cli.contains(".SH EXIT STATUS"),
+        "{cli}"
+    );
+    assert!(
+        !cli.contains("EXTRA"),
+        "the exit statuses under EXTRA again"
+    );
+    let _ = std::fs::remove_dir_all(&prefix);
+}
+
+/// `bsproxy-dist --help` helps: it writes no pages into a directory named `--help`.
+#[test]
+fn the_generator_has_a_command_line() {
+    let scratch = std::env::temp_dir().join(format!("bsproxy-dist-help-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).unwrap();
+    let mut help = Command::new(env!("CARGO_BIN_EXE_bsproxy-dist"));
+    help.arg("--help").current_dir(&scratch);
+    let said = ok(&run(help, Duration::from_secs(30)), "bsproxy-dist --help");
+    assert!(said.contains("OUT_DIR"), "{said}");
+    assert_eq!(
+        std::fs::read_dir(&scratch).unwrap().count(),
+        0,
+        "it wrote pages"
+    );
+    let _ = std::fs::remove_dir_all(&scratch);
 }

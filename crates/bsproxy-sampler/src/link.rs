@@ -12,7 +12,7 @@ use tokio_util::sync::CancellationToken;
 pub async fn connect(bsproxy: &Setup, stop: &CancellationToken) -> Result<Option<Client>, Error> {
     let waiting = |e: &Error| {
         tracing::warn!(
-            "bsproxy at {} is not up yet ({e}); waiting for it",
+            "bsproxy at {} is not up yet, waiting for it: {e}",
             bsproxy.server
         );
     };

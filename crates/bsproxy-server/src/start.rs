@@ -259,8 +259,9 @@ pub fn banner(config: &Config, bound: &Bound, metrics: &str) -> String {
         format!("; TLS on {}", list(&bound.tls))
     };
     format!(
-        "{} listening on {}{what}{tls}{metrics}{hint}",
+        "{} ({}) listening on {}{what}{tls}{metrics}{hint}",
         crate::version::version_text(),
+        crate::version::SOURCE,
         list(&bound.plain)
     )
 }

@@ -51,6 +51,44 @@ fn bad_settings_exit_2_with_one_clear_line() {
     );
 }
 
+/// What git says in this checkout, or None (a tarball of the source has no git).
+fn git(args: &[&str]) -> Option<String> {
+    let out = Command::new("git")
+        .arg("-C")
+        .arg(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .env("TZ", "UTC")
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
+}
+
+#[test]
+fn the_version_is_the_commits_not_the_builds_clock() {
+    let out = bsproxy().arg("--version").output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let Some(commit) = git(&["rev-parse", "--short=12", "HEAD"]) else {
+        assert!(text.contains("(no commit known)"), "{text}");
+        return;
+    };
+    assert!(text.contains(&format!("(commit {commit}")), "{text}");
+    if std::env::var_os("SOURCE_DATE_EPOCH").is_none() {
+        let when = git(&[
+            "log",
+            "-1",
+            "--date=format-local:%Y.%m.%d %H.%M.%S",
+            "--format=%cd",
+        ])
+        .unwrap();
+        assert!(
+            text.starts_with(&format!("bsproxy {} {when} (", env!("CARGO_PKG_VERSION"))),
+            "{text} is not the commit's time {when}"
+        );
+    }
+}
+
 #[test]
 fn version_help_and_startup_errors_say_what_a_user_needs() {
     let out = bsproxy().arg("--version").output().unwrap();
@@ -292,4 +330,19 @@ fn check_on_a_machine_without_adapters_is_a_clear_report() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("I2C buses\n  none allowed here"), "{text}");
     assert!(text.contains("modprobe i2c-dev"), "{text}");
+}
+
+#[test]
+fn check_without_the_i2c_bus_the_policy_names_is_a_problem() {
+    // A BrainPack robot's policy (it names I2C buses) with none of them there: exit 1, and the
+    // report says what to load and how a robot without BrainPack says so.
+    let out = run_within(&["--check", "--allow-device", "/dev/i2c-bsproxy-test-none-*"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("error: no I2C bus although allow-device names /dev/i2c*"),
+        "{text}"
+    );
+    assert!(text.contains("modprobe i2c-dev"), "{text}");
+    assert!(text.contains("1 problem"), "{text}");
 }

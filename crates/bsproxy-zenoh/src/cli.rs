@@ -49,7 +49,8 @@ pub enum Command {
         /// for several.
         #[arg(short = 'e', long, value_name = "ENDPOINT")]
         connect: Vec<String>,
-        /// Do not look for peers by multicast (only the --connect endpoints).
+        /// Do not look for peers by multicast (only the --connect endpoints; the default once
+        /// --connect names one).
         #[arg(long, alias = "no-multicast-scouting")]
         no_multicast: bool,
         /// For tls/ endpoints: the directory `bsproxy-cli cert client` made for this peer.

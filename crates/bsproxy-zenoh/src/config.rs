@@ -78,6 +78,34 @@ pub const BUILTIN: &str = include_str!("../bsproxy-zenoh.toml");
 const MODES: [&str; 3] = ["peer", "client", "router"];
 
 /// A key segment: no separators, no wildcards, not empty.
+/// The transports Zenoh's endpoints name (`PROTOCOL/ADDRESS`).
+const PROTOCOLS: [&str; 8] = [
+    "tcp",
+    "tls",
+    "udp",
+    "quic",
+    "ws",
+    "unixsock-stream",
+    "unixpipe",
+    "serial",
+];
+
+/// Checks one endpoint of `which` (listen or connect) before Zenoh does: its own error for a
+/// missing protocol is a debug dump with its source paths.
+fn endpoint(which: &str, text: &str) -> Result<(), ConfigError> {
+    let well_formed = text
+        .split_once('/')
+        .is_some_and(|(protocol, address)| PROTOCOLS.contains(&protocol) && !address.is_empty());
+    if well_formed {
+        return Ok(());
+    }
+    Err(ConfigError::Invalid(format!(
+        "{which} \"{text}\" is not a Zenoh endpoint: write PROTOCOL/ADDRESS, e.g. \
+         tcp/127.0.0.1:7447 (tls/ for certificates; protocols: {})",
+        PROTOCOLS.join(", ")
+    )))
+}
+
 fn segment(what: &str, text: &str) -> Result<(), ConfigError> {
     if text.is_empty() || text.contains(['/', '*', '$', '#', '?', ' ']) {
         return Err(ConfigError::Invalid(format!(
@@ -215,6 +243,14 @@ impl BridgeConfig {
                 "mode \"{}\" is not a Zenoh mode (peer, client or router)",
                 self.zenoh.mode
             )));
+        }
+        for (which, endpoints) in [
+            ("listen", &self.zenoh.listen),
+            ("connect", &self.zenoh.connect),
+        ] {
+            for e in endpoints {
+                endpoint(which, e)?;
+            }
         }
         crate::security::check(&self.zenoh, self.commands.as_ref())?;
         crate::security::check(&self.zenoh, self.ros2_commands().as_ref())

@@ -18,9 +18,10 @@ async fn robots(
     tls_dir: Option<PathBuf>,
     json: bool,
 ) -> ExitCode {
-    // A client: it reaches the bridges through what it connects to, and listens nowhere.
-    let mut session =
-        bsproxy_zenoh::config::Session::new("client", Vec::new(), connect, !no_multicast);
+    // A client: it reaches the bridges through what it connects to, and listens nowhere; it
+    // scouts by multicast only when it was given nothing to connect to.
+    let multicast = connect.is_empty() && !no_multicast;
+    let mut session = bsproxy_zenoh::config::Session::new("client", Vec::new(), connect, multicast);
     session.tls = tls_dir.map(|dir| bsproxy_zenoh::security::Tls {
         dir: None,
         client_dir: Some(dir),
@@ -69,11 +70,17 @@ fn config(args: &Args) -> Result<BridgeConfig, bsproxy_zenoh::config::ConfigErro
 
 #[tokio::main]
 async fn main() -> ExitCode {
+    let args = Args::parse();
+    // `robots` is a listing: Zenoh's INFO lines (its scouting, its session) would mix into it.
+    let level = match args.command {
+        Some(Command::Robots { .. }) => tracing::Level::WARN,
+        None => tracing::Level::INFO,
+    };
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_ansi(std::io::stderr().is_terminal())
+        .with_max_level(level)
         .init();
-    let args = Args::parse();
     if let Some(Command::Robots {
         connect,
         no_multicast,

@@ -72,6 +72,19 @@ fn a_bad_flag_is_named() {
     let (code, said) = run(&["--bsproxy", "https://robot"]);
     assert_eq!(code, Some(2), "{said}");
     assert!(said.contains("not a bsproxy address"), "{said}");
+    // An endpoint without its protocol: what to write, not Zenoh's debug dump.
+    for flag in ["--listen", "--connect"] {
+        let (code, said) = run(&[flag, "127.0.0.1:7447", "--check"]);
+        assert_eq!(code, Some(2), "{said}");
+        assert!(
+            said.contains("\"127.0.0.1:7447\" is not a Zenoh endpoint: write PROTOCOL/ADDRESS, e.g. tcp/127.0.0.1:7447"),
+            "{said}"
+        );
+        assert!(
+            !said.contains(".cargo/registry") && !said.contains("Json5Err"),
+            "{said}"
+        );
+    }
 }
 
 #[test]

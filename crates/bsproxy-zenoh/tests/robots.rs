@@ -39,11 +39,10 @@ async fn robots_lists_the_robot_and_its_streams() {
         })
         .await
         .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let said = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{said}");
+        // A listing: Zenoh's INFO lines stay out of it, on a terminal too.
+        assert!(!said.contains("INFO"), "{said}");
         last = String::from_utf8_lossy(&out.stdout).into_owned();
         if serde_json::from_str::<serde_json::Value>(&last).ok() == Some(expected.clone()) {
             stop.cancel();

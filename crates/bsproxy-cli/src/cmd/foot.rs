@@ -24,10 +24,10 @@ pub const FOOT_SENSORS: [&str; 8] = [
 #[derive(Debug, ClapArgs)]
 pub struct FootArgs {
     /// The bus: a number (0 is /dev/i2c-0) or a device path.
-    #[arg(long, global = true, default_value = "/dev/i2c-0", value_parser = parse_bus)]
+    #[arg(long, global = true, default_value = "/dev/i2c-0", value_parser = parse_bus, value_hint = clap::ValueHint::Other)]
     pub bus: String,
     /// The foot's address (left 0x10, right 0x11 on the KHR-2).
-    #[arg(long, global = true, value_parser = parse_addr, default_value = "0x10")]
+    #[arg(long, global = true, value_parser = parse_addr, value_hint = clap::ValueHint::Other, default_value = "0x10")]
     pub addr: u8,
     #[command(subcommand)]
     pub action: FootAction,
@@ -66,7 +66,7 @@ impl Run for FootArgs {
                             .collect::<Vec<_>>()
                             .join("\n")
                     },
-                    || json!({ "kind": kind, "values": values }),
+                    || json!({ "kind": kind, "values": values, "sensors": FOOT_SENSORS }),
                 );
             }
             FootAction::Ids => ids::show(out, foot.ids().await?),

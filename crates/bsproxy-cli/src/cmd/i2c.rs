@@ -12,10 +12,10 @@ use crate::parse::{parse_addr, parse_bus, parse_byte};
 #[derive(Debug, Clone, ClapArgs)]
 pub struct I2cTarget {
     /// The bus: a number (0 is /dev/i2c-0) or a device path.
-    #[arg(long, default_value = "/dev/i2c-0", value_parser = parse_bus)]
+    #[arg(long, default_value = "/dev/i2c-0", value_parser = parse_bus, value_hint = clap::ValueHint::Other)]
     pub bus: String,
     /// The 7-bit address (0x03..0x77, hex with 0x or decimal).
-    #[arg(long, value_parser = parse_addr)]
+    #[arg(long, value_parser = parse_addr, value_hint = clap::ValueHint::Other)]
     pub addr: u8,
 }
 

@@ -12,10 +12,10 @@ use crate::parse::{parse_addr, parse_bus};
 #[derive(Debug, ClapArgs)]
 pub struct ImuArgs {
     /// The bus: a number (0 is /dev/i2c-0) or a device path.
-    #[arg(long, global = true, default_value = "/dev/i2c-0", value_parser = parse_bus)]
+    #[arg(long, global = true, default_value = "/dev/i2c-0", value_parser = parse_bus, value_hint = clap::ValueHint::Other)]
     pub bus: String,
     /// The IMU's address.
-    #[arg(long, global = true, value_parser = parse_addr, default_value = "0x71")]
+    #[arg(long, global = true, value_parser = parse_addr, value_hint = clap::ValueHint::Other, default_value = "0x71")]
     pub addr: u8,
     #[command(subcommand)]
     pub action: ImuAction,
@@ -62,7 +62,7 @@ impl Run for ImuArgs {
                             values[0], g[0], values[1], g[1], values[2], g[2]
                         )
                     },
-                    || json!({ "kind": kind, "values": values, "g": g }),
+                    || json!({ "kind": kind, "values": values, "g": g, "axes": ["x", "y", "z"] }),
                 );
             }
             ImuAction::Ids => ids::show(out, imu.ids().await?),

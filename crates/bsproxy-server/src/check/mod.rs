@@ -4,11 +4,13 @@
 //! name and functions and a scan with an ids read of each BrainPack device found, each tty's
 //! low-latency setting and, on the ttys named as RCB-3s' (and only there: a tty nobody named
 //! is sent nothing), a version read with its round-trip time, and whether the service user
-//! can open each device. It counts what would stop a start or a device from working, and the
-//! daemon exits 1 when there is any. `--json` is for bug reports.
+//! can open each device. It counts what would stop a start or a device from working (a port
+//! another program holds, no I2C bus where the policy names some), and the daemon exits 1
+//! when there is any. `--json` is for bug reports.
 
 mod configuration;
 mod found;
+mod listeners;
 mod permissions;
 mod report;
 

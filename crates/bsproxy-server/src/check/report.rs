@@ -66,7 +66,12 @@ pub struct Report {
     pub ttys: Vec<TtyReport>,
     /// Anything else worth saying.
     pub notes: Vec<String>,
+    /// Whether the policy names I2C buses (a BrainPack robot's): then finding none is a problem.
+    pub wants_i2c: bool,
 }
+
+/// How the names of I2C buses begin (`/dev/i2c-1`, `/dev/i2c/1`).
+const I2C_NAMES: &str = "/dev/i2c";
 
 impl Report {
     /// An empty report under `config`, of the devices of `devices`.
@@ -81,10 +86,29 @@ impl Report {
             buses: Vec::new(),
             ttys: Vec::new(),
             notes: Vec::new(),
+            wants_i2c: config
+                .allow_device
+                .patterns()
+                .iter()
+                .any(|p| p.starts_with(I2C_NAMES)),
         }
     }
 
-    /// What would stop a start or a device from working: configuration errors, buses that
+    /// The problem of a policy that names I2C buses where there are none: the BrainPack
+    /// devices a controller expects cannot be reached.
+    fn no_bus(&self) -> Option<String> {
+        (self.wants_i2c && self.buses.is_empty()).then(|| {
+            format!(
+                "no I2C bus although allow-device names {I2C_NAMES}*: the BrainPack devices \
+                 cannot be reached (load i2c-dev with `modprobe i2c-dev`, and enable the bus in \
+                 the board's configuration, e.g. dtparam=i2c_arm=on; a robot without BrainPack \
+                 devices leaves {I2C_NAMES}* out of allow-device)"
+            )
+        })
+    }
+
+    /// What would stop a start or a device from working: configuration errors (a listener
+    /// another program holds among them), no I2C bus where the policy wants some, buses that
     /// could not be checked, RCB-3s that did not answer. Access warnings are not among them
     /// (the policy may allow ttys the robot does not use).
     pub fn problems(&self) -> Vec<String> {
@@ -97,7 +121,11 @@ impl Report {
             Some(Err(e)) => Some(format!("{}: {e}", t.name)),
             _ => None,
         });
-        config.chain(buses).chain(ttys).collect()
+        config
+            .chain(self.no_bus())
+            .chain(buses)
+            .chain(ttys)
+            .collect()
     }
 
     /// The report as one JSON document.
@@ -157,12 +185,14 @@ impl fmt::Display for Report {
         }
         writeln!(f, "  allowed devices: {}", self.allowed.join(" "))?;
         writeln!(f, "\nI2C buses")?;
-        if self.buses.is_empty() {
-            writeln!(
+        match self.no_bus() {
+            Some(problem) => writeln!(f, "  error: {problem}")?,
+            None if self.buses.is_empty() => writeln!(
                 f,
-                "  none allowed here: no /dev/i2c-* (load i2c-dev with `modprobe i2c-dev`, and \
+                "  none allowed here: no {I2C_NAMES}* (load i2c-dev with `modprobe i2c-dev`, and \
                  enable the bus in the board's configuration, e.g. dtparam=i2c_arm=on)"
-            )?;
+            )?,
+            None => {}
         }
         for bus in &self.buses {
             write!(f, "{bus}")?;

@@ -288,7 +288,7 @@ pub struct Invocation {
 /// The whole command line of `bsproxy`, from the declared settings.
 pub fn command() -> clap::Command {
     clap::Command::new("bsproxy")
-        .version(env!("CARGO_PKG_VERSION"))
+        .version(crate::version::LONG_VERSION)
         .about("bsproxy: serves a robot's I2C buses and serial ports over the BotSense IP Proxy protocol")
         .arg(
             Arg::new("config")
