@@ -11,17 +11,27 @@ const VERSION: &str = env!("CARGO_PKG_VERSION");
 /// The shipped configuration, shown in the file's page.
 const SHIPPED: &str = include_str!("../../bsproxy-server/dist/bsproxy.toml");
 
-/// `bsproxy(1)`: clap_mangen's sections of the command line, then ours.
-pub fn bsproxy(command: clap::Command) -> std::io::Result<String> {
-    let man = clap_mangen::Man::new(command);
-    let mut page = Page::default();
+/// clap_mangen's sections of a page up to its options (and its subcommands): what our pages
+/// add their own sections to.
+fn head(man: &clap_mangen::Man, subcommands: bool) -> std::io::Result<Page> {
     let mut roff = Vec::new();
     man.render_title(&mut roff)?;
     man.render_name_section(&mut roff)?;
     man.render_synopsis_section(&mut roff)?;
     man.render_description_section(&mut roff)?;
     man.render_options_section(&mut roff)?;
+    if subcommands {
+        man.render_subcommands_section(&mut roff)?;
+    }
+    let mut page = Page::default();
     page.raw(&roff);
+    Ok(page)
+}
+
+/// `bsproxy(1)`: clap_mangen's sections of the command line, then ours.
+pub fn bsproxy(command: clap::Command) -> std::io::Result<String> {
+    let man = clap_mangen::Man::new(command);
+    let mut page = head(&man, false)?;
     page.section("CONFIGURATION")
         .para("Every setting is a flag and a key of the TOML file --config names, by the same name without the dashes (bsproxy.toml(5) lists them all, with their defaults and ranges). A flag wins over the file, the file over the default. A value out of range, an unknown key or a file that does not parse is an error naming the key and its line, and the daemon does not start.")
         .para("bsproxy --check reads the configuration exactly as a start would, checks the devices it names, and exits: run it after editing the file.");
@@ -54,15 +64,7 @@ pub fn bsproxy(command: clap::Command) -> std::io::Result<String> {
 pub fn bsproxy_cli(command: clap::Command) -> std::io::Result<String> {
     use bsproxy_cli::exit;
     let man = clap_mangen::Man::new(command);
-    let mut page = Page::default();
-    let mut roff = Vec::new();
-    man.render_title(&mut roff)?;
-    man.render_name_section(&mut roff)?;
-    man.render_synopsis_section(&mut roff)?;
-    man.render_description_section(&mut roff)?;
-    man.render_options_section(&mut roff)?;
-    man.render_subcommands_section(&mut roff)?;
-    page.raw(&roff);
+    let mut page = head(&man, true)?;
     page.section("EXIT STATUS")
         .item("0", "Done.")
         .item(&exit::USAGE.to_string(), "The arguments are wrong.")

@@ -472,8 +472,9 @@ fn the_man_pages_and_completions_carry_every_flag() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// `dist/install`, as a user runs it, into a scratch prefix (the debug build the suite made,
-/// so it builds little): the binaries run, `man` finds every page through `PATH` alone, the
+/// `dist/install`, as a user runs it, into a scratch prefix (`--debug`: the debug build the
+/// suite made, so it builds nothing; the release build is the same script's other branch):
+/// the binaries run, `man` finds every page through `PATH` alone, the
 /// completions are where bash-completion, zsh and fish look under the prefix, and the CLI's
 /// exit statuses are a section of their own.
 #[test]

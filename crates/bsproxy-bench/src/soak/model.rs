@@ -72,11 +72,11 @@ impl Injected {
     }
 }
 
-/// A fault's time in force: from when it was asked for to when it was cleared (or now).
+/// A fault's time in force: it was asked for before any answer the model is asked about, so
+/// what matters is when it was cleared (or that it is not yet).
 #[derive(Debug, Clone, Copy)]
 struct Span {
     fault: Injected,
-    from: Instant,
     to: Option<Instant>,
 }
 
@@ -97,11 +97,7 @@ impl Timeline {
             .spans
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        spans.push(Span {
-            fault,
-            from: Instant::now(),
-            to: None,
-        });
+        spans.push(Span { fault, to: None });
     }
 
     /// `fault` is no longer in force.
@@ -122,16 +118,7 @@ impl Timeline {
     /// Whether something in force while a request to `device` was under way (`sent` until
     /// now) explains `error`.
     pub fn explains(&self, device: Option<u8>, sent: Instant, error: &Error) -> bool {
-        let spans = self
-            .spans
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        spans.iter().any(|s| {
-            let ended = s.to.map(|t| t + AFTERGLOW);
-            s.from <= Instant::now()
-                && ended.is_none_or(|t| t >= sent)
-                && s.fault.explains(device, error)
-        })
+        self.overlapping(sent, |f| f.explains(device, error))
     }
 
     /// Whether a reading of `addr` requested at `sent` may be off the model's: an inverted
@@ -162,6 +149,8 @@ impl Timeline {
         })
     }
 
+    /// Whether a fault `which` picks was in force at any time from `sent` until now (or
+    /// ended less than [`AFTERGLOW`] before `sent`).
     fn overlapping(&self, sent: Instant, which: impl Fn(Injected) -> bool) -> bool {
         let spans = self
             .spans
