@@ -1,6 +1,6 @@
 //! `--sim-control`: faults switched while the real daemon runs, on a loopback line protocol,
-//! each seen by a client as it would meet it on the robot (a NACK, a pulled cable) and gone
-//! when cleared; a bad line gets an error, and the control is refused off loopback or without
+//! each seen by a client as it would meet it on the robot (a NACK, a pulled cable, a byte
+//! lost or garbled on the serial line, a board that stopped answering) and gone when cleared; a bad line gets an error, and the control is refused off loopback or without
 //! `--sim`.
 
 use std::io::{BufRead, BufReader, Write};
@@ -71,7 +71,32 @@ fn faults_switch_on_and_off_while_the_daemon_runs() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert!(board.run(|r| r.positions()).is_ok());
 
+    // A bad line: each fault a failed request that says what went wrong, the board back once
+    // the line is clean.
+    for (fault, said_as) in [
+        ("drop", "sent 48 of 49 reply bytes"),
+        ("corrupt", "checksum"),
+        ("mute", "did not echo the handshake"),
+    ] {
+        assert_eq!(
+            control.say(&format!("line /dev/ttyUSB0={fault}")),
+            format!("ok /dev/ttyUSB0={fault}")
+        );
+        let failed = board
+            .run(|r| r.positions())
+            .expect_err("positions over a bad line");
+        assert!(failed.to_string().contains(said_as), "{fault}: {failed}");
+        assert_eq!(
+            control.say("line /dev/ttyUSB0=clean"),
+            "ok /dev/ttyUSB0=clean"
+        );
+        assert!(board.run(|r| r.positions()).is_ok(), "after {fault}");
+    }
+
     for bad in [
+        "line /dev/ttyUSB0=melt",
+        "line /dev/ttyUSB9=drop",
+        "line /dev/ttyUSB0",
         "fault 0x10=melt",
         "clear 0x200",
         "teleport",

@@ -11,7 +11,10 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// The suite's seed: its schedule holds every kind of fault within the minute.
-const SEED: &str = "40";
+const SEED: &str = "27";
+/// The planted fault's seed: nothing touches the RCB-3's line or the daemon in its first
+/// 15 s, so every controller's end there is the failsafe's to stop.
+const QUIET_RCB3_SEED: &str = "135";
 
 /// The daemon beside this test's binaries (`cargo test --workspace` builds it).
 fn daemon() -> PathBuf {
@@ -25,15 +28,15 @@ fn daemon() -> PathBuf {
     daemon
 }
 
-/// Runs the soak for `seconds` (failsafe on or not); its exit and its report.
-fn soak(seconds: u64, failsafe: bool) -> (bool, serde_json::Value) {
+/// Runs the soak for `seconds` with `seed` (failsafe on or not); its exit and its report.
+fn soak(seconds: u64, seed: &str, failsafe: bool) -> (bool, serde_json::Value) {
     let mut command = Command::new(env!("CARGO_BIN_EXE_bsproxy-bench"));
     command.arg("--bsproxy").arg(daemon()).args([
         "soak",
         "--seconds",
         &seconds.to_string(),
         "--seed",
-        SEED,
+        seed,
     ]);
     if !failsafe {
         command.arg("--no-failsafe");
@@ -66,7 +69,7 @@ fn soak(seconds: u64, failsafe: bool) -> (bool, serde_json::Value) {
 
 #[test]
 fn a_minute_of_faults_and_every_answer_right() {
-    let (passed, report) = soak(60, true);
+    let (passed, report) = soak(60, SEED, true);
     assert_eq!(report["wrong"], serde_json::json!([]), "{report:#}");
     assert!(passed, "{report:#}");
     let faults = report["faults"].as_object().unwrap();
@@ -77,6 +80,9 @@ fn a_minute_of_faults_and_every_answer_right() {
         "stall",
         "corrupt",
         "unplug",
+        "line drop",
+        "line corrupt",
+        "line mute",
         "daemon restart",
         "controller death",
         "controller silent",
@@ -100,7 +106,7 @@ fn a_minute_of_faults_and_every_answer_right() {
 
 #[test]
 fn the_checker_catches_a_failsafe_that_does_not_run() {
-    let (passed, report) = soak(15, false);
+    let (passed, report) = soak(15, QUIET_RCB3_SEED, false);
     assert!(!passed, "{report:#}");
     let wrong = report["wrong"].as_array().unwrap();
     assert!(

@@ -4,7 +4,9 @@
 //!
 //! - `fault ADDR=FAULT` or `fault bus=FAULT` (the faults `--sim-fault` takes) adds a fault;
 //! - `clear ADDR`, `clear bus` or `clear all` takes them away;
-//! - `unplug TTY` / `replug TTY` pulls and puts back a simulated tty's cable (`/dev/ttyUSB0`).
+//! - `unplug TTY` / `replug TTY` pulls and puts back a simulated tty's cable (`/dev/ttyUSB0`);
+//! - `line TTY=FAULT` puts a fault on its line (`drop`: the last byte of every answer lost,
+//!   `corrupt`: it arrives garbled, `mute`: the board has stopped; `clean` takes it off).
 //!
 //! Answers are `ok …` or `error …`. A line longer than [`MAX_LINE`] closes the connection, at
 //! most [`CONNECTIONS`] are served at once, and one idle for [`IDLE`] is closed.
@@ -13,7 +15,7 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
-use bsproxy_sim::{FaultTarget, SimRobot};
+use bsproxy_sim::{FaultTarget, LineFault, SimRobot};
 use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::Semaphore;
@@ -32,7 +34,8 @@ pub const IDLE: Duration = Duration::from_secs(600);
 pub fn carry_out(robot: &SimRobot, line: &str) -> String {
     let mut words = line.split_whitespace();
     let (Some(verb), arg, None) = (words.next(), words.next(), words.next()) else {
-        return "error: one command and one argument a line (fault, clear, unplug, replug)".into();
+        return "error: one command and one argument a line (fault, clear, unplug, replug, line)"
+            .into();
     };
     let arg = arg.unwrap_or_default();
     match verb {
@@ -46,7 +49,8 @@ pub fn carry_out(robot: &SimRobot, line: &str) -> String {
         },
         "clear" => clear(robot, arg),
         "unplug" | "replug" => cable(robot, verb, arg),
-        other => format!("error: no command {other:?} (fault, clear, unplug, replug)"),
+        "line" => line_fault(robot, arg),
+        other => format!("error: no command {other:?} (fault, clear, unplug, replug, line)"),
     }
 }
 
@@ -70,6 +74,21 @@ fn clear(robot: &SimRobot, arg: &str) -> String {
         }
         None => format!("error: '{arg}' is not a 7-bit address (0x10), bus or all"),
     }
+}
+
+fn line_fault(robot: &SimRobot, arg: &str) -> String {
+    let Some((tty, fault)) = arg.split_once('=') else {
+        return format!("error: '{arg}' is not TTY=FAULT (/dev/ttyUSB0=drop)");
+    };
+    let fault = match fault.parse::<LineFault>() {
+        Ok(fault) => fault,
+        Err(e) => return format!("error: {e}"),
+    };
+    if !robot.set_line_fault(tty, fault) {
+        return format!("error: no simulated tty {tty:?} plugged in");
+    }
+    tracing::warn!("simulated {tty}: line {fault} (sim-control)");
+    format!("ok {tty}={fault}")
 }
 
 fn cable(robot: &SimRobot, verb: &str, tty: &str) -> String {

@@ -24,5 +24,5 @@ pub mod timing;
 pub use i2c::{Fault, FaultTarget, SimBus, SimI2cError};
 pub use replay::{Replay, ReplayError};
 pub use robot::SimRobot;
-pub use serial::{PtyDevice, SerialFirmware};
+pub use serial::{LineFault, PtyDevice, SerialFirmware};
 pub use timing::SimTiming;

@@ -15,7 +15,7 @@ use bsproxy_proto::DevType;
 use crate::i2c::{Eeprom, SimBus, SimDevice, SimFoot, SimIdsOnly, SimImu};
 use crate::model::stance::Side;
 use crate::replay::Replay;
-use crate::serial::{LoopbackPlug, PtyDevice, Rcb3Firmware, SerialFirmware};
+use crate::serial::{LineFault, LoopbackPlug, PtyDevice, Rcb3Firmware, SerialFirmware};
 use crate::timing::SimTiming;
 
 /// The names of the robot's one I2C bus.
@@ -242,6 +242,16 @@ impl SimRobot {
             .iter()
             .map(|(name, t)| (*name, t.device.as_ref().map(|d| d.path().to_path_buf())))
             .collect()
+    }
+
+    /// Puts `fault` on a tty's line while it is plugged in (a new cable, after a replug, is
+    /// clean). Returns whether it was plugged in.
+    pub fn set_line_fault(&self, name: &str, fault: LineFault) -> bool {
+        lock(&self.ttys)
+            .get(name)
+            .and_then(|t| t.device.as_ref())
+            .map(|d| d.set_line_fault(fault))
+            .is_some()
     }
 
     /// Unplugs a tty: its pty closes and whoever has it open sees a hangup. Returns whether it

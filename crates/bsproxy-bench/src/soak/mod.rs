@@ -1,7 +1,8 @@
 //! `bsproxy-bench soak`: the daemon on the simulated robot with its timing, for a given time,
 //! under a mixed workload whose every answer is checked, while faults come at random from a
 //! seeded schedule (the same seed, the same schedule): I2C faults switched through the
-//! daemon's `--sim-control`, the RCB-3's cable pulled, the daemon killed and started again,
+//! daemon's `--sim-control`, the RCB-3's cable pulled or its line bad (a reply's byte lost or
+//! garbled, the board mute), the daemon killed and started again,
 //! a controller dying mid-move. Readers pipeline the feet and the IMU, a controller moves a
 //! servo and reads it back, a client loops bytes back, and a watcher times the failsafe.
 //!
@@ -18,6 +19,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use bsproxy_sim::LineFault;
 use model::{Injected, Timeline};
 use serde_json::json;
 
@@ -70,13 +72,16 @@ fn next_fault(rng: &mut Rng) -> (Injected, Duration) {
     let pick = usize::try_from(rng.below(3)).unwrap_or(0);
     let addr = I2C_DEVICES.get(pick).copied().unwrap_or_default();
     let held = Duration::from_millis(200 + rng.below(1500));
-    let fault = match rng.below(20) {
+    let fault = match rng.below(23) {
         0..=3 => Injected::Nack(addr),
         4..=6 => Injected::Vanish(addr),
         7..=9 => Injected::Arbitration(addr),
         10..=11 => Injected::Stall(addr),
         12..=14 => Injected::Corrupt(addr),
         15..=16 => Injected::Unplugged,
+        17 => Injected::Line(LineFault::Drop),
+        18 => Injected::Line(LineFault::Corrupt),
+        19 => Injected::Line(LineFault::Mute),
         _ => Injected::Restart,
     };
     (fault, held)
@@ -95,6 +100,7 @@ fn lines(fault: Injected) -> (String, String) {
         Injected::Stall(a) => (format!("fault {a:#04x}=stall"), format!("clear {a:#04x}")),
         Injected::Corrupt(a) => (format!("fault {a:#04x}=corrupt"), format!("clear {a:#04x}")),
         Injected::Unplugged => (format!("unplug {tty}"), format!("replug {tty}")),
+        Injected::Line(fault) => (format!("line {tty}={fault}"), format!("line {tty}=clean")),
         Injected::Restart | Injected::ControllerDeath | Injected::ControllerSilent => {
             (String::new(), String::new())
         }

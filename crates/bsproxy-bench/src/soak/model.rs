@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use bsproxy_client::proto::device::i2c::BusFault;
 use bsproxy_client::{DeviceFault, Error};
+use bsproxy_sim::LineFault;
 
 /// A fault the soak injects, and where.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -24,6 +25,8 @@ pub enum Injected {
     Corrupt(u8),
     /// The RCB-3's cable out (`unplug /dev/ttyUSB0`).
     Unplugged,
+    /// A fault on the RCB-3's line (`line /dev/ttyUSB0=drop`, `corrupt` or `mute`).
+    Line(LineFault),
     /// The daemon killed and started again.
     Restart,
     /// A controller dying mid-move (its connection closed): the failsafe stops every servo.
@@ -31,6 +34,17 @@ pub enum Injected {
     /// A controller falling silent mid-move, its connection open (hung, or its Wi-Fi gone):
     /// the failsafe stops every servo once its timeout has passed.
     ControllerSilent,
+}
+
+/// What a request went to, for what may explain its error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Asked {
+    /// An I2C device, by address.
+    I2c(u8),
+    /// The RCB-3, through its cable.
+    Rcb3,
+    /// The daemon itself (a loopback): only a restart explains its failing.
+    Daemon,
 }
 
 impl Injected {
@@ -43,29 +57,33 @@ impl Injected {
             Injected::Stall(_) => "stall",
             Injected::Corrupt(_) => "corrupt",
             Injected::Unplugged => "unplug",
+            Injected::Line(LineFault::Drop) => "line drop",
+            Injected::Line(LineFault::Corrupt) => "line corrupt",
+            Injected::Line(LineFault::Mute) => "line mute",
+            Injected::Line(LineFault::Clean) => "line clean",
             Injected::Restart => "daemon restart",
             Injected::ControllerDeath => "controller death",
             Injected::ControllerSilent => "controller silent",
         }
     }
 
-    /// Whether it explains `error` from a request to `device` (an I2C address, or `None` for
-    /// the RCB-3).
-    fn explains(self, device: Option<u8>, error: &Error) -> bool {
+    /// Whether it explains `error` from a request to `asked`.
+    fn explains(self, asked: Asked, error: &Error) -> bool {
         let bus = |fault: BusFault| matches!(error.device_fault(), Some(DeviceFault::Bus(f)) if f == fault);
-        match (self, device) {
-            (Injected::Nack(a) | Injected::Vanish(a), Some(d)) if a == d => {
+        match (self, asked) {
+            (Injected::Nack(a) | Injected::Vanish(a), Asked::I2c(d)) if a == d => {
                 bus(BusFault::NoAcknowledge)
             }
-            (Injected::Arbitration(a), Some(d)) if a == d => bus(BusFault::ArbitrationLoss),
+            (Injected::Arbitration(a), Asked::I2c(d)) if a == d => bus(BusFault::ArbitrationLoss),
             // A stalled transaction holds the bus: every device on it waits behind it.
-            (Injected::Stall(_), Some(_)) => {
+            (Injected::Stall(_), Asked::I2c(_)) => {
                 matches!(error.device_fault(), Some(DeviceFault::Timeout))
                     || matches!(error, Error::Timeout { .. })
             }
             // An inverted reply is whatever the daemon makes of it: a refusal of its own.
-            (Injected::Corrupt(a), Some(d)) if a == d => error.is_refusal(),
-            (Injected::Unplugged, None) => true,
+            (Injected::Corrupt(a), Asked::I2c(d)) if a == d => error.is_refusal(),
+            // The RCB-3 through its cable: whatever the daemon makes of a bad line or none.
+            (Injected::Unplugged | Injected::Line(_), Asked::Rcb3) => true,
             (Injected::Restart, _) => !error.is_refusal() || error.device_fault().is_some(),
             _ => false,
         }
@@ -115,10 +133,10 @@ impl Timeline {
         }
     }
 
-    /// Whether something in force while a request to `device` was under way (`sent` until
+    /// Whether something in force while a request to `asked` was under way (`sent` until
     /// now) explains `error`.
-    pub fn explains(&self, device: Option<u8>, sent: Instant, error: &Error) -> bool {
-        self.overlapping(sent, |f| f.explains(device, error))
+    pub fn explains(&self, asked: Asked, sent: Instant, error: &Error) -> bool {
+        self.overlapping(sent, |f| f.explains(asked, error))
     }
 
     /// Whether a reading of `addr` requested at `sent` may be off the model's: an inverted
@@ -134,6 +152,7 @@ impl Timeline {
             matches!(
                 f,
                 Injected::Unplugged
+                    | Injected::Line(_)
                     | Injected::Restart
                     | Injected::ControllerDeath
                     | Injected::ControllerSilent
@@ -141,11 +160,16 @@ impl Timeline {
         })
     }
 
-    /// Whether the servos were stopped or reset by something else than a controller's end
-    /// since `sent`: the cable out, a restart.
+    /// Whether the servos were stopped, reset or cut off by something else than a
+    /// controller's end since `sent`: the cable out, a board that stopped answering (a
+    /// failsafe's stop does not get through; a garbled or short reply lets a stop's ACK
+    /// pass), a restart.
     pub fn board_cut(&self, sent: Instant) -> bool {
         self.overlapping(sent, |f| {
-            matches!(f, Injected::Unplugged | Injected::Restart)
+            matches!(
+                f,
+                Injected::Unplugged | Injected::Line(LineFault::Mute) | Injected::Restart
+            )
         })
     }
 
@@ -188,20 +212,27 @@ mod tests {
             what: "a response",
             after: Duration::from_secs(1),
         };
-        assert!(!t.explains(Some(0x10), sent, &timeout));
+        assert!(!t.explains(Asked::I2c(0x10), sent, &timeout));
         t.begin(Injected::Stall(0x10));
-        assert!(t.explains(Some(0x10), sent, &timeout));
+        assert!(t.explains(Asked::I2c(0x10), sent, &timeout));
         assert!(
-            t.explains(Some(0x11), sent, &timeout),
+            t.explains(Asked::I2c(0x11), sent, &timeout),
             "another address on the held bus"
         );
         assert!(
-            !t.explains(None, sent, &timeout),
+            !t.explains(Asked::Rcb3, sent, &timeout),
             "the RCB-3 is not on the bus"
         );
+        t.begin(Injected::Unplugged);
+        assert!(t.explains(Asked::Rcb3, sent, &timeout), "its cable is out");
+        assert!(
+            !t.explains(Asked::Daemon, sent, &timeout),
+            "a loopback never touches the cable"
+        );
+        t.end(Injected::Unplugged);
         t.end(Injected::Stall(0x10));
         assert!(
-            t.explains(Some(0x10), sent, &timeout),
+            t.explains(Asked::I2c(0x10), sent, &timeout),
             "still in its afterglow"
         );
         assert_eq!(t.counts().get("stall"), Some(&1));

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use bsproxy_client::{Client, ClientConfig, Error, Foot, Imu, Rcb3};
 
-use super::model::{Injected, Timeline};
+use super::model::{Asked, Injected, Timeline};
 use super::Rng;
 
 /// What the clients found.
@@ -89,9 +89,9 @@ impl Checks {
         self.failsafe_runs.load(Ordering::Relaxed)
     }
 
-    /// An error from a request to `device` sent at `sent`: explained, or wrong.
-    fn error(&self, timeline: &Timeline, device: Option<u8>, sent: Instant, what: &str, e: &Error) {
-        if timeline.explains(device, sent, e) {
+    /// An error from a request to `asked` sent at `sent`: explained, or wrong.
+    fn error(&self, timeline: &Timeline, asked: Asked, sent: Instant, what: &str, e: &Error) {
+        if timeline.explains(asked, sent, e) {
             self.count_explained();
         } else {
             self.count_wrong(format!("{what}: {e} (nothing in force explains it)"));
@@ -153,7 +153,7 @@ async fn reader(
                 Ok(_) => checks.right(),
                 Err(e) => checks.error(
                     &timeline,
-                    Some(addr),
+                    Asked::I2c(addr),
                     sent,
                     &format!("foot {addr:#04x}"),
                     &e,
@@ -167,7 +167,7 @@ async fn reader(
             Ok(raw) => {
                 checks.count_wrong(format!("imu {raw:?}: not the standing robot's 1 g on z"))
             }
-            Err(e) => checks.error(&timeline, Some(0x71), sent, "imu", &e),
+            Err(e) => checks.error(&timeline, Asked::I2c(0x71), sent, "imu", &e),
         }
     }
 }
@@ -190,7 +190,7 @@ async fn echo(
             Ok(back) => {
                 checks.count_wrong(format!("loopback of {bytes:02x?} came back {back:02x?}"))
             }
-            Err(e) => checks.error(&timeline, None, sent, "loopback", &e),
+            Err(e) => checks.error(&timeline, Asked::Daemon, sent, "loopback", &e),
         }
     }
 }
@@ -233,7 +233,7 @@ async fn mover(
             // Past the head's 90 degrees: refused, whatever is in force.
             match board.move_servo_degrees(0, 120.0, 60).await {
                 Err(e) if e.is_refusal() => checks.right(),
-                Err(e) => checks.error(&timeline, None, sent, "a move past the limit", &e),
+                Err(e) => checks.error(&timeline, Asked::Rcb3, sent, "a move past the limit", &e),
                 Ok(()) => checks.count_wrong("a move past the head's limit was carried out".into()),
             }
             continue;
@@ -245,7 +245,7 @@ async fn mover(
             Ok(false) => checks.count_wrong(format!(
                 "a move to {degrees} deg was acknowledged and the servo never got there"
             )),
-            Err(e) => checks.error(&timeline, None, sent, "move", &e),
+            Err(e) => checks.error(&timeline, Asked::Rcb3, sent, "move", &e),
         }
     }
 }
@@ -353,7 +353,7 @@ async fn failsafe_watch(
                     ));
                 }
             }
-            Err(e) => checks.error(&timeline, None, sent, "a controller's end", &e),
+            Err(e) => checks.error(&timeline, Asked::Rcb3, sent, "a controller's end", &e),
         }
         timeline.end(how);
         probing.store(false, Ordering::Relaxed);

@@ -73,8 +73,9 @@ settings! {
     /// repeat for several.
     sim_fault: Vec<SimFault> = Vec::new() => "none", "ADDR=FAULT", Restart;
     /// With sim, switch faults while it runs: a line protocol on this loopback address
-    /// (`fault 0x10=nack`, `clear all`, `unplug /dev/ttyUSB0`, `replug /dev/ttyUSB0`), for a
-    /// soak or a controller's error handling.
+    /// (`fault 0x10=nack`, `clear all`, `unplug /dev/ttyUSB0`, `replug /dev/ttyUSB0`,
+    /// `line /dev/ttyUSB0=drop|corrupt|mute|clean`), for a soak or a controller's error
+    /// handling.
     sim_control: Option<SocketAddr> = None => "off", "ADDR", Restart;
     /// With sim, the feet, IMU and servo positions follow this recording (an MCAP file
     /// `bsproxy-foxglove --record` made) at its own pace from start; a servo a client moves

@@ -5,7 +5,7 @@
 use std::io;
 use std::os::fd::{AsFd, AsRawFd, OwnedFd};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Instant;
@@ -16,6 +16,7 @@ use nix::pty::openpty;
 use nix::sys::termios::{cfmakeraw, tcgetattr, tcsetattr, SetArg};
 
 use super::firmware::SerialFirmware;
+use super::line_fault::LineFault;
 use crate::timing::{self, SimTiming};
 
 /// How often the serving thread looks at its stop flag.
@@ -36,9 +37,19 @@ pub fn bare_pty() -> io::Result<(OwnedFd, OwnedFd, PathBuf)> {
 #[derive(Debug)]
 pub struct PtyDevice {
     path: PathBuf,
-    stop: Arc<AtomicBool>,
-    handled: Arc<AtomicU64>,
+    state: Arc<State>,
     thread: Option<JoinHandle<()>>,
+}
+
+/// What the device and its serving thread share.
+#[derive(Debug, Default)]
+struct State {
+    /// Set to end the thread (an unplug).
+    stop: AtomicBool,
+    /// Chunks of the host's bytes the firmware has taken.
+    handled: AtomicU64,
+    /// The line's fault ([`LineFault::code`]).
+    line: AtomicU8,
 }
 
 fn to_io(e: nix::Error) -> io::Error {
@@ -77,24 +88,17 @@ impl PtyDevice {
         )
         .map_err(to_io)?;
         let path = nix::unistd::ttyname(&pty.slave).map_err(to_io)?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let handled = Arc::new(AtomicU64::new(0));
+        let state = Arc::new(State::default());
         let thread = {
-            let stop = Arc::clone(&stop);
-            let counter = Arc::clone(&handled);
+            let state = Arc::clone(&state);
             let name = lock(&firmware).name();
             std::thread::Builder::new()
                 .name(format!("sim-{name}"))
-                .spawn(move || {
-                    serve(
-                        pty.master, pty.slave, firmware, stop, trace, timing, &counter,
-                    )
-                })?
+                .spawn(move || serve(pty.master, pty.slave, firmware, &state, trace, timing))?
         };
         Ok(PtyDevice {
             path,
-            stop,
-            handled,
+            state,
             thread: Some(thread),
         })
     }
@@ -102,7 +106,12 @@ impl PtyDevice {
     /// How many chunks of the host's bytes the firmware has taken so far: what a test waits
     /// on to know the device has seen a command.
     pub fn handled(&self) -> u64 {
-        self.handled.load(Ordering::Acquire)
+        self.state.handled.load(Ordering::Acquire)
+    }
+
+    /// Puts `fault` on the line from the next answer on ([`LineFault::Clean`] takes it off).
+    pub fn set_line_fault(&self, fault: LineFault) {
+        self.state.line.store(fault.code(), Ordering::Release);
     }
 
     /// The slave path a host opens.
@@ -116,7 +125,7 @@ impl PtyDevice {
     }
 
     fn shutdown(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
+        self.state.stop.store(true, Ordering::Relaxed);
         if let Some(thread) = self.thread.take() {
             // A panic in the firmware thread has already been reported on stderr.
             let _ = thread.join();
@@ -140,10 +149,9 @@ fn serve<F>(
     master: OwnedFd,
     slave: OwnedFd,
     firmware: Arc<Mutex<F>>,
-    stop: Arc<AtomicBool>,
+    state: &State,
     trace: bool,
     timing: SimTiming,
-    handled: &AtomicU64,
 ) where
     F: SerialFirmware + ?Sized,
 {
@@ -153,7 +161,7 @@ fn serve<F>(
     // When the last character in, and out, finishes on the line: deadlines on the line's clock.
     let mut rx_done = Instant::now();
     let mut tx_done = Instant::now();
-    while !stop.load(Ordering::Relaxed) {
+    while !state.stop.load(Ordering::Relaxed) {
         let mut fds = [PollFd::new(master.as_fd(), PollFlags::POLLIN)];
         match poll(&mut fds, PollTimeout::from(POLL_MS)) {
             Ok(0) => continue,
@@ -169,6 +177,10 @@ fn serve<F>(
         let Some(bytes) = buf.get(..n) else { continue };
         if trace {
             eprintln!("{name} rx {}", hex(bytes));
+        }
+        let line = LineFault::from_code(state.line.load(Ordering::Acquire));
+        if line == LineFault::Mute {
+            continue;
         }
         let paced = match timing {
             SimTiming::Instant => None,
@@ -189,7 +201,8 @@ fn serve<F>(
             firmware.receive(bytes, arrived, &mut out);
             firmware.processing()
         };
-        handled.fetch_add(1, Ordering::Release);
+        state.handled.fetch_add(1, Ordering::Release);
+        line.apply(&mut out);
         if !out.is_empty() {
             if let Some(line) = paced {
                 // Its answer appears when its last character would have.
