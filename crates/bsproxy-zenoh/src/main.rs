@@ -68,11 +68,10 @@ fn config(args: &Args) -> Result<BridgeConfig, bsproxy_zenoh::config::ConfigErro
     }
 }
 
-#[tokio::main]
-async fn main() -> ExitCode {
-    let args = Args::parse();
-    // `robots` is a listing: Zenoh's INFO lines (its scouting, its session) would mix into it.
-    let level = match args.command {
+/// The log on stderr: INFO for the bridge; WARN for `robots`, a listing Zenoh's INFO lines
+/// (its scouting, its session) would mix into.
+fn init_logging(command: Option<&Command>) {
+    let level = match command {
         Some(Command::Robots { .. }) => tracing::Level::WARN,
         None => tracing::Level::INFO,
     };
@@ -81,6 +80,12 @@ async fn main() -> ExitCode {
         .with_ansi(std::io::stderr().is_terminal())
         .with_max_level(level)
         .init();
+}
+
+#[tokio::main]
+async fn main() -> ExitCode {
+    let args = Args::parse();
+    init_logging(args.command.as_ref());
     if let Some(Command::Robots {
         connect,
         no_multicast,
