@@ -6,7 +6,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::Read;
-use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -16,28 +15,13 @@ const SEED: &str = "27";
 /// 15 s, so every controller's end there is the failsafe's to stop.
 const QUIET_RCB3_SEED: &str = "135";
 
-/// The daemon beside this test's binaries (`cargo test --workspace` builds it).
-fn daemon() -> PathBuf {
-    let bench = PathBuf::from(env!("CARGO_BIN_EXE_bsproxy-bench"));
-    let daemon = bench.with_file_name("bsproxy");
-    assert!(
-        daemon.exists(),
-        "{} is missing: run the whole suite (cargo test --workspace) or `cargo build -p bsproxy-server` first",
-        daemon.display()
-    );
-    daemon
-}
-
 /// Runs the soak for `seconds` with `seed` (failsafe on or not); its exit and its report.
 fn soak(seconds: u64, seed: &str, failsafe: bool) -> (bool, serde_json::Value) {
     let mut command = Command::new(env!("CARGO_BIN_EXE_bsproxy-bench"));
-    command.arg("--bsproxy").arg(daemon()).args([
-        "soak",
-        "--seconds",
-        &seconds.to_string(),
-        "--seed",
-        seed,
-    ]);
+    command
+        .arg("--bsproxy")
+        .arg(bsproxy_e2e::daemon_path())
+        .args(["soak", "--seconds", &seconds.to_string(), "--seed", seed]);
     if !failsafe {
         command.arg("--no-failsafe");
     }

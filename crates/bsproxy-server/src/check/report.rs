@@ -66,8 +66,6 @@ pub struct Report {
     pub ttys: Vec<TtyReport>,
     /// Anything else worth saying.
     pub notes: Vec<String>,
-    /// Whether the policy names I2C buses (a BrainPack robot's): then finding none is a problem.
-    pub wants_i2c: bool,
 }
 
 /// How the names of I2C buses begin (`/dev/i2c-1`, `/dev/i2c/1`).
@@ -86,18 +84,15 @@ impl Report {
             buses: Vec::new(),
             ttys: Vec::new(),
             notes: Vec::new(),
-            wants_i2c: config
-                .allow_device
-                .patterns()
-                .iter()
-                .any(|p| p.starts_with(I2C_NAMES)),
         }
     }
 
     /// The problem of a policy that names I2C buses where there are none: the BrainPack
     /// devices a controller expects cannot be reached.
     fn no_bus(&self) -> Option<String> {
-        (self.wants_i2c && self.buses.is_empty()).then(|| {
+        // A policy naming I2C buses is a BrainPack robot's: then finding none is a problem.
+        let wants_i2c = self.allowed.iter().any(|p| p.starts_with(I2C_NAMES));
+        (wants_i2c && self.buses.is_empty()).then(|| {
             format!(
                 "no I2C bus although allow-device names {I2C_NAMES}*: the BrainPack devices \
                  cannot be reached (load i2c-dev with `modprobe i2c-dev`, and enable the bus in \
