@@ -13,6 +13,7 @@ use bsproxy_server::session::Shared;
 use bsproxy_server::settings::{Config, Invocation};
 use bsproxy_server::start::{self, StartError};
 use bsproxy_server::{notify, run_with_reloads, DeviceSource};
+use tokio::signal::unix::{signal, Signal, SignalKind};
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 
@@ -74,6 +75,9 @@ async fn serve(invocation: Invocation, config: Config) -> Result<(), StartError>
         + &start::sim_control(&config, &devices, &shutdown).await?;
     let shared = Arc::new(Shared::new(config.clone(), devices));
     shared.run_failsafes_at_start().await;
+    // Before the banner and systemd's READY: a SIGHUP sent the moment the daemon says it
+    // listens must reload, not meet the default action and kill it.
+    let signals = Signals::install();
     tracing::info!("{}", start::banner(&config, &bound, &metrics));
     if let Err(e) = notify::ready() {
         tracing::warn!("cannot notify systemd: {e}");
@@ -82,7 +86,12 @@ async fn serve(invocation: Invocation, config: Config) -> Result<(), StartError>
         tokio::spawn(watchdog(Arc::clone(&shared), interval));
     }
     let (reloads, reloaded) = mpsc::channel(1);
-    tokio::spawn(signals(invocation, reloads, shutdown.clone()));
+    tokio::spawn(serve_signals(
+        signals,
+        invocation,
+        reloads,
+        shutdown.clone(),
+    ));
     tokio::spawn(report_dropped_lines());
     tokio::spawn(audit::flush_every_second());
     run_with_reloads(bound.listeners, shared, shutdown, Some(reloaded)).await?;
@@ -141,23 +150,56 @@ async fn report_dropped_lines() {
     }
 }
 
+/// The signals the daemon answers, their handlers in place from the moment this is made.
+struct Signals {
+    term: Signal,
+    int: Signal,
+    hup: Signal,
+    usr1: Signal,
+    usr2: Signal,
+    quit: Signal,
+}
+
+impl Signals {
+    /// `None` (said in the log) when the handlers cannot be installed.
+    fn install() -> Option<Self> {
+        let installed = (|| {
+            Ok::<_, std::io::Error>(Self {
+                term: signal(SignalKind::terminate())?,
+                int: signal(SignalKind::interrupt())?,
+                hup: signal(SignalKind::hangup())?,
+                usr1: signal(SignalKind::user_defined1())?,
+                usr2: signal(SignalKind::user_defined2())?,
+                quit: signal(SignalKind::quit())?,
+            })
+        })();
+        match installed {
+            Ok(signals) => Some(signals),
+            Err(e) => {
+                tracing::error!("cannot install signal handlers ({e}); stop with SIGKILL");
+                None
+            }
+        }
+    }
+}
+
 /// Serves the signals until one stops the daemon. A reload that fails to parse keeps the
 /// settings in force: a typo in the file must not take the robot off the network.
-async fn signals(
+async fn serve_signals(
+    signals: Option<Signals>,
     invocation: Invocation,
     reloads: mpsc::Sender<Config>,
     shutdown: CancellationToken,
 ) {
-    use tokio::signal::unix::{signal, SignalKind};
-    let (Ok(mut term), Ok(mut int), Ok(mut hup), Ok(mut usr1), Ok(mut usr2), Ok(mut quit)) = (
-        signal(SignalKind::terminate()),
-        signal(SignalKind::interrupt()),
-        signal(SignalKind::hangup()),
-        signal(SignalKind::user_defined1()),
-        signal(SignalKind::user_defined2()),
-        signal(SignalKind::quit()),
-    ) else {
-        tracing::error!("cannot install signal handlers; stop with SIGKILL");
+    let Some(Signals {
+        mut term,
+        mut int,
+        mut hup,
+        mut usr1,
+        mut usr2,
+        mut quit,
+    }) = signals
+    else {
         return;
     };
     loop {
