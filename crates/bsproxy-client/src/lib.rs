@@ -53,7 +53,7 @@ mod tls;
 
 pub use address::{AddressError, ServerAddress, PLAIN_SCHEME, TLS_SCHEME};
 pub use client::{Backoff, Client, ClientConfig, ConnectionState, ServerVersion};
-pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
+pub use device::{Compass, Foot, Hand, I2cBus, Imu, Rcb3, Sampled, SerialPort};
 pub use error::{DeviceFault, Error, ProtocolError, Refusal, RefusalKind, SetupError};
 pub use remote_i2c::{RemoteI2c, RemoteI2cError};
 pub use setup::{default_tls_dir, Setup};

@@ -128,8 +128,12 @@ fn channels(ctx: &Arc<Context>, config: &BridgeConfig) -> Result<Streams, Bridge
     for s in &config.streams {
         let topic = format!("/{}", s.path_key());
         let status = format!("{topic}/status");
+        // The check refused a stream of a type this bridge does not show.
+        let Some(schema) = messages::schema(s.device) else {
+            continue;
+        };
         let channels = Channels {
-            data: channel(ctx, &topic, messages::schema(s.device), s)?,
+            data: channel(ctx, &topic, schema, s)?,
             status: channel(ctx, &status, messages::status_schema(), s)?,
             last: Mutex::new(None),
         };
@@ -146,15 +150,21 @@ async fn sample(
     scene: Option<Arc<Scene>>,
     stop: CancellationToken,
 ) {
-    let device = stream.device;
     let on = |event| {
         match event {
-            Event::Sample { values, stamp, rtt } => {
-                let bytes = messages::reading(device, &values, rtt).to_string();
-                let at = PartialMetadata::with_log_time(nanos(stamp));
-                channels.data.log_with_meta(bytes.as_bytes(), at);
+            Event::Sample {
+                reading,
+                stamp,
+                rtt,
+            } => {
+                if let Some(message) = messages::reading(&reading, rtt) {
+                    let at = PartialMetadata::with_log_time(nanos(stamp));
+                    channels
+                        .data
+                        .log_with_meta(message.to_string().as_bytes(), at);
+                }
                 if let Some(scene) = &scene {
-                    scene.reading(&stream, &values, stamp);
+                    scene.reading(&stream, &reading, stamp);
                 }
             }
             Event::Status(error) => {

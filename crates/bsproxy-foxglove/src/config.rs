@@ -5,7 +5,9 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use bsproxy_sampler::{Device, Read, Stream};
+use bsproxy_client::proto::device::sample::Read;
+use bsproxy_client::proto::DevType;
+use bsproxy_sampler::Stream;
 use serde::Deserialize;
 
 /// Where the WebSocket server listens unless told otherwise: Foxglove's default, on loopback.
@@ -105,7 +107,7 @@ pub fn khr2_streams() -> Vec<Stream> {
     };
     vec![
         stream(
-            Device::Foot,
+            DevType::Foot,
             "left",
             "/dev/i2c-0",
             Some(0x10),
@@ -113,7 +115,7 @@ pub fn khr2_streams() -> Vec<Stream> {
             100.0,
         ),
         stream(
-            Device::Foot,
+            DevType::Foot,
             "right",
             "/dev/i2c-0",
             Some(0x11),
@@ -121,7 +123,7 @@ pub fn khr2_streams() -> Vec<Stream> {
             100.0,
         ),
         stream(
-            Device::Imu,
+            DevType::Imu,
             "body",
             "/dev/i2c-0",
             Some(0x71),
@@ -129,7 +131,7 @@ pub fn khr2_streams() -> Vec<Stream> {
             100.0,
         ),
         stream(
-            Device::Rcb3,
+            DevType::Rcb3,
             "body",
             "/dev/ttyUSB0",
             None,
@@ -167,6 +169,12 @@ impl BridgeConfig {
             let topic = s.path_key();
             s.check()
                 .map_err(|e| ConfigError::Invalid(format!("stream {topic}: {e}")))?;
+            if crate::messages::schema(s.device).is_none() {
+                return Err(ConfigError::Invalid(format!(
+                    "stream {topic}: bsproxy-foxglove does not show `{}` readings",
+                    s.device.key()
+                )));
+            }
             if !topics.insert(topic.clone()) {
                 return Err(ConfigError::Invalid(format!(
                     "stream {topic}: two streams with this topic"

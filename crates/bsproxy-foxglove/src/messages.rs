@@ -5,8 +5,11 @@
 use std::time::Duration;
 
 use bsproxy_client::device::raw_to_degrees;
-use bsproxy_client::proto::khr2;
-use bsproxy_sampler::Device;
+use bsproxy_client::proto::device::foot::FootReadings;
+use bsproxy_client::proto::device::imu::ImuReadings;
+use bsproxy_client::proto::device::rcb3::Positions;
+use bsproxy_client::proto::device::Reading;
+use bsproxy_client::proto::{khr2, DevType};
 use serde_json::{json, Value};
 
 /// Where each of a foot's sensors sits, in sensor spacings from the sole's centre (x to the
@@ -23,43 +26,55 @@ pub const FOOT_LAYOUT: [(f64, f64); 8] = [
     (1.0, 2.0),
 ];
 
-/// An IMU axis's counts in g, as the client library reads them.
-pub fn g(raw: u16) -> f64 {
-    bsproxy_client::Imu::to_g(u8::try_from(raw).unwrap_or(u8::MAX))
+/// The IMU's three axes in g, as the client library reads them.
+pub fn g(raw: &ImuReadings) -> [f64; 3] {
+    raw.map(bsproxy_client::Imu::to_g)
 }
 
 fn micros(d: Duration) -> u64 {
     u64::try_from(d.as_micros()).unwrap_or(u64::MAX)
 }
 
-/// The message of one reading of `device`.
-pub fn reading(device: Device, values: &[u16], rtt: Duration) -> Value {
-    match device {
-        Device::Foot => {
-            let total: u32 = values.iter().map(|&v| u32::from(v)).sum();
-            let cop = (total > 0).then(|| {
-                let (x, y) = values
-                    .iter()
-                    .zip(FOOT_LAYOUT)
-                    .fold((0.0, 0.0), |(x, y), (&p, (px, py))| {
-                        (x + f64::from(p) * px, y + f64::from(p) * py)
-                    });
-                json!({ "x": x / f64::from(total), "y": y / f64::from(total) })
-            });
-            json!({ "pressures": values, "total": total, "cop": cop, "rtt_us": micros(rtt) })
+/// The message of one reading: `None` for a device type this bridge does not show (its
+/// streams are refused at the start, [`schema`] naming none).
+pub fn reading(reading: &Reading, rtt: Duration) -> Option<Value> {
+    let mut message = match reading {
+        Reading::Foot(pressures) => foot(pressures),
+        Reading::Imu(raw) => {
+            let [x, y, z] = g(raw);
+            json!({ "x": x, "y": y, "z": z, "raw": raw })
         }
-        Device::Imu => {
-            let axis = |i: usize| values.get(i).copied().map(g);
-            json!({ "x": axis(0), "y": axis(1), "z": axis(2), "raw": values, "rtt_us": micros(rtt) })
-        }
-        Device::Rcb3 => {
-            let degrees: Vec<f64> = values.iter().map(|&v| raw_to_degrees(v)).collect();
-            let names: Vec<String> = khr2::channels()
-                .map(|(s, _)| khr2::channel_name(s))
-                .collect();
-            json!({ "name": names, "position": degrees, "rtt_us": micros(rtt) })
-        }
+        Reading::Rcb3(positions) => joints(positions),
+        _ => return None,
+    };
+    if let Value::Object(fields) = &mut message {
+        fields.insert("rtt_us".into(), json!(micros(rtt)));
     }
+    Some(message)
+}
+
+/// A foot's pressures with their total and centre of pressure (none with no load).
+fn foot(pressures: &FootReadings) -> Value {
+    let total: u32 = pressures.iter().map(|&v| u32::from(v)).sum();
+    let cop = (total > 0).then(|| {
+        let (x, y) = pressures
+            .iter()
+            .zip(FOOT_LAYOUT)
+            .fold((0.0, 0.0), |(x, y), (&p, (px, py))| {
+                (x + f64::from(p) * px, y + f64::from(p) * py)
+            });
+        json!({ "x": x / f64::from(total), "y": y / f64::from(total) })
+    });
+    json!({ "pressures": pressures, "total": total, "cop": cop })
+}
+
+/// The servos as joint states in degrees, by the KHR-2's joint names.
+fn joints(positions: &Positions) -> Value {
+    let degrees: Vec<f64> = positions.iter().map(|&v| raw_to_degrees(v)).collect();
+    let names: Vec<String> = khr2::channels()
+        .map(|(s, _)| khr2::channel_name(s))
+        .collect();
+    json!({ "name": names, "position": degrees })
 }
 
 /// A stream's status message.
@@ -67,11 +82,12 @@ pub fn status(error: Option<&str>) -> Value {
     json!({ "ok": error.is_none(), "error": error })
 }
 
-/// The schema's name and its JSON Schema, for a reading of `device`.
-pub fn schema(device: Device) -> (&'static str, Value) {
+/// The schema's name and its JSON Schema, for a reading of `device`: `None` for a type this
+/// bridge does not show.
+pub fn schema(device: DevType) -> Option<(&'static str, Value)> {
     let rtt = json!({ "type": "integer", "description": "how long the read took, in µs: the reading was taken within it after the message's time" });
-    match device {
-        Device::Foot => (
+    Some(match device {
+        DevType::Foot => (
             "bsproxy.FootPressures",
             json!({
                 "type": "object",
@@ -88,7 +104,7 @@ pub fn schema(device: Device) -> (&'static str, Value) {
                 "required": ["pressures", "total", "cop", "rtt_us"]
             }),
         ),
-        Device::Imu => (
+        DevType::Imu => (
             "bsproxy.Acceleration",
             json!({
                 "type": "object",
@@ -103,7 +119,7 @@ pub fn schema(device: Device) -> (&'static str, Value) {
                 "required": ["x", "y", "z", "raw", "rtt_us"]
             }),
         ),
-        Device::Rcb3 => (
+        DevType::Rcb3 => (
             "bsproxy.JointState",
             json!({
                 "type": "object",
@@ -116,7 +132,8 @@ pub fn schema(device: Device) -> (&'static str, Value) {
                 "required": ["name", "position", "rtt_us"]
             }),
         ),
-    }
+        _ => return None,
+    })
 }
 
 /// The status channels' schema.
@@ -142,24 +159,32 @@ mod tests {
     #[test]
     fn readings_in_the_robots_units() {
         let foot = reading(
-            Device::Foot,
-            &[10, 10, 0, 0, 0, 0, 0, 0],
+            &Reading::Foot([10, 10, 0, 0, 0, 0, 0, 0]),
             Duration::from_micros(7),
-        );
+        )
+        .unwrap();
         assert_eq!(foot["total"], 20);
         assert_eq!(foot["cop"], json!({ "x": 0.0, "y": 1.0 }));
         assert_eq!(foot["rtt_us"], 7);
         assert_eq!(
-            reading(Device::Foot, &[0; 8], Duration::ZERO)["cop"],
+            reading(&Reading::Foot([0; 8]), Duration::ZERO).unwrap()["cop"],
             Value::Null
         );
-        let imu = reading(Device::Imu, &[128, 192, 64], Duration::ZERO);
+        let imu = reading(&Reading::Imu([128, 192, 64]), Duration::ZERO).unwrap();
         assert_eq!(
             (imu["x"].as_f64(), imu["y"].as_f64(), imu["z"].as_f64()),
             (Some(0.0), Some(1.0), Some(-1.0))
         );
-        let joints = reading(Device::Rcb3, &[16384, 16684], Duration::ZERO);
-        assert_eq!(joints["position"], json!([0.0, 90.0]));
+        let mut positions = [16384; 24];
+        positions[1] = 16684;
+        let joints = reading(&Reading::Rcb3(positions), Duration::ZERO).unwrap();
+        assert_eq!(
+            (
+                joints["position"][0].as_f64(),
+                joints["position"][1].as_f64()
+            ),
+            (Some(0.0), Some(90.0))
+        );
         assert_eq!(joints["name"][12], "left knee");
         assert_eq!(joints["name"][4], "unused 4");
         assert_eq!(

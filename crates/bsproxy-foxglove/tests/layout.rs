@@ -32,7 +32,7 @@ fn the_layout_reads_what_the_bridge_serves() {
             let (topic, field) = value.split_once('.').unwrap();
             let stream = stream_of(topic).unwrap_or_else(|| panic!("{id}: {topic} is not served"));
             let field = field.split('[').next().unwrap();
-            let (_, schema) = messages::schema(stream.device);
+            let (_, schema) = messages::schema(stream.device).unwrap();
             assert!(
                 schema["properties"].get(field).is_some(),
                 "{id}: {topic} has no field {field}"

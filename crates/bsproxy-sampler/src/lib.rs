@@ -11,4 +11,4 @@ mod spec;
 
 pub use link::connect;
 pub use sampling::{sample, Event};
-pub use spec::{Device, Read, Stream, RATE_HZ};
+pub use spec::{Stream, RATE_HZ};

@@ -6,19 +6,21 @@
 use std::future::Future;
 use std::time::{Duration, Instant};
 
-use bsproxy_client::{Client, Error, Foot, Imu, Rcb3};
+use bsproxy_client::proto::device::Reading;
+use bsproxy_client::{Client, Error, Sampled};
 use tokio::time::MissedTickBehavior;
 use tokio_util::sync::CancellationToken;
 
-use crate::spec::{Device, Read, Stream};
+use crate::spec::Stream;
 
 /// What sampling yields.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event<S> {
     /// A reading.
     Sample {
-        /// The values: 8 pressures, 3 IMU bytes, or 24 raw servo positions.
-        values: Vec<u16>,
+        /// The reading, typed by its device (a foot's pressures, the IMU's axes, the servos'
+        /// positions).
+        reading: Reading,
         /// The stamp taken just before the request left.
         stamp: S,
         /// How long the request took: the reading was taken within it after `stamp`.
@@ -28,50 +30,24 @@ pub enum Event<S> {
     Status(Option<String>),
 }
 
-/// An open device of a stream.
-enum Opened {
-    Foot(Foot),
-    Imu(Imu),
-    Rcb3(Rcb3),
-}
-
-async fn open(client: &Client, s: &Stream) -> Result<Opened, Error> {
-    let addr = s.addr.unwrap_or_default();
-    Ok(match s.device {
-        Device::Foot => Opened::Foot(Foot::open(client, &s.path, addr).await?),
-        Device::Imu => Opened::Imu(Imu::open(client, &s.path, addr).await?),
-        Device::Rcb3 => Opened::Rcb3(Rcb3::open(client, &s.path).await?),
-    })
-}
-
-async fn read(device: &Opened, what: Read) -> Result<Vec<u16>, Error> {
-    Ok(match (device, what) {
-        (Opened::Foot(f), Read::Calibrated) => f.calibrated().await?.to_vec(),
-        (Opened::Foot(f), _) => f.raw().await?.to_vec(),
-        (Opened::Imu(i), Read::Calibrated) => i.calibrated().await?.map(u16::from).to_vec(),
-        (Opened::Imu(i), _) => i.raw().await?.map(u16::from).to_vec(),
-        (Opened::Rcb3(r), _) => r.positions().await?.to_vec(),
-    })
-}
-
 /// One period's read: the device opened if it is not (again after a refusal), the stamp
 /// taken just before the request leaves, and how long the answer took.
 async fn read_once<S>(
     client: &Client,
     stream: &Stream,
-    device: &mut Option<Opened>,
+    device: &mut Option<Sampled>,
     stamp: &mut impl FnMut() -> S,
-) -> Result<(Vec<u16>, S, Duration), Error> {
-    if device.is_none() {
-        *device = Some(open(client, stream).await?);
-    }
-    let Some(opened) = device.as_ref() else {
-        return Err(Error::Invalid("no device".into()));
+) -> Result<(Reading, S, Duration), Error> {
+    let opened = match device {
+        Some(opened) => opened,
+        None => {
+            device.insert(Sampled::open(client, stream.device, &stream.path, stream.addr).await?)
+        }
     };
     let stamp = stamp();
     let sent = Instant::now();
-    let values = read(opened, stream.read).await?;
-    Ok((values, stamp, sent.elapsed()))
+    let reading = opened.read(stream.read).await?;
+    Ok((reading, stamp, sent.elapsed()))
 }
 
 /// Says a stream's new status: the link's going and coming back is said once for every
@@ -101,7 +77,7 @@ where
     let name = stream.path_key();
     let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / stream.rate_hz));
     tick.set_missed_tick_behavior(MissedTickBehavior::Skip);
-    let mut device: Option<Opened> = None;
+    let mut device: Option<Sampled> = None;
     let mut last_error: Option<Option<String>> = None;
     loop {
         tokio::select! {
@@ -109,8 +85,13 @@ where
             _ = tick.tick() => {}
         }
         let (error, link_down) = match read_once(client, stream, &mut device, &mut stamp).await {
-            Ok((values, stamp, rtt)) => {
-                on(Event::Sample { values, stamp, rtt }).await?;
+            Ok((reading, stamp, rtt)) => {
+                on(Event::Sample {
+                    reading,
+                    stamp,
+                    rtt,
+                })
+                .await?;
                 (None, false)
             }
             Err(e) => {

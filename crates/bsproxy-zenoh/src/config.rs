@@ -10,7 +10,7 @@ use serde::Deserialize;
 pub use crate::sections::stream::{Encoding, Stream};
 pub use crate::sections::zenoh::{Session, LOOPBACK_LISTENER};
 pub use crate::sections::ConfigError;
-pub use bsproxy_sampler::{Device, Read, RATE_HZ};
+pub use bsproxy_sampler::RATE_HZ;
 
 /// The whole file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -263,6 +263,12 @@ impl BridgeConfig {
             s.spec()
                 .check()
                 .map_err(|e| ConfigError::Invalid(format!("{which}: {e}")))?;
+            if !crate::payload::carries(s.spec.device) {
+                return Err(ConfigError::Invalid(format!(
+                    "{which}: bsproxy-zenoh does not carry `{}` readings",
+                    s.spec.device.key()
+                )));
+            }
             if !keys.insert(which.clone()) {
                 return Err(ConfigError::Invalid(format!(
                     "{which}: two streams with this key"

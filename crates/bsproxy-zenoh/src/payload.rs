@@ -4,9 +4,29 @@
 //! is when the request was sent: the reading was taken within `rtt_us` after it. A status is
 //! `{"ok":true}` or `{"ok":false,"error":"…"}`.
 
+use bsproxy_client::proto::device::Reading;
+use bsproxy_client::proto::DevType;
 use serde_json::json;
 
-use crate::config::Encoding;
+use crate::sections::stream::Encoding;
+
+/// Whether a sample carries the readings of `device` (a stream of a type it does not carry is
+/// refused at the start).
+pub fn carries(device: DevType) -> bool {
+    matches!(device, DevType::Foot | DevType::Imu | DevType::Rcb3)
+}
+
+/// A reading's values as a sample carries them: a foot's 8 pressures, the IMU's 3 raw counts,
+/// the RCB-3's 24 raw positions; `None` for a type this bridge does not carry (its streams are
+/// refused at the start).
+pub fn values(reading: &Reading) -> Option<Vec<u16>> {
+    match reading {
+        Reading::Foot(pressures) => Some(pressures.to_vec()),
+        Reading::Imu(raw) => Some(raw.map(u16::from).to_vec()),
+        Reading::Rcb3(positions) => Some(positions.to_vec()),
+        _ => None,
+    }
+}
 
 /// A sample's payload and its Zenoh encoding.
 pub fn sample(

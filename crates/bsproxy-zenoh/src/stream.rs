@@ -78,16 +78,22 @@ impl Outlets {
     /// Publishes what the sampler yielded.
     async fn publish(&self, event: Event<zenoh::time::Timestamp>) -> Result<(), zenoh::Error> {
         match event {
-            Event::Sample { values, stamp, rtt } => {
-                let rtt_us = u64::try_from(rtt.as_micros()).unwrap_or(u64::MAX);
-                let (bytes, encoding) = payload::sample(&values, rtt_us, self.encoding);
-                self.samples
-                    .put(bytes)
-                    .encoding(encoding)
-                    .timestamp(stamp)
-                    .await?;
+            Event::Sample {
+                reading,
+                stamp,
+                rtt,
+            } => {
+                if let Some(values) = payload::values(&reading) {
+                    let rtt_us = u64::try_from(rtt.as_micros()).unwrap_or(u64::MAX);
+                    let (bytes, encoding) = payload::sample(&values, rtt_us, self.encoding);
+                    self.samples
+                        .put(bytes)
+                        .encoding(encoding)
+                        .timestamp(stamp)
+                        .await?;
+                }
                 for topic in &self.ros2 {
-                    topic.publish(&values, &stamp).await?;
+                    topic.publish(&reading, &stamp).await?;
                 }
                 Ok(())
             }

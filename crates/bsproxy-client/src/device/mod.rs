@@ -7,6 +7,7 @@ mod i2c;
 mod ids_only;
 mod imu;
 mod rcb3;
+mod sampled;
 mod serial;
 
 pub use foot::Foot;
@@ -14,6 +15,7 @@ pub use i2c::I2cBus;
 pub use ids_only::{Compass, Hand};
 pub use imu::Imu;
 pub use rcb3::{degrees_to_raw, raw_to_degrees, Rcb3};
+pub use sampled::Sampled;
 pub use serial::SerialPort;
 
 use bsproxy_proto::response::{empty_body, handle_from_body, written_from_body};

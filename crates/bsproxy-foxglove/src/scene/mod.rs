@@ -10,8 +10,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, SystemTime};
 
+use bsproxy_client::proto::device::Reading;
 use bsproxy_client::proto::khr2::{urdf, Side};
-use bsproxy_sampler::{Device, Stream};
+use bsproxy_client::proto::DevType;
+use bsproxy_sampler::Stream;
 use foxglove::messages::{FrameTransforms, SceneUpdate, Timestamp};
 use foxglove::{Channel, ChannelBuilder, Context, FoxgloveError, PartialMetadata, RawChannel};
 use serde_json::json;
@@ -110,7 +112,7 @@ impl Scene {
             ))
             .build_raw()?;
         for s in streams {
-            if s.device == Device::Foot && side(s).is_none() {
+            if s.device == DevType::Foot && side(s).is_none() {
                 tracing::warn!(
                     "foot stream {}: not drawn in 3D (name it left or right to say which foot)",
                     s.path_key()
@@ -124,48 +126,45 @@ impl Scene {
             imu: typed(IMU).build(),
             description,
             urdf: json!({ "data": urdf::urdf() }).to_string(),
-            joints_stream: streams.iter().any(|s| s.device == Device::Rcb3),
+            joints_stream: streams.iter().any(|s| s.device == DevType::Rcb3),
             drawn: Drawn::default(),
         })
     }
 
     /// A reading of `stream` taken at `at`, drawn: every positions sample as `/tf`, a foot or
     /// the IMU at most once per [`DRAWN_EVERY`].
-    pub fn reading(&self, stream: &Stream, values: &[u16], at: SystemTime) {
+    pub fn reading(&self, stream: &Stream, reading: &Reading, at: SystemTime) {
         let meta = PartialMetadata::with_log_time(nanos(at));
-        let slot = match (stream.device, side(stream)) {
-            (Device::Rcb3, _) => None,
-            (Device::Foot, Some(Side::Left)) => Some(0),
-            (Device::Foot, Some(_)) => Some(1),
+        let slot = match (reading, side(stream)) {
+            (Reading::Foot(_), Some(Side::Left)) => Some(0),
+            (Reading::Foot(_), Some(_)) => Some(1),
             // A foot of no side is not drawn (said at the start).
-            (Device::Foot, None) => return,
-            (Device::Imu, _) => Some(2),
+            (Reading::Foot(_), None) => return,
+            (Reading::Imu(_), _) => Some(2),
+            _ => None,
         };
         if slot.is_some_and(|slot| !self.drawn.due(slot, nanos(at))) {
             return;
         }
-        match stream.device {
-            Device::Rcb3 => {
-                let tf = draw::transforms(Some(values), stamp(at));
+        let entity = match reading {
+            Reading::Rcb3(positions) => {
+                let tf = draw::transforms(Some(positions), stamp(at));
                 self.tf.log_with_meta(&tf, meta);
+                return;
             }
-            Device::Foot => {
+            Reading::Foot(pressures) => {
                 let side = side(stream).unwrap_or(Side::Left);
-                let update = SceneUpdate {
-                    deletions: Vec::new(),
-                    entities: vec![draw::foot(side, values, stamp(at))],
-                };
-                self.feet.log_with_meta(&update, meta);
+                (&self.feet, draw::foot(side, pressures, stamp(at)))
             }
-            Device::Imu => {
-                let g = [0, 1, 2].map(|i| crate::messages::g(values.get(i).copied().unwrap_or(0)));
-                let update = SceneUpdate {
-                    deletions: Vec::new(),
-                    entities: vec![draw::gravity(g, stamp(at))],
-                };
-                self.imu.log_with_meta(&update, meta);
-            }
-        }
+            Reading::Imu(raw) => (&self.imu, draw::gravity(crate::messages::g(raw), stamp(at))),
+            _ => return,
+        };
+        let (channel, entity) = entity;
+        let update = SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![entity],
+        };
+        channel.log_with_meta(&update, meta);
     }
 
     /// What does not change, again (a late viewer and every rotated file have it): the body,

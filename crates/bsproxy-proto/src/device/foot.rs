@@ -7,6 +7,7 @@ use bytes::BufMut;
 use crate::cursor::{u16_array, Cursor};
 use crate::device::brainpack::{self, BrainpackError, DeviceIds};
 use crate::device::i2c::{I2cExchange, OnI2c};
+use crate::device::sample::{Read, Samples};
 use crate::device::{Commands, DevType, Effect, FirmwareError};
 use crate::error::DecodeError;
 use crate::wire::wire_enum;
@@ -156,4 +157,25 @@ pub fn encode_readings(values: &FootReadings) -> [u8; READINGS_LEN] {
         pair.copy_from_slice(&value.to_be_bytes());
     }
     out
+}
+
+impl Samples for FootCmd {
+    type Reading = FootReadings;
+    type Reply = FootReply;
+    const READS: &'static [Read] = &[Read::Raw, Read::Calibrated];
+
+    fn command(read: Read) -> Option<Self> {
+        match read {
+            Read::Raw => Some(FootCmd::Raw),
+            Read::Calibrated => Some(FootCmd::Calibrated),
+            Read::Positions => None,
+        }
+    }
+
+    fn reading(reply: FootReply) -> Option<FootReadings> {
+        match reply {
+            FootReply::Readings(r) => Some(r),
+            FootReply::Ids(_) | FootReply::Done => None,
+        }
+    }
 }

@@ -7,6 +7,7 @@ use bytes::BufMut;
 use crate::cursor::Cursor;
 use crate::device::brainpack::{self, BrainpackError, DeviceIds};
 use crate::device::i2c::{I2cExchange, OnI2c};
+use crate::device::sample::{Read, Samples};
 use crate::device::{Commands, DevType, Effect, FirmwareError};
 use crate::error::DecodeError;
 use crate::values::Orientation;
@@ -205,5 +206,26 @@ impl OnI2c for ImuCmd {
                 ImuReply::Readings(*brainpack::exact::<AXES>(read)?)
             }
         })
+    }
+}
+
+impl Samples for ImuCmd {
+    type Reading = ImuReadings;
+    type Reply = ImuReply;
+    const READS: &'static [Read] = &[Read::Raw, Read::Calibrated];
+
+    fn command(read: Read) -> Option<Self> {
+        match read {
+            Read::Raw => Some(ImuCmd::Raw),
+            Read::Calibrated => Some(ImuCmd::Calibrated),
+            Read::Positions => None,
+        }
+    }
+
+    fn reading(reply: ImuReply) -> Option<ImuReadings> {
+        match reply {
+            ImuReply::Readings(r) => Some(r),
+            ImuReply::Ids(_) | ImuReply::Done => None,
+        }
     }
 }

@@ -11,6 +11,7 @@
 //! - [`foot`], [`imu`], [`ids_only`] (hand and compass), [`rcb3`]: the types with commands;
 //!   [`none`]: the command set of the generic types, which is empty.
 //! - [`servo_limits`]: how far each RCB-3 servo may be commanded.
+//! - [`sample`]: what a stream can read from a type, and the typed [`Reading`] it yields.
 
 pub mod brainpack;
 pub mod foot;
@@ -19,6 +20,7 @@ pub mod ids_only;
 pub mod imu;
 pub mod none;
 pub mod rcb3;
+pub mod sample;
 pub mod serial;
 pub mod servo_limits;
 
@@ -29,6 +31,7 @@ use crate::error::DecodeError;
 use crate::ids::DevClass;
 use crate::wire::wire_enum;
 use i2c::{I2cAt, I2cExchange, OnI2c};
+use sample::{Read, Samples};
 use serial::{LineRule, OnSerial, SerialExchange};
 
 pub use crate::fail::TIMEOUT_TEXT;
@@ -74,13 +77,14 @@ pub enum FirmwareError {
 
 /// Generates, from one line per device type, the [`DevType`] wire enum, its halves by class
 /// ([`I2cType`], [`SerialType`]) with their facts (addressing, line), the command and reply
-/// enums, their codecs, and the class split the server runs them by. A line is
-/// `Variant = byte, "name", facts => CommandType;` in the section of its class, where the
-/// facts are an [`I2cAt`] or a [`LineRule`].
+/// enums, their codecs, the class split the server runs them by, and the [`Reading`] a stream
+/// of each type yields. A line is `Variant = byte, "key", "name", facts => CommandType;` in
+/// the section of its class, where the key names the type in files and topics and the facts
+/// are an [`I2cAt`] or a [`LineRule`].
 macro_rules! devices {
     (
-        i2c { $( $(#[$imeta:meta])* $i:ident = $ib:literal, $iname:literal, $iat:expr => $icmd:ty; )+ }
-        serial { $( $(#[$smeta:meta])* $s:ident = $sb:literal, $sname:literal, $sline:expr => $scmd:ty; )+ }
+        i2c { $( $(#[$imeta:meta])* $i:ident = $ib:literal, $ikey:literal, $iname:literal, $iat:expr => $icmd:ty; )+ }
+        serial { $( $(#[$smeta:meta])* $s:ident = $sb:literal, $skey:literal, $sname:literal, $sline:expr => $scmd:ty; )+ }
     ) => {
         wire_enum! {
             /// A proxied device type (protocol.md §5), without the `none` type, which no request may
@@ -109,6 +113,57 @@ macro_rules! devices {
                 match self {
                     $( DevType::$i => DevKind::I2c(I2cType::$i), )+
                     $( DevType::$s => DevKind::Serial(SerialType::$s), )+
+                }
+            }
+
+            /// Its name in files, keys and topics, e.g. `foot`.
+            pub fn key(self) -> &'static str {
+                match self {
+                    $( DevType::$i => $ikey, )+
+                    $( DevType::$s => $skey, )+
+                }
+            }
+
+            /// The reads a stream of the type may take (none for a type without readings).
+            pub fn reads(self) -> &'static [Read] {
+                match self {
+                    $( DevType::$i => <$icmd as Samples>::READS, )+
+                    $( DevType::$s => <$scmd as Samples>::READS, )+
+                }
+            }
+
+            /// The command that takes `read` on a handle of the type, if the type offers it.
+            pub fn read_command(self, read: Read) -> Option<DeviceCommand> {
+                match self {
+                    $( DevType::$i => <$icmd as Samples>::command(read).map(DeviceCommand::$i), )+
+                    $( DevType::$s => <$scmd as Samples>::command(read).map(DeviceCommand::$s), )+
+                }
+            }
+        }
+
+        /// One sample of a device's readings, typed by its device type (a foot's pressures, the
+        /// IMU's axes, the RCB-3's positions); the types without readings have a variant no
+        /// value can fill.
+        #[derive(Debug, Clone, PartialEq, Eq, Hash)]
+        pub enum Reading {
+            $( #[doc = concat!("A reading of a ", $iname, ".")] $i(<$icmd as Samples>::Reading), )+
+            $( #[doc = concat!("A reading of a ", $sname, ".")] $s(<$scmd as Samples>::Reading), )+
+        }
+
+        impl Reading {
+            /// The reading in a reply, if the reply holds one.
+            pub fn from_reply(reply: CommandReply) -> Option<Reading> {
+                match reply {
+                    $( CommandReply::$i(r) => <$icmd as Samples>::reading(r).map(Reading::$i), )+
+                    $( CommandReply::$s(r) => <$scmd as Samples>::reading(r).map(Reading::$s), )+
+                }
+            }
+
+            /// The device type that gave it.
+            pub fn dev_type(&self) -> DevType {
+                match self {
+                    $( Self::$i(_) => DevType::$i, )+
+                    $( Self::$s(_) => DevType::$s, )+
                 }
             }
         }
@@ -342,21 +397,21 @@ macro_rules! devices {
 devices! {
     i2c {
         /// 0x01: a whole I2C bus, addressed per request.
-        GenericI2c = 0x01, "generic I2C", I2cAt::Bus => none::NoCommands;
+        GenericI2c = 0x01, "i2c", "generic I2C", I2cAt::Bus => none::NoCommands;
         /// 0x02: a BrainPack foot-pressure sensor.
-        Foot = 0x02, "BrainPack foot", I2cAt::Brainpack(foot::DEVICE_ID) => foot::FootCmd;
+        Foot = 0x02, "foot", "BrainPack foot", I2cAt::Brainpack(foot::DEVICE_ID) => foot::FootCmd;
         /// 0x03: a BrainPack accelerometer.
-        Imu = 0x03, "BrainPack IMU", I2cAt::Brainpack(imu::DEVICE_ID) => imu::ImuCmd;
+        Imu = 0x03, "imu", "BrainPack IMU", I2cAt::Brainpack(imu::DEVICE_ID) => imu::ImuCmd;
         /// 0x04: a BrainPack hand.
-        Hand = 0x04, "BrainPack hand", I2cAt::Brainpack(ids_only::HAND_ID) => ids_only::IdsOnlyCmd;
+        Hand = 0x04, "hand", "BrainPack hand", I2cAt::Brainpack(ids_only::HAND_ID) => ids_only::IdsOnlyCmd;
         /// 0x05: a BrainPack compass.
-        Compass = 0x05, "BrainPack compass", I2cAt::Brainpack(ids_only::COMPASS_ID) => ids_only::IdsOnlyCmd;
+        Compass = 0x05, "compass", "BrainPack compass", I2cAt::Brainpack(ids_only::COMPASS_ID) => ids_only::IdsOnlyCmd;
     }
     serial {
         /// 0x06: a serial port, raw.
-        GenericSerial = 0x06, "generic RS-232", serial::RAW_PORT => none::NoCommands;
+        GenericSerial = 0x06, "serial", "generic RS-232", serial::RAW_PORT => none::NoCommands;
         /// 0x07: an RCB-3 servo controller on a serial port.
-        Rcb3 = 0x07, "RCB-3 controller", rcb3::LINE => rcb3::Rcb3Cmd;
+        Rcb3 = 0x07, "rcb3", "RCB-3 controller", rcb3::LINE => rcb3::Rcb3Cmd;
     }
 }
 
@@ -372,7 +427,30 @@ pub enum DevKind {
     Serial(SerialType),
 }
 
+impl Reading {
+    /// Decodes the pass body answering `command`: `None` when the command is not a read.
+    pub fn decode(command: &DeviceCommand, body: &[u8]) -> Result<Option<Reading>, DecodeError> {
+        let mut cur = Cursor::new(body);
+        let reply = command.decode_reply(&mut cur)?;
+        cur.finish()?;
+        Ok(Reading::from_reply(reply))
+    }
+}
+
 impl DevType {
+    /// The type named `key` in files and topics.
+    pub fn from_key(key: &str) -> Option<DevType> {
+        DevType::ALL.iter().copied().find(|t| t.key() == key)
+    }
+
+    /// The types a stream can sample: those with reads.
+    pub fn sampled() -> impl Iterator<Item = DevType> {
+        DevType::ALL
+            .iter()
+            .copied()
+            .filter(|t| !t.reads().is_empty())
+    }
+
     /// The class, which decides how raw I/O is addressed.
     pub fn class(self) -> DevClass {
         match self.kind() {

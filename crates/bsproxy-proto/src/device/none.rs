@@ -5,6 +5,7 @@ use bytes::BufMut;
 
 use crate::cursor::Cursor;
 use crate::device::i2c::{I2cExchange, OnI2c};
+use crate::device::sample::{NoReading, Read, Samples};
 use crate::device::serial::{OnSerial, SerialExchange};
 use crate::device::{Commands, DevType, Effect, FirmwareError};
 use crate::error::DecodeError;
@@ -80,5 +81,18 @@ impl OnSerial for NoCommands {
 
     fn refusal(&self, _partial: &[u8]) -> Option<FirmwareError> {
         match *self {}
+    }
+}
+
+impl Samples for NoCommands {
+    type Reading = NoReading;
+    type Reply = NoReply;
+
+    fn command(_read: Read) -> Option<Self> {
+        None
+    }
+
+    fn reading(reply: NoReply) -> Option<NoReading> {
+        match reply {}
     }
 }

@@ -2,6 +2,8 @@
 //! publishes as which topics. Checked with the rest of the file: a topic names a configured
 //! stream, every name is a valid ROS 2 name, no two topics share a name.
 
+use bsproxy_client::proto::device::sample::Read;
+use bsproxy_client::proto::DevType;
 use serde::Deserialize;
 
 use super::messages::MessageType;
@@ -135,13 +137,15 @@ impl Ros2 {
             .zip(1..)
             .filter_map(move |(topic, entity)| {
                 let stream = topic.stream_in(streams)?;
+                // The check refused a topic of a type with no ROS 2 message.
+                let kind = MessageType::of(stream.spec.device)?;
                 Some((
                     topic,
                     Publisher {
                         role: Role::Publisher,
                         entity,
                         topic: self.qualified(&topic.name),
-                        kind: MessageType::of(stream.spec.device),
+                        kind,
                         depth: topic.depth.unwrap_or(DEFAULT_DEPTH),
                         durability: Durability::Volatile,
                     },
@@ -166,10 +170,9 @@ impl Ros2 {
             depth,
             durability,
         };
-        let positions = streams.iter().find(|s| {
-            s.spec.device == bsproxy_sampler::Device::Rcb3
-                && s.spec.read == bsproxy_sampler::Read::Positions
-        });
+        let positions = streams
+            .iter()
+            .find(|s| s.spec.device == DevType::Rcb3 && s.spec.read == Read::Positions);
         Some(ModelPublishers {
             description: publisher(
                 first,
@@ -302,7 +305,12 @@ impl Ros2 {
             )));
         }
         let qualified = self.qualified(&topic.name);
-        let kind = MessageType::of(stream.spec.device);
+        let Some(kind) = MessageType::of(stream.spec.device) else {
+            return Err(invalid(format!(
+                "topic {qualified}: ROS 2 has no message here for `{}` readings",
+                stream.spec.device.key()
+            )));
+        };
         if let Some(frame) = &topic.frame_id {
             if !kind.has_header() {
                 return Err(invalid(format!(

@@ -8,10 +8,12 @@
 
 use std::time::Duration;
 
+use bsproxy_client::proto::device::imu::ImuReadings;
+use bsproxy_client::proto::device::Reading;
 use bsproxy_client::proto::khr2;
 use bsproxy_client::proto::khr2::kinematics::{self, Transform};
+use bsproxy_client::proto::DevType;
 use bsproxy_client::Imu;
-use bsproxy_sampler::Device;
 
 use super::cdr::Writer;
 
@@ -42,12 +44,14 @@ pub enum MessageType {
 }
 
 impl MessageType {
-    /// The type a device's readings are published as.
-    pub fn of(device: Device) -> MessageType {
+    /// The type a device's readings are published as: `None` for a type with no ROS 2
+    /// message here.
+    pub fn of(device: DevType) -> Option<MessageType> {
         match device {
-            Device::Imu => MessageType::Imu,
-            Device::Rcb3 => MessageType::JointState,
-            Device::Foot => MessageType::UInt16MultiArray,
+            DevType::Imu => Some(MessageType::Imu),
+            DevType::Rcb3 => Some(MessageType::JointState),
+            DevType::Foot => Some(MessageType::UInt16MultiArray),
+            _ => None,
         }
     }
 
@@ -140,12 +144,8 @@ fn covariance(w: &mut Writer, first: f64) {
 }
 
 /// An IMU reading's three axes in m/s².
-pub fn acceleration(values: &[u16]) -> [f64; 3] {
-    let axis = |i: usize| {
-        let counts = values.get(i).copied().unwrap_or_default();
-        Imu::to_g(u8::try_from(counts).unwrap_or(u8::MAX)) * STANDARD_GRAVITY
-    };
-    [axis(0), axis(1), axis(2)]
+pub fn acceleration(raw: &ImuReadings) -> [f64; 3] {
+    raw.map(|counts| Imu::to_g(counts) * STANDARD_GRAVITY)
 }
 
 /// A `tf2_msgs/msg/TFMessage` of `transforms`, each stamped `stamp`.
@@ -207,18 +207,19 @@ pub fn string(text: &str) -> Vec<u8> {
 }
 
 /// The CDR payload of one reading as `kind`, taken at `stamp` since the Unix epoch; `None`
-/// for a type no reading is published as (`String`).
+/// where `kind` is not a message of that reading (a `String`, an IMU reading as joints).
 pub fn encode(
     kind: MessageType,
-    values: &[u16],
+    reading: &Reading,
     stamp: Duration,
     frame_id: &str,
 ) -> Option<Vec<u8>> {
     let mut w = Writer::new();
-    match kind {
-        MessageType::TfMessage => return Some(tf(&moving(values), stamp)),
-        MessageType::String | MessageType::JointTrajectory | MessageType::Trigger => return None,
-        MessageType::Imu => {
+    match (kind, reading) {
+        (MessageType::TfMessage, Reading::Rcb3(positions)) => {
+            return Some(tf(&moving(positions), stamp))
+        }
+        (MessageType::Imu, Reading::Imu(raw)) => {
             header(&mut w, stamp, frame_id);
             // No orientation estimate: the identity, marked unknown.
             vector3(&mut w, [0.0; 3]);
@@ -226,14 +227,14 @@ pub fn encode(
             covariance(&mut w, NO_ESTIMATE);
             vector3(&mut w, [0.0; 3]);
             covariance(&mut w, NO_ESTIMATE);
-            vector3(&mut w, acceleration(values));
+            vector3(&mut w, acceleration(raw));
             // All zeros: the covariance is not known.
             covariance(&mut w, 0.0);
         }
-        MessageType::JointState => {
+        (MessageType::JointState, Reading::Rcb3(positions)) => {
             header(&mut w, stamp, frame_id);
             // The joints the robot has, by the URDF's names; a channel with no servo is left out.
-            let joints: Vec<_> = khr2::joint_angles(values).collect();
+            let joints: Vec<_> = khr2::joint_angles(positions).collect();
             w.length(joints.len());
             for (joint, _) in &joints {
                 w.string(joint.ros_name);
@@ -246,18 +247,19 @@ pub fn encode(
             w.length(0);
             w.length(0);
         }
-        MessageType::UInt16MultiArray => {
+        (MessageType::UInt16MultiArray, Reading::Foot(pressures)) => {
             // One dimension: the foot's sensors.
             w.length(1);
             w.string("sensor");
-            w.length(values.len());
-            w.length(values.len());
+            w.length(pressures.len());
+            w.length(pressures.len());
             w.u32(0);
-            w.length(values.len());
-            for &v in values {
+            w.length(pressures.len());
+            for &v in pressures {
                 w.u16(v);
             }
         }
+        _ => return None,
     }
     Some(w.finish())
 }
@@ -299,18 +301,19 @@ mod tests {
         // 4 header bytes, then: the Imu with "imu_link" is 320 body bytes (rosbags' size).
         let imu = encode(
             MessageType::Imu,
-            &[128, 192, 64],
+            &Reading::Imu([128, 192, 64]),
             Duration::new(1, 2),
             "imu_link",
         )
         .unwrap_or_default();
         assert_eq!(imu.len(), 324);
+        let standing = Reading::Rcb3([16384; 24]);
         let joints =
-            encode(MessageType::JointState, &[16384; 24], Duration::ZERO, "").unwrap_or_default();
+            encode(MessageType::JointState, &standing, Duration::ZERO, "").unwrap_or_default();
         assert_eq!(&joints[4..8], &[0, 0, 0, 0]);
         let foot = encode(
             MessageType::UInt16MultiArray,
-            &[1, 2, 3, 4, 5, 6, 7, 8],
+            &Reading::Foot([1, 2, 3, 4, 5, 6, 7, 8]),
             Duration::ZERO,
             "",
         )
@@ -321,11 +324,18 @@ mod tests {
             [0.0, STANDARD_GRAVITY, -STANDARD_GRAVITY]
         );
         // The 17 moving links in /tf, the IMU's fixed frame in /tf_static.
-        let tf =
-            encode(MessageType::TfMessage, &[16384; 24], Duration::ZERO, "").unwrap_or_default();
+        let tf = encode(MessageType::TfMessage, &standing, Duration::ZERO, "").unwrap_or_default();
         assert_eq!(&tf[4..8], &17u32.to_le_bytes());
         assert_eq!(fixed().len(), 1);
         assert_eq!(string("ab"), [0, 1, 0, 0, 3, 0, 0, 0, b'a', b'b', 0]);
-        assert_eq!(encode(MessageType::String, &[], Duration::ZERO, ""), None);
+        assert_eq!(
+            encode(MessageType::String, &standing, Duration::ZERO, ""),
+            None
+        );
+        // A reading under another device's message is not published as it.
+        assert_eq!(
+            encode(MessageType::Imu, &standing, Duration::ZERO, ""),
+            None
+        );
     }
 }

@@ -5,6 +5,7 @@
 
 use std::sync::atomic::{AtomicI64, Ordering};
 
+use bsproxy_client::proto::device::Reading;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Publisher as ZenohPublisher;
 use zenoh::qos::CongestionControl;
@@ -55,12 +56,13 @@ impl Topic {
     /// Publishes a reading taken at `stamp`: in the message's header and in the attachment.
     pub async fn publish(
         &self,
-        values: &[u16],
+        reading: &Reading,
         stamp: &zenoh::time::Timestamp,
     ) -> Result<(), zenoh::Error> {
         let ns = stamp.get_time().as_nanos();
         let since_epoch = std::time::Duration::from_nanos(ns);
-        let Some(payload) = messages::encode(self.kind, values, since_epoch, &self.frame_id) else {
+        let Some(payload) = messages::encode(self.kind, reading, since_epoch, &self.frame_id)
+        else {
             return Ok(());
         };
         let sequence = self.sequence.fetch_add(1, Ordering::Relaxed) + 1;

@@ -23,6 +23,7 @@ pub use line::{commands_in, take_line_item, LineItem};
 use bytes::BufMut;
 
 use crate::cursor::{u16_array, Cursor};
+use crate::device::sample::{Read, Samples};
 use crate::device::serial::LineRule;
 use crate::device::{Commands, DevType, Effect};
 use crate::error::DecodeError;
@@ -190,6 +191,26 @@ pub fn positions_from_body(body: &[u8]) -> Result<Positions, DecodeError> {
     let positions = u16_array(&mut cur, "servo position")?;
     cur.finish()?;
     Ok(positions)
+}
+
+impl Samples for Rcb3Cmd {
+    type Reading = Positions;
+    type Reply = Rcb3Reply;
+    const READS: &'static [Read] = &[Read::Positions];
+
+    fn command(read: Read) -> Option<Self> {
+        match read {
+            Read::Positions => Some(Rcb3Cmd::Positions),
+            Read::Raw | Read::Calibrated => None,
+        }
+    }
+
+    fn reading(reply: Rcb3Reply) -> Option<Positions> {
+        match reply {
+            Rcb3Reply::Positions(p) => Some(p),
+            Rcb3Reply::Version(_) | Rcb3Reply::Done | Rcb3Reply::Lease(_) => None,
+        }
+    }
 }
 
 impl Commands for Rcb3Cmd {
