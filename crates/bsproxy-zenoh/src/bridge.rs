@@ -16,7 +16,7 @@ use crate::ros2::Topic;
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
     /// The Zenoh session could not be opened or used.
-    #[error("zenoh: {0}")]
+    #[error("zenoh: {}", crate::zenoh_text::plain(&.0.to_string()))]
     Zenoh(zenoh::Error),
     /// bsproxy could not be reached at the start.
     #[error(transparent)]

@@ -15,6 +15,7 @@
 //! - [`security`]: TLS and access control: who may subscribe, command, publish.
 //! - [`ros2`]: the streams as ROS 2 topics in rmw_zenoh's format, when `[ros2]` says so.
 //! - [`bridge`]: the session, the client and the streams together.
+//! - [`zenoh_text`]: Zenoh's errors without their source locations, as a person reads them.
 
 pub mod bridge;
 pub mod cli;
@@ -26,6 +27,7 @@ pub mod ros2;
 pub mod sections;
 pub mod security;
 pub mod stream;
+pub mod zenoh_text;
 
 pub use bridge::{run, BridgeError};
 pub use config::BridgeConfig;

@@ -48,7 +48,8 @@ async fn robots(
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("bsproxy-zenoh: {e}");
+            let text = bsproxy_zenoh::zenoh_text::plain(&e.to_string());
+            eprintln!("bsproxy-zenoh: {text}");
             ExitCode::FAILURE
         }
     }
@@ -68,17 +69,25 @@ fn config(args: &Args) -> Result<BridgeConfig, bsproxy_zenoh::config::ConfigErro
     }
 }
 
-/// The log on stderr: INFO for the bridge; WARN for `robots`, a listing Zenoh's INFO lines
-/// (its scouting, its session) would mix into.
+/// The log on stderr: INFO for the bridge; for `robots`, a listing, WARN, and only Zenoh's
+/// errors: its warnings (a scout, each endpoint tried) would mix into the listing, and the
+/// error that ends it is said once, plainly.
 fn init_logging(command: Option<&Command>) {
-    let level = match command {
-        Some(Command::Robots { .. }) => tracing::Level::WARN,
-        None => tracing::Level::INFO,
+    use tracing_subscriber::filter::{LevelFilter, Targets};
+    use tracing_subscriber::prelude::*;
+    let filter = match command {
+        Some(Command::Robots { .. }) => Targets::new()
+            .with_default(LevelFilter::WARN)
+            .with_target("zenoh", LevelFilter::ERROR),
+        None => Targets::new().with_default(LevelFilter::INFO),
     };
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::stderr().is_terminal())
-        .with_max_level(level)
+    tracing_subscriber::registry()
+        .with(
+            tracing_subscriber::fmt::layer()
+                .with_writer(std::io::stderr)
+                .with_ansi(std::io::stderr().is_terminal()),
+        )
+        .with(filter)
         .init();
 }
 

@@ -124,3 +124,28 @@ fn check_validates_as_a_start_would_and_opens_nothing() {
         "{said}"
     );
 }
+
+/// `robots` (and a bridge) connecting where nothing listens: one plain line naming the endpoint
+/// and what to look for, not Zenoh's warnings and its registry's source paths.
+#[test]
+fn a_connect_that_nothing_answers_is_said_plainly() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let out = Command::new(env!("CARGO_BIN_EXE_bsproxy-zenoh"))
+        .args(["robots", "--connect", &endpoint])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{said}");
+    assert_eq!(
+        said.trim(),
+        format!(
+            "bsproxy-zenoh: nothing answers at {endpoint}: is a bsproxy-zenoh bridge or a Zenoh \
+             router listening there?"
+        )
+    );
+}
