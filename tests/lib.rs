@@ -602,3 +602,16 @@ impl Conn {
         }
     }
 }
+
+/// A client configuration that reconnects at once and often (20 ms, at most 200 ms apart),
+/// with a 2 s request timeout: what the tests of a daemon's restart want.
+pub fn reconnecting_quickly() -> bsproxy_client::ClientConfig {
+    bsproxy_client::ClientConfig {
+        request_timeout: Duration::from_secs(2),
+        reconnect: Some(bsproxy_client::Backoff {
+            initial: Duration::from_millis(20),
+            max: Duration::from_millis(200),
+        }),
+        ..bsproxy_client::ClientConfig::default()
+    }
+}

@@ -353,18 +353,12 @@ fn blocking_facade_and_remote_i2c_with_an_embedded_hal_driver() {
 /// devices work again, reopened.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_reconnecting_client_survives_a_daemon_restart() {
-    use bsproxy_client::{Backoff, ConnectionState, Foot, Rcb3};
+    use bsproxy_client::{ConnectionState, Foot, Rcb3};
     let daemon = bsproxy_e2e::Daemon::start(&[]);
     let addr = daemon.addr;
-    let config = ClientConfig {
-        request_timeout: Duration::from_secs(2),
-        reconnect: Some(Backoff {
-            initial: Duration::from_millis(20),
-            max: Duration::from_millis(200),
-        }),
-        ..ClientConfig::default()
-    };
-    let client = Client::connect_with(addr, config).await.unwrap();
+    let client = Client::connect_with(addr, bsproxy_e2e::reconnecting_quickly())
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
     let foot = Foot::open(&client, "/dev/i2c-0", 0x10).await.unwrap();
     let rcb3 = Rcb3::open(&client, "/dev/ttyUSB0").await.unwrap();
     foot.raw().await.unwrap();

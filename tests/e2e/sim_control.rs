@@ -136,3 +136,48 @@ fn the_control_is_refused_off_loopback_and_without_sim() {
         "{said}"
     );
 }
+
+/// A device the server refused to reopen after a reconnect (a fault of that moment) comes back
+/// once the fault has gone: the client opens it again on the next request instead of failing
+/// it for as long as the new connection lasts.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_device_refused_at_a_reopen_comes_back_when_its_fault_clears() {
+    use bsproxy_client::{Client, ConnectionState};
+    let first = Daemon::start(&[]);
+    let addr = first.addr;
+    let client = Client::connect_with(addr, bsproxy_e2e::reconnecting_quickly())
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    let foot = Foot::open(&client, "/dev/i2c-0", 0x10)
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut states = client.watch_state();
+    drop(first);
+    // Back with the foot not answering: the reopen after the reconnect is refused.
+    let again = Daemon::start_on(
+        &addr.to_string(),
+        &["--sim-fault", "0x10=nack", "--sim-control", "127.0.0.1:0"],
+    );
+    tokio::time::timeout(
+        Duration::from_secs(10),
+        states.wait_for(|s| *s == ConnectionState::Connected),
+    )
+    .await
+    .unwrap_or_else(|_| panic!("not reconnected"))
+    .unwrap_or_else(|e| panic!("{e}"));
+    let refused = foot.raw().await.expect_err("a NACKing foot answered");
+    assert!(refused.is_refusal(), "{refused}");
+
+    let mut control = Control::connect(&control_of(&again));
+    assert_eq!(control.say("clear 0x10"), "ok 0x10 clear");
+    // The request that finds the device refused opens it again first, and is answered as
+    // the device is now: every one from here is served.
+    let mut answers = Vec::new();
+    for _ in 0..5 {
+        answers.push(foot.raw().await.map_err(|e| e.to_string()));
+    }
+    assert!(
+        answers.iter().all(Result::is_ok),
+        "the foot stayed refused after its fault cleared: {answers:?}"
+    );
+}

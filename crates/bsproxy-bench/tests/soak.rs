@@ -70,6 +70,9 @@ fn a_minute_of_faults_and_every_answer_right() {
         "daemon restart",
         "controller death",
         "controller silent",
+        "link delay",
+        "link stall",
+        "link cut",
     ] {
         assert!(
             faults

@@ -143,6 +143,15 @@ struct Opened {
     open: Request,
     /// Its handle on the server now, or why it could not be reopened.
     handle: Result<Handle, Error>,
+    /// While it is opened again after a refused reopen: the requests waiting for the answer.
+    held: Option<Vec<Held>>,
+}
+
+/// A caller's request on a device being opened again, sent once it is.
+struct Held {
+    request: Request,
+    reply: Option<ReplyTx>,
+    deadline: Option<Deadline>,
 }
 
 /// What a response is for.
@@ -153,6 +162,8 @@ enum Purpose {
     Open(Request),
     /// A close: the slot to forget.
     Close(Slot),
+    /// A device whose reopen the server refused, opened again: its new handle, or why not.
+    Reopen(Slot),
 }
 
 struct Pending {
@@ -224,20 +235,36 @@ impl Actor {
                 let _ = reply.send(Err(cause.clone()));
             }
         }
+        for held in self.slots.values_mut().filter_map(|o| o.held.take()) {
+            for reply in held.into_iter().filter_map(|h| h.reply) {
+                let _ = reply.send(Err(cause.clone()));
+            }
+        }
     }
 
     /// Answers every caller past its deadline with a timeout; its request stays pending, so
     /// the late response is matched and dropped.
     fn expire(&mut self, now: Instant) {
+        let timeout = |after| Error::Timeout {
+            what: "the request",
+            after,
+        };
         for p in &mut self.pending {
             if let Some(d) = p.deadline.filter(|d| d.at <= now) {
                 if let Some(reply) = p.reply.take() {
-                    let _ = reply.send(Err(Error::Timeout {
-                        what: "the request",
-                        after: d.after,
-                    }));
+                    let _ = reply.send(Err(timeout(d.after)));
                 }
                 p.deadline = None;
+                // A reopen past its deadline: the requests waiting on it time out with it; the
+                // device stays being reopened until the answer comes.
+                if let Purpose::Reopen(slot) = p.purpose {
+                    let held = self.slots.get_mut(&slot).and_then(|o| o.held.as_mut());
+                    for h in held.map(std::mem::take).unwrap_or_default() {
+                        if let Some(reply) = h.reply {
+                            let _ = reply.send(Err(timeout(d.after)));
+                        }
+                    }
+                }
             }
         }
     }
@@ -278,8 +305,14 @@ impl Actor {
                         Some(Err(e)) => return Stop::Broken(e),
                         None => return Stop::Broken(Error::closed("the server closed the connection")),
                     };
-                    if let Err(e) = self.deliver(frame) {
-                        return Stop::Broken(e);
+                    let resend = match self.deliver(frame) {
+                        Ok(resend) => resend,
+                        Err(e) => return Stop::Broken(e),
+                    };
+                    for (slot, h) in resend {
+                        if let Err(e) = self.send(requests, h.request, Some(slot), h.reply, h.deadline).await {
+                            return Stop::Broken(e);
+                        }
                     }
                 }
             }
@@ -310,9 +343,19 @@ impl Actor {
                     };
                     (request.with_handle(handle), purpose)
                 }
-                Some(Err(why)) => {
+                Some(Err(why)) if msg == MsgId::DevClose => {
+                    // Nothing is open on the server: the device is forgotten.
+                    self.slots.remove(&slot);
                     answer(reply, why);
                     return Ok(());
+                }
+                Some(Err(_)) => {
+                    let held = Held {
+                        request,
+                        reply,
+                        deadline,
+                    };
+                    return self.retry_open(requests, slot, held).await;
                 }
                 None => {
                     answer(reply, Error::closed("the device is no longer open"));
@@ -350,8 +393,70 @@ impl Actor {
         }
     }
 
+    /// A request on a device whose reopen the server refused (a fault of the moment, a bus
+    /// that stalled) opens it again first, and waits for that answer: the device comes back
+    /// once the fault has gone, instead of failing for as long as the connection lasts, and
+    /// the request is answered by what the server says now.
+    async fn retry_open(
+        &mut self,
+        requests: &mut Writer,
+        slot: Slot,
+        held: Held,
+    ) -> Result<(), Error> {
+        let Some(opened) = self.slots.get_mut(&slot) else {
+            return Ok(());
+        };
+        let deadline = held.deadline;
+        if let Some(waiting) = &mut opened.held {
+            waiting.push(held);
+            return Ok(());
+        }
+        opened.held = Some(vec![held]);
+        let open = opened.open.clone();
+        let tid = self.next_tid;
+        requests.send((tid, open)).await?;
+        self.next_tid = tid.next();
+        self.pending.push_back(Pending {
+            tid,
+            msg: MsgId::DevOpen,
+            purpose: Purpose::Reopen(slot),
+            reply: None,
+            deadline,
+        });
+        Ok(())
+    }
+
+    /// The requests held for `slot`'s reopen, now that it answered: to send with its new
+    /// handle, or answered with the refusal.
+    fn reopened(&mut self, slot: Slot, frame: &RawResponse) -> Vec<(Slot, Held)> {
+        let Some(opened) = self.slots.get_mut(&slot) else {
+            return Vec::new();
+        };
+        opened.handle = frame.pass_body().and_then(|body| {
+            handle_from_body(body).map_err(|source| {
+                ProtocolError::Body {
+                    msg: MsgId::DevOpen,
+                    source,
+                }
+                .into()
+            })
+        });
+        let held = opened.held.take().unwrap_or_default();
+        match &opened.handle {
+            Ok(_) => held.into_iter().map(|h| (slot, h)).collect(),
+            Err(why) => {
+                for h in held {
+                    if let Some(reply) = h.reply {
+                        let _ = reply.send(Err(why.clone()));
+                    }
+                }
+                Vec::new()
+            }
+        }
+    }
+
     /// Hands a response frame to its caller.
-    fn deliver(&mut self, frame: RawResponse) -> Result<(), Error> {
+    fn deliver(&mut self, frame: RawResponse) -> Result<Vec<(Slot, Held)>, Error> {
         if frame.msg == MsgId::Error {
             // This client sends nothing undecipherable, so an 'e' frame is the server turning
             // the connection away (protocol.md §1) and closing it.
@@ -389,6 +494,7 @@ impl Actor {
                         Opened {
                             open,
                             handle: Ok(handle),
+                            held: None,
                         },
                     );
                     slot = Some(new);
@@ -399,12 +505,13 @@ impl Actor {
                     self.slots.remove(&closed);
                 }
             }
+            Purpose::Reopen(reopened) => return Ok(self.reopened(reopened, &frame)),
         }
         if let Some(reply) = p.reply {
             // The caller may have timed out; its answer is dropped.
             let _ = reply.send(Ok(Answer { raw: frame, slot }));
         }
-        Ok(())
+        Ok(Vec::new())
     }
 
     /// Connects again with backoff, answering callers meanwhile, and reopens every device;
@@ -462,7 +569,8 @@ impl Actor {
     }
 
     /// Sends every device's open again on a fresh connection, one at a time, and files the
-    /// new handles; a device the server now refuses keeps the refusal as its error.
+    /// new handles; a device the server now refuses keeps the refusal as its error until a
+    /// request on it opens it again ([`Actor::retry_open`]).
     async fn reopen(
         &mut self,
         (responses, requests): &mut (Reader, Writer),

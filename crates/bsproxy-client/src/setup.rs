@@ -167,9 +167,13 @@ mod tests {
                 .starts_with("/x holds a client certificate, but robot.local is a plain address"),
             "{err}"
         );
-        // A directory with a bare address: TLS, whose files are then read.
+        // A directory with a bare address: TLS, whose files are then read (in a build with
+        // TLS; one without says so instead).
         let err = Setup::new("robot.local", Some(Path::new("/nonexistent")), None).unwrap_err();
+        #[cfg(feature = "tls")]
         assert!(matches!(err, SetupError::Certificate(_)), "{err}");
+        #[cfg(not(feature = "tls"))]
+        assert!(err.to_string().contains("built without TLS"), "{err}");
         assert!(matches!(
             Setup::new("http://robot", None, None),
             Err(SetupError::Address(_))

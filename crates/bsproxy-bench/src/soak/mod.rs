@@ -3,15 +3,18 @@
 //! seeded schedule (the same seed, the same schedule): I2C faults switched through the
 //! daemon's `--sim-control`, the RCB-3's cable pulled or its line bad (a reply's byte lost or
 //! garbled, the board mute), the daemon killed and started again,
-//! a controller dying mid-move. Readers pipeline the feet and the IMU, a controller moves a
+//! a controller dying mid-move; and, on a schedule of their own (the seed's other stream), the
+//! links of the clients behind the soak's proxy slowed, stalled half-open or cut. Readers pipeline the feet and the IMU, a controller moves a
 //! servo and reads it back, a client loops bytes back, and a watcher times the failsafe.
 //!
 //! - [`model`]: what was in force when, which explains an error or does not.
 //! - [`daemon`]: the daemon's process, its restarts, its control and its /proc figures.
+//! - [`proxy`]: the loopback TCP proxy and its link faults.
 //! - [`work`]: the clients and what each checks.
 
 pub mod daemon;
 pub mod model;
+pub mod proxy;
 pub mod work;
 
 use std::path::PathBuf;
@@ -21,6 +24,7 @@ use std::time::{Duration, Instant};
 
 use bsproxy_sim::LineFault;
 use model::{Injected, Timeline};
+use proxy::{LinkFault, Proxy};
 use serde_json::json;
 
 /// How often the soak says how it goes.
@@ -101,9 +105,10 @@ fn lines(fault: Injected) -> (String, String) {
         Injected::Corrupt(a) => (format!("fault {a:#04x}=corrupt"), format!("clear {a:#04x}")),
         Injected::Unplugged => (format!("unplug {tty}"), format!("replug {tty}")),
         Injected::Line(fault) => (format!("line {tty}={fault}"), format!("line {tty}=clean")),
-        Injected::Restart | Injected::ControllerDeath | Injected::ControllerSilent => {
-            (String::new(), String::new())
-        }
+        Injected::Restart
+        | Injected::ControllerDeath
+        | Injected::ControllerSilent
+        | Injected::Link(_) => (String::new(), String::new()),
     }
 }
 
@@ -145,6 +150,32 @@ fn inject(
     Ok(restarts)
 }
 
+/// The link faults' own stream of chance, so that the daemon's schedule of a seed is the same
+/// with them as without.
+const LINK_STREAM: u64 = 0x11c4_fa17;
+
+/// Puts faults on the proxy's links from `seed`'s link schedule until `stop`: a pause of
+/// 1-4 s, then a delay of 20-200 ms, a half-open stall or a cut, held 0.2-1.7 s.
+async fn break_links(proxy: &Proxy, timeline: &Timeline, seed: u64, stop: &AtomicBool) {
+    let mut rng = Rng::new(seed ^ LINK_STREAM);
+    while !stop.load(Ordering::Relaxed) {
+        tokio::time::sleep(Duration::from_millis(1000 + rng.below(3000))).await;
+        let held = Duration::from_millis(200 + rng.below(1500));
+        let fault = match rng.below(3) {
+            0 => LinkFault::Delay(Duration::from_millis(20 + rng.below(180))),
+            1 => LinkFault::Stall,
+            _ => LinkFault::Cut,
+        };
+        timeline.begin(Injected::Link(fault));
+        proxy.set(fault);
+        if fault != LinkFault::Cut {
+            tokio::time::sleep(held).await;
+            proxy.clear();
+        }
+        timeline.end(Injected::Link(fault));
+    }
+}
+
 /// Runs the soak; its report, and whether everything was right.
 pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
     let dir = std::env::temp_dir().join(format!("bsproxy-soak-{}", std::process::id()));
@@ -157,8 +188,14 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
     let stop = Arc::new(AtomicBool::new(false));
     let own_start = daemon::Usage::of(std::process::id());
     let checks = Arc::new(work::Checks::default());
+    let proxy = Proxy::start(addr).await?;
+    let proxy_addr = proxy.addr;
+    let links = {
+        let (timeline, stop) = (Arc::clone(&timeline), Arc::clone(&stop));
+        tokio::spawn(async move { break_links(&proxy, &timeline, soak.seed, &stop).await })
+    };
     let workers = work::spawn(
-        addr,
+        (addr, proxy_addr),
         Arc::clone(&timeline),
         Arc::clone(&checks),
         Arc::clone(&stop),
@@ -196,6 +233,7 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
     for w in workers {
         let _ = w.await;
     }
+    let _ = links.await;
     let (last_usage, leak) = {
         let mut d = daemon
             .lock()

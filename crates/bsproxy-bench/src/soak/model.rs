@@ -10,6 +10,8 @@ use bsproxy_client::proto::device::i2c::BusFault;
 use bsproxy_client::{DeviceFault, Error};
 use bsproxy_sim::LineFault;
 
+use super::proxy::LinkFault;
+
 /// A fault the soak injects, and where.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Injected {
@@ -34,6 +36,8 @@ pub enum Injected {
     /// A controller falling silent mid-move, its connection open (hung, or its Wi-Fi gone):
     /// the failsafe stops every servo once its timeout has passed.
     ControllerSilent,
+    /// A fault on the links of the clients behind the soak's proxy.
+    Link(LinkFault),
 }
 
 /// What a request went to, for what may explain its error.
@@ -45,6 +49,15 @@ pub enum Asked {
     Rcb3,
     /// The daemon itself (a loopback): only a restart explains its failing.
     Daemon,
+}
+
+/// How a client reaches the daemon.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Path {
+    /// Its own connection.
+    Direct,
+    /// Through the soak's proxy, whose link faults explain its link failures and timeouts.
+    Proxied,
 }
 
 impl Injected {
@@ -64,6 +77,9 @@ impl Injected {
             Injected::Restart => "daemon restart",
             Injected::ControllerDeath => "controller death",
             Injected::ControllerSilent => "controller silent",
+            Injected::Link(LinkFault::Delay(_)) => "link delay",
+            Injected::Link(LinkFault::Stall) => "link stall",
+            Injected::Link(LinkFault::Cut) => "link cut",
         }
     }
 
@@ -85,6 +101,7 @@ impl Injected {
             // The RCB-3 through its cable: whatever the daemon makes of a bad line or none.
             (Injected::Unplugged | Injected::Line(_), Asked::Rcb3) => true,
             (Injected::Restart, _) => !error.is_refusal() || error.device_fault().is_some(),
+            // Link faults are a path's, said by [`Timeline::explains`]'s caller.
             _ => false,
         }
     }
@@ -133,10 +150,14 @@ impl Timeline {
         }
     }
 
-    /// Whether something in force while a request to `asked` was under way (`sent` until
-    /// now) explains `error`.
-    pub fn explains(&self, asked: Asked, sent: Instant, error: &Error) -> bool {
-        self.overlapping(sent, |f| f.explains(asked, error))
+    /// Whether something in force while a request to `asked` by `path` was under way (`sent`
+    /// until now) explains `error`: a fault of its device, or of its link (the link failed or
+    /// the answer came late, never a refusal or a wrong answer).
+    pub fn explains(&self, path: Path, asked: Asked, sent: Instant, error: &Error) -> bool {
+        let link = path == Path::Proxied && !error.is_refusal();
+        self.overlapping(sent, |f| {
+            f.explains(asked, error) || (link && matches!(f, Injected::Link(_)))
+        })
     }
 
     /// Whether a reading of `addr` requested at `sent` may be off the model's: an inverted
@@ -212,29 +233,58 @@ mod tests {
             what: "a response",
             after: Duration::from_secs(1),
         };
-        assert!(!t.explains(Asked::I2c(0x10), sent, &timeout));
+        let direct = Path::Direct;
+        assert!(!t.explains(direct, Asked::I2c(0x10), sent, &timeout));
         t.begin(Injected::Stall(0x10));
-        assert!(t.explains(Asked::I2c(0x10), sent, &timeout));
+        assert!(t.explains(direct, Asked::I2c(0x10), sent, &timeout));
         assert!(
-            t.explains(Asked::I2c(0x11), sent, &timeout),
+            t.explains(direct, Asked::I2c(0x11), sent, &timeout),
             "another address on the held bus"
         );
         assert!(
-            !t.explains(Asked::Rcb3, sent, &timeout),
+            !t.explains(direct, Asked::Rcb3, sent, &timeout),
             "the RCB-3 is not on the bus"
         );
         t.begin(Injected::Unplugged);
-        assert!(t.explains(Asked::Rcb3, sent, &timeout), "its cable is out");
         assert!(
-            !t.explains(Asked::Daemon, sent, &timeout),
+            t.explains(direct, Asked::Rcb3, sent, &timeout),
+            "its cable is out"
+        );
+        assert!(
+            !t.explains(direct, Asked::Daemon, sent, &timeout),
             "a loopback never touches the cable"
         );
         t.end(Injected::Unplugged);
         t.end(Injected::Stall(0x10));
         assert!(
-            t.explains(Asked::I2c(0x10), sent, &timeout),
+            t.explains(direct, Asked::I2c(0x10), sent, &timeout),
             "still in its afterglow"
         );
         assert_eq!(t.counts().get("stall"), Some(&1));
+    }
+
+    #[test]
+    fn a_link_fault_explains_a_late_answer_behind_the_proxy_only() {
+        let t = Timeline::default();
+        let sent = Instant::now();
+        let timeout = Error::Timeout {
+            what: "a response",
+            after: Duration::from_secs(1),
+        };
+        t.begin(Injected::Link(LinkFault::Stall));
+        assert!(t.explains(Path::Proxied, Asked::Daemon, sent, &timeout));
+        assert!(
+            !t.explains(Path::Direct, Asked::Daemon, sent, &timeout),
+            "a client of its own connection is not behind the proxy"
+        );
+        let refused = Error::Refused(bsproxy_client::Refusal {
+            msg: bsproxy_client::proto::MsgId::Loopback,
+            kind: bsproxy_client::RefusalKind::Other,
+            text: "refused".into(),
+        });
+        assert!(
+            !t.explains(Path::Proxied, Asked::Daemon, sent, &refused),
+            "a link fault never makes a refusal"
+        );
     }
 }

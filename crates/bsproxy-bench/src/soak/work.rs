@@ -1,4 +1,5 @@
-//! The soak's clients, each checking every answer it gets against the model: readers
+//! The soak's clients, each checking every answer it gets against the model (one reader and
+//! the loopback client through the soak's faulty links, the others on their own): readers
 //! pipelining both feet and the IMU (a reading of the right shape, the IMU near 1 g on z as
 //! the simulated robot stands, or an error a fault in force explains), a client looping bytes
 //! back (the same bytes), a controller moving a servo and reading it back (there within its
@@ -13,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use bsproxy_client::{Client, ClientConfig, Error, Foot, Imu, Rcb3};
 
-use super::model::{Asked, Injected, Timeline};
+use super::model::{Asked, Injected, Path, Timeline};
 use super::Rng;
 
 /// What the clients found.
@@ -89,9 +90,10 @@ impl Checks {
         self.failsafe_runs.load(Ordering::Relaxed)
     }
 
-    /// An error from a request to `asked` sent at `sent`: explained, or wrong.
-    fn error(&self, timeline: &Timeline, asked: Asked, sent: Instant, what: &str, e: &Error) {
-        if timeline.explains(asked, sent, e) {
+    /// An error from a request to `asked` by `path` sent at `sent`: explained, or wrong.
+    fn error(&self, timeline: &Timeline, on: (Path, Asked), sent: Instant, what: &str, e: &Error) {
+        let (path, asked) = on;
+        if timeline.explains(path, asked, sent, e) {
             self.count_explained();
         } else {
             self.count_wrong(format!("{what}: {e} (nothing in force explains it)"));
@@ -130,7 +132,7 @@ fn imu_standing(raw: [u8; 3]) -> bool {
 }
 
 async fn reader(
-    addr: SocketAddr,
+    (addr, path): (SocketAddr, Path),
     timeline: Arc<Timeline>,
     checks: Arc<Checks>,
     stop: Arc<AtomicBool>,
@@ -153,7 +155,7 @@ async fn reader(
                 Ok(_) => checks.right(),
                 Err(e) => checks.error(
                     &timeline,
-                    Asked::I2c(addr),
+                    (path, Asked::I2c(addr)),
                     sent,
                     &format!("foot {addr:#04x}"),
                     &e,
@@ -167,13 +169,13 @@ async fn reader(
             Ok(raw) => {
                 checks.count_wrong(format!("imu {raw:?}: not the standing robot's 1 g on z"))
             }
-            Err(e) => checks.error(&timeline, Asked::I2c(0x71), sent, "imu", &e),
+            Err(e) => checks.error(&timeline, (path, Asked::I2c(0x71)), sent, "imu", &e),
         }
     }
 }
 
 async fn echo(
-    addr: SocketAddr,
+    (addr, path): (SocketAddr, Path),
     seed: u64,
     timeline: Arc<Timeline>,
     checks: Arc<Checks>,
@@ -190,7 +192,7 @@ async fn echo(
             Ok(back) => {
                 checks.count_wrong(format!("loopback of {bytes:02x?} came back {back:02x?}"))
             }
-            Err(e) => checks.error(&timeline, Asked::Daemon, sent, "loopback", &e),
+            Err(e) => checks.error(&timeline, (path, Asked::Daemon), sent, "loopback", &e),
         }
     }
 }
@@ -233,7 +235,13 @@ async fn mover(
             // Past the head's 90 degrees: refused, whatever is in force.
             match board.move_servo_degrees(0, 120.0, 60).await {
                 Err(e) if e.is_refusal() => checks.right(),
-                Err(e) => checks.error(&timeline, Asked::Rcb3, sent, "a move past the limit", &e),
+                Err(e) => checks.error(
+                    &timeline,
+                    (Path::Direct, Asked::Rcb3),
+                    sent,
+                    "a move past the limit",
+                    &e,
+                ),
                 Ok(()) => checks.count_wrong("a move past the head's limit was carried out".into()),
             }
             continue;
@@ -245,7 +253,7 @@ async fn mover(
             Ok(false) => checks.count_wrong(format!(
                 "a move to {degrees} deg was acknowledged and the servo never got there"
             )),
-            Err(e) => checks.error(&timeline, Asked::Rcb3, sent, "move", &e),
+            Err(e) => checks.error(&timeline, (Path::Direct, Asked::Rcb3), sent, "move", &e),
         }
     }
 }
@@ -353,32 +361,40 @@ async fn failsafe_watch(
                     ));
                 }
             }
-            Err(e) => checks.error(&timeline, Asked::Rcb3, sent, "a controller's end", &e),
+            Err(e) => checks.error(
+                &timeline,
+                (Path::Direct, Asked::Rcb3),
+                sent,
+                "a controller's end",
+                &e,
+            ),
         }
         timeline.end(how);
         probing.store(false, Ordering::Relaxed);
     }
 }
 
-/// Starts every client; their tasks.
+/// Starts every client, one reader and the loopback client behind the proxy at `proxied`;
+/// their tasks.
 pub async fn spawn(
-    addr: SocketAddr,
+    (addr, proxied): (SocketAddr, SocketAddr),
     timeline: Arc<Timeline>,
     checks: Arc<Checks>,
     stop: Arc<AtomicBool>,
     seed: u64,
 ) -> Result<Vec<tokio::task::JoinHandle<()>>, String> {
     let mut tasks = Vec::new();
-    for _ in 0..3 {
+    for path in [Path::Direct, Path::Direct, Path::Proxied] {
+        let to = if path == Path::Proxied { proxied } else { addr };
         tasks.push(tokio::spawn(reader(
-            addr,
+            (to, path),
             Arc::clone(&timeline),
             Arc::clone(&checks),
             Arc::clone(&stop),
         )));
     }
     tasks.push(tokio::spawn(echo(
-        addr,
+        (proxied, Path::Proxied),
         seed,
         Arc::clone(&timeline),
         Arc::clone(&checks),
