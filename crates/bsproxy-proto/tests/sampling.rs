@@ -76,6 +76,8 @@ fn a_reads_answer_decodes_to_its_typed_reading() {
     let reading = Reading::decode(&positions, &body).unwrap().unwrap();
     assert_eq!(reading, Reading::Rcb3([16384; 24]));
     assert_eq!(reading.dev_type(), DevType::Rcb3);
+    assert_eq!(reading.numbers(), vec![16384; 24]);
+    assert_eq!(Reading::Imu([128, 192, 64]).numbers(), [128, 192, 64]);
     // Short or long, an answer is an error, not a reading padded or cut.
     assert!(Reading::decode(&raw, &[0; 15]).is_err());
     assert!(Reading::decode(&imu, &[0; 4]).is_err());

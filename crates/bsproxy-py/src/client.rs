@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyInt, PyString};
 
 use crate::args::{self, Carrier};
-use crate::devices::{Compass, Device, Foot, Hand, I2cBus, Imu, Rcb3, SerialPort};
+use crate::devices::{Compass, Device, Foot, Hand, I2cBus, Imu, Rcb3, Sampled, SerialPort};
 use crate::drive::Mode;
 use crate::errors::Outcome;
 use crate::readings::{Tuple, Version};
@@ -264,6 +264,30 @@ twins! {
                 let handle = bsproxy_client::Rcb3::open(&client, &tty).await?;
                 let what = format!("RCB-3 on {tty}");
                 Ok(Rcb3 { dev: Device::new(handle, mode, what) })
+            }
+        }
+
+        /// Opens `path` as a `device` with readings, by its key (one of
+        /// `bsproxy.sampled_types()`, e.g. "foot"), at `address` for a type that sits at one on
+        /// its I2C bus: any type the daemon's list holds, read as plain numbers.
+        sig(device, path, address=None)
+        fn sampled / _sampled_async(
+            &self,
+            device: &str,
+            path: &Bound<'_, PyAny>,
+            address: Option<&Bound<'_, PyAny>>,
+        ) -> Sampled {
+            let dev_type = crate::devices::sampled_type(device)?;
+            let path = bus_name(path)?;
+            let address = address.map(args::address).transpose()?;
+            let (client, mode) = (self.inner.clone(), self.mode.clone());
+            async move {
+                let handle = bsproxy_client::Sampled::open(&client, dev_type, &path, address).await?;
+                let what = match address {
+                    Some(a) => format!("{} at {a:#04x} on {path}", dev_type.key()),
+                    None => format!("{} on {path}", dev_type.key()),
+                };
+                Ok(Sampled { dev: Device::new(handle, mode, what), dev_type })
             }
         }
 

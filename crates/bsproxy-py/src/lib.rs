@@ -29,6 +29,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<devices::Rcb3>()?;
     m.add_class::<devices::I2cBus>()?;
     m.add_class::<devices::SerialPort>()?;
+    m.add_class::<devices::Sampled>()?;
+    m.add_function(wrap_pyfunction!(devices::sampled_types, m)?)?;
     m.add_class::<readings::Pressures>()?;
     m.add_class::<readings::Acceleration>()?;
     m.add_class::<readings::DeviceIds>()?;

@@ -33,6 +33,9 @@ def test_every_call_awaitable(daemon: Daemon) -> None:
             await imu.calibrate()
             assert abs((await imu.raw()).z - 1.0) < 0.25
             assert (await imu.calibrated()).calibrated
+            async with await robot.sampled("foot", BUS, 0x10) as any_foot:
+                assert any_foot.reads == ["raw", "calibrated"]
+                assert sum(await any_foot.read("raw")) > 0
             assert (await robot.hand(BUS, 0x20)).closed is False
             assert (await (await robot.compass(BUS, 0x1E)).ids()).kind == "BrainPack compass"
             rcb3 = await robot.rcb3("/dev/ttyUSB0")

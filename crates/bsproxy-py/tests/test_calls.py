@@ -45,6 +45,27 @@ def test_feet(robot: bsproxy.Client) -> None:
     assert robot.foot(0, LEFT).ids().device_id == 0x4246
 
 
+def test_any_type_with_readings_by_its_key(robot: bsproxy.Client) -> None:
+    # The daemon's list of types, not one of this package's: what a new type gets for nothing.
+    assert bsproxy.sampled_types() == ["foot", "imu", "rcb3"]
+    with robot.sampled("foot", BUS, LEFT) as foot:
+        assert (foot.device, foot.reads) == ("foot", ["raw", "calibrated"])
+        raw = foot.read("raw")
+        assert len(raw) == 8 and all(isinstance(v, int) and 0 <= v <= 255 for v in raw)
+        assert sum(raw) > 0 and len(foot.read("calibrated")) == 8
+        with pytest.raises(ValueError, match='a foot reads raw or calibrated, not "positions"'):
+            foot.read("positions")
+    assert foot.closed
+    imu = robot.sampled("imu", 0, IMU)
+    assert abs(imu.read("raw")[2] - 192) <= 40, "about 1 g on z, the robot standing"
+    positions = robot.sampled("rcb3", "/dev/ttyUSB0").read("positions")
+    assert len(positions) == 24 and positions[0] == 16384
+    with pytest.raises(ValueError, match="one of foot, imu, rcb3"):
+        robot.sampled("hand", BUS, HAND)
+    with pytest.raises(bsproxy.RequestRefusedError):
+        robot.sampled("imu", BUS, LEFT)
+
+
 def test_imu_reads_in_g(robot: bsproxy.Client) -> None:
     imu = robot.imu(BUS, IMU)
     assert imu.ids().kind == "BrainPack IMU"

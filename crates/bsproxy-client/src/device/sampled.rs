@@ -31,6 +31,11 @@ impl Sampled {
         ))
     }
 
+    /// Closes the handle and waits for the server's answer.
+    pub async fn close(self) -> Result<(), Error> {
+        self.0.close().await
+    }
+
     /// Takes one reading.
     pub async fn read(&self, read: Read) -> Result<Reading, Error> {
         let dev_type = self.0.dev_type();

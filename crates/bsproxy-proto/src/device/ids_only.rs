@@ -7,7 +7,7 @@ use bytes::BufMut;
 use crate::cursor::Cursor;
 use crate::device::brainpack::{self, BrainpackError, DeviceIds, GET_IDS};
 use crate::device::i2c::{I2cExchange, OnI2c};
-use crate::device::sample::{NoReading, Read, Samples};
+use crate::device::sample::{NoReading, Samples};
 use crate::device::{Commands, DevType, Effect, FirmwareError};
 use crate::error::DecodeError;
 
@@ -87,12 +87,4 @@ impl IdsOnlyCmd {
 impl Samples for IdsOnlyCmd {
     type Reading = NoReading;
     type Reply = DeviceIds;
-
-    fn command(_read: Read) -> Option<Self> {
-        None
-    }
-
-    fn reading(_reply: DeviceIds) -> Option<NoReading> {
-        None
-    }
 }

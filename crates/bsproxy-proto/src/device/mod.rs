@@ -31,7 +31,7 @@ use crate::error::DecodeError;
 use crate::ids::DevClass;
 use crate::wire::wire_enum;
 use i2c::{I2cAt, I2cExchange, OnI2c};
-use sample::{Read, Samples};
+use sample::{Numbers, Read, Samples};
 use serial::{LineRule, OnSerial, SerialExchange};
 
 pub use crate::fail::TIMEOUT_TEXT;
@@ -164,6 +164,16 @@ macro_rules! devices {
                 match self {
                     $( Self::$i(_) => DevType::$i, )+
                     $( Self::$s(_) => DevType::$s, )+
+                }
+            }
+
+            /// Its values as plain numbers, in the device's order and units (a foot's eight
+            /// pressures, the IMU's three counts, the 24 raw positions): what a surface that
+            /// does not know the type shows of it.
+            pub fn numbers(&self) -> Vec<i64> {
+                match self {
+                    $( Self::$i(r) => r.numbers(), )+
+                    $( Self::$s(r) => r.numbers(), )+
                 }
             }
         }

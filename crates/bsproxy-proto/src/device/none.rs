@@ -5,7 +5,7 @@ use bytes::BufMut;
 
 use crate::cursor::Cursor;
 use crate::device::i2c::{I2cExchange, OnI2c};
-use crate::device::sample::{NoReading, Read, Samples};
+use crate::device::sample::{NoReading, Samples};
 use crate::device::serial::{OnSerial, SerialExchange};
 use crate::device::{Commands, DevType, Effect, FirmwareError};
 use crate::error::DecodeError;
@@ -87,12 +87,4 @@ impl OnSerial for NoCommands {
 impl Samples for NoCommands {
     type Reading = NoReading;
     type Reply = NoReply;
-
-    fn command(_read: Read) -> Option<Self> {
-        None
-    }
-
-    fn reading(reply: NoReply) -> Option<NoReading> {
-        match reply {}
-    }
 }

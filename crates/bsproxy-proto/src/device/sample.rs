@@ -43,19 +43,42 @@ impl std::fmt::Display for Read {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum NoReading {}
 
+/// A reading's values as plain numbers, in the device's order and units: what a surface that
+/// does not know the type shows of it. Every array of integers is one.
+pub trait Numbers {
+    /// The values.
+    fn numbers(&self) -> Vec<i64>;
+}
+
+impl<T: Copy + Into<i64>, const N: usize> Numbers for [T; N] {
+    fn numbers(&self) -> Vec<i64> {
+        self.iter().map(|&v| v.into()).collect()
+    }
+}
+
+impl Numbers for NoReading {
+    fn numbers(&self) -> Vec<i64> {
+        match *self {}
+    }
+}
+
 /// What a device type's command enum says about sampling it: which reads it offers, the
-/// command each one is, and the reading in the reply. A type without reads keeps the
-/// defaults. Public only because [`Reading`](crate::device::Reading)'s variants name its
+/// command each one is, and the reading in the reply. A type without reads names its reply,
+/// `NoReading`, and keeps the defaults. Public only because [`Reading`](crate::device::Reading)'s variants name its
 /// types; the `devices!` list is what calls it.
 pub trait Samples: Sized {
     /// One sample's values, typed as the device gives them.
-    type Reading;
+    type Reading: Numbers;
     /// The reply of the type's commands, which a read's answer is.
     type Reply;
     /// The reads the type offers.
     const READS: &'static [Read] = &[];
     /// The command that takes `read` (`None` for a read the type does not offer).
-    fn command(read: Read) -> Option<Self>;
+    fn command(_read: Read) -> Option<Self> {
+        None
+    }
     /// The reading in a reply to a read's command (`None` for a reply that holds none).
-    fn reading(reply: Self::Reply) -> Option<Self::Reading>;
+    fn reading(_reply: Self::Reply) -> Option<Self::Reading> {
+        None
+    }
 }

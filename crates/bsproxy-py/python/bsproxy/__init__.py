@@ -49,11 +49,13 @@ from ._native import (
     Joint,
     Pressures,
     Rcb3,
+    Sampled,
     SerialPort,
     ServoLimit,
     Version,
     connect,
     joint,
+    sampled_types,
 )
 
 __all__ = [
@@ -66,6 +68,8 @@ __all__ = [
     "Rcb3",
     "I2cBus",
     "SerialPort",
+    "Sampled",
+    "sampled_types",
     "Pressures",
     "Acceleration",
     "DeviceIds",

@@ -13,6 +13,10 @@ KHR2_JOINTS: Tuple[Joint, ...]
 """The KHR-2HV's 17 joints in channel order, as its RCB-3 is wired (channels 4, 8, 9, 15 and
 21..23 carry no servo)."""
 
+def sampled_types() -> List[str]:
+    """The keys of the device types with readings (``"foot"``, ``"imu"``, ``"rcb3"``), which
+    ``client.sampled`` opens."""
+
 def joint(name: str) -> Joint:
     """The joint of a name, readable (``"left knee"``) or ROS's (``"left_knee"``); ValueError
     for any other."""
@@ -66,6 +70,11 @@ class Client:
     def foot(self, bus: Bus, address: int) -> Foot:
         """Opens the BrainPack foot at ``address`` on ``bus``."""
     def _foot_async(self, port: _Port, id: int, bus: Bus, address: int) -> None: ...
+    def sampled(self, device: str, path: Bus, address: Optional[int] = None) -> Sampled:
+        """Opens ``path`` as a ``device`` with readings, by its key."""
+    def _sampled_async(
+        self, port: _Port, id: int, device: str, path: Bus, address: Optional[int] = None
+    ) -> None: ...
     def imu(self, bus: Bus, address: int) -> Imu:
         """Opens the BrainPack accelerometer."""
     def _imu_async(self, port: _Port, id: int, bus: Bus, address: int) -> None: ...
@@ -260,6 +269,32 @@ class I2cBus:
     def scan(self) -> Tuple[int, ...]:
         """The addresses 0x08..0x77 that acknowledge."""
     def _scan_async(self, port: _Port, id: int) -> None: ...
+    def close(self) -> None:
+        """Closes the device; later calls raise ValueError."""
+    def _close_async(self, port: _Port, id: int) -> None: ...
+    @property
+    def closed(self) -> bool:
+        """Whether the device has been closed."""
+    def __enter__(self: _T) -> _T: ...
+    def __exit__(
+        self,
+        kind: Optional[Type[BaseException]],
+        value: Optional[BaseException],
+        traceback: Optional[TracebackType],
+    ) -> None: ...
+
+@final
+class Sampled:
+    """Any device type with readings, opened with ``client.sampled(device, path, address)``."""
+    @property
+    def device(self) -> str:
+        """The type's key (``"foot"``)."""
+    @property
+    def reads(self) -> List[str]:
+        """What it can read."""
+    def read(self, read: str) -> List[int]:
+        """One reading: its values as the device gives them."""
+    def _read_async(self, port: _Port, id: int, read: str) -> None: ...
     def close(self) -> None:
         """Closes the device; later calls raise ValueError."""
     def _close_async(self, port: _Port, id: int) -> None: ...

@@ -47,6 +47,7 @@ __all__ = [
     "Rcb3",
     "I2cBus",
     "SerialPort",
+    "Sampled",
 ]
 
 
@@ -206,6 +207,27 @@ class Foot(_Device[_native.Foot]):
     async def calibrate(self) -> None:
         """Makes the current pressures the zero mark of calibrated readings."""
         await _call(self._native._calibrate_async)
+
+
+class Sampled(_Device[_native.Sampled]):
+    """Any device type with readings, by its key (``bsproxy.sampled_types()``)."""
+
+    __slots__ = ()
+
+    @property
+    def device(self) -> str:
+        """The type's key (``"foot"``)."""
+        return self._native.device
+
+    @property
+    def reads(self) -> "list[str]":
+        """What it can read (``"raw"``, ``"calibrated"``; ``"positions"``)."""
+        return self._native.reads
+
+    async def read(self, read: str) -> "list[int]":
+        """One reading, ``read`` one of ``reads``: its values as the device gives them."""
+        value: "list[int]" = await _call(self._native._read_async, read)
+        return value
 
 
 class Imu(_Device[_native.Imu]):
@@ -407,6 +429,11 @@ class Client:
     async def foot(self, bus: Bus, address: int) -> Foot:
         """Opens the BrainPack foot at ``address`` on ``bus``."""
         return Foot(await _call(self._native._foot_async, bus, address))
+
+    async def sampled(self, device: str, path: Bus, address: Optional[int] = None) -> Sampled:
+        """Opens ``path`` as a ``device`` with readings, by its key (``"foot"``), at
+        ``address`` for a type that sits at one on its I2C bus."""
+        return Sampled(await _call(self._native._sampled_async, device, path, address))
 
     async def imu(self, bus: Bus, address: int) -> Imu:
         """Opens the BrainPack accelerometer at ``address`` on ``bus``."""

@@ -1,12 +1,14 @@
 //! The device classes, one module per device type, each the client library's handle with
 //! Python manners: opened by the client (`client.foot(bus, address)`), closed by `close`, by
-//! a `with` block's end, or when the object goes.
+//! a `with` block's end, or when the object goes; and `Sampled`, any type with readings by its
+//! key, read as plain numbers (a type added to the daemon's list needs no class here).
 
 mod foot;
 mod i2c;
 mod ids_only;
 mod imu;
 mod rcb3;
+mod sampled;
 mod serial;
 
 pub use foot::Foot;
@@ -14,6 +16,7 @@ pub use i2c::I2cBus;
 pub use ids_only::{Compass, Hand};
 pub use imu::Imu;
 pub use rcb3::Rcb3;
+pub use sampled::{sampled_type, sampled_types, Sampled};
 pub use serial::SerialPort;
 
 use std::sync::{Arc, Mutex, PoisonError};
@@ -89,4 +92,4 @@ macro_rules! driven {
     };
 }
 
-driven!(Foot, Imu, Hand, Compass, Rcb3, I2cBus, SerialPort);
+driven!(Foot, Imu, Hand, Compass, Rcb3, I2cBus, SerialPort, Sampled);
