@@ -9,10 +9,12 @@ use std::io::Read;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// The suite's seed: its schedule holds every kind of fault within the minute.
-const SEED: &str = "27";
+/// The suite's seed: its schedule brings every kind of fault within about half the minute, so
+/// a slow machine still sees them all (the order is the seed's, the timing the machine's).
+const SEED: &str = "102";
 /// The planted fault's seed: nothing touches the RCB-3's line or the daemon in its first
-/// 15 s, so every controller's end there is the failsafe's to stop.
+/// 15 s (the first hang comes later, the link faults are not the RCB-3's), so every
+/// controller's end there is the failsafe's to stop.
 const QUIET_RCB3_SEED: &str = "135";
 
 /// Runs the soak for `seconds` with `seed` (failsafe on or not); its exit and its report.
@@ -73,6 +75,7 @@ fn a_minute_of_faults_and_every_answer_right() {
         "link delay",
         "link stall",
         "link cut",
+        "watchdog",
     ] {
         assert!(
             faults
@@ -83,6 +86,11 @@ fn a_minute_of_faults_and_every_answer_right() {
         );
     }
     assert!(report["daemon_restarts"].as_u64().unwrap() > 0);
+    // Each hang starved the watchdog, which restarted the daemon.
+    assert_eq!(
+        report["watchdog_restarts"], report["faults"]["watchdog"],
+        "{report:#}"
+    );
     assert!(report["failsafe_runs"].as_u64().unwrap() > 0);
     assert!(report["answered"].as_u64().unwrap() > 10_000, "{report:#}");
     assert!(

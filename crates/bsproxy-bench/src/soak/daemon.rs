@@ -1,7 +1,7 @@
 //! The daemon under the soak: `bsproxy --sim` with the robot's timing, a failsafe on the
 //! RCB-3 and its fault control, on ports chosen once (a restart comes back where its clients
 //! reconnect), killed with SIGKILL and started again as systemd would; its resident memory and
-//! descriptors read from /proc.
+//! descriptors read from /proc; its watchdog the soak's (`watchdog.rs`).
 
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Write};
@@ -43,6 +43,8 @@ pub struct Daemon {
     pub idle: Option<Usage>,
     /// The last lines of its log.
     log: Arc<Mutex<VecDeque<String>>>,
+    /// The watchdog it feeds.
+    pub watchdog: super::watchdog::Watchdog,
 }
 
 impl Daemon {
@@ -64,6 +66,7 @@ impl Daemon {
             child: None,
             idle: None,
             log: Arc::default(),
+            watchdog: super::watchdog::Watchdog::bind(dir)?,
         };
         daemon.launch()?;
         Ok(daemon)
@@ -80,6 +83,7 @@ impl Daemon {
             .args(["--device-timeout-ms", "500"])
             .arg("--config")
             .arg(&self.config)
+            .envs(self.watchdog.env())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
@@ -110,6 +114,7 @@ impl Daemon {
         }
         self.idle = Usage::of(child.id());
         self.child = Some(child);
+        self.watchdog.started();
         Ok(())
     }
 

@@ -4,17 +4,20 @@
 //! daemon's `--sim-control`, the RCB-3's cable pulled or its line bad (a reply's byte lost or
 //! garbled, the board mute), the daemon killed and started again,
 //! a controller dying mid-move; and, on a schedule of their own (the seed's other stream), the
-//! links of the clients behind the soak's proxy slowed, stalled half-open or cut. Readers pipeline the feet and the IMU, a controller moves a
+//! links of the clients behind the soak's proxy slowed, stalled half-open or cut; and every
+//! 15-30 s the I2C bus stalled until the daemon stops feeding its watchdog, which restarts it. Readers pipeline the feet and the IMU, a controller moves a
 //! servo and reads it back, a client loops bytes back, and a watcher times the failsafe.
 //!
 //! - [`model`]: what was in force when, which explains an error or does not.
 //! - [`daemon`]: the daemon's process, its restarts, its control and its /proc figures.
 //! - [`proxy`]: the loopback TCP proxy and its link faults.
+//! - [`watchdog`]: the soak as systemd's watchdog.
 //! - [`work`]: the clients and what each checks.
 
 pub mod daemon;
 pub mod model;
 pub mod proxy;
+pub mod watchdog;
 pub mod work;
 
 use std::path::PathBuf;
@@ -106,23 +109,85 @@ fn lines(fault: Injected) -> (String, String) {
         Injected::Unplugged => (format!("unplug {tty}"), format!("replug {tty}")),
         Injected::Line(fault) => (format!("line {tty}={fault}"), format!("line {tty}=clean")),
         Injected::Restart
+        | Injected::Hang
         | Injected::ControllerDeath
         | Injected::ControllerSilent
         | Injected::Link(_) => (String::new(), String::new()),
     }
 }
 
-/// Injects faults from `seed`'s schedule until `stop`.
+/// The hangs' own stream of chance, so that the other faults of a seed come in the same order.
+const HANG_STREAM: u64 = 0x4a96_d06e;
+
+/// How long after one hang (or the start) the next comes: 15-30 s.
+fn next_hang(rng: &mut Rng) -> Duration {
+    Duration::from_millis(15_000 + rng.below(15_000))
+}
+
+/// How the watchdog did in the hangs: how many fired, and the longest a hang took to fire.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Hangs {
+    /// Hangs the watchdog caught (and the soak restarted the daemon for).
+    pub caught: u64,
+    /// The longest from the stall to the watchdog's firing.
+    pub slowest: Duration,
+}
+
+/// A hang: every I2C transaction stalled until the daemon stops feeding the watchdog, then
+/// killed and started again as systemd would. The daemon that went on feeding it for four
+/// times its timeout is a wrong answer.
+fn hang(d: &mut daemon::Daemon, checks: &work::Checks, hangs: &mut Hangs) -> Result<(), String> {
+    d.control("fault bus=stall")?;
+    let stalled = std::time::Instant::now();
+    let fired = loop {
+        if d.watchdog.starved_for() >= watchdog::WATCHDOG {
+            break true;
+        }
+        if stalled.elapsed() > watchdog::WATCHDOG * 4 {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    if fired {
+        hangs.caught += 1;
+        hangs.slowest = hangs.slowest.max(stalled.elapsed());
+    } else {
+        checks.leaked(format!(
+            "the daemon fed the watchdog for {} s while every I2C transaction stalled",
+            stalled.elapsed().as_secs()
+        ));
+    }
+    d.restart()
+}
+
+/// Injects faults from `seed`'s schedule until `stop`, and a hang from the hangs' own
+/// schedule when one is due; the restarts (a hang's included) and how the hangs went.
 fn inject(
     daemon: &Mutex<daemon::Daemon>,
-    timeline: &Timeline,
+    (timeline, checks): (&Timeline, &work::Checks),
     seed: u64,
     stop: &AtomicBool,
-) -> Result<u64, String> {
+) -> Result<(u64, Hangs), String> {
     let mut rng = Rng::new(seed);
+    let mut hang_rng = Rng::new(seed ^ HANG_STREAM);
+    let mut hang_at = std::time::Instant::now() + next_hang(&mut hang_rng);
     let mut restarts = 0;
+    let mut hangs = Hangs::default();
     while !stop.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(300 + rng.below(1200)));
+        if std::time::Instant::now() >= hang_at {
+            let mut d = daemon
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            timeline.begin(Injected::Hang);
+            hang(&mut d, checks, &mut hangs)?;
+            restarts += 1;
+            drop(d);
+            std::thread::sleep(Duration::from_secs(2));
+            timeline.end(Injected::Hang);
+            hang_at = std::time::Instant::now() + next_hang(&mut hang_rng);
+            continue;
+        }
         let (fault, held) = next_fault(&mut rng);
         let mut d = daemon
             .lock()
@@ -147,7 +212,7 @@ fn inject(
             .control(&off)?;
         timeline.end(fault);
     }
-    Ok(restarts)
+    Ok((restarts, hangs))
 }
 
 /// The link faults' own stream of chance, so that the daemon's schedule of a seed is the same
@@ -204,13 +269,14 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
     .await?;
     let (release, released) = std::sync::mpsc::channel::<()>();
     let injector = {
-        let (daemon, timeline, stop) = (
+        let (daemon, timeline, checks, stop) = (
             Arc::clone(&daemon),
             Arc::clone(&timeline),
+            Arc::clone(&checks),
             Arc::clone(&stop),
         );
         std::thread::spawn(move || {
-            let injected = inject(&daemon, &timeline, soak.seed, &stop);
+            let injected = inject(&daemon, (&timeline, &checks), soak.seed, &stop);
             // A daemon this thread restarted dies with it (PR_SET_PDEATHSIG follows the
             // thread that spawned the process): it stays until the end's checks are done.
             let _ = released.recv();
@@ -242,7 +308,7 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
         (d.usage(), leak)
     };
     let _ = release.send(());
-    let restarts = injector.join().map_err(|_| "the injector panicked")??;
+    let (restarts, hangs) = injector.join().map_err(|_| "the injector panicked")??;
     if let Some(leak) = leak {
         checks.leaked(leak);
     }
@@ -257,6 +323,8 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
         "wrong": wrong,
         "faults": timeline.counts(),
         "daemon_restarts": restarts,
+        "watchdog_restarts": hangs.caught,
+        "watchdog_fired_ms_max": hangs.slowest.as_secs_f64() * 1000.0,
         "failsafe_ms_max": checks.failsafe_max_ms(),
         "failsafe_runs": checks.failsafe_runs(),
         "daemon_first_start": first_usage.map(daemon::Usage::json),

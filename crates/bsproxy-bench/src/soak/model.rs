@@ -38,6 +38,9 @@ pub enum Injected {
     ControllerSilent,
     /// A fault on the links of the clients behind the soak's proxy.
     Link(LinkFault),
+    /// Every I2C transaction stalled until the daemon, its I2C thread stuck, stops feeding
+    /// the watchdog, which then kills and restarts it.
+    Hang,
 }
 
 /// What a request went to, for what may explain its error.
@@ -80,6 +83,7 @@ impl Injected {
             Injected::Link(LinkFault::Delay(_)) => "link delay",
             Injected::Link(LinkFault::Stall) => "link stall",
             Injected::Link(LinkFault::Cut) => "link cut",
+            Injected::Hang => "watchdog",
         }
     }
 
@@ -100,7 +104,14 @@ impl Injected {
             (Injected::Corrupt(a), Asked::I2c(d)) if a == d => error.is_refusal(),
             // The RCB-3 through its cable: whatever the daemon makes of a bad line or none.
             (Injected::Unplugged | Injected::Line(_), Asked::Rcb3) => true,
-            (Injected::Restart, _) => !error.is_refusal() || error.device_fault().is_some(),
+            // A hang holds the bus as a stall does, then ends in a restart.
+            (Injected::Hang, Asked::I2c(_)) => {
+                Injected::Stall(0).explains(asked, error)
+                    || Injected::Restart.explains(asked, error)
+            }
+            (Injected::Restart | Injected::Hang, _) => {
+                !error.is_refusal() || error.device_fault().is_some()
+            }
             // Link faults are a path's, said by [`Timeline::explains`]'s caller.
             _ => false,
         }
@@ -175,6 +186,7 @@ impl Timeline {
                 Injected::Unplugged
                     | Injected::Line(_)
                     | Injected::Restart
+                    | Injected::Hang
                     | Injected::ControllerDeath
                     | Injected::ControllerSilent
             )
@@ -189,7 +201,10 @@ impl Timeline {
         self.overlapping(sent, |f| {
             matches!(
                 f,
-                Injected::Unplugged | Injected::Line(LineFault::Mute) | Injected::Restart
+                Injected::Unplugged
+                    | Injected::Line(LineFault::Mute)
+                    | Injected::Restart
+                    | Injected::Hang
             )
         })
     }
