@@ -98,6 +98,12 @@ enum Mode {
         /// Run the daemon without its failsafe: the fault the checker must catch.
         #[arg(long)]
         no_failsafe: bool,
+        /// The Foxglove bridge that records beside the clients (default: next to this one).
+        #[arg(long, value_name = "PATH")]
+        foxglove: Option<PathBuf>,
+        /// No Foxglove bridge.
+        #[arg(long, conflicts_with = "foxglove")]
+        no_bridge: bool,
     },
 }
 
@@ -111,9 +117,12 @@ fn main() -> ExitCode {
         seconds,
         seed,
         no_failsafe,
+        foxglove,
+        no_bridge,
     }) = args.mode
     {
-        return run_soak(args.bsproxy, seconds, seed, !no_failsafe);
+        let foxglove = (!no_bridge).then_some(foxglove);
+        return run_soak(args.bsproxy, foxglove, (seconds, seed), !no_failsafe);
     }
     procs::raise_fd_limit();
     procs::die_on_broken_pipe();
@@ -141,16 +150,25 @@ fn main() -> ExitCode {
     }
 }
 
-/// The soak, its report on stdout; a failure with the seed on a wrong answer.
-fn run_soak(bsproxy: Option<PathBuf>, seconds: u64, seed: u64, failsafe: bool) -> ExitCode {
-    let soak = match procs::bsproxy_path(bsproxy) {
-        Ok(path) => soak::Soak {
+/// The soak, its report on stdout; a failure with the seed on a wrong answer. `foxglove` is
+/// `None` without a bridge, `Some(None)` for the one next to this binary.
+fn run_soak(
+    bsproxy: Option<PathBuf>,
+    foxglove: Option<Option<PathBuf>>,
+    (seconds, seed): (u64, u64),
+    failsafe: bool,
+) -> ExitCode {
+    let foxglove =
+        foxglove.map(|given| procs::sibling_path(given, "bsproxy-foxglove", "bsproxy-foxglove"));
+    let soak = match (procs::bsproxy_path(bsproxy), foxglove.transpose()) {
+        (Ok(path), Ok(foxglove)) => soak::Soak {
             duration: Duration::from_secs(seconds),
             seed,
             bsproxy: path,
             failsafe,
+            foxglove,
         },
-        Err(e) => {
+        (Err(e), _) | (_, Err(e)) => {
             eprintln!("bsproxy-bench: {e}");
             return ExitCode::FAILURE;
         }

@@ -39,17 +39,24 @@ pub fn die_on_broken_pipe() {
 
 /// The bsproxy binary: given, or next to this one.
 pub fn bsproxy_path(given: Option<PathBuf>) -> Result<PathBuf, String> {
+    sibling_path(given, "bsproxy", "bsproxy-server")
+}
+
+/// The binary `name` of package `package`: `given`, or the one next to this binary; an error
+/// that says how to build it.
+pub fn sibling_path(given: Option<PathBuf>, name: &str, package: &str) -> Result<PathBuf, String> {
     let path = match given {
         Some(p) => p,
         None => std::env::current_exe()
             .map_err(|e| e.to_string())?
-            .with_file_name("bsproxy"),
+            .with_file_name(name),
     };
     if path.exists() {
         Ok(path)
     } else {
+        let flag = name.strip_prefix("bsproxy-").unwrap_or(name);
         Err(format!(
-            "{} not found: build it with `cargo build --release -p bsproxy-server` or pass --bsproxy",
+            "{} not found: build it with `cargo build --release -p {package}` or pass --{flag}",
             path.display()
         ))
     }

@@ -1,6 +1,7 @@
 //! The soak of the suite: a minute of `bsproxy-bench soak` with a fixed seed against the
 //! daemon the workspace built, every answer checked by the soak's own model; the report must
-//! show no wrong answer, every kind of fault injected, restarts and controllers' ends timed.
+//! show no wrong answer, every kind of fault injected, restarts and controllers' ends timed,
+//! and the Foxglove bridge's recordings, through its restarts, read.
 //! (The hour-long run and its figures: BENCHMARKS.md.)
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -9,9 +10,9 @@ use std::io::Read;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// The suite's seed: its schedule brings every kind of fault within about half the minute, so
-/// a slow machine still sees them all (the order is the seed's, the timing the machine's).
-const SEED: &str = "102";
+/// The suite's seed: every kind of fault among its first eleven (about 20 s), so a slow machine
+/// still sees them all in the minute (the order is the seed's, the timing the machine's).
+const SEED: &str = "2978";
 /// The planted fault's seed: nothing touches the RCB-3's line or the daemon in its first
 /// 15 s (the first hang comes later, the link faults are not the RCB-3's), so every
 /// controller's end there is the failsafe's to stop.
@@ -92,6 +93,18 @@ fn a_minute_of_faults_and_every_answer_right() {
         "{report:#}"
     );
     assert!(report["failsafe_runs"].as_u64().unwrap() > 0);
+    // The Foxglove bridge recorded through its restarts, and its files read.
+    let bridge = &report["bridge"];
+    assert!(
+        bridge["recorded_readings"].as_u64().unwrap() > 0,
+        "{report:#}"
+    );
+    assert!(
+        bridge["stopped_and_started"].as_u64().unwrap()
+            + bridge["crashed_and_started"].as_u64().unwrap()
+            > 0,
+        "{report:#}"
+    );
     assert!(report["answered"].as_u64().unwrap() > 10_000, "{report:#}");
     assert!(
         report["explained_errors"].as_u64().unwrap() > 0,

@@ -5,15 +5,19 @@
 //! garbled, the board mute), the daemon killed and started again,
 //! a controller dying mid-move; and, on a schedule of their own (the seed's other stream), the
 //! links of the clients behind the soak's proxy slowed, stalled half-open or cut; and every
-//! 15-30 s the I2C bus stalled until the daemon stops feeding its watchdog, which restarts it. Readers pipeline the feet and the IMU, a controller moves a
+//! 15-30 s the I2C bus stalled until the daemon stops feeding its watchdog, which restarts it;
+//! the Foxglove bridge recording all along, crashed or stopped and started again every
+//! 8-20 s, its files read at the end. Readers pipeline the feet and the IMU, a controller moves a
 //! servo and reads it back, a client loops bytes back, and a watcher times the failsafe.
 //!
 //! - [`model`]: what was in force when, which explains an error or does not.
+//! - [`bridge`]: the Foxglove bridge recording, crashed and restarted, its files read.
 //! - [`daemon`]: the daemon's process, its restarts, its control and its /proc figures.
 //! - [`proxy`]: the loopback TCP proxy and its link faults.
 //! - [`watchdog`]: the soak as systemd's watchdog.
 //! - [`work`]: the clients and what each checks.
 
+pub mod bridge;
 pub mod daemon;
 pub mod model;
 pub mod proxy;
@@ -44,6 +48,8 @@ pub struct Soak {
     pub bsproxy: PathBuf,
     /// With the daemon's failsafe (off: the planted fault the checker must catch).
     pub failsafe: bool,
+    /// The Foxglove bridge that records beside the clients, if any.
+    pub foxglove: Option<PathBuf>,
 }
 
 /// A small seeded generator (xorshift64*): the schedule's only source of chance.
@@ -124,6 +130,25 @@ fn next_hang(rng: &mut Rng) -> Duration {
     Duration::from_millis(15_000 + rng.below(15_000))
 }
 
+/// The bridge's restarts' own stream of chance.
+const BRIDGE_STREAM: u64 = 0x0b21_d6e5;
+
+/// How long until the bridge is restarted again: 8-20 s.
+fn next_bridge_restart(rng: &mut Rng) -> Duration {
+    Duration::from_millis(8_000 + rng.below(12_000))
+}
+
+/// The bridge's restarts so far, and its usage as it was first restarted and last.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Restarts {
+    /// Stopped with SIGTERM and started again.
+    pub stopped: u64,
+    /// Crashed with SIGKILL and started again.
+    pub crashed: u64,
+    /// Its usage just before its first restart.
+    pub first: Option<daemon::Usage>,
+}
+
 /// How the watchdog did in the hangs: how many fired, and the longest a hang took to fire.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct Hangs {
@@ -163,18 +188,22 @@ fn hang(d: &mut daemon::Daemon, checks: &work::Checks, hangs: &mut Hangs) -> Res
 /// Injects faults from `seed`'s schedule until `stop`, and a hang from the hangs' own
 /// schedule when one is due; the restarts (a hang's included) and how the hangs went.
 fn inject(
-    daemon: &Mutex<daemon::Daemon>,
+    (daemon, bridge): (&Mutex<daemon::Daemon>, &Mutex<Option<bridge::Bridge>>),
     (timeline, checks): (&Timeline, &work::Checks),
     seed: u64,
     stop: &AtomicBool,
-) -> Result<(u64, Hangs), String> {
+) -> Result<(u64, Hangs, Restarts), String> {
     let mut rng = Rng::new(seed);
     let mut hang_rng = Rng::new(seed ^ HANG_STREAM);
     let mut hang_at = std::time::Instant::now() + next_hang(&mut hang_rng);
+    let mut bridge_rng = Rng::new(seed ^ BRIDGE_STREAM);
+    let mut bridge_at = std::time::Instant::now() + next_bridge_restart(&mut bridge_rng);
     let mut restarts = 0;
     let mut hangs = Hangs::default();
+    let mut bridged = Restarts::default();
     while !stop.load(Ordering::Relaxed) {
-        std::thread::sleep(Duration::from_millis(300 + rng.below(1200)));
+        // The hangs and the bridge's restarts draw nothing from the faults' stream, so a seed's
+        // faults come in the same order whenever they come.
         if std::time::Instant::now() >= hang_at {
             let mut d = daemon
                 .lock()
@@ -186,7 +215,25 @@ fn inject(
             std::thread::sleep(Duration::from_secs(2));
             timeline.end(Injected::Hang);
             hang_at = std::time::Instant::now() + next_hang(&mut hang_rng);
-            continue;
+        }
+        std::thread::sleep(Duration::from_millis(300 + rng.below(1200)));
+        if std::time::Instant::now() >= bridge_at {
+            let crash = bridge_rng.below(2) == 0;
+            let mut b = bridge
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if let Some(b) = b.as_mut() {
+                if bridged.first.is_none() {
+                    bridged.first = b.usage();
+                }
+                b.restart(crash)?;
+                *if crash {
+                    &mut bridged.crashed
+                } else {
+                    &mut bridged.stopped
+                } += 1;
+            }
+            bridge_at = std::time::Instant::now() + next_bridge_restart(&mut bridge_rng);
         }
         let (fault, held) = next_fault(&mut rng);
         let mut d = daemon
@@ -212,7 +259,7 @@ fn inject(
             .control(&off)?;
         timeline.end(fault);
     }
-    Ok((restarts, hangs))
+    Ok((restarts, hangs, bridged))
 }
 
 /// The link faults' own stream of chance, so that the daemon's schedule of a seed is the same
@@ -253,6 +300,11 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
     let stop = Arc::new(AtomicBool::new(false));
     let own_start = daemon::Usage::of(std::process::id());
     let checks = Arc::new(work::Checks::default());
+    let bridge = match &soak.foxglove {
+        Some(binary) => Some(bridge::Bridge::start(binary, addr, &dir)?),
+        None => None,
+    };
+    let bridge = Arc::new(Mutex::new(bridge));
     let proxy = Proxy::start(addr).await?;
     let proxy_addr = proxy.addr;
     let links = {
@@ -269,14 +321,15 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
     .await?;
     let (release, released) = std::sync::mpsc::channel::<()>();
     let injector = {
-        let (daemon, timeline, checks, stop) = (
+        let (daemon, bridge, timeline, checks, stop) = (
             Arc::clone(&daemon),
+            Arc::clone(&bridge),
             Arc::clone(&timeline),
             Arc::clone(&checks),
             Arc::clone(&stop),
         );
         std::thread::spawn(move || {
-            let injected = inject(&daemon, (&timeline, &checks), soak.seed, &stop);
+            let injected = inject((&daemon, &bridge), (&timeline, &checks), soak.seed, &stop);
             // A daemon this thread restarted dies with it (PR_SET_PDEATHSIG follows the
             // thread that spawned the process): it stays until the end's checks are done.
             let _ = released.recv();
@@ -300,6 +353,13 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
         let _ = w.await;
     }
     let _ = links.await;
+    // The bridge is one of the daemon's clients: it goes before the daemon's leak check.
+    let bridge = bridge
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take();
+    let bridge_end = bridge.as_ref().and_then(bridge::Bridge::usage);
+    let recorded = bridge.map(bridge::Bridge::finish);
     let (last_usage, leak) = {
         let mut d = daemon
             .lock()
@@ -308,9 +368,12 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
         (d.usage(), leak)
     };
     let _ = release.send(());
-    let (restarts, hangs) = injector.join().map_err(|_| "the injector panicked")??;
+    let (restarts, hangs, bridged) = injector.join().map_err(|_| "the injector panicked")??;
     if let Some(leak) = leak {
         checks.leaked(leak);
+    }
+    for problem in recorded.iter().flat_map(|(_, wrong)| wrong) {
+        checks.leaked(problem.clone());
     }
     let own_end = daemon::Usage::of(std::process::id());
     let _ = std::fs::remove_dir_all(&dir);
@@ -329,8 +392,34 @@ pub async fn run(soak: Soak) -> Result<(serde_json::Value, bool), String> {
         "failsafe_runs": checks.failsafe_runs(),
         "daemon_first_start": first_usage.map(daemon::Usage::json),
         "daemon_end": last_usage.map(daemon::Usage::json),
+        "bridge": recorded.as_ref().map(|(readings, _)| json!({
+            "stopped_and_started": bridged.stopped,
+            "crashed_and_started": bridged.crashed,
+            "recorded_readings": readings,
+            "before_its_first_restart": bridged.first.map(daemon::Usage::json),
+            "end": bridge_end.map(daemon::Usage::json),
+        })),
         "soak_process_start": own_start.map(daemon::Usage::json),
         "soak_process_end": own_end.map(daemon::Usage::json),
     });
     Ok((report, wrong.is_empty()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What the suite's minute (`tests/soak.rs`, seed 2978) relies on: every kind of the
+    /// faults' stream among its first eleven, drawn as `inject` draws them.
+    #[test]
+    fn the_suites_seed_brings_every_kind_of_fault_early() {
+        let mut rng = Rng::new(2978);
+        let kinds: std::collections::BTreeSet<&str> = (0..11)
+            .map(|_| {
+                rng.below(1200);
+                next_fault(&mut rng).0.kind()
+            })
+            .collect();
+        assert_eq!(kinds.len(), 10, "{kinds:?}");
+    }
 }
