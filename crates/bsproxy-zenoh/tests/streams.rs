@@ -191,8 +191,8 @@ async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
     let bridge = tokio::spawn(bsproxy_zenoh::run(config, stop.clone()));
 
     // Ten subscribers, each its own session, to every stream of the robot, each draining its
-    // own samples and keeping the left foot's timestamps, until one is two seconds past the
-    // moment all ten were there.
+    // own samples and keeping the left foot's timestamps, until one is four seconds past the
+    // moment all ten were declared.
     let start = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(u64::MAX));
     let mut sessions = Vec::new();
     let mut readers = Vec::new();
@@ -205,7 +205,7 @@ async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
         sessions.push(session);
         let start = std::sync::Arc::clone(&start);
         readers.push(tokio::spawn(async move {
-            let two_seconds = zenoh::time::NTP64::from(Duration::from_secs(2)).as_u64();
+            let four_seconds = zenoh::time::NTP64::from(Duration::from_secs(4)).as_u64();
             let mut stamps = Vec::new();
             loop {
                 let s = next(&sub).await;
@@ -215,8 +215,8 @@ async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
                 let t = s.timestamp().unwrap().get_time().as_u64();
                 stamps.push(t);
                 let from = start.load(std::sync::atomic::Ordering::Acquire);
-                if from != u64::MAX && t > from.saturating_add(two_seconds) {
-                    return (stamps, from);
+                if from != u64::MAX && t > from.saturating_add(four_seconds) {
+                    return stamps;
                 }
             }
         }));
@@ -229,17 +229,24 @@ async fn ten_subscribers_get_every_sample_and_cost_the_bus_nothing_more() {
         std::sync::atomic::Ordering::Release,
     );
     let mut seen: Vec<Vec<u64>> = Vec::new();
-    let mut from = 0;
     for reader in readers {
-        let (stamps, start) = reader.await.unwrap();
-        from = start;
-        seen.push(stamps);
+        seen.push(reader.await.unwrap());
     }
     stop.cancel();
     bridge.await.unwrap().unwrap();
-    // In the two seconds all ten were listening, all ten got the same samples: none lost at
-    // any of them.
+    // From the first sample the last of them got (a declaration reaches the bridge a moment
+    // after it is made), for two seconds, all ten got the same samples: none lost at any.
+    let from = seen
+        .iter()
+        .filter_map(|s| s.first().copied())
+        .max()
+        .unwrap();
     let to = from + zenoh::time::NTP64::from(Duration::from_secs(2)).as_u64();
+    assert!(
+        seen.iter()
+            .all(|s| s.last().is_some_and(|&last| last >= to)),
+        "a subscriber stopped before the two seconds ended"
+    );
     let window = |s: &Vec<u64>| {
         s.iter()
             .copied()
