@@ -432,15 +432,7 @@ impl Actor {
         let Some(opened) = self.slots.get_mut(&slot) else {
             return Vec::new();
         };
-        opened.handle = frame.pass_body().and_then(|body| {
-            handle_from_body(body).map_err(|source| {
-                ProtocolError::Body {
-                    msg: MsgId::DevOpen,
-                    source,
-                }
-                .into()
-            })
-        });
+        opened.handle = frame.opened_handle();
         let held = opened.held.take().unwrap_or_default();
         match &opened.handle {
             Ok(_) => held.into_iter().map(|h| (slot, h)).collect(),
@@ -599,16 +591,7 @@ impl Actor {
                 let body = frame.body.strip_suffix(&[0]).unwrap_or(&frame.body);
                 return Err(Error::rejected(&String::from_utf8_lossy(body)));
             }
-            let handle = match frame.pass_body() {
-                Ok(body) => handle_from_body(body).map_err(|source| {
-                    ProtocolError::Body {
-                        msg: MsgId::DevOpen,
-                        source,
-                    }
-                    .into()
-                }),
-                Err(refused) => Err(refused),
-            };
+            let handle = frame.opened_handle();
             if let Some(opened) = self.slots.get_mut(&slot) {
                 opened.handle = handle;
             }
@@ -623,6 +606,19 @@ fn closed_here() -> Error {
 }
 
 impl RawResponse {
+    /// The handle an open's answer gives, or the server's refusal.
+    fn opened_handle(&self) -> Result<Handle, Error> {
+        self.pass_body().and_then(|body| {
+            handle_from_body(body).map_err(|source| {
+                ProtocolError::Body {
+                    msg: MsgId::DevOpen,
+                    source,
+                }
+                .into()
+            })
+        })
+    }
+
     /// The pass body, or the server's refusal.
     pub(crate) fn pass_body(&self) -> Result<&[u8], Error> {
         match self.pf {
